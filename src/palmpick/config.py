@@ -1,0 +1,82 @@
+"""One TOML file describes a robot. `load_config()` reads it and validates every section.
+
+Each section belongs to the subpackage that uses it (arm -> palmpick.arm.model, ...); this module only
+composes them, computes the config hash the firmware echoes, and names the field of every bad value.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from palmpick.arm.model import ArmModel
+from palmpick.errors import ConfigError
+
+DEFAULT_CONFIG = "paper"
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    baud: int = 1_000_000
+    return_delay_us: int = 0
+
+    @classmethod
+    def from_dict(cls, raw: dict[str, Any], field_name: str = "bus") -> BusConfig:
+        baud = raw.get("baud", 1_000_000)
+        # Protocol 1.0 Baud Rate register: bps = 2,000,000 / (value + 1), value 1..254
+        if isinstance(baud, bool) or not isinstance(baud, int) or not 7_843 <= baud <= 1_000_000:
+            raise ConfigError(f"{field_name}.baud", f"must be a Dynamixel 1.0 baud rate, got {baud!r}")
+        delay = raw.get("return_delay_us", 0)
+        if isinstance(delay, bool) or not isinstance(delay, int) or not 0 <= delay <= 508 or delay % 2:
+            raise ConfigError(f"{field_name}.return_delay_us", f"must be 0..508 in steps of 2 us, got {delay!r}")
+        return cls(baud=baud, return_delay_us=delay)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    name: str
+    arm: ArmModel
+    bus: BusConfig = field(default_factory=BusConfig)
+    raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    source: str = ""
+
+    @classmethod
+    def from_dict(cls, raw: dict[str, Any], source: str = "") -> RobotConfig:
+        name = raw.get("name", "robot")
+        if not isinstance(name, str):
+            raise ConfigError("name", f"must be a string, got {name!r}")
+        return cls(
+            name=name,
+            arm=ArmModel.from_dict(raw.get("arm"), "arm"),
+            bus=BusConfig.from_dict(raw.get("bus", {}), "bus"),
+            raw=raw,
+            source=source,
+        )
+
+    @property
+    def hash(self) -> str:
+        """sha256 of the canonical JSON of the file's contents: the firmware echoes its first 8 hex digits."""
+        canon = json.dumps(self.raw, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canon.encode()).hexdigest()
+
+
+def load_config(path: str | Path | None = None) -> RobotConfig:
+    """Load a robot TOML file; None loads the paper's arm shipped with palmpick."""
+    if path is None:
+        text = resources.files("palmpick.configs").joinpath(f"{DEFAULT_CONFIG}.toml").read_text()
+        source = f"palmpick/configs/{DEFAULT_CONFIG}.toml"
+    else:
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError("config", f"no such file: {p}")
+        text, source = p.read_text(), str(p)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("config", f"{source}: not valid TOML: {exc}") from exc
+    return RobotConfig.from_dict(raw, source)

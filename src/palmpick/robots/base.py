@@ -1,0 +1,75 @@
+"""The Robot protocol: what the control loop needs of any arm, simulated or real.
+
+Joint angles are always D-H degrees (eq. 1); each backend converts to its servos' units with the robot
+config's calibration. Backends never fall back to another backend: a missing device is DeviceNotFound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+PICK_PHASES = ("idle", "closing", "cutting", "twisting", "carrying", "releasing", "returning", "done", "aborted")
+
+
+@dataclass(frozen=True)
+class ServoState:
+    id: int
+    position_deg: float  # D-H angle of its joint
+    moving: bool = False
+    error_bits: int = 0  # Protocol 1.0 status error byte: bit 2 overheating, bit 5 overload, ...
+    load_pct: float | None = None
+    temperature_c: float | None = None
+    voltage_v: float | None = None
+
+
+@dataclass(frozen=True)
+class RobotState:
+    time_s: float  # the backend's clock (sim time for the simulator, host monotonic for real arms)
+    joints_deg: tuple[float, float, float, float]
+    servos: tuple[ServoState, ...] = ()
+    pick_phase: str = "idle"
+    picks_done: int = 0
+    fruit_held: bool | None = None  # None where the robot cannot tell
+    knife_on: bool = False
+    errors: tuple[str, ...] = field(default=())
+
+
+@dataclass(frozen=True)
+class Ack:
+    """The acknowledgement of a command: the lower computer's feedback in the paper's loop (Fig. 11)."""
+
+    seq: int
+    joints_deg: tuple[float, float, float, float]
+    error_bits: tuple[int, ...] = ()
+    response_s: float = 0.0  # command sent -> acknowledgement received
+
+
+@dataclass(frozen=True)
+class Capabilities:
+    can_pick: bool  # the direct Dynamixel bus has no knife nor PWM servos: it cannot pick
+    reports_fruit_held: bool
+    name: str
+
+
+@runtime_checkable
+class Robot(Protocol):
+    capabilities: Capabilities
+
+    def connect(self) -> RobotState: ...
+
+    def command_joints(self, joints_deg: tuple[float, float, float, float], speed_deg_s: float) -> Ack:
+        """Move toward joint targets at most at speed_deg_s per joint; returns when acknowledged."""
+        ...
+
+    def state(self) -> RobotState: ...
+
+    def start_pick(self) -> None:
+        """Run the pick sequence (close, cut, twist, carry, open, return). Progress shows in state()."""
+        ...
+
+    def stop(self) -> None:
+        """Emergency stop: knife off first, then hold every joint where it is."""
+        ...
+
+    def close(self) -> None: ...

@@ -1,0 +1,65 @@
+"""What the control loop tells the world, and what the world may ask of it.
+
+The loop publishes every stage of the data path as events (topic, device timestamp, payload); the
+session recorder (record/) and the operator interface (hmi/) subscribe. The interface steers the loop
+only through LoopControl. Payloads are plain JSON-able dicts so they can be recorded, sent over a
+WebSocket or over Zenoh unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol
+
+# Topics and the payload keys each carries (units as in DESIGN.md: Leap mm for the hand, m and D-H deg
+# for the arm).
+TOPICS = {
+    "hand/raw": "the steering hand as received: palm, fingers, side, confidence (Leap mm)",
+    "hand/filtered": "palm after the filter chain (Leap mm)",
+    "target": "target_m in frame {0}, clamped flags, reachable, reason",
+    "joints/command": "joints_deg sent to the robot, speed_deg_s",
+    "joints/state": "joints_deg measured, servo errors, pick phase",
+    "serial/tx": "a line the host sent to the lower computer",
+    "serial/rx": "a line the lower computer sent back",
+    "tap": "a tap: fingers, hand id",
+    "pick": "a pick trigger and, later, its result",
+    "mode": "a mode change: zero / ready / drop, collaborative on/off, hold reasons",
+    "safety": "a hold or a refusal and why",
+}
+
+Listener = Callable[[str, int, dict[str, Any]], None]
+
+
+class EventBus:
+    """Fan-out of loop events to listeners; a failing listener is removed, never stops the loop."""
+
+    def __init__(self) -> None:
+        self._listeners: list[Listener] = []
+
+    def subscribe(self, listener: Listener) -> Callable[[], None]:
+        self._listeners.append(listener)
+        return lambda: self._listeners.remove(listener) if listener in self._listeners else None
+
+    def publish(self, topic: str, timestamp_us: int, payload: dict[str, Any]) -> None:
+        for listener in list(self._listeners):
+            try:
+                listener(topic, timestamp_us, payload)
+            except Exception:  # noqa: BLE001 - a broken viewer must not stop the arm
+                import logging
+
+                logging.getLogger(__name__).exception("listener %r failed; unsubscribed", listener)
+                self._listeners.remove(listener)
+
+
+class LoopControl(Protocol):
+    """What an operator interface may ask of a running loop."""
+
+    def set_mode(self, mode: str) -> None: ...  # "zero" | "ready" | "drop"
+
+    def set_collaborative(self, on: bool) -> None: ...
+
+    def emergency_stop(self) -> None: ...
+
+    def set_setting(self, key: str, value: Any) -> None: ...  # moving speed, steering hand, trigger...
+
+    def snapshot(self) -> dict[str, Any]: ...  # the latest of every topic, for a newly opened page

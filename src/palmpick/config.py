@@ -15,6 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from palmpick.arm.model import ArmModel
+from palmpick.control.pick_config import PickSequence
+from palmpick.control.safety_config import SafetyConfig
 from palmpick.errors import ConfigError
 
 DEFAULT_CONFIG = "paper"
@@ -42,6 +44,8 @@ class RobotConfig:
     name: str
     arm: ArmModel
     bus: BusConfig = field(default_factory=BusConfig)
+    pick: PickSequence = field(default_factory=PickSequence)  # control/pick_config.py
+    safety: SafetyConfig = field(default_factory=SafetyConfig)  # control/safety_config.py
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     source: str = ""
 
@@ -50,10 +54,15 @@ class RobotConfig:
         name = raw.get("name", "robot")
         if not isinstance(name, str):
             raise ConfigError("name", f"must be a string, got {name!r}")
+        arm = ArmModel.from_dict(raw.get("arm"), "arm")
+        pick = PickSequence.from_dict(raw.get("pick"), "pick")
+        pick.check_against(arm, "pick")
         return cls(
             name=name,
-            arm=ArmModel.from_dict(raw.get("arm"), "arm"),
+            arm=arm,
             bus=BusConfig.from_dict(raw.get("bus", {}), "bus"),
+            pick=pick,
+            safety=SafetyConfig.from_dict(raw.get("safety"), "safety"),
             raw=raw,
             source=source,
         )

@@ -1,0 +1,142 @@
+"""The pick sequence's parameters: one definition for the simulator (Python) and the firmware (the board).
+
+Paper 2.8.2: after the double tap the host sends 'd'; the lower computer closes the gripper, cuts the
+stalk, twists the fruit, unloads it into the basket, returns and reports "operation finished". The paper
+gives no times or angles; the defaults in configs/paper.toml are palmpick's and are sent to the board on
+connect (its reply echoes the config hash).
+
+PWM servos (LDX-335MG, gripper and wrist twist) take 0.5-2.5 ms pulses (paper 2.1); the knife is the
+GA12-N20 motor switched by a MOSFET, so it only has an on-time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from palmpick.errors import ConfigError
+
+PWM_MIN_US, PWM_MAX_US = 500, 2500  # paper 2.1: 0.5-2.5 ms pulses
+READY_RULES = ("box_centre", "pose")
+
+_KEYS = {
+    "gripper_open_us",
+    "gripper_closed_us",
+    "twist_neutral_us",
+    "twist_twisted_us",
+    "close_ms",
+    "cut_ms",
+    "twist_ms",
+    "release_ms",
+    "knife_max_on_ms",
+    "carry_speed_deg_s",
+    "arrive_tol_deg",
+    "move_timeout_ms",
+    "drop_pose_deg",
+    "ready_rule",
+    "ready_pose_deg",
+}
+
+
+def _pulse(raw: Mapping[str, Any], key: str, field: str, default: int) -> int:
+    v = raw.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int) or not PWM_MIN_US <= v <= PWM_MAX_US:
+        raise ConfigError(f"{field}.{key}", f"must be a pulse width {PWM_MIN_US}..{PWM_MAX_US} us, got {v!r}")
+    return v
+
+
+def _ms(raw: Mapping[str, Any], key: str, field: str, default: int, lo: int = 1, hi: int = 60_000) -> int:
+    v = raw.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise ConfigError(f"{field}.{key}", f"must be an integer {lo}..{hi} ms, got {v!r}")
+    return v
+
+
+def _pos(raw: Mapping[str, Any], key: str, field: str, default: float) -> float:
+    v = raw.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+        raise ConfigError(f"{field}.{key}", f"must be a positive number, got {v!r}")
+    return float(v)
+
+
+def _pose(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float, float, float] | None:
+    v = raw.get(key)
+    if v is None:
+        return None
+    if (
+        not isinstance(v, list | tuple)
+        or len(v) != 4
+        or not all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+    ):
+        raise ConfigError(f"{field}.{key}", f"must be 4 D-H angles in degrees, got {v!r}")
+    return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
+
+
+@dataclass(frozen=True)
+class PickSequence:
+    """Times, pulses and poses of the pick (paper 2.8.2). Validated when built; errors name the field."""
+
+    gripper_open_us: int = 1000
+    gripper_closed_us: int = 2000
+    twist_neutral_us: int = 1500
+    twist_twisted_us: int = 2200
+    close_ms: int = 400
+    cut_ms: int = 600
+    twist_ms: int = 400
+    release_ms: int = 500
+    knife_max_on_ms: int = 1000  # the knife never runs longer than this, whatever cut_ms says
+    carry_speed_deg_s: float = 90.0
+    arrive_tol_deg: float = 1.0  # carrying / returning ends when every joint is this close
+    move_timeout_ms: int = 8000  # carrying / returning that takes longer aborts the pick
+    drop_pose_deg: tuple[float, float, float, float] = (10.0, 21.7, -120.0, 98.3)
+    ready_rule: str = "box_centre"  # the ready pose: IK of the mapped interaction-box centre, or "pose"
+    ready_pose_deg: tuple[float, float, float, float] | None = None
+
+    @classmethod
+    def from_dict(cls, raw: Mapping[str, Any] | None, field: str = "pick") -> PickSequence:
+        raw = {} if raw is None else raw
+        if not isinstance(raw, Mapping):
+            raise ConfigError(field, "must be a table")
+        unknown = set(raw) - _KEYS
+        if unknown:
+            raise ConfigError(field, f"unknown keys {sorted(unknown)}")
+        d = cls()
+        rule = raw.get("ready_rule", d.ready_rule)
+        if rule not in READY_RULES:
+            raise ConfigError(f"{field}.ready_rule", f"must be one of {READY_RULES}, got {rule!r}")
+        ready = _pose(raw, "ready_pose_deg", field)
+        if rule == "pose" and ready is None:
+            raise ConfigError(f"{field}.ready_pose_deg", 'is required when ready_rule = "pose"')
+        seq = cls(
+            gripper_open_us=_pulse(raw, "gripper_open_us", field, d.gripper_open_us),
+            gripper_closed_us=_pulse(raw, "gripper_closed_us", field, d.gripper_closed_us),
+            twist_neutral_us=_pulse(raw, "twist_neutral_us", field, d.twist_neutral_us),
+            twist_twisted_us=_pulse(raw, "twist_twisted_us", field, d.twist_twisted_us),
+            close_ms=_ms(raw, "close_ms", field, d.close_ms),
+            cut_ms=_ms(raw, "cut_ms", field, d.cut_ms),
+            twist_ms=_ms(raw, "twist_ms", field, d.twist_ms),
+            release_ms=_ms(raw, "release_ms", field, d.release_ms),
+            knife_max_on_ms=_ms(raw, "knife_max_on_ms", field, d.knife_max_on_ms, hi=10_000),
+            carry_speed_deg_s=_pos(raw, "carry_speed_deg_s", field, d.carry_speed_deg_s),
+            arrive_tol_deg=_pos(raw, "arrive_tol_deg", field, d.arrive_tol_deg),
+            move_timeout_ms=_ms(raw, "move_timeout_ms", field, d.move_timeout_ms),
+            drop_pose_deg=_pose(raw, "drop_pose_deg", field) or d.drop_pose_deg,
+            ready_rule=rule,
+            ready_pose_deg=ready,
+        )
+        if seq.gripper_open_us == seq.gripper_closed_us:
+            raise ConfigError(f"{field}.gripper_closed_us", "must differ from gripper_open_us")
+        if seq.cut_ms > seq.knife_max_on_ms:
+            raise ConfigError(
+                f"{field}.cut_ms", f"{seq.cut_ms} ms exceeds knife_max_on_ms {seq.knife_max_on_ms}"
+            )
+        return seq
+
+    def check_against(self, arm: Any, field: str = "pick") -> None:
+        """Poses must lie inside the arm's joint limits (arm: palmpick.arm.model.ArmModel)."""
+        for key in ("drop_pose_deg", "ready_pose_deg"):
+            pose = getattr(self, key)
+            if pose is not None and not arm.within_limits(pose):
+                raise ConfigError(f"{field}.{key}", f"{list(pose)} is outside the arm's joint limits")

@@ -19,6 +19,7 @@ COMMANDS = [
     "table2",
     "workspace",
     "bench",
+    "report",
 ]
 
 

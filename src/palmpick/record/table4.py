@@ -1,0 +1,177 @@
+"""The paper's Table 4 for one recorded session: per pick, the manipulator's response time, the
+double-tap duration and the targeting time, and their averages.
+
+Definitions (DESIGN.md, `demo --json` per_fruit, paper section 3):
+- response_ms: command sent -> acknowledgement received (the paper's "response time of manipulator":
+  host receive, process, send, lower computer's processing), averaged over the acks of that fruit's
+  targeting window.
+- double_tap_ms: the first tap's onset -> the pick trigger ("response time of double-click command").
+- targeting_s: ready (or the previous pick's end) -> the pick trigger ("time consumption of manipulator
+  movement").
+All three are computed here from the recorded events, independently of what the loop reported, so a
+session's report is a check on the loop's own figures.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from palmpick.record.mcap_reader import Event, Session
+
+# Table 4's printed averages (20 citrus fruit, first test group).
+PAPER_AVERAGES = {"response_ms": 74.4, "double_tap_ms": 332.0, "targeting_s": 8.3}
+
+
+@dataclass(frozen=True)
+class PickRow:
+    no: int
+    trigger_us: int
+    response_ms: float | None
+    double_tap_ms: float | None
+    targeting_s: float | None
+    picked: bool | None  # None: the session ended before the pick reported its result
+    acks: int
+
+
+@dataclass(frozen=True)
+class Table4:
+    rows: tuple[PickRow, ...]
+    averages: dict[str, float | None] = field(default_factory=dict)
+    picks_done: int = 0
+    picks_aborted: int = 0
+    session_s: float | None = None
+    complete_file: bool = True
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "picks": [
+                {
+                    "no": r.no,
+                    "trigger_us": r.trigger_us,
+                    "response_ms": r.response_ms,
+                    "double_tap_ms": r.double_tap_ms,
+                    "targeting_s": r.targeting_s,
+                    "picked": r.picked,
+                    "acks": r.acks,
+                }
+                for r in self.rows
+            ],
+            "averages": self.averages,
+            "paper_averages": PAPER_AVERAGES,
+            "picks_done": self.picks_done,
+            "picks_aborted": self.picks_aborted,
+            "session_s": self.session_s,
+            "complete_file": self.complete_file,
+        }
+
+
+def _is_trigger(ev: Event) -> bool:
+    p = ev.payload
+    return p.get("phase", p.get("event")) == "trigger" or ("result" not in p and "phase" not in p)
+
+
+def _result(ev: Event) -> str | None:
+    p = ev.payload
+    r = p.get("result")
+    if r is None and p.get("phase") in ("done", "aborted"):
+        r = p["phase"]
+    return r if isinstance(r, str) else None
+
+
+def _response_ms(payload: dict[str, Any]) -> float | None:
+    if isinstance(payload.get("response_ms"), int | float):
+        return float(payload["response_ms"])
+    if isinstance(payload.get("response_s"), int | float):
+        return 1000.0 * float(payload["response_s"])
+    return None
+
+
+def _mean(values: list[float]) -> float | None:
+    vals = [v for v in values if v is not None and math.isfinite(v)]
+    return sum(vals) / len(vals) if vals else None
+
+
+def table4(session: Session) -> Table4:
+    rows: list[PickRow] = []
+    window_start: int | None = None
+    tap_onsets: list[int] = []
+    acks: list[float] = []
+    pending: dict[str, Any] | None = None  # a triggered pick waiting for its result
+    done = aborted = 0
+    for ev in session.events:
+        if ev.topic == "mode":
+            if ev.payload.get("mode") == "ready" and pending is None:
+                window_start, tap_onsets, acks = ev.timestamp_us, [], []
+        elif ev.topic == "tap":
+            onset = ev.payload.get("onset_us", ev.timestamp_us)
+            tap_onsets.append(int(onset))
+        elif ev.topic in ("joints/state", "joints/ack"):
+            r = _response_ms(ev.payload)
+            if r is not None and pending is None:
+                acks.append(r)
+        elif ev.topic == "pick":
+            result = _result(ev)
+            if result is None and _is_trigger(ev):
+                first = ev.payload.get("first_tap_onset_us")
+                if first is None and len(tap_onsets) >= 2:
+                    first = tap_onsets[-2]  # the double tap = the last two taps before the trigger
+                pending = {
+                    "trigger_us": ev.timestamp_us,
+                    "double_tap_ms": (ev.timestamp_us - int(first)) / 1000.0 if first is not None else None,
+                    "targeting_s": (ev.timestamp_us - window_start) / 1e6
+                    if window_start is not None
+                    else None,
+                    "response_ms": _mean(acks),
+                    "acks": len(acks),
+                }
+            elif result is not None and pending is not None:
+                picked = result == "done"
+                done += picked
+                aborted += not picked
+                rows.append(PickRow(no=len(rows) + 1, picked=picked, **pending))
+                pending = None
+                # the next fruit's targeting starts at this pick's end (DESIGN.md: targeting_s)
+                window_start, tap_onsets, acks = ev.timestamp_us, [], []
+    if pending is not None:
+        rows.append(PickRow(no=len(rows) + 1, picked=None, **pending))
+    averages = {
+        key: _mean([getattr(r, key) for r in rows if getattr(r, key) is not None])
+        for key in ("response_ms", "double_tap_ms", "targeting_s")
+    }
+    stamps = [e.timestamp_us for e in session.events]
+    span = (max(stamps) - min(stamps)) / 1e6 if stamps else None
+    return Table4(tuple(rows), averages, done, aborted, span, session.complete)
+
+
+def format_table(t: Table4) -> str:
+    """Table 4 as text, with the paper's averages beside the session's."""
+
+    def f(v: float | None, fmt: str) -> str:
+        return format(v, fmt) if v is not None else "-"
+
+    lines = [
+        "Table 4 (this session): response time of the manipulator, double-tap command, targeting",
+        f"{'No.':>4}  {'response (ms)':>13}  {'double tap (ms)':>15}  {'targeting (s)':>13}  picked",
+    ]
+    for r in t.rows:
+        picked = {True: "yes", False: "no", None: "?"}[r.picked]
+        lines.append(
+            f"{r.no:>4}  {f(r.response_ms, '.1f'):>13}  {f(r.double_tap_ms, '.0f'):>15}  "
+            f"{f(r.targeting_s, '.1f'):>13}  {picked}"
+        )
+    a = t.averages
+    lines.append(
+        f"{'avg':>4}  {f(a.get('response_ms'), '.1f'):>13}  {f(a.get('double_tap_ms'), '.0f'):>15}  "
+        f"{f(a.get('targeting_s'), '.1f'):>13}"
+    )
+    p = PAPER_AVERAGES
+    lines.append(
+        f"{'paper':>5} {p['response_ms']:>13.1f}  {p['double_tap_ms']:>15.0f}  {p['targeting_s']:>13.1f}"
+    )
+    lines.append(
+        f"picks: {len(t.rows)} triggered, {t.picks_done} done, {t.picks_aborted} aborted; "
+        f"session {f(t.session_s, '.1f')} s{'' if t.complete_file else ' (file cut short: crash or kill)'}"
+    )
+    return "\n".join(lines)

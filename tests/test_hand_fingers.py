@@ -6,7 +6,11 @@ import copy
 import random
 
 import pytest
-from hand_fixtures import LEAP_DATA, need_data
+
+try:  # tests/ is a package when it has __init__.py, a plain folder otherwise
+    from tests.hand_fixtures import LEAP_DATA, need_data
+except ImportError:
+    from hand_fixtures import LEAP_DATA, need_data
 
 from palmpick.hand.fingers import FingerTyper, infer_types
 from palmpick.hand.parse import parse_frame

@@ -7,7 +7,11 @@ import json
 import math
 
 import pytest
-from hand_fixtures import data_file
+
+try:  # tests/ is a package when it has __init__.py, a plain folder otherwise
+    from tests.hand_fixtures import data_file
+except ImportError:
+    from hand_fixtures import data_file
 
 from palmpick.hand.intake import FrameIntake
 from palmpick.hand.parse import FrameError, parse_frame

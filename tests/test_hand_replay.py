@@ -8,7 +8,11 @@ import math
 from pathlib import Path
 
 import pytest
-from hand_fixtures import FRAME_COUNTS, LEAP_DATA, data_file, need_data, recordings, stem
+
+try:  # tests/ is a package when it has __init__.py, a plain folder otherwise
+    from tests.hand_fixtures import FRAME_COUNTS, LEAP_DATA, data_file, need_data, recordings, stem
+except ImportError:
+    from hand_fixtures import FRAME_COUNTS, LEAP_DATA, data_file, need_data, recordings, stem
 
 from palmpick.hand.sources.formats import RecordingError, iter_messages
 from palmpick.hand.sources.lz import LZError, decompress_from_base64

@@ -20,6 +20,7 @@ COMMANDS = [
     "workspace",
     "bench",
     "report",
+    "replay",
 ]
 
 

@@ -228,4 +228,6 @@ class ArmModel:
     def within_limits(self, joints_deg: Sequence[float], tol_deg: float = 1e-9) -> bool:
         q = np.asarray(joints_deg, dtype=float)
         lim = self.limits_deg
-        return bool(np.all(np.isfinite(q)) and np.all(q >= lim[:, 0] - tol_deg) and np.all(q <= lim[:, 1] + tol_deg))
+        return bool(
+            np.all(np.isfinite(q)) and np.all(q >= lim[:, 0] - tol_deg) and np.all(q <= lim[:, 1] + tol_deg)
+        )

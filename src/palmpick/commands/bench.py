@@ -1,0 +1,42 @@
+"""palmpick bench KIND --json: benchmarks measured in one run beside the peers, reported as ratios."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+from palmpick.commands._common import add_config_option, emit
+from palmpick.config import load_config
+
+# kind -> "module:function(config, args) -> dict"
+KINDS = {
+    "ik": "palmpick.commands.bench:_ik",
+}
+
+
+def _ik(config, args) -> dict:
+    from palmpick.benchmarks.ik import run
+
+    if args.quick:
+        return run(config.arm, n_batch=20_000, n_single=2_000, n_peer=40)
+    return run(config.arm)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("bench", help="benchmarks: " + ", ".join(KINDS))
+    p.add_argument("kind", choices=sorted(KINDS))
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quick", action="store_true", help="fewer targets/frames (a smoke run, not for figures)")
+    add_config_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    module, func = KINDS[args.kind].split(":")
+    result = getattr(importlib.import_module(module), func)(load_config(args.config), args)
+    if args.json:
+        emit(result)
+    else:
+        for key, value in result.items():
+            print(f"{key}: {value}")
+    return 0

@@ -1,0 +1,223 @@
+"""FK (eq. 1), every IK branch (eqs. 6-19), and the four-step choice (2.5, eqs. 20-22)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from palmpick.arm.kinematics import fk, fk_matrix, ik_branches, ik_branches_batch, wrap_deg
+from palmpick.arm.selection import REASONS, solve, solve_batch, solve_fast
+from palmpick.paper import TABLE2
+
+angles = st.floats(-180.0, 180.0, allow_nan=False)
+
+
+def eq1(arm, q_deg):
+    """Eq. (1) exactly as printed: T04 in terms of c1, s1, c234, s234, c23, c2."""
+    t1, t2, t3, t4 = np.radians(q_deg)
+    c1, s1 = math.cos(t1), math.sin(t1)
+    c2, s2 = math.cos(t2), math.sin(t2)
+    c23, s23 = math.cos(t2 + t3), math.sin(t2 + t3)
+    c234, s234 = math.cos(t2 + t3 + t4), math.sin(t2 + t3 + t4)
+    r = arm.a3 * c234 + arm.a2 * c23 + arm.a1 * c2
+    return np.array(
+        [
+            [c234 * c1, -s234 * c1, s1, c1 * r],
+            [c234 * s1, -s234 * s1, -c1, s1 * r],
+            [s234, c234, 0, arm.a3 * s234 + arm.a2 * s23 + arm.a1 * s2 + arm.d1],
+            [0, 0, 0, 1],
+        ]
+    )
+
+
+@given(angles, angles, angles, angles)
+def test_dh_product_equals_eq1(arm, a, b, c, d):
+    q = [a, b, c, d]
+    assert np.allclose(fk_matrix(arm, q), eq1(arm, q), atol=1e-12)
+    assert np.allclose(fk(arm, q), eq1(arm, q)[:3, 3], atol=1e-12)
+
+
+def test_table1_as_modified_dh_is_another_arm(arm):
+    # Reading Table 1's a_{i-1}/alpha_{i-1} headings as modified D-H moves the twist before joint 1
+    # and the link lengths one joint earlier: the zero pose then lies along x0, not up z0.
+    q = arm.zero_pose_deg
+    T = np.eye(4)
+    rows = [(53e-3, 0.0, 90.0), (0.0, 0.2, 0.0), (0.0, 0.179, 0.0), (0.0, 0.14, 0.0)]
+    for (d, a, alpha), theta in zip(rows, np.radians(q), strict=True):
+        ca, sa, ct, st_ = (
+            math.cos(math.radians(alpha)),
+            math.sin(math.radians(alpha)),
+            math.cos(theta),
+            math.sin(theta),
+        )
+        # modified D-H: Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)
+        T = T @ np.array(
+            [
+                [ct, -st_, 0, a],
+                [st_ * ca, ct * ca, -sa, -sa * d],
+                [st_ * sa, ct * sa, ca, ca * d],
+                [0, 0, 0, 1],
+            ]
+        )
+    straight_up = fk(arm, q)
+    assert np.allclose(straight_up, [0, 0, 0.053 + 0.2 + 0.179 + 0.14])
+    assert np.linalg.norm(T[:3, 3] - straight_up) > 0.1
+
+
+@settings(max_examples=300)
+@given(angles, angles, angles, st.floats(-90, 90))
+def test_fk_of_every_ik_branch_is_the_target(arm, t1, t2, t3, pitch):
+    # any posture with gripper pitch theta234 = pitch gives a reachable target of the whole workspace
+    q = np.array([t1, t2, t3, pitch - t2 - t3])
+    p = fk(arm, q)
+    branches = [b for b in ik_branches(arm, p, pitch) if b.joints_deg is not None]
+    assert branches, "a reachable target must have a branch"
+    for b in branches:
+        assert np.linalg.norm(fk(arm, b.joints_deg) - p) < 1e-9
+    # the posture that made the target is one of the branches (up to the free waist on the z0 axis)
+    if math.hypot(p[0], p[1]) > 1e-6:
+        dist = [np.max(np.abs(wrap_deg(b.joints_deg - wrap_deg(q)))) for b in branches]
+        assert min(dist) < 1e-4  # acos near theta3 = 0 keeps only ~sqrt(eps) of the angle
+
+
+def test_batch_branches_equal_scalar_branches(arm):
+    rng = np.random.default_rng(3)
+    p = rng.uniform([-0.6, -0.6, -0.3], [0.6, 0.6, 0.6], (500, 3))
+    batch = ik_branches_batch(arm, p)
+    for i in range(len(p)):
+        for k, b in enumerate(ik_branches(arm, p[i])):
+            if b.joints_deg is None:
+                assert np.all(np.isnan(batch[i, k]))
+            else:
+                assert np.allclose(batch[i, k], b.joints_deg, atol=1e-9)
+
+
+def working_region_targets(n, seed=0):
+    rng = np.random.default_rng(seed)
+    th = np.radians(rng.uniform(30, 150, n))
+    r = rng.uniform(0.24, 0.44, n)
+    z = rng.uniform(-0.09, 0.27, n)
+    return np.stack([r * np.cos(th), r * np.sin(th), z], -1)
+
+
+def test_selected_solutions_obey_eqs_20_to_22(arm):
+    targets = working_region_targets(3000)
+    solved = 0
+    for p in targets:
+        res = solve(arm, p)
+        if res.joints_deg is None:
+            assert res.reason in REASONS[1:7]
+            continue
+        solved += 1
+        t1, t2, t3, t4 = res.joints_deg
+        assert 0 <= t2 <= 180  # eq. 20
+        assert -150 <= t3 <= 0  # eq. 21
+        assert t4 == pytest.approx(abs(t3) - t2, abs=1e-9)  # eq. 22
+        assert 0 <= t1 <= 180  # waist range
+        assert np.linalg.norm(fk(arm, res.joints_deg) - p) < 1e-9
+    # the level-gripper sliver near r = 0.24 m, z ~ 0.05 m is the only hole in the region
+    assert solved / len(targets) > 0.99
+
+
+def test_the_sliver_is_unreachable_and_says_why(arm):
+    res = solve(arm, [0.0, 0.24, 0.053])
+    assert res.joints_deg is None
+    assert res.reason == "interference"  # it would need theta3 < -150 deg
+    assert any(r.reason == "interference" and r.joints_deg[2] < -150 for r in res.rejected)
+
+
+@pytest.mark.parametrize("point", sorted(TABLE2))
+def test_table2_optimised_rows(arm, point):
+    ref = TABLE2[point]
+    res = solve(arm, ref["p"])
+    printed = np.array(ref["optimised"])
+    if point == "A":
+        printed[3] = +37.9  # the printed -37.9 is a slip: eq. 22 gives |theta3| - theta2 = +37.9
+    assert np.allclose(res.joints_deg, printed, atol=0.1)
+
+
+def test_elbow_rotation_a_to_b(arm):
+    from palmpick.arm.table2 import compute, elbow_rotation_a_to_b
+
+    e = elbow_rotation_a_to_b(compute(arm))
+    assert e["optimised"] == pytest.approx(18.7, abs=0.05)
+    assert e["random"] == pytest.approx(121.9, abs=0.05)
+
+
+def test_printed_slips_are_detected_by_fk(arm):
+    from palmpick.arm.table2 import compute
+
+    rows = {r.point: r for r in compute(arm)}
+    assert rows["A"].printed_optimised_fk_err_mm > 100  # theta4 printed -37.9
+    assert rows["E"].printed_random_fk_err_mm > 100  # theta4 printed 116.4
+    assert rows["E"].other[3] == pytest.approx(-116.4, abs=0.1)
+    for r in rows.values():
+        assert r.printed_optimised_fk_err_mm < 1 or r.point == "A"
+
+
+def test_smoothness_picks_the_nearest_to_the_previous_state(arm):
+    # on the y0 axis behind the base (px < 0, py = 0) the waist can be 180 or 0 (with a reach backwards)
+    p = [-0.05, 0.0, 0.30]
+    res = solve(arm, p)
+    valid = [c for c in res.candidates if np.linalg.norm(fk(arm, c.joints_deg) - p) < 1e-9]
+    assert len(valid) >= 2
+    near_0 = solve(arm, p, prev_deg=[10, 160, -70, -90])
+    near_180 = solve(arm, p, prev_deg=[170, 150, -90, -60])
+    assert near_0.joints_deg is not None and near_180.joints_deg is not None
+    assert abs(near_0.joints_deg[0]) < 1e-6 and near_180.joints_deg[0] == pytest.approx(180.0)
+    assert any(r.reason == "not_nearest" for r in near_0.rejected)
+
+
+@pytest.mark.parametrize(
+    "target, reason",
+    [
+        ([1.0, 1.0, 1.0], "out_of_reach"),
+        ([0.0, -0.35, 0.1], "waist_range"),  # behind the robot: the waist would need -90 deg
+        ([math.nan, 0.3, 0.1], "bad_input"),
+        ([math.inf, 0.3, 0.1], "bad_input"),
+        (["a", 0.3, 0.1], "bad_input"),
+        ([0.3, 0.1], "bad_input"),
+    ],
+)
+def test_unreachable_and_malformed_targets_answer_clearly(arm, target, reason):
+    res = solve(arm, target)
+    assert res.joints_deg is None and res.reason == reason
+
+
+def test_snap_option_reproduces_eq6(arm):
+    from dataclasses import replace
+
+    snapping = replace(arm, snap_theta1=True)
+    p = [0.003, 0.40, 0.10]  # |py/px| = 133 >= t_pi
+    assert solve(arm, p).joints_deg[0] == pytest.approx(math.degrees(math.atan2(0.40, 0.003)))
+    snapped = [b for b in ik_branches(snapping, p) if b.joints_deg is not None]
+    assert snapped[0].joints_deg[0] == pytest.approx(90.0)
+    # the snap misses the target by r * sin(0.43 deg) = 3 mm, so step 2 (FK check) rejects it
+    assert np.linalg.norm(fk(arm, snapped[0].joints_deg) - p) == pytest.approx(0.003, abs=1e-4)
+    assert solve(snapping, p).reason == "fk_mismatch"
+
+
+def test_batch_kernel_agrees_with_the_detailed_path(arm):
+    targets = np.concatenate(
+        [working_region_targets(400, 1), np.random.default_rng(2).uniform(-0.6, 0.6, (400, 3))]
+    )
+    joints, codes = solve_batch(arm, targets)
+    for p, q, code in zip(targets, joints, codes, strict=True):
+        res = solve(arm, p)
+        assert REASONS[code] == res.reason
+        if res.joints_deg is None:
+            assert np.all(np.isnan(q))
+        else:
+            assert np.allclose(q, res.joints_deg, atol=1e-9)
+        fast_q, fast_reason = solve_fast(arm, p)
+        assert fast_reason == res.reason
+
+
+def test_batch_kernel_uses_the_previous_state(arm):
+    p = np.array([[-0.05, 0.0, 0.30]] * 2)
+    prev = np.array([[10, 160, -70, -90], [170, 150, -90, -60]], dtype=float)
+    joints, codes = solve_batch(arm, p, prev)
+    assert codes.tolist() == [0, 0]
+    assert abs(joints[0, 0]) < 1e-6 and joints[1, 0] == pytest.approx(180.0)

@@ -46,13 +46,40 @@ def _inside(v, lo, hi):
     return lo - EPS <= v <= hi + EPS
 
 
+@njit(cache=True, inline="always")
+def _fk_error_sq(q0, q1, q2, q3, px, py, pz, p):
+    """Squared distance from FK of eq. (1), computed from the candidate's own angles, to the target."""
+    r1 = math.radians(q0 + p[OFF])
+    r2 = math.radians(q1 + p[OFF + 1])
+    r23 = r2 + math.radians(q2 + p[OFF + 2])
+    r234 = r23 + math.radians(q3 + p[OFF + 3])
+    reach = p[A3] * math.cos(r234) + p[A2] * math.cos(r23) + p[A1] * math.cos(r2)
+    ex = math.cos(r1) * reach - px
+    ey = math.sin(r1) * reach - py
+    ez = p[A3] * math.sin(r234) + p[A2] * math.sin(r23) + p[A1] * math.sin(r2) + p[D1] - pz
+    return ex * ex + ey * ey + ez * ez
+
+
+@njit(cache=True, inline="always")
+def _rationality(q0, q1, q2, p):
+    """Step 3: 0 if the posture is rational, else the reason code (theta2, theta3, waist)."""
+    if not (_inside(q1, 0.0, 180.0) and _inside(q1, p[LIM + 2], p[LIM + 3])):
+        return 4
+    if not (_inside(q2, -p[T3MAX], 0.0) and _inside(q2, p[LIM + 4], p[LIM + 5])):
+        return 5
+    if not (_inside(q0, p[WLO], p[WHI]) and _inside(q0, p[LIM], p[LIM + 1])):
+        return 6
+    return 0
+
+
 @njit(cache=True)
-def solve_one(px, py, pz, prev, has_prev, p, out):
-    """Returns 0 with out = joints (deg), or the reason code (selection.REASONS) with out = NaN."""
-    for k in range(4):
-        out[k] = np.nan
-    if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
-        return 8
+def _solve(px, py, pz, prev, has_prev, p, out, exact_reason):
+    """The four steps for one target.
+
+    Every survivor passes all of steps 1-3 whatever their order, so the fast pass (exact_reason False) runs
+    the FK check only on candidates that are also rational. When nothing survives, the paper's order decides
+    which reason to report, and the caller reruns with exact_reason True to apply steps 1, 2, 3 in turn.
+    """
     d1, a1, a2, a3 = p[D1], p[A1], p[A2], p[A3]
     phi = p[PITCH]
     cphi, sphi = math.cos(phi), math.sin(phi)
@@ -68,14 +95,14 @@ def solve_one(px, py, pz, prev, has_prev, p, out):
     ref1 = prev[1] if has_prev else p[ZERO + 1]
     ref2 = prev[2] if has_prev else p[ZERO + 2]
     ref3 = prev[3] if has_prev else p[ZERO + 3]
+    tol2 = p[FKTOL] * p[FKTOL]
     best = 1e300
     worst_code = 1
     B = pz - d1 - a3 * sphi
     for k in range(2):
         theta1 = base + 180.0 * k
         t1 = math.radians(theta1)
-        c1, s1 = math.cos(t1), math.sin(t1)
-        A = px * c1 + py * s1 - a3 * cphi  # eq. (7) minus the a3 term
+        A = px * math.cos(t1) + py * math.sin(t1) - a3 * cphi  # eq. (7) minus the a3 term
         c3 = (A * A + B * B - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)  # eq. (11)
         if c3 < -1.0 - 1e-12 or c3 > 1.0 + 1e-12:
             continue  # out_of_reach for both elbows of this waist branch
@@ -95,28 +122,18 @@ def solve_one(px, py, pz, prev, has_prev, p, out):
             if abs(q2) > p[T3MAX] + EPS or not _inside(q3, p[LIM + 6], p[LIM + 7]):
                 worst_code = max(worst_code, 2)
                 continue
-            # (2) correctness: FK of eq. (1) from the candidate's own angles
-            r1 = math.radians(q0 + p[OFF])
-            r2 = math.radians(q1 + p[OFF + 1])
-            r23 = r2 + math.radians(q2 + p[OFF + 2])
-            r234 = r23 + math.radians(q3 + p[OFF + 3])
-            reach = a3 * math.cos(r234) + a2 * math.cos(r23) + a1 * math.cos(r2)
-            ex = math.cos(r1) * reach - px
-            ey = math.sin(r1) * reach - py
-            ez = a3 * math.sin(r234) + a2 * math.sin(r23) + a1 * math.sin(r2) + d1 - pz
-            if ex * ex + ey * ey + ez * ez > p[FKTOL] * p[FKTOL]:
-                worst_code = max(worst_code, 3)
-                continue
-            # (3) rationality
-            if not (_inside(q1, 0.0, 180.0) and _inside(q1, p[LIM + 2], p[LIM + 3])):
-                worst_code = max(worst_code, 4)
-                continue
-            if not (_inside(q2, -p[T3MAX], 0.0) and _inside(q2, p[LIM + 4], p[LIM + 5])):
-                worst_code = max(worst_code, 5)
-                continue
-            if not (_inside(q0, p[WLO], p[WHI]) and _inside(q0, p[LIM], p[LIM + 1])):
-                worst_code = max(worst_code, 6)
-                continue
+            if exact_reason:
+                # (2) correctness, then (3) rationality, in the paper's order
+                if _fk_error_sq(q0, q1, q2, q3, px, py, pz, p) > tol2:
+                    worst_code = max(worst_code, 3)
+                    continue
+                code = _rationality(q0, q1, q2, p)
+                if code:
+                    worst_code = max(worst_code, code)
+                    continue
+            else:
+                if _rationality(q0, q1, q2, p) or _fk_error_sq(q0, q1, q2, q3, px, py, pz, p) > tol2:
+                    continue
             # (4) smoothness
             dw = _wrap(q0 - ref0)
             dist = dw * dw + (q1 - ref1) ** 2 + (q2 - ref2) ** 2 + (q3 - ref3) ** 2
@@ -126,6 +143,19 @@ def solve_one(px, py, pz, prev, has_prev, p, out):
     if best < 1e300:
         return 0
     return worst_code
+
+
+@njit(cache=True)
+def solve_one(px, py, pz, prev, has_prev, p, out):
+    """Returns 0 with out = joints (deg), or the reason code (selection.REASONS) with out = NaN."""
+    for k in range(4):
+        out[k] = np.nan
+    if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
+        return 8
+    code = _solve(px, py, pz, prev, has_prev, p, out, False)
+    if code:
+        code = _solve(px, py, pz, prev, has_prev, p, out, True)
+    return code
 
 
 @njit(cache=True, parallel=True)

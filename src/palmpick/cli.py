@@ -18,6 +18,8 @@ COMMANDS = [
     "ik",
     "table2",
     "workspace",
+    "map",
+    "plot-filter",
     "bench",
     "report",
     "replay",

@@ -18,6 +18,9 @@ from palmpick.arm.model import ArmModel
 from palmpick.control.pick_config import PickSequence
 from palmpick.control.safety_config import SafetyConfig
 from palmpick.errors import ConfigError
+from palmpick.mapping import MappingConfig
+from palmpick.signal.chain import FilterConfig
+from palmpick.signal.trigger import TriggerConfig
 
 DEFAULT_CONFIG = "paper"
 
@@ -46,6 +49,9 @@ class RobotConfig:
     bus: BusConfig = field(default_factory=BusConfig)
     pick: PickSequence = field(default_factory=PickSequence)  # control/pick_config.py
     safety: SafetyConfig = field(default_factory=SafetyConfig)  # control/safety_config.py
+    mapping: MappingConfig = field(default_factory=MappingConfig)  # mapping.py
+    filter: FilterConfig = field(default_factory=FilterConfig)  # signal/chain.py
+    trigger: TriggerConfig = field(default_factory=TriggerConfig)  # signal/trigger.py
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     source: str = ""
 
@@ -63,6 +69,9 @@ class RobotConfig:
             bus=BusConfig.from_dict(raw.get("bus", {}), "bus"),
             pick=pick,
             safety=SafetyConfig.from_dict(raw.get("safety"), "safety"),
+            mapping=MappingConfig.from_dict(raw.get("mapping"), "mapping"),
+            filter=FilterConfig.from_dict(raw.get("filter"), "filter"),
+            trigger=TriggerConfig.from_dict(raw.get("trigger"), "trigger"),
             raw=raw,
             source=source,
         )

@@ -1,0 +1,290 @@
+"""Taps and double taps seen on the host, from finger motion relative to the palm.
+
+Today's Ultraleap service sends no gestures, and the old service's KeyTap fired on every wave and flap (24
+false ones in ../shared/data/leap), so palmpick finds taps itself:
+
+- The dip of a finger is its tip's offset from the palm centre along the palm normal, d = (tip - palm) . n
+  (n points out of the palm, down for a palm-down hand). Moving the whole hand, or flapping it at the wrist,
+  leaves d nearly unchanged; only a finger bending toward the palm changes it.
+- A tap is a quick dip and back (Leap's KeyTap: min down speed 50 mm/s over 0.1 s history, 3 mm min distance;
+  palmpick asks more of the motion because its noise floor is ~1 mm): d rises by `min_depth_mm` ..
+  `max_depth_mm` within `max_down_s` at a mean speed of at least `min_down_speed_mm_s`, peaks (the tip's
+  lowest point), and falls back by max(`min_return_mm`, `return_frac` x depth) within `max_up_s`. It is
+  recognised at that return, which is what costs latency: ~20-90 ms after the lowest point.
+- The palm must stay slow during the tap (`max_palm_speed_mm_s` over onset..recognition): a sweeping,
+  waving or clapping hand produces dips but not taps.
+- Dips of several fingers of one hand whose lowest points lie within `group_s` of the tap's first lowest
+  point are one tap (fingers merged): in finger-tap-54fps the middle finger bottoms out 0.19-0.22 s before the
+  pinky in the same tap. A finger already in a tap that dips again starts a new tap.
+- A double tap is two taps of one hand whose finger sets intersect, with lowest points `min_gap_s` ..
+  `window_s` apart. A tap is used by at most one double tap.
+
+Finger identity: a finger is its `type` (v6 data; v1 types are inferred by palmpick.hand.fingers), or its
+pointable id when the type is unknown (-1). A hand is its side, or its id when the side is unknown (v1).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from palmpick.errors import ConfigError
+from palmpick.hand.frame import Hand, HandFrame
+from palmpick.signal.fields import number, reject_unknown, table
+
+
+@dataclass(frozen=True)
+class TapConfig:
+    min_depth_mm: float = 8.0
+    max_depth_mm: float = 70.0
+    min_down_speed_mm_s: float = 80.0
+    max_down_s: float = 0.30
+    max_up_s: float = 0.25
+    min_return_mm: float = 4.0
+    return_frac: float = 0.15
+    max_palm_speed_mm_s: float = 150.0
+    group_s: float = 0.25
+    window_s: float = 0.40
+    min_gap_s: float = 0.08
+
+    def __post_init__(self) -> None:
+        f = "trigger.tap."
+        number(self.min_depth_mm, f + "min_depth_mm", lo=0.0, lo_open=True)
+        number(self.max_depth_mm, f + "max_depth_mm", lo=self.min_depth_mm, lo_open=True)
+        number(self.min_down_speed_mm_s, f + "min_down_speed_mm_s", lo=0.0)
+        number(self.max_down_s, f + "max_down_s", lo=0.0, lo_open=True, hi=2.0)
+        number(self.max_up_s, f + "max_up_s", lo=0.0, lo_open=True, hi=2.0)
+        number(self.min_return_mm, f + "min_return_mm", lo=0.0, lo_open=True)
+        number(self.return_frac, f + "return_frac", lo=0.0, hi=1.0)
+        number(self.max_palm_speed_mm_s, f + "max_palm_speed_mm_s", lo=0.0, lo_open=True)
+        number(self.group_s, f + "group_s", lo=0.0, hi=1.0)
+        number(self.window_s, f + "window_s", lo=0.0, lo_open=True, hi=2.0)
+        number(self.min_gap_s, f + "min_gap_s", lo=0.0)
+        if self.min_gap_s >= self.window_s:
+            raise ConfigError(
+                f + "min_gap_s", f"must be below window_s {self.window_s}, got {self.min_gap_s}"
+            )
+
+    @classmethod
+    def from_dict(cls, raw: object, field_name: str = "trigger.tap") -> TapConfig:
+        raw = table(raw, field_name)
+        reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
+        return cls(**raw)
+
+
+@dataclass
+class Tap:
+    hand: str
+    lows_us: dict[str, int]  # finger -> the timestamp of its lowest point in this tap
+    t_onset_us: int  # where the first finger started down
+    t_detect_us: int  # the frame at which the tap was recognised
+    depth_mm: float
+    used: bool = False
+
+    @property
+    def fingers(self) -> set[str]:
+        return set(self.lows_us)
+
+    @property
+    def t_low_us(self) -> int:
+        return min(self.lows_us.values())
+
+    def as_event(self) -> dict:
+        return {
+            "type": "tap",
+            "timestamp": self.t_detect_us,
+            "fingers": sorted(self.fingers),
+            "hand": self.hand,
+            "lowest": self.t_low_us,
+            "depth_mm": round(self.depth_mm, 1),
+        }
+
+
+@dataclass
+class DoubleTap:
+    hand: str
+    fingers: set[str]  # the fingers both taps share
+    first: Tap
+    second: Tap
+    t_us: int  # the frame at which it was recognised
+    second_low_us: int  # the lowest point of a shared finger in the second tap
+
+    @property
+    def latency_us(self) -> int:
+        """From the second tap's lowest point to the decision."""
+        return self.t_us - self.second_low_us
+
+
+@dataclass
+class _FingerTrack:
+    t: deque = field(default_factory=lambda: deque(maxlen=256))
+    d: deque = field(default_factory=lambda: deque(maxlen=256))
+
+
+FINGER_KEYS = ("thumb", "index", "middle", "ring", "pinky")
+
+
+def finger_key(ftype: int, fid: int) -> str:
+    return FINGER_KEYS[ftype] if 0 <= ftype < 5 else f"id{fid}"
+
+
+def hand_key(hand: Hand) -> str:
+    return hand.side if hand.side is not None else f"id{hand.id}"
+
+
+class TapDetector:
+    """Feed every HandFrame to `update`; it returns the taps and double taps recognised at that frame."""
+
+    def __init__(self, cfg: TapConfig | None = None):
+        self.cfg = cfg or TapConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        self._fingers: dict[tuple[str, str], _FingerTrack] = {}
+        self._palms: dict[str, deque] = {}
+        self._taps: dict[str, list[Tap]] = {}
+
+    def _palm_speed(self, hk: str, t_from_us: int) -> float:
+        """Max palm speed (mm/s) since t_from_us, each over >= 25 ms so one noisy frame cannot fake it."""
+        hist = self._palms.get(hk)
+        if not hist or len(hist) < 2:
+            return 0.0
+        ts = np.fromiter((h[0] for h in hist), dtype=np.int64, count=len(hist))
+        ps = np.array([h[1] for h in hist])
+        best = 0.0
+        j = 0
+        for i in range(len(ts)):
+            if ts[i] < t_from_us:
+                continue
+            while j < i and ts[i] - ts[j + 1] >= 25_000:
+                j += 1
+            if j < i and ts[i] - ts[j] >= 25_000:
+                best = max(best, float(np.linalg.norm(ps[i] - ps[j])) / ((ts[i] - ts[j]) * 1e-6))
+        return best
+
+    def update(self, frame: HandFrame) -> tuple[list[Tap], list[DoubleTap]]:
+        cfg = self.cfg
+        t = frame.timestamp_us
+        new_taps: list[Tap] = []
+        doubles: list[DoubleTap] = []
+        horizon = int((cfg.max_down_s + cfg.max_up_s + 0.1) * 1e6)
+        seen_hands = set()
+        for hand in frame.hands:
+            hk = hand_key(hand)
+            seen_hands.add(hk)
+            palm = np.asarray(hand.palm_position, dtype=float)
+            ph = self._palms.setdefault(hk, deque(maxlen=512))
+            if ph and t - ph[-1][0] > horizon:
+                ph.clear()  # the hand was gone: its old motion says nothing about now
+            ph.append((t, palm))
+            while ph and t - ph[0][0] > horizon:
+                ph.popleft()
+            n = np.asarray(
+                hand.palm_normal if hand.palm_normal is not None else (0.0, -1.0, 0.0), dtype=float
+            )
+            n = n / max(float(np.linalg.norm(n)), 1e-9)
+            for finger in hand.fingers:
+                key = (hk, finger_key(finger.type, finger.id))
+                tr = self._fingers.setdefault(key, _FingerTrack())
+                if tr.t and t - tr.t[-1] > horizon:
+                    tr.t.clear()
+                    tr.d.clear()
+                tr.t.append(t)
+                tr.d.append(float((np.asarray(finger.tip_position) - palm) @ n))
+                while tr.t and t - tr.t[0] > horizon:
+                    tr.t.popleft()
+                    tr.d.popleft()
+                tap = self._finger_tap(key, tr, t)
+                if tap is None:
+                    continue
+                merged = self._merge(hk, tap)
+                if merged is None:
+                    new_taps.append(tap)
+                    target = tap
+                else:
+                    target = merged
+                dt = self._double(hk, target, t)
+                if dt is not None:
+                    doubles.append(dt)
+        # forget fingers of hands that are not in view long enough to matter
+        for key in [k for k, tr in self._fingers.items() if tr.t and t - tr.t[-1] > horizon]:
+            del self._fingers[key]
+        return new_taps, doubles
+
+    def _finger_tap(self, key: tuple[str, str], tr: _FingerTrack, t: int) -> Tap | None:
+        cfg = self.cfg
+        d = np.fromiter(tr.d, dtype=float, count=len(tr.d))
+        ts = np.fromiter(tr.t, dtype=np.int64, count=len(tr.t))
+        if len(d) < 3:
+            return None
+        k = int(np.argmax(d))
+        if k == len(d) - 1:
+            return None  # still going down (or holding at its lowest)
+        win = ts >= ts[k] - int(cfg.max_down_s * 1e6)
+        win[k + 1 :] = False
+        j = int(np.flatnonzero(win)[np.argmin(d[win])])
+        depth = d[k] - d[j]
+        back = d[k] - d[-1]
+        if back < max(cfg.min_return_mm, cfg.return_frac * depth):
+            return None  # not back yet
+        # The motion has peaked and come back: judge it once, then forget up to the peak either way.
+        for _ in range(k + 1):
+            tr.t.popleft()
+            tr.d.popleft()
+        down_s = (ts[k] - ts[j]) * 1e-6
+        up_s = (t - ts[k]) * 1e-6
+        if not (cfg.min_depth_mm <= depth <= cfg.max_depth_mm):
+            return None
+        if down_s <= 0 or depth / down_s < cfg.min_down_speed_mm_s or up_s > cfg.max_up_s:
+            return None
+        if self._palm_speed(key[0], int(ts[j])) > cfg.max_palm_speed_mm_s:
+            return None
+        return Tap(
+            hand=key[0],
+            lows_us={key[1]: int(ts[k])},
+            t_onset_us=int(ts[j]),
+            t_detect_us=int(t),
+            depth_mm=float(depth),
+        )
+
+    def _merge(self, hk: str, tap: Tap) -> Tap | None:
+        """Fold `tap` into a recent tap of the same hand whose lowest point is within group_s."""
+        taps = self._taps.setdefault(hk, [])
+        for prev in reversed(taps):
+            if abs(tap.t_low_us - prev.t_low_us) <= self.cfg.group_s * 1e6 and not (
+                tap.fingers & prev.fingers
+            ):
+                prev.lows_us.update(tap.lows_us)
+                prev.depth_mm = max(prev.depth_mm, tap.depth_mm)
+                return prev
+        taps.append(tap)
+        keep = int((self.cfg.window_s + self.cfg.group_s) * 1e6)
+        self._taps[hk] = [x for x in taps if tap.t_low_us - x.t_low_us <= keep]
+        return None
+
+    def _double(self, hk: str, second: Tap, t: int) -> DoubleTap | None:
+        cfg = self.cfg
+        if second.used:
+            return None
+        for first in self._taps.get(hk, []):
+            if first is second or first.used:
+                continue
+            # the two lowest points of the same finger, one in each tap, must lie min_gap_s..window_s apart
+            common = {
+                f
+                for f in first.fingers & second.fingers
+                if cfg.min_gap_s <= (second.lows_us[f] - first.lows_us[f]) * 1e-6 <= cfg.window_s
+            }
+            if common:
+                first.used = second.used = True
+                low = min(second.lows_us[f] for f in common)
+                return DoubleTap(hk, common, first, second, int(t), low)
+        return None
+
+    def consume_all(self) -> None:
+        """Mark every remembered tap used (after a pick, no tap before it may start a new double tap)."""
+        for taps in self._taps.values():
+            for tap in taps:
+                tap.used = True

@@ -1,0 +1,131 @@
+"""The pick trigger: which gesture picks (a setting, paper 2.8.2 / Fig. 13), one pick each, then a rest.
+
+- double_tap (default, the paper's choice: it misjudges less than a single tap): palmpick.signal.taps.
+- pinch / grab: the hand's pinchStrength / grabStrength reaches `strength_on` and stays there for `hold_s`;
+  it re-arms only after the strength falls below `strength_off` (hysteresis, so a wavering pinch is one pick).
+
+After a pick, nothing triggers for `refractory_s`, and taps made before the pick cannot start a double tap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from palmpick.errors import ConfigError
+from palmpick.hand.frame import HandFrame
+from palmpick.signal.fields import choice, number, reject_unknown, table
+from palmpick.signal.taps import Tap, TapConfig, TapDetector, hand_key
+
+GESTURES = ("double_tap", "pinch", "grab")
+
+
+@dataclass(frozen=True)
+class TriggerConfig:
+    gesture: str = "double_tap"
+    refractory_s: float = 1.0
+    strength_on: float = 0.8
+    strength_off: float = 0.5
+    hold_s: float = 0.15
+    tap: TapConfig = field(default_factory=TapConfig)
+
+    def __post_init__(self) -> None:
+        choice(self.gesture, "trigger.gesture", GESTURES)
+        number(self.refractory_s, "trigger.refractory_s", lo=0.0, hi=60.0)
+        number(self.strength_on, "trigger.strength_on", lo=0.0, lo_open=True, hi=1.0)
+        number(self.strength_off, "trigger.strength_off", lo=0.0, hi=1.0)
+        if self.strength_off >= self.strength_on:
+            raise ConfigError("trigger.strength_off", f"must be below strength_on {self.strength_on}")
+        number(self.hold_s, "trigger.hold_s", lo=0.0, hi=5.0)
+
+    @classmethod
+    def from_dict(cls, raw: Any, field_name: str = "trigger") -> TriggerConfig:
+        raw = table(raw, field_name)
+        reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
+        kwargs = {k: v for k, v in raw.items() if k != "tap"}
+        return cls(**kwargs, tap=TapConfig.from_dict(raw.get("tap"), f"{field_name}.tap"))
+
+
+@dataclass(frozen=True)
+class Pick:
+    timestamp_us: int  # the frame at which the decision was made
+    gesture: str
+    hand: str
+    fingers: tuple[str, ...]
+    onset_us: int  # the gesture's start (double tap: the first tap's onset)
+    latency_us: int  # double tap: from the second tap's lowest point; pinch/grab: from crossing strength_on
+
+    def as_event(self) -> dict[str, Any]:
+        return {
+            "type": "pick",
+            "timestamp": self.timestamp_us,
+            "fingers": list(self.fingers),
+            "gesture": self.gesture,
+            "hand": self.hand,
+            "latency_ms": round(self.latency_us / 1e3, 1),
+            "gesture_ms": round((self.timestamp_us - self.onset_us) / 1e3, 1),
+        }
+
+
+class PickTrigger:
+    """Per frame: `update(frame)` -> (taps recognised, a Pick or None)."""
+
+    def __init__(self, cfg: TriggerConfig | None = None):
+        self.cfg = cfg or TriggerConfig()
+        self.taps = TapDetector(self.cfg.tap)
+        self.reset()
+
+    def reset(self) -> None:
+        self.taps.reset()
+        self._last_pick_us: int | None = None
+        self._strength_since: dict[str, int] = {}
+        self._armed: dict[str, bool] = {}
+
+    def _refractory(self, t_us: int) -> bool:
+        return self._last_pick_us is not None and t_us - self._last_pick_us < self.cfg.refractory_s * 1e6
+
+    def update(self, frame: HandFrame) -> tuple[list[Tap], Pick | None]:
+        t = frame.timestamp_us
+        taps, doubles = self.taps.update(frame)
+        pick: Pick | None = None
+        if self.cfg.gesture == "double_tap":
+            if doubles and not self._refractory(t):
+                d = doubles[0]
+                # a double tap whose first tap came before the last pick is no new request
+                if self._last_pick_us is None or d.first.t_onset_us > self._last_pick_us:
+                    pick = Pick(
+                        t, "double_tap", d.hand, tuple(sorted(d.fingers)), d.first.t_onset_us, d.latency_us
+                    )
+        else:
+            pick = self._strength(frame)
+        if pick is not None:
+            self._last_pick_us = t
+            self.taps.consume_all()
+        return taps, pick
+
+    def _strength(self, frame: HandFrame) -> Pick | None:
+        t = frame.timestamp_us
+        cfg = self.cfg
+        present = set()
+        for hand in frame.hands:
+            hk = hand_key(hand)
+            present.add(hk)
+            s = hand.pinch_strength if cfg.gesture == "pinch" else hand.grab_strength
+            if s is None:
+                continue  # protocol v1 sends neither: this gesture cannot trigger with such a source
+            armed = self._armed.setdefault(hk, True)
+            if s < cfg.strength_off:
+                self._armed[hk] = True
+                self._strength_since.pop(hk, None)
+                continue
+            if s < cfg.strength_on or not armed:
+                self._strength_since.pop(hk, None) if s < cfg.strength_on else None
+                continue
+            since = self._strength_since.setdefault(hk, t)
+            if t - since >= cfg.hold_s * 1e6 and not self._refractory(t):
+                self._armed[hk] = False
+                self._strength_since.pop(hk, None)
+                return Pick(t, cfg.gesture, hk, (), since, t - since)
+        for hk in [h for h in self._strength_since if h not in present]:
+            del self._strength_since[hk]  # the hand left: a pinch must be held in view
+        return None

@@ -35,6 +35,7 @@ _KEYS = {
     "arrive_tol_deg",
     "move_timeout_ms",
     "drop_pose_deg",
+    "carry_via_deg",
     "ready_rule",
     "ready_pose_deg",
 }
@@ -74,6 +75,21 @@ def _pose(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float, f
     return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
 
 
+def _via(raw: Mapping[str, Any], key: str, field: str, default):
+    if key not in raw:
+        return default
+    v = raw[key]
+    if v == []:
+        return None  # an empty list: carry straight to the drop pose
+    if (
+        not isinstance(v, list | tuple)
+        or len(v) != 3
+        or not all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+    ):
+        raise ConfigError(f"{field}.{key}", f"must be [theta2, theta3, theta4] in degrees or [], got {v!r}")
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
 @dataclass(frozen=True)
 class PickSequence:
     """Times, pulses and poses of the pick (paper 2.8.2). Validated when built; errors name the field."""
@@ -91,6 +107,9 @@ class PickSequence:
     arrive_tol_deg: float = 1.0  # carrying / returning ends when every joint is this close
     move_timeout_ms: int = 8000  # carrying / returning that takes longer aborts the pick
     drop_pose_deg: tuple[float, float, float, float] = (10.0, 21.7, -120.0, 98.3)
+    # carrying and returning pass through this tucked pose (theta2..4; the waist stays where it is) so the
+    # gripper leaves the tree backwards and up instead of sweeping through it
+    carry_via_deg: tuple[float, float, float] | None = (134.0, -133.0, -1.0)
     ready_rule: str = "box_centre"  # the ready pose: IK of the mapped interaction-box centre, or "pose"
     ready_pose_deg: tuple[float, float, float, float] | None = None
 
@@ -123,6 +142,7 @@ class PickSequence:
             arrive_tol_deg=_pos(raw, "arrive_tol_deg", field, d.arrive_tol_deg),
             move_timeout_ms=_ms(raw, "move_timeout_ms", field, d.move_timeout_ms),
             drop_pose_deg=_pose(raw, "drop_pose_deg", field) or d.drop_pose_deg,
+            carry_via_deg=_via(raw, "carry_via_deg", field, d.carry_via_deg),
             ready_rule=rule,
             ready_pose_deg=ready,
         )
@@ -136,7 +156,9 @@ class PickSequence:
 
     def check_against(self, arm: Any, field: str = "pick") -> None:
         """Poses must lie inside the arm's joint limits (arm: palmpick.arm.model.ArmModel)."""
-        for key in ("drop_pose_deg", "ready_pose_deg"):
-            pose = getattr(self, key)
+        poses = {"drop_pose_deg": self.drop_pose_deg, "ready_pose_deg": self.ready_pose_deg}
+        if self.carry_via_deg is not None:
+            poses["carry_via_deg"] = (self.drop_pose_deg[0], *self.carry_via_deg)
+        for key, pose in poses.items():
             if pose is not None and not arm.within_limits(pose):
                 raise ConfigError(f"{field}.{key}", f"{list(pose)} is outside the arm's joint limits")

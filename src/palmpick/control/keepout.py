@@ -1,0 +1,86 @@
+"""Keep-out volumes: the arm's links as sampled capsules against axis-aligned boxes and the ground.
+
+The arm is the chain of eq. (1): the shoulder at (0, 0, d1), then a1, a2, a3 in the vertical plane at the
+waist angle theta1 (the plane of joints 2-4, since alpha1 = 90 deg and alpha2..4 = 0). Beyond frame {4}
+the gripper's jaws reach `GRIPPER_REACH_M` further along the end link. Points are sampled every
+`SAMPLE_STEP_M` along each segment and inflated by the configured link radius.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from palmpick.arm.model import ArmModel
+from palmpick.control.safety_config import SafetyConfig
+
+GRIPPER_REACH_M = 0.035  # the jaws' tips beyond frame {4} (robots/sim builds them this long)
+SAMPLE_STEP_M = 0.02
+MOTION_STEP_DEG = 2.0  # a motion is checked at poses this far apart (largest joint change)
+
+
+class KeepOut:
+    """Checks poses and motions of one arm against the [safety] boxes and ground."""
+
+    def __init__(self, arm: ArmModel, cfg: SafetyConfig) -> None:
+        self.arm = arm
+        self.radius = cfg.link_radius_m
+        self.ground_z = cfg.ground_z_m
+        self.names = [b.name for b in cfg.keepout]
+        if cfg.keepout:
+            self._lo = np.array([b.min_m for b in cfg.keepout]) - self.radius
+            self._hi = np.array([b.max_m for b in cfg.keepout]) + self.radius
+        else:
+            self._lo = self._hi = np.zeros((0, 3))
+        self._offsets = np.radians([r.theta_offset_deg for r in arm.dh])
+        lengths = [arm.a1, arm.a2, arm.a3, GRIPPER_REACH_M]
+        # fractions along each of the 4 segments: (segment index, fraction)
+        seg, frac = [], []
+        for i, length in enumerate(lengths):
+            n = max(1, math.ceil(length / SAMPLE_STEP_M))
+            for k in range(n + 1):
+                seg.append(i)
+                frac.append(k / n)
+        self._seg = np.array(seg)
+        self._frac = np.array(frac)
+
+    def points(self, joints_deg) -> np.ndarray:
+        """(M, 3) sample points on the links (metres, frame {0}) for one pose or (K, 4) poses -> (K, M, 3)."""
+        q = np.radians(np.asarray(joints_deg, dtype=float)) + self._offsets
+        single = q.ndim == 1
+        q = np.atleast_2d(q)
+        t1 = q[:, 0:1]
+        a = self.arm
+        # cumulative planar angles of the 4 segments: theta2, theta23, theta234, theta234 (gripper)
+        cum = np.stack([q[:, 1], q[:, 1] + q[:, 2], q[:, 1] + q[:, 2] + q[:, 3]], axis=1)
+        cum = np.concatenate([cum, cum[:, 2:3]], axis=1)
+        lengths = np.array([a.a1, a.a2, a.a3, GRIPPER_REACH_M])
+        dr = lengths * np.cos(cum)  # (K, 4)
+        dz = lengths * np.sin(cum)
+        r0 = np.concatenate([np.zeros((q.shape[0], 1)), np.cumsum(dr, axis=1)[:, :-1]], axis=1)
+        z0 = np.concatenate([np.zeros((q.shape[0], 1)), np.cumsum(dz, axis=1)[:, :-1]], axis=1) + a.d1
+        r = r0[:, self._seg] + self._frac * dr[:, self._seg]
+        z = z0[:, self._seg] + self._frac * dz[:, self._seg]
+        pts = np.stack([np.cos(t1) * r, np.sin(t1) * r, z], axis=-1)
+        return pts[0] if single else pts
+
+    def violation(self, joints_deg) -> str | None:
+        """Name of the first volume a pose (or any of (K, 4) poses) enters, or None."""
+        pts = self.points(joints_deg).reshape(-1, 3)
+        if np.any(pts[:, 2] < self.ground_z + self.radius):
+            return "ground"
+        if len(self.names):
+            inside = np.all((pts[:, None, :] > self._lo) & (pts[:, None, :] < self._hi), axis=2)  # (M, B)
+            hit = np.flatnonzero(inside.any(axis=0))
+            if hit.size:
+                return self.names[int(hit[0])]
+        return None
+
+    def motion_violation(self, start_deg, end_deg) -> str | None:
+        """Check a joint-interpolated motion at poses at most MOTION_STEP_DEG apart, both ends included."""
+        a = np.asarray(start_deg, dtype=float)
+        b = np.asarray(end_deg, dtype=float)
+        n = max(1, math.ceil(float(np.max(np.abs(b - a))) / MOTION_STEP_DEG))
+        s = np.linspace(0.0, 1.0, n + 1)[:, None]
+        return self.violation(a + s * (b - a))

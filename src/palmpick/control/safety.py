@@ -1,0 +1,166 @@
+"""Safety, enforced in one place whatever the backend: every joint command passes through SafetyGate.
+
+Rules (issue 5): joint limits (with a margin); each step bounded by the servo's top speed and the
+configured moving speed (paper 2.8.3's settings window) over the elapsed time, itself capped after a gap
+so a stream that comes back after a loss never jumps; a lost, unsure or out-of-box hand holds; an
+unreachable target holds the last good pose and says why; keep-out volumes on the target and along the
+motion; an emergency stop latches until reset; no pick while a pick runs or while the arm is far from its
+target.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from palmpick.arm.model import ArmModel
+from palmpick.control.keepout import KeepOut
+from palmpick.control.safety_config import SafetyConfig
+from palmpick.hand.frame import Hand, InteractionBox
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the gate lets through: joints to send (D-H deg), the speed to send them at, and why it held."""
+
+    joints_deg: tuple[float, float, float, float]
+    speed_deg_s: float
+    held: bool
+    reason: str | None  # None when the command follows the target
+    limited: bool  # the step was shortened by the speed bound
+
+
+class SafetyGate:
+    def __init__(self, arm: ArmModel, cfg: SafetyConfig) -> None:
+        self.arm = arm
+        self.cfg = cfg
+        self.keepout = KeepOut(arm, cfg)
+        lim = arm.limits_deg
+        self.lo = lim[:, 0] + cfg.limit_margin_deg
+        self.hi = lim[:, 1] - cfg.limit_margin_deg
+        self.servo_max = arm.max_speed_deg_s
+        self.moving_speed = cfg.moving_speed_deg_s
+        self._last: np.ndarray | None = None
+        self.stopped = False
+
+    # -- state ------------------------------------------------------------------------------------------
+    def reset(self, measured_deg) -> None:
+        """Start from where the arm is (start-up ramps from here; never a jump to the first target)."""
+        q = np.asarray(measured_deg, dtype=float)
+        if q.shape != (4,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"measured joints must be 4 finite D-H angles, got {measured_deg!r}")
+        self._last = q.copy()
+
+    @property
+    def last(self) -> np.ndarray:
+        if self._last is None:
+            raise RuntimeError("SafetyGate.reset(measured) must be called before the first command")
+        return self._last
+
+    def set_moving_speed(self, deg_s: float) -> None:
+        if not (isinstance(deg_s, int | float) and math.isfinite(deg_s) and 1.0 <= deg_s <= 1000.0):
+            raise ValueError(f"moving speed must be 1..1000 deg/s, got {deg_s!r}")
+        self.moving_speed = float(deg_s)
+
+    def speed_bound(self, speed_deg_s: float | None = None) -> np.ndarray:
+        """Per-joint bound: the servo's top speed, the configured moving speed, and any requested speed."""
+        v = np.minimum(self.servo_max, self.moving_speed)
+        if speed_deg_s is not None and math.isfinite(speed_deg_s) and speed_deg_s > 0:
+            v = np.minimum(v, speed_deg_s)
+        return v
+
+    def emergency_stop(self, measured_deg=None) -> None:
+        self.stopped = True
+        if measured_deg is not None and np.all(np.isfinite(measured_deg)):
+            self._last = np.asarray(measured_deg, dtype=float).copy()
+
+    def release_stop(self, measured_deg) -> None:
+        self.stopped = False
+        self.reset(measured_deg)
+
+    # -- the gate ---------------------------------------------------------------------------------------
+    def step(
+        self, target_deg, dt_s: float, reason: str | None = None, speed_deg_s: float | None = None
+    ) -> Command:
+        """One command toward target_deg (None = hold, with reason) after dt_s seconds of the loop's clock."""
+        last = self.last
+        v = self.speed_bound(speed_deg_s)
+        vcmd = float(np.max(v))
+        if self.stopped:
+            return self._hold("stopped", vcmd)
+        if target_deg is None:
+            return self._hold(reason or "no_target", vcmd)
+        q = np.asarray(target_deg, dtype=float)
+        if q.shape != (4,) or not np.all(np.isfinite(q)):
+            return self._hold("bad_target", vcmd)
+        lim = self.arm.limits_deg
+        if np.any(q < lim[:, 0] - 1e-6) or np.any(q > lim[:, 1] + 1e-6):
+            return self._hold("joint_limit", vcmd)
+        q = np.clip(q, self.lo, self.hi)  # inside the limits by the margin
+        hit = self.keepout.violation(q)
+        if hit is not None:
+            return self._hold(f"keepout:{hit}", vcmd)
+        dt = dt_s if math.isfinite(dt_s) and dt_s > 0 else 0.0
+        dt = min(dt, self.cfg.max_step_dt_s)
+        bound = v * dt
+        delta = q - last
+        step = np.clip(delta, -bound, bound)
+        limited = bool(np.any(np.abs(delta) > bound + 1e-12))
+        cmd = last + step
+        if self.keepout.violation(last) is None:
+            hit = self.keepout.motion_violation(last, cmd)
+            if hit is not None:
+                return self._hold(f"keepout:{hit}", vcmd)
+        self._last = cmd
+        return Command(tuple(float(x) for x in cmd), vcmd, False, reason, limited)  # type: ignore[arg-type]
+
+    def _hold(self, reason: str, speed: float) -> Command:
+        q = self.last
+        return Command(tuple(float(x) for x in q), speed, True, reason, False)  # type: ignore[arg-type]
+
+    # -- checks that are not joint commands -------------------------------------------------------------
+    def hand_hold_reason(self, hand: Hand | None, box: InteractionBox | None) -> str | None:
+        """Why this hand must not steer: lost, non-finite, unsure, or out of the box by more than a margin."""
+        if hand is None:
+            return "hand_lost"
+        p = hand.palm_position
+        if not all(isinstance(c, int | float) and math.isfinite(c) for c in p):
+            return "bad_frame"
+        if hand.confidence is not None and (
+            not math.isfinite(hand.confidence) or hand.confidence < self.cfg.min_confidence
+        ):
+            return "low_confidence"
+        if box is not None:
+            m = self.cfg.hand_margin_mm
+            for c, centre, size in zip(p, box.center, box.size, strict=True):
+                if abs(c - centre) > size / 2.0 + m:
+                    return "out_of_box"
+        return None
+
+    def pick_refusal(self, pick_running: bool, can_pick: bool, measured_deg, ready_deg=None) -> str | None:
+        """Why a pick trigger must be refused now, or None to allow it."""
+        if self.stopped:
+            return "stopped"
+        if not can_pick:
+            return "cannot_pick"
+        if pick_running:
+            return "pick_running"
+        m = np.asarray(measured_deg, dtype=float)
+        if not np.all(np.isfinite(m)):
+            return "no_feedback"
+        if float(np.max(np.abs(m - self.last))) > self.cfg.pick_max_error_deg:
+            return "far_from_target"
+        return None
+
+    def path_refusal(self, poses) -> str | None:
+        """Check a sequence of joint poses (e.g. here -> drop -> ready) against the keep-out volumes."""
+        for a, b in zip(poses[:-1], poses[1:], strict=True):
+            hit = self.keepout.motion_violation(a, b)
+            if hit is not None:
+                return f"keepout:{hit}"
+        return None

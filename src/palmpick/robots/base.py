@@ -64,8 +64,12 @@ class Robot(Protocol):
 
     def state(self) -> RobotState: ...
 
-    def start_pick(self) -> None:
-        """Run the pick sequence (close, cut, twist, carry, open, return). Progress shows in state()."""
+    def start_pick(self, return_deg: tuple[float, float, float, float] | None = None) -> None:
+        """Run the pick sequence (close, cut, twist, carry, open, return). Progress shows in state().
+
+        The sequence's parameters are the robot config's [pick] section (control/pick_config.py); return_deg
+        is the ready pose to come back to (the loop computes it by the ready rule); None: where the pick began.
+        """
         ...
 
     def stop(self) -> None:

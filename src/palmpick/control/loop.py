@@ -1,0 +1,443 @@
+"""The control loop of the paper's Fig. 11: each frame -> filter -> mapping -> IK + choice -> safety -> robot.
+
+Streaming at the sensor's rate is the default; `stop_and_wait` reproduces the paper's timer, which takes the
+next frame only after the lower computer's feedback (`busy_until_s` tells the caller when). The loop owns
+the modes (control/modes.py), sends every joint command through the SafetyGate, starts the pick sequence
+on the trigger when the gate allows it, and publishes every stage on the EventBus (control/events.py).
+It implements LoopControl for the operator interface.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from palmpick.arm.kinematics import solve
+from palmpick.config import RobotConfig
+from palmpick.control.clock import Clock
+from palmpick.control.events import EventBus
+from palmpick.control.modes import ModeMachine
+from palmpick.control.safety import Command, SafetyGate
+from palmpick.hand.frame import HandFrame
+from palmpick.mapping import Mapper
+from palmpick.pipeline import steering_hand
+from palmpick.robots.base import Robot
+from palmpick.signal.base import SignalError
+from palmpick.signal.chain import FilterChain
+from palmpick.signal.trigger import PickTrigger
+
+try:  # the compiled single-target path of the lead's kinematics, when present
+    from palmpick.arm.selection import solve_fast as _solve_fast
+except ImportError:  # pragma: no cover - older kinematics
+    _solve_fast = None
+
+log = logging.getLogger(__name__)
+
+LOOP_MODES = ("stream", "stop_and_wait")
+MAPPINGS = ("absolute", "clutch")
+
+
+def ik(arm, target_m, prev_deg) -> tuple[np.ndarray | None, str | None]:
+    """IK with the four-step choice (eqs. 6-22): the nearest valid solution to prev, or why none."""
+    if _solve_fast is not None:
+        return _solve_fast(arm, target_m, prev_deg)
+    res = solve(arm, target_m, prev_deg)
+    return res.joints_deg, res.reason
+
+
+@dataclass
+class PickRecord:
+    """One pick's numbers for the Table 4 report (times in the loop clock's seconds)."""
+
+    trigger_us: int
+    trigger_s: float
+    onset_us: int
+    targeting_s: float
+    double_tap_ms: float
+    response_ms: float | None
+    accepted: bool
+    refusal: str | None = None
+    done_s: float | None = None
+    result: str | None = None  # "done" / "aborted"
+    fruit_held: bool | None = None
+
+
+@dataclass
+class LoopStats:
+    frames: int = 0
+    commands: int = 0
+    holds: dict[str, int] = field(default_factory=dict)
+    limit_violations: int = 0  # commands outside the limits or stepping faster than allowed
+    max_step_ratio: float = 0.0  # largest |step| / (bound * dt) seen
+    ack_sum_s: float = 0.0
+    ack_n: int = 0
+
+
+class ControlLoop:
+    def __init__(
+        self,
+        cfg: RobotConfig,
+        robot: Robot,
+        clock: Clock,
+        bus: EventBus | None = None,
+        loop_mode: str = "stream",
+        mapping: str = "absolute",
+        hand_side: str = "right",
+        wait: Callable[[float], None] | None = None,
+    ) -> None:
+        if loop_mode not in LOOP_MODES:
+            raise ValueError(f"loop mode must be one of {LOOP_MODES}, got {loop_mode!r}")
+        if mapping not in MAPPINGS:
+            raise ValueError(f"mapping must be one of {MAPPINGS}, got {mapping!r}")
+        self.cfg = cfg
+        self.arm = cfg.arm
+        self.robot = robot
+        self.clock = clock
+        self.bus = bus or EventBus()
+        self.loop_mode = loop_mode
+        self.mapping = mapping
+        self.hand_side = hand_side
+        self._wait = wait or time.sleep
+        self.safety = SafetyGate(cfg.arm, cfg.safety)
+        self.filter = FilterChain(cfg.filter)
+        self.mapper = Mapper(cfg.mapping)
+        self.trigger = PickTrigger(cfg.trigger)
+        self.modes = ModeMachine()
+        self.stats = LoopStats()
+        self.picks: list[PickRecord] = []
+        self.ready_deg = self._ready_pose()
+        self.tracking = False  # in ready: the arm reached the ready pose and follows the hand
+        self.clutch = False
+        self._offset_m = np.zeros(3)
+        self._last_target_m: np.ndarray | None = None
+        self._last_good: np.ndarray | None = None
+        self._last_t: float | None = None
+        self._last_cmd: np.ndarray | None = None
+        self._segment_start_s = 0.0  # ready reached or previous pick done: targeting time starts here
+        self.busy_until_s = -math.inf
+        self._acks_since_pick = []  # acknowledgement times while targeting this fruit (Table 4's response)
+        self.latest: dict[str, Any] = {}
+        self.measured: tuple[float, float, float, float] | None = None
+
+    # -- set-up and tear-down ------------------------------------------------------------------------------
+    def _ready_pose(self) -> np.ndarray:
+        p = self.cfg.pick
+        if p.ready_rule == "pose":
+            return np.asarray(p.ready_pose_deg, dtype=float)
+        target = self.mapper.centre_target()  # paper 2.8.2: the point that matches the box's centre
+        q, why = ik(self.arm, np.asarray(target), self.arm.zero_pose_deg)
+        if q is None:
+            raise ValueError(
+                f"the interaction box's centre maps to {target}, which has no IK solution ({why})"
+            )
+        return np.asarray(q, dtype=float)
+
+    def start(self) -> None:
+        """Connect; the gate starts from the measured pose, so the first motion ramps from where the arm is."""
+        state = self.robot.connect()
+        self.measured = state.joints_deg
+        self.safety.reset(state.joints_deg)
+        self._last_cmd = np.asarray(state.joints_deg, dtype=float)
+        self._last_t = self.clock.now_s()
+        self._publish(
+            "mode",
+            0,
+            {"mode": self.modes.mode, "collaborative": False, "robot": self.robot.capabilities.name},
+        )
+
+    def park(self, period_s: float = 0.01, timeout_s: float = 20.0) -> bool:
+        """At exit: ramp to the zero pose (the arm straight up, 2.8.2) at the limited speed; True if arrived."""
+        if self.modes.mode == "stopped":
+            return False
+        goal = self.arm.zero_pose_deg
+        t_end = self.clock.now_s() + timeout_s
+        while self.clock.now_s() < t_end:
+            state = self.robot.state()
+            if state.pick_phase not in ("idle", "done", "aborted"):
+                self._wait(period_s)  # a running pick finishes first (it ends at the ready pose)
+                continue
+            cmd = self._gate(goal, None)
+            self._send(cmd, 0)
+            if np.max(np.abs(np.asarray(state.joints_deg) - goal)) < 0.5:
+                return True
+            self._wait(period_s)
+        return False
+
+    # -- LoopControl ----------------------------------------------------------------------------------
+    def set_mode(self, mode: str) -> None:
+        measured = self.robot.state().joints_deg
+        if self.modes.mode == "stopped":
+            self.safety.release_stop(measured)
+            release = getattr(self.robot, "release_stop", None)
+            if release is not None:
+                release()
+        if self.modes.change(mode, "operator"):
+            self.tracking = False
+            if mode == "ready":
+                self.modes.collaborative = True
+            self._publish("mode", 0, {"mode": mode, "collaborative": self.modes.collaborative})
+
+    def set_collaborative(self, on: bool) -> None:
+        """The "Switch On" button (Fig. 11): on -> picking ready mode; off -> the arm holds where it is."""
+        if on and self.modes.mode != "ready":
+            self.set_mode("ready")
+        self.modes.collaborative = bool(on)
+        self._publish("mode", 0, {"mode": self.modes.mode, "collaborative": self.modes.collaborative})
+
+    def emergency_stop(self) -> None:
+        """Knife off first (the robot's stop does that), then hold; latched until a mode is chosen again."""
+        self.robot.stop()
+        measured = self.robot.state().joints_deg
+        self.safety.emergency_stop(measured)
+        if self.modes.mode != "stopped":
+            self.modes.change("stopped", "emergency stop")
+        self.tracking = False
+        self._publish("safety", 0, {"hold": "emergency_stop"})
+        self._publish("mode", 0, {"mode": "stopped", "collaborative": False})
+
+    def set_setting(self, key: str, value: Any) -> None:
+        if key == "moving_speed_deg_s":
+            self.safety.set_moving_speed(value)
+        elif key == "clutch":
+            self.set_clutch(bool(value))
+        elif key == "hand_side":
+            if value not in ("left", "right"):
+                raise ValueError(f"hand_side must be left or right, got {value!r}")
+            self.hand_side = value
+        elif key == "loop_mode":
+            if value not in LOOP_MODES:
+                raise ValueError(f"loop_mode must be one of {LOOP_MODES}, got {value!r}")
+            self.loop_mode = value
+        elif key == "mapping":
+            if value not in MAPPINGS:
+                raise ValueError(f"mapping must be one of {MAPPINGS}, got {value!r}")
+            self.mapping = value
+            self._offset_m = np.zeros(3)
+        else:
+            raise ValueError(f"unknown setting {key!r}")
+        self._publish("mode", 0, {"setting": key, "value": value})
+
+    def snapshot(self) -> dict[str, Any]:
+        return dict(self.latest)
+
+    def set_clutch(self, engaged: bool) -> None:
+        """Clutch (mapping = "clutch"): engaged freezes the arm; on release the hand re-anchors, no jump."""
+        if self.mapping != "clutch" and engaged:
+            raise ValueError('the clutch needs mapping = "clutch" (the paper\'s absolute mapping has none)')
+        self.clutch = engaged
+        self._reanchor = not engaged
+
+    # -- one frame ------------------------------------------------------------------------------------
+    def on_frame(self, frame: HandFrame) -> Command | None:
+        """Run one sensor frame through the chain; returns the command sent (None when none was sent)."""
+        now = self.clock.now_s()
+        t_us = frame.timestamp_us
+        self.stats.frames += 1
+        state = self.robot.state()
+        self.measured = state.joints_deg
+        mode = self.modes.mode
+        if mode == "stopped":
+            return None
+        if mode == "drop":
+            self._watch_pick(state, t_us, now)
+            return None
+        if mode == "zero":
+            return self._send(self._gate(self.arm.zero_pose_deg, None), t_us)
+        # picking ready
+        if not self.tracking:
+            cmd = self._gate(self.ready_deg, None)
+            sent = self._send(cmd, t_us)
+            if np.max(np.abs(np.asarray(state.joints_deg) - self.ready_deg)) < 1.0:
+                self.tracking = True
+                self._last_good = self.ready_deg.copy()
+                self._last_target_m = None
+                self._segment_start_s = now
+                self.trigger.reset()
+                self.filter.reset()
+                self._publish(
+                    "mode",
+                    t_us,
+                    {"mode": "ready", "tracking": True, "collaborative": self.modes.collaborative},
+                )
+            return sent
+        hand, _rule = steering_hand(frame, self.hand_side)
+        joints, why = self._track(frame, hand, t_us)
+        cmd = self._gate(joints, why)
+        sent = self._send(cmd, t_us)
+        if hand is not None and why not in ("bad_frame",):
+            try:
+                taps, trig = self.trigger.update(frame)
+            except (ValueError, TypeError) as exc:  # a frame the detector cannot read holds nothing else
+                log.warning("trigger: %s", exc)
+                taps, trig = [], None
+            for tap in taps:
+                self._publish("tap", t_us, tap.as_event())
+            if trig is not None:
+                self._on_trigger(trig, state, t_us, now)
+        return sent
+
+    def _track(self, frame: HandFrame, hand, t_us: int) -> tuple[np.ndarray | None, str | None]:
+        """Hand -> joints, or None and why the arm must hold."""
+        why = self.safety.hand_hold_reason(hand, frame.interaction_box or self.mapper.cfg.box)
+        if hand is not None and why != "bad_frame":
+            self._publish(
+                "hand/raw",
+                t_us,
+                {"palm": list(hand.palm_position), "side": hand.side, "confidence": hand.confidence},
+            )
+        if why is not None:
+            return None, why
+        if not self.modes.collaborative:
+            return None, "collaborative_off"
+        try:
+            palm = self.filter.update(t_us, hand.palm_position)
+        except SignalError as exc:
+            log.debug("frame refused by the filter: %s", exc)
+            return None, "bad_frame"
+        self._publish("hand/filtered", t_us, {"palm": palm.tolist()})
+        try:
+            m = self.mapper.map(palm, frame.interaction_box)
+        except ValueError:
+            return None, "bad_frame"
+        target = np.asarray(m.target_m)
+        if self.mapping == "clutch":
+            if self.clutch:
+                return None, "clutch"
+            if getattr(self, "_reanchor", False) and self._last_target_m is not None:
+                self._offset_m = self._last_target_m - target
+                self._reanchor = False
+            target = target + self._offset_m
+        q, reason = ik(self.arm, target, self._last_good)
+        self._publish(
+            "target",
+            t_us,
+            {
+                "target_m": target.tolist(),
+                "clamped": list(m.clamped),
+                "reachable": q is not None,
+                "reason": reason,
+            },
+        )
+        if q is None:
+            return None, f"unreachable:{reason}"
+        self._last_good = np.asarray(q, dtype=float)
+        self._last_target_m = target
+        return self._last_good, None
+
+    def _gate(self, target, why: str | None) -> Command:
+        now = self.clock.now_s()
+        dt = 0.0 if self._last_t is None else now - self._last_t
+        self._last_t = now
+        cmd = self.safety.step(target, dt, reason=why)
+        if cmd.held or cmd.reason:
+            r = cmd.reason or "hold"
+            self.stats.holds[r] = self.stats.holds.get(r, 0) + 1
+        self._audit(cmd, dt)
+        return cmd
+
+    def _audit(self, cmd: Command, dt: float) -> None:
+        """Independent check of every command: inside the limits, no step beyond the speed bound."""
+        q = np.asarray(cmd.joints_deg)
+        if not self.arm.within_limits(q):
+            self.stats.limit_violations += 1
+        if self._last_cmd is not None:
+            bound = self.safety.speed_bound() * min(max(dt, 0.0), self.cfg.safety.max_step_dt_s)
+            step = np.abs(q - self._last_cmd)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = float(
+                    np.max(
+                        np.where(bound > 0, step / np.maximum(bound, 1e-12), np.where(step > 1e-9, np.inf, 0))
+                    )
+                )
+            self.stats.max_step_ratio = max(self.stats.max_step_ratio, ratio)
+            if ratio > 1.0 + 1e-9:
+                self.stats.limit_violations += 1
+        self._last_cmd = q
+
+    def _send(self, cmd: Command, t_us: int) -> Command:
+        ack = self.robot.command_joints(cmd.joints_deg, cmd.speed_deg_s)
+        self.stats.commands += 1
+        self.stats.ack_sum_s += ack.response_s
+        self.stats.ack_n += 1
+        self._acks_since_pick.append(ack.response_s)
+        if self.loop_mode == "stop_and_wait":
+            self.busy_until_s = self.clock.now_s()  # the ack has come: the next frame may be taken
+        self._publish(
+            "joints/command",
+            t_us,
+            {
+                "joints_deg": list(cmd.joints_deg),
+                "speed_deg_s": cmd.speed_deg_s,
+                "held": cmd.held,
+                "reason": cmd.reason,
+            },
+        )
+        if cmd.held:
+            self._publish("safety", t_us, {"hold": cmd.reason})
+        return cmd
+
+    # -- the pick ------------------------------------------------------------------------------------
+    def _on_trigger(self, trig, state, t_us: int, now: float) -> None:
+        running = state.pick_phase not in ("idle", "done", "aborted")
+        refusal = self.safety.pick_refusal(running, self.robot.capabilities.can_pick, state.joints_deg)
+        if refusal is None:
+            refusal = self.safety.path_refusal(
+                [np.asarray(state.joints_deg), np.asarray(self.cfg.pick.drop_pose_deg), self.ready_deg]
+            )
+        resp, self._acks_since_pick = self._acks_since_pick, []
+        rec = PickRecord(
+            trigger_us=t_us,
+            trigger_s=now,
+            onset_us=trig.onset_us,
+            targeting_s=now - self._segment_start_s,
+            double_tap_ms=(t_us - trig.onset_us) / 1000.0,
+            response_ms=float(np.mean(resp) * 1000.0) if resp else None,
+            accepted=refusal is None,
+            refusal=refusal,
+        )
+        self.picks.append(rec)
+        if refusal is not None:
+            self._publish("safety", t_us, {"refused": "pick", "reason": refusal})
+            self._publish("pick", t_us, {"trigger": trig.as_event(), "accepted": False, "reason": refusal})
+            return
+        self.robot.start_pick(return_deg=tuple(float(x) for x in self.ready_deg))
+        self.modes.change("drop", "pick trigger")
+        self.tracking = False
+        self._publish("pick", t_us, {"trigger": trig.as_event(), "accepted": True})
+        self._publish("mode", t_us, {"mode": "drop", "collaborative": self.modes.collaborative})
+
+    def _watch_pick(self, state, t_us: int, now: float) -> None:
+        if state.pick_phase in ("done", "aborted", "idle"):
+            rec = next((p for p in reversed(self.picks) if p.accepted), None)
+            if rec is not None and rec.done_s is None:
+                rec.done_s = now
+                rec.result = state.pick_phase
+                rec.fruit_held = self._held_during_pick
+            self.safety.reset(state.joints_deg)  # the pick moved the arm: the gate continues from here
+            self._last_cmd = np.asarray(state.joints_deg, dtype=float)
+            self.modes.change("ready", f"pick {state.pick_phase}")
+            self.tracking = False
+            self._held_during_pick = False
+            self._publish(
+                "pick", t_us, {"result": state.pick_phase, "fruit_held": rec.fruit_held if rec else None}
+            )
+            self._publish("mode", t_us, {"mode": "ready", "collaborative": self.modes.collaborative})
+        elif state.fruit_held:
+            self._held_during_pick = True
+        self._publish(
+            "joints/state", t_us, {"joints_deg": list(state.joints_deg), "pick_phase": state.pick_phase}
+        )
+
+    _held_during_pick = False
+    _reanchor = False
+    _acks_since_pick: list[float]
+
+    def _publish(self, topic: str, t_us: int, payload: dict[str, Any]) -> None:
+        self.latest[topic] = payload
+        self.bus.publish(topic, t_us, payload)

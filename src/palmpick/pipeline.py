@@ -4,7 +4,11 @@
               -> tap detector -> double tap -> pick event
 
 This module owns the first step (choosing the steering hand, raw palm) and the output records; the signal
-stages (filter, mapping, IK, taps) plug in as they land (issue 4).
+stages come from the robot config: [filter] (signal/chain.py), [mapping] (mapping.py, eq. 28), the IK with
+the four-step choice (arm/selection.py, the previous frame's joints as the smoothness reference) and [trigger]
+(signal/trigger.py: taps and the double tap). A frame with no steering hand restarts the filter (the hand
+vanished: never smooth across the gap from a stale palm); an unreachable target gives joints_deg null and
+its reason, never a forced solution.
 """
 
 from __future__ import annotations
@@ -13,9 +17,15 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
+from palmpick.arm.selection import solve_fast
+from palmpick.config import RobotConfig, load_config
 from palmpick.hand.config import SIDES
 from palmpick.hand.frame import Hand, HandFrame
 from palmpick.hand.intake import FrameStats
+from palmpick.mapping import Mapper
+from palmpick.signal.base import SignalError
+from palmpick.signal.chain import FilterChain
+from palmpick.signal.trigger import PickTrigger
 
 
 def steering_hand(frame: HandFrame, side: str = "right") -> tuple[Hand | None, str]:
@@ -44,10 +54,17 @@ def steering_hand(frame: HandFrame, side: str = "right") -> tuple[Hand | None, s
 @dataclass
 class Pipeline:
     hand_side: str = "right"
+    config: RobotConfig | None = None  # None: the paper's robot (palmpick/configs/paper.toml)
 
     def __post_init__(self) -> None:
         if self.hand_side not in SIDES:
             raise ValueError(f"hand_side must be one of {SIDES}, got {self.hand_side!r}")
+        if self.config is None:
+            self.config = load_config()
+        self.filter = FilterChain(self.config.filter)
+        self.mapper = Mapper(self.config.mapping)
+        self.trigger = PickTrigger(self.config.trigger)
+        self._prev_joints = None
         self.taps = 0
         self.picks = 0
 
@@ -65,6 +82,41 @@ class Pipeline:
             "joints_deg": None,
         }
         events: list[dict[str, Any]] = []
+        if hand is None:
+            self.filter.reset()
+        else:
+            try:
+                palm = self.filter.update(frame.timestamp_us, hand.palm_position)
+            except SignalError as exc:
+                # cannot happen after FrameIntake's checks; if it does, restart rather than stop the stream
+                record["error"] = str(exc)
+                self.filter.reset()
+                palm = None
+            if palm is not None:
+                m = self.mapper.map(palm, frame.interaction_box)
+                joints, reason = solve_fast(self.config.arm, m.target_m, self._prev_joints)
+                if joints is not None:
+                    self._prev_joints = joints
+                record["palm_filtered"] = [float(v) for v in palm]
+                record["target_m"] = list(m.target_m)
+                record["joints_deg"] = None if joints is None else [float(v) for v in joints]
+                record["clamped"] = list(m.clamped)
+                record["reason"] = reason
+        taps, pick = self.trigger.update(frame)
+        for tap in taps:
+            self.taps += 1
+            events.append(
+                {
+                    "type": "tap",
+                    "timestamp": frame.timestamp_us,
+                    "fingers": sorted(tap.fingers),
+                    "hand": tap.hand,
+                    "lowest": tap.t_low_us,
+                }
+            )
+        if pick is not None:
+            self.picks += 1
+            events.append(pick.as_event())
         return record, events
 
     def summary(self, stats: FrameStats) -> dict[str, Any]:

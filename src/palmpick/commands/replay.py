@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from palmpick.commands._common import add_config_option, emit
+from palmpick.config import load_config
 from palmpick.hand.config import SIDES
 from palmpick.hand.intake import FrameStats
 from palmpick.hand.sources.replay import paced, read_recording
@@ -35,7 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     stats = FrameStats()
     frames = paced(read_recording(args.file, stats), args.speed)
-    for record in run_pipeline(frames, Pipeline(hand_side=args.hand_side), stats):
+    for record in run_pipeline(
+        frames, Pipeline(hand_side=args.hand_side, config=load_config(args.config)), stats
+    ):
         if record["type"] == "frame" and not args.frames:
             continue
         emit(record)

@@ -6,26 +6,18 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from palmpick.hand.frame import Hand, HandFrame
+from palmpick.hand.frame import HandFrame
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain, FilterConfig
 
 
-def steering_hand(frame: HandFrame, prefer: str = "right") -> Hand | None:
-    """The hand that steers: the preferred side when present, else the only hand, else the first listed."""
-    if not frame.hands:
-        return None
-    for h in frame.hands:
-        if h.side == prefer:
-            return h
-    return frame.hands[0]
-
-
 def palm_series(frames: Iterable[HandFrame], prefer: str = "right") -> tuple[np.ndarray, np.ndarray]:
-    """(t_us (N,), palm (N, 3) Leap mm with NaN rows for frames without a hand)."""
+    """(t_us (N,), palm (N, 3) Leap mm with NaN rows for frames without a steering hand)."""
+    from palmpick.pipeline import steering_hand  # the replay pipeline's rule, so plots show what steers
+
     ts, ps = [], []
     for f in frames:
-        h = steering_hand(f, prefer)
+        h, _rule = steering_hand(f, prefer)
         ts.append(f.timestamp_us)
         ps.append(h.palm_position if h is not None else (np.nan, np.nan, np.nan))
     return np.asarray(ts, dtype=np.int64), np.asarray(ps, dtype=float).reshape(-1, 3)

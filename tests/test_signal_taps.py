@@ -1,0 +1,193 @@
+"""Taps, double taps and the pick trigger, on frames built here and on the real recordings."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from palmpick.errors import ConfigError
+from palmpick.signal.taps import TapConfig, TapDetector
+from palmpick.signal.trigger import PickTrigger, TriggerConfig
+
+try:
+    from tests.signal_frames import make_frames
+except ImportError:  # pragma: no cover
+    from signal_frames import make_frames
+
+MIDDLE, INDEX, RING = 2, 1, 3
+
+
+def run(frames, trigger=None):
+    trig = trigger or PickTrigger()
+    taps, picks = [], []
+    for f in frames:
+        t, p = trig.update(f)
+        taps += t
+        if p is not None:
+            picks.append(p)
+    return taps, picks
+
+
+def test_one_dip_is_one_tap_recognised_soon_after_its_lowest_point():
+    frames = make_frames(1.5, [(MIDDLE, 0.6, 25.0)])
+    taps, picks = run(frames)
+    assert len(taps) == 1 and taps[0].fingers == {"middle"} and not picks
+    t0 = frames[0].timestamp_us
+    assert abs((taps[0].t_low_us - t0) * 1e-6 - 0.6) <= 0.01
+    assert 0 < taps[0].t_detect_us - taps[0].t_low_us <= 80_000
+    assert taps[0].depth_mm == pytest.approx(25.0, abs=2.0)
+
+
+@pytest.mark.parametrize("gap_s", [0.15, 0.25, 0.3, 0.38])
+def test_two_dips_of_a_finger_within_the_window_pick_once(gap_s):
+    frames = make_frames(2.0, [(MIDDLE, 0.6, 25.0), (MIDDLE, 0.6 + gap_s, 25.0)])
+    taps, picks = run(frames)
+    assert len(taps) == 2 and len(picks) == 1
+    p = picks[0]
+    second_low = frames[0].timestamp_us + int((0.6 + gap_s) * 1e6)
+    assert 0 < p.timestamp_us - second_low <= 120_000
+    assert p.fingers == ("middle",)
+    assert p.latency_us == p.timestamp_us - taps[1].t_low_us
+
+
+def test_taps_too_far_apart_do_not_pick():
+    taps, picks = run(make_frames(2.5, [(MIDDLE, 0.6, 25.0), (MIDDLE, 1.2, 25.0)]))
+    assert len(taps) == 2 and not picks
+
+
+def test_taps_of_different_fingers_are_no_double_tap():
+    taps, picks = run(make_frames(2.0, [(INDEX, 0.6, 25.0), (RING, 0.9, 25.0)]))
+    assert len(taps) == 2 and not picks
+
+
+def test_simultaneous_dips_of_several_fingers_are_one_tap():
+    frames = make_frames(
+        2.0,
+        [
+            (INDEX, 0.60, 22.0),
+            (MIDDLE, 0.61, 30.0),
+            (RING, 0.63, 20.0),
+            (MIDDLE, 0.92, 28.0),
+            (RING, 0.93, 25.0),
+        ],
+    )
+    taps, picks = run(frames)
+    assert len(taps) == 2
+    assert taps[0].fingers == {"index", "middle", "ring"}
+    assert taps[1].fingers == {"middle", "ring"}
+    # the pick fires on the first shared finger back up; it does not wait for the others
+    assert len(picks) == 1 and set(picks[0].fingers) <= {"middle", "ring"} and picks[0].fingers
+
+
+def test_dips_while_the_palm_sweeps_do_not_count():
+    frames = make_frames(2.0, [(MIDDLE, 0.6, 25.0), (MIDDLE, 0.9, 25.0)], palm_velocity=(300.0, 0.0, 0.0))
+    taps, picks = run(frames)
+    assert not taps and not picks
+    slow = make_frames(2.0, [(MIDDLE, 0.6, 25.0), (MIDDLE, 0.9, 25.0)], palm_velocity=(60.0, 0.0, 0.0))
+    assert len(run(slow)[1]) == 1  # a palm drifting at 60 mm/s still taps
+
+
+def test_slow_or_shallow_dips_are_not_taps():
+    slow = make_frames(3.0, [(MIDDLE, 1.2, 25.0)], down_s=0.9, up_s=0.9)
+    shallow = make_frames(1.5, [(MIDDLE, 0.6, 4.0)])
+    huge = make_frames(1.5, [(MIDDLE, 0.6, 120.0)])
+    for frames in (slow, shallow, huge):
+        assert run(frames) == ([], [])
+
+
+def test_one_pick_per_double_tap_then_refractory():
+    # a triple tap is one double tap (and a spare tap), and a double tap inside the refractory time is ignored
+    frames = make_frames(
+        3.0,
+        [
+            (MIDDLE, 0.5, 25.0),
+            (MIDDLE, 0.8, 25.0),
+            (MIDDLE, 1.1, 25.0),
+            (MIDDLE, 1.3, 25.0),
+            (MIDDLE, 1.6, 25.0),
+        ],
+    )
+    taps, picks = run(frames)
+    assert len(taps) == 5 and len(picks) == 1
+    # after the refractory time, a new double tap picks again
+    later = make_frames(
+        4.0, [(MIDDLE, 0.5, 25.0), (MIDDLE, 0.8, 25.0), (MIDDLE, 2.5, 25.0), (MIDDLE, 2.8, 25.0)]
+    )
+    assert len(run(later)[1]) == 2
+
+
+def test_protocol_v1_fingers_without_type_still_double_tap():
+    frames = make_frames(2.0, [(MIDDLE, 0.6, 25.0), (MIDDLE, 0.9, 25.0)], v1=True)
+    taps, picks = run(frames)
+    assert len(taps) == 2 and len(picks) == 1 and picks[0].hand == "id1"
+
+
+def test_a_hand_that_vanishes_mid_tap_gives_no_tap():
+    frames = make_frames(2.0, [(MIDDLE, 0.6, 25.0), (MIDDLE, 0.9, 25.0)])
+    t0 = frames[0].timestamp_us
+    # the hand is lost from 0.85 s for half a second: the second dip's return is never seen
+    cut = [
+        f if not (0.85e6 <= f.timestamp_us - t0 <= 1.35e6) else type(f)(f.timestamp_us, f.frame_id)
+        for f in frames
+    ]
+    taps, picks = run(cut)
+    assert len(taps) == 1 and not picks
+
+
+def test_lower_frame_rate_54fps():
+    frames = make_frames(2.0, [(MIDDLE, 0.6, 30.0), (MIDDLE, 0.9, 30.0)], fps=54.0)
+    taps, picks = run(frames)
+    assert len(picks) == 1 and picks[0].latency_us <= 120_000
+
+
+def test_pinch_and_grab_triggers():
+    from dataclasses import replace
+
+    frames = make_frames(3.0, [])
+    t0 = frames[0].timestamp_us
+
+    def strength(f, key):
+        t = (f.timestamp_us - t0) * 1e-6
+        s = 0.95 if 0.5 <= t <= 1.2 or 2.0 <= t <= 2.1 else 0.1  # a held pinch, then a 0.1 s flick
+        return replace(f, hands=(replace(f.hands[0], **{key: s}),))
+
+    for key, gesture in (("pinch_strength", "pinch"), ("grab_strength", "grab")):
+        fr = [strength(f, key) for f in frames]
+        _, picks = run(fr, PickTrigger(TriggerConfig(gesture=gesture)))
+        assert len(picks) == 1 and picks[0].gesture == gesture  # the flick is shorter than hold_s
+        assert (picks[0].timestamp_us - t0) * 1e-6 == pytest.approx(0.65, abs=0.02)
+        assert run(fr)[1] == []  # the default double tap ignores pinches
+
+
+@pytest.mark.parametrize(
+    "raw, field",
+    [
+        ({"gesture": "wink"}, "trigger.gesture"),
+        ({"refractory_s": -1}, "trigger.refractory_s"),
+        ({"strength_off": 0.9}, "trigger.strength_off"),
+        ({"tap": {"window_s": 0}}, "trigger.tap.window_s"),
+        ({"tap": {"min_gap_s": 0.5}}, "trigger.tap.min_gap_s"),
+        ({"tap": {"max_depth_mm": 5}}, "trigger.tap.max_depth_mm"),
+        ({"tap": {"speed": 5}}, "trigger.tap"),
+        ({"when": 1}, "trigger"),
+    ],
+)
+def test_trigger_config_errors_name_the_field(raw, field):
+    with pytest.raises(ConfigError) as exc:
+        TriggerConfig.from_dict(raw)
+    assert exc.value.field == field
+
+
+def test_paper_toml_trigger(config):
+    assert config.trigger.gesture == "double_tap"
+    assert config.trigger.tap == TapConfig()
+    assert config.trigger.tap.window_s < 0.5
+
+
+def test_detector_reset():
+    det = TapDetector()
+    frames = make_frames(1.5, [(MIDDLE, 0.6, 25.0)])
+    first = [len(det.update(f)[0]) for f in frames]
+    det.reset()
+    assert [len(det.update(f)[0]) for f in frames] == first
+    assert np.sum(first) == 1

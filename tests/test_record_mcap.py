@@ -103,7 +103,8 @@ def test_a_file_cut_anywhere_reads_up_to_the_cut(tmp_path: Path) -> None:
                 rec.flush()
     data = path.read_bytes()
     counts = []
-    for cut in range(8, len(data), max(1, len(data) // 50)):
+    cuts = [*range(8, len(data), max(1, len(data) // 50)), len(data) - 4, len(data) - 1]  # + in the end magic
+    for cut in cuts:
         (tmp_path / "cut.mcap").write_bytes(data[:cut])
         s = read_session(tmp_path / "cut.mcap")
         assert not s.complete

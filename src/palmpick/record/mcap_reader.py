@@ -77,6 +77,7 @@ def read_session(path: str | Path) -> Session:
         raise SessionFileError(f"{p}: not an MCAP file (no MCAP magic)")
     session = Session(path=p)
     channels: dict[int, str] = {}
+    footer = False
     with open(p, "rb") as fh:
         records = StreamReader(fh, skip_magic=False).records
         try:
@@ -99,7 +100,7 @@ def read_session(path: str | Path) -> Session:
                 elif isinstance(record, Metadata) and record.name == SESSION_METADATA:
                     session.metadata = dict(record.metadata)
                 elif isinstance(record, Footer):
-                    session.complete = True
+                    footer = True
                 elif isinstance(record, Chunk):  # only with emit_chunks; kept for clarity
                     continue
                 elif hasattr(record, "profile"):
@@ -107,8 +108,17 @@ def read_session(path: str | Path) -> Session:
         except (McapError, struct.error, EOFError, ValueError) as exc:
             # A chunk cut in half by a crash: everything before it stays valid.
             log.warning("%s ends early (%s): read %d events", p, exc, len(session.events))
+        else:
+            session.complete = footer  # the footer and the closing magic after it were read
     if session.profile and session.profile != PROFILE:
         log.warning(
             "%s: MCAP profile %r, not palmpick's; reading its JSON channels anyway", p, session.profile
         )
     return session
+
+
+def iter_leap_messages(path: str | Path):
+    """A session as the Leap JSON messages of its hand frames (for palmpick.hand.sources.formats)."""
+    from palmpick.record.leap_json import leap_messages_from_session
+
+    yield from leap_messages_from_session(read_session(path).events)

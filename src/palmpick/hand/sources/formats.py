@@ -132,8 +132,14 @@ def iter_messages(path: str | Path) -> Iterator[dict[str, Any] | BadItem]:
     if not p.is_file():
         raise RecordingError(f"no such recording: {p}")
     name = p.name
-    if p.suffix == ".mcap":
-        raise RecordingError(f"{name}: MCAP sessions are read by palmpick.record (not in this build)")
+    if p.suffix == ".mcap":  # palmpick's own sessions: their raw frames, read by palmpick.record
+        from palmpick.record.mcap_reader import SessionFileError, iter_leap_messages
+
+        try:
+            yield from iter_leap_messages(p)
+        except SessionFileError as exc:
+            raise RecordingError(str(exc)) from exc
+        return
     if name.endswith(".jsonl"):
         with p.open(encoding="utf-8", errors="replace") as fh:
             yield from _iter_jsonl(fh, name)

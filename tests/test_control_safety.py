@@ -1,0 +1,207 @@
+"""Safety gate: limits, speed bound, holds, keep-out, stop; and the property test over hostile streams."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from palmpick.control.keepout import KeepOut
+from palmpick.control.safety import SafetyGate
+from palmpick.control.safety_config import SafetyConfig
+from palmpick.errors import ConfigError
+from palmpick.hand.frame import Hand, InteractionBox
+
+READY = np.array([90.0, 63.16, -115.36, 52.21])
+BOX = InteractionBox(center=(0.0, 200.0, 0.0), size=(235.247, 235.247, 147.751))
+
+
+def gate(config, **over) -> SafetyGate:
+    cfg = config.safety if not over else SafetyConfig.from_dict({**_raw(config), **over})
+    g = SafetyGate(config.arm, cfg)
+    g.reset(READY)
+    return g
+
+
+def _raw(config):
+    return dict(config.raw["safety"])
+
+
+def hand(palm=(0.0, 200.0, 0.0), confidence=1.0) -> Hand:
+    return Hand(1, "right", confidence, palm, None, (0, -1, 0), None, 0.0, 0.0)
+
+
+def test_paper_config_has_the_keepout_volumes(config):
+    names = [b.name for b in config.safety.keepout]
+    assert names == ["pedestal", "basket"]
+    assert config.safety.ground_z_m == pytest.approx(-0.40)
+
+
+def test_config_errors_name_the_field(config):
+    with pytest.raises(ConfigError, match=r"safety.moving_speed_deg_s"):
+        SafetyConfig.from_dict({"moving_speed_deg_s": -3})
+    with pytest.raises(ConfigError, match=r"safety.keepout\[0\].max_m"):
+        SafetyConfig.from_dict({"keepout": [{"name": "a", "min_m": [0, 0, 0], "max_m": [1, -1, 1]}]})
+    with pytest.raises(ConfigError, match=r"safety: unknown keys \['speed'\]"):
+        SafetyConfig.from_dict({"speed": 1})
+
+
+def test_step_is_bounded_by_moving_speed_over_dt(config):
+    g = gate(config)
+    target = READY + np.array([30.0, 0, 0, 0])
+    cmd = g.step(target, 0.01)
+    # 60 deg/s (configured; below the MX-28's 330 deg/s) over 10 ms = 0.6 deg
+    assert cmd.joints_deg[0] == pytest.approx(90.6)
+    assert cmd.limited and not cmd.held
+
+
+def test_servo_top_speed_caps_a_faster_setting(config):
+    g = gate(config)
+    g.set_moving_speed(1000.0)
+    cmd = g.step(READY + np.array([0, 0, 0, 60.0]), 0.01)
+    # AX-12A: 59 rpm = 354 deg/s -> 3.54 deg in 10 ms
+    assert cmd.joints_deg[3] - READY[3] == pytest.approx(3.54)
+
+
+def test_gap_after_lost_frames_never_jumps(config):
+    g = gate(config)
+    cmd = g.step(READY + np.array([40.0, 0, 0, 0]), 5.0)  # 5 s without frames
+    # bounded as if max_step_dt_s = 50 ms had passed: 3 deg, not 40
+    assert cmd.joints_deg[0] - READY[0] == pytest.approx(3.0)
+
+
+def test_non_finite_or_missing_target_holds_the_last_command(config):
+    g = gate(config)
+    for bad, why in ((None, "hand_lost"), ([np.nan, 1, 2, 3], "bad_target"), ([1.0, 2.0], "bad_target")):
+        cmd = g.step(bad, 0.01, reason=why if bad is None else None)
+        assert cmd.held and cmd.reason == why
+        assert cmd.joints_deg == pytest.approx(tuple(READY))
+
+
+def test_target_outside_the_joint_limits_is_refused(config):
+    g = gate(config)
+    cmd = g.step([90.0, 63.0, 10.0, 0.0], 0.01)  # elbow limit is 0 (eq. 21)
+    assert cmd.held and cmd.reason == "joint_limit"
+
+
+def test_targets_at_a_limit_are_kept_inside_by_the_margin(config):
+    g = gate(config)
+    g.reset([90.0, 90.0, -1.0, 0.0])
+    cmd = g.step([90.0, 90.0, 0.0, 0.0], 1.0)  # zero mode: the elbow exactly at its limit
+    assert cmd.joints_deg[2] == pytest.approx(-0.5)  # limit_margin_deg
+
+
+def test_keepout_target_in_the_basket_is_refused(config):
+    g = gate(config)
+    # waist 10 deg, the gripper pitched 60 deg down: frame {4} at r = 0.254 m, z = -0.229 m, in the basket
+    from palmpick.arm.kinematics import fk
+
+    q = [10.0, 5.0, -100.0, 35.0]
+    assert fk(config.arm, q)[2] == pytest.approx(-0.229, abs=1e-3)
+    cmd = g.step(q, 0.01)
+    assert cmd.held and cmd.reason == "keepout:basket"
+
+
+def test_keepout_ground_and_custom_box(config):
+    raw = _raw(config)
+    raw["keepout"] = [
+        *raw["keepout"],
+        {"name": "post", "min_m": [-0.05, 0.30, -0.4], "max_m": [0.05, 0.40, 0.4]},
+    ]
+    ko = KeepOut(config.arm, SafetyConfig.from_dict(raw))
+    assert ko.violation(READY) == "post"  # the ready pose reaches r = 0.34 m at waist 90 deg
+    assert ko.violation([40.0, 63.16, -115.36, 52.21]) is None
+    low = dict(_raw(config), ground_z_m=-0.05)
+    assert KeepOut(config.arm, SafetyConfig.from_dict(low)).violation([90.0, 10.0, -120.0, 110.0]) == "ground"
+
+
+def test_keepout_points_follow_fk(config):
+    from palmpick.arm.kinematics import fk
+
+    ko = KeepOut(config.arm, config.safety)
+    for q in ([90, 63, -115, 52], [20, 30, -60, 30], [150, 120, -10, -110]):
+        pts = ko.points(q)
+        # the last point of the a3 segment is frame {4}; the chain starts at the shoulder (0, 0, d1)
+        assert np.min(np.linalg.norm(pts - fk(config.arm, q), axis=1)) < 1e-9
+        assert np.allclose(pts[0], [0, 0, config.arm.d1])
+
+
+def test_motion_through_a_box_is_refused_even_if_both_ends_are_clear(config):
+    raw = _raw(config)
+    raw["keepout"] = [{"name": "wall", "min_m": [-0.02, 0.2, -0.4], "max_m": [0.02, 0.5, 0.5]}]
+    cfg = SafetyConfig.from_dict({**raw, "max_step_dt_s": 1.0, "moving_speed_deg_s": 1000})
+    g = SafetyGate(config.arm, cfg)
+    g.reset([60.0, 63.16, -115.36, 52.21])
+    cmd = g.step([120.0, 63.16, -115.36, 52.21], 1.0)  # sweeps through waist 90 deg
+    assert cmd.held and cmd.reason == "keepout:wall"
+
+
+def test_emergency_stop_latches(config):
+    g = gate(config)
+    g.emergency_stop(READY)
+    assert g.step(READY + 5, 0.01).reason == "stopped"
+    assert g.pick_refusal(False, True, READY) == "stopped"
+    g.release_stop(READY)
+    assert not g.step(READY + 5, 0.01).held
+
+
+def test_hand_rules(config):
+    g = gate(config)
+    assert g.hand_hold_reason(None, BOX) == "hand_lost"
+    assert g.hand_hold_reason(hand(confidence=0.05), BOX) == "low_confidence"
+    assert g.hand_hold_reason(hand(palm=(0.0, 200.0, math.nan)), BOX) == "bad_frame"
+    # the box's half-width is 117.6 mm; the margin 30 mm
+    assert g.hand_hold_reason(hand(palm=(140.0, 200.0, 0.0)), BOX) is None
+    assert g.hand_hold_reason(hand(palm=(150.0, 200.0, 0.0)), BOX) == "out_of_box"
+    assert g.hand_hold_reason(hand(), BOX) is None
+
+
+def test_pick_refusals(config):
+    g = gate(config)
+    assert g.pick_refusal(True, True, READY) == "pick_running"
+    assert g.pick_refusal(False, False, READY) == "cannot_pick"
+    assert g.pick_refusal(False, True, READY + np.array([5.0, 0, 0, 0])) == "far_from_target"
+    assert g.pick_refusal(False, True, READY + np.array([1.0, 0, 0, 0])) is None
+
+
+# -- the property: hostile frame streams never produce a command outside limits or faster than allowed --
+
+_value = st.one_of(
+    st.floats(-400, 400, allow_nan=False),
+    st.just(math.nan),
+    st.just(math.inf),
+    st.just(-math.inf),
+)
+_event = st.one_of(
+    st.tuples(_value, _value, _value, _value).map(list),  # any joint target, NaN and jumps included
+    st.none(),  # a lost hand
+    st.sampled_from(["bad"]),  # garbage
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    events=st.lists(
+        st.tuples(_event, st.one_of(st.floats(-0.1, 2.0), st.just(math.nan))), min_size=1, max_size=60
+    ),
+    speed=st.floats(1.0, 1000.0),
+)
+def test_property_no_command_outside_limits_or_too_fast(config, events, speed):
+    g = SafetyGate(config.arm, config.safety)
+    g.set_moving_speed(speed)
+    g.reset(READY)
+    lim = config.arm.limits_deg
+    vmax = np.minimum(config.arm.max_speed_deg_s, speed)
+    prev = READY.copy()
+    for target, dt in events:
+        cmd = g.step(None if target == "bad" else target, dt, reason="hand_lost" if target is None else None)
+        q = np.asarray(cmd.joints_deg)
+        assert np.all(np.isfinite(q))
+        assert np.all(q >= lim[:, 0]) and np.all(q <= lim[:, 1])
+        allowed = vmax * (min(dt, config.safety.max_step_dt_s) if math.isfinite(dt) and dt > 0 else 0.0)
+        assert np.all(np.abs(q - prev) <= allowed + 1e-9)
+        assert g.keepout.violation(q) is None or np.allclose(q, prev)
+        prev = q

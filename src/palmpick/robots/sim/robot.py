@@ -75,6 +75,9 @@ class SimRobot:
         self._top = cfg.arm.max_speed_deg_s
         # a position beyond a limit by less than one servo tick is not one the servo can tell from the limit
         self._tick = np.array([j.servo.deg_per_tick for j in cfg.arm.joints])
+        self._stall = np.array(
+            [sim_params()["servo"][j.servo.name]["stall_torque_nm"] for j in cfg.arm.joints]
+        )
         q0 = cfg.arm.zero_pose_deg if initial_deg is None else np.asarray(initial_deg, dtype=float)
         self.data.qpos[self._jq] = np.radians(q0)
         self.servos = ServoBank(cfg.arm, q0)
@@ -213,6 +216,11 @@ class SimRobot:
             self._knife_shown = self.knife_on
         sp = self.servos.advance(self.dt)
         d.ctrl[self._act] = np.radians(sp)
+        # a DC motor's torque falls linearly with speed to zero at its no-load speed (the servo's top
+        # speed): the torque available this step is stall * (+-1 - omega / omega_0)
+        w = np.degrees(d.qvel[self._jv]) / self._top
+        self.model.actuator_forcerange[self._act, 0] = self._stall * (-1.0 - w)
+        self.model.actuator_forcerange[self._act, 1] = self._stall * (1.0 - w)
         self._apply_pwm()
         mujoco.mj_step(self.model, d)
         self._monitor()

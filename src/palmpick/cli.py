@@ -23,6 +23,8 @@ COMMANDS = [
     "bench",
     "report",
     "replay",
+    "record",
+    "fake-leap",
 ]
 
 

@@ -1,0 +1,60 @@
+"""`palmpick fake-leap FILE [--port 6437] [--loop] [--profile ...]`: a recording served as a Leap service."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+
+from palmpick.commands._common import emit
+from palmpick.hand.fake_leap import FakeLeapService, load_frames
+from palmpick.hand.wire import DEFAULT_PORT, PROFILES
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "fake-leap", help="play a recording as a Leap service on loopback (WebSocket protocol)"
+    )
+    p.add_argument("file", metavar="FILE", help="a recording (any format palmpick replay reads)")
+    p.add_argument(
+        "--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT}; 0 = any)"
+    )
+    p.add_argument("--host", default="127.0.0.1", help="listen address (default loopback)")
+    p.add_argument("--loop", action="store_true", help="start the recording again at its end")
+    p.add_argument(
+        "--profile",
+        choices=sorted(PROFILES),
+        default="v2",
+        help="which server to imitate: Leap service v1-v4 or the UltraleapTrackingWebSocket bridge",
+    )
+    p.add_argument("--speed", type=float, default=1.0, help="pace relative to the recording (default 1)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    frames = load_frames(args.file)
+    service = FakeLeapService(
+        frames, profile=args.profile, loop=args.loop, speed=args.speed, host=args.host, port=args.port
+    )
+
+    async def main() -> None:
+        await service.start()
+        emit(
+            {
+                "url": service.url,
+                "port": service.port,
+                "profile": args.profile,
+                "frames": len(frames),
+                "loop": args.loop,
+                "paths": [f"/v{v}.json" for v in service.profile.versions],
+            }
+        )
+        try:
+            await asyncio.Future()  # serve until interrupted
+        finally:
+            await service.close()
+
+    try:
+        asyncio.run(main())
+    except KeyboardInterrupt:
+        pass
+    return 0

@@ -1,0 +1,60 @@
+"""`palmpick record --hand leap --out FILE.jsonl`: what a live Leap service sends, as JSONL of messages."""
+
+from __future__ import annotations
+
+import argparse
+import threading
+
+from palmpick.commands._common import emit
+from palmpick.hand.recording import JsonlRecorder
+from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("record", help="record a live hand source as JSONL of WebSocket messages")
+    p.add_argument("--hand", choices=["leap"], default="leap", help="the live source (the Leap WebSocket)")
+    p.add_argument("--out", required=True, metavar="FILE.jsonl")
+    p.add_argument(
+        "--url", default="ws://127.0.0.1:6437", help="the Leap service (default ws://127.0.0.1:6437)"
+    )
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
+    p.add_argument("--frames", type=int, default=None, metavar="N", help="stop after N good frames")
+    p.add_argument("--gestures", action="store_true", help="ask an old service for its gestures too")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    events: list[dict] = []
+    with JsonlRecorder(args.out) as rec:
+        src = LeapWebSocketSource(
+            args.url, gestures=args.gestures, on_message=rec.write, on_event=events.append
+        )
+        # The timer ends the recording even when the service sends nothing.
+        timer = threading.Timer(args.duration, src.close) if args.duration is not None else None
+        if timer is not None:
+            timer.daemon = True
+            timer.start()
+        n = 0
+        try:
+            for _frame in src:
+                n += 1
+                if args.frames is not None and n >= args.frames:
+                    break
+        except KeyboardInterrupt:
+            pass
+        finally:
+            src.close()
+            if timer is not None:
+                timer.cancel()
+    emit(
+        {
+            "out": args.out,
+            "messages": rec.messages,
+            "frames": src.stats.frames,
+            "dropped": src.stats.dropped,
+            "version": src.version,
+            "serviceVersion": src.service_version,
+            "events": [e.get("type") for e in events],
+        }
+    )
+    return 0

@@ -1,0 +1,102 @@
+"""Recording round trip over loopback: `palmpick fake-leap` serves, `palmpick record` records,
+`palmpick replay` reads the JSONL back to the same frames."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+try:  # tests/ is a package when it has __init__.py, a plain folder otherwise
+    from tests.hand_fixtures import data_file
+except ImportError:
+    from hand_fixtures import data_file
+
+from palmpick.cli import main
+from palmpick.hand.fake_leap import FakeLeapService, running
+from palmpick.hand.recording import JsonlRecorder
+from palmpick.hand.sources.replay import FrameStats, read_recording
+
+PALMPICK = [sys.executable, "-m", "palmpick.cli"]
+
+
+def test_cli_round_trip_fake_leap_record_replay(tmp_path, capsys):
+    src = data_file("leapjs-playback/raw/three-claps.json.lz")
+    server = subprocess.Popen(
+        [*PALMPICK, "fake-leap", str(src), "--port", "0", "--speed", "4"], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        hello = json.loads(server.stdout.readline())
+        assert hello["profile"] == "v2" and hello["frames"] == 403 and "/v6.json" in hello["paths"]
+        out = tmp_path / "rec.jsonl"
+        rec = subprocess.run(
+            [
+                *PALMPICK,
+                "record",
+                "--hand",
+                "leap",
+                "--url",
+                hello["url"],
+                "--out",
+                str(out),
+                "--frames",
+                "120",
+                "--gestures",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert rec.returncode == 0, rec.stderr
+        summary = json.loads(rec.stdout.splitlines()[-1])
+        assert summary["frames"] >= 120 and summary["version"] == 6 and summary["dropped"] == 0
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+    lines = out.read_text().splitlines()
+    assert json.loads(lines[0]) == {"version": 6, "serviceVersion": "2.3.1+31549"}
+    assert json.loads(lines[1])["event"]["type"] == "deviceEvent"
+    recorded = list(read_recording(out))
+    original = list(read_recording(src))[: len(recorded)]
+    assert len(recorded) == summary["frames"] >= 120  # every frame received was written
+    assert recorded == original  # the same HandFrames, field for field
+    assert main(["replay", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[-1])["frames"] == len(recorded)
+
+
+def test_record_without_a_service_says_what_is_missing(tmp_path, capsys):
+    argv = ["record", "--hand", "leap", "--url", "ws://127.0.0.1:9", "--out", str(tmp_path / "x.jsonl")]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "no Leap service at ws://127.0.0.1:9/v6.json" in err and "fake-leap" in err
+
+
+def test_recorder_keeps_bad_messages_as_valid_jsonl(tmp_path):
+    p = tmp_path / "r.jsonl"
+    good = {"id": 1, "timestamp": 100, "hands": []}
+    with JsonlRecorder(p) as rec:
+        rec.write('{"version": 6}')
+        rec.write(json.dumps(good, indent=2))  # multi-line JSON goes onto one line
+        rec.write("garbage \n from the wire")
+        rec.write(json.dumps(dict(good, id=2, timestamp=200)))
+    lines = p.read_text().splitlines()
+    assert len(lines) == 4 and all(json.loads(x) is not None for x in lines)
+    stats = FrameStats()
+    assert [f.frame_id for f in read_recording(p, stats)] == [1, 2]
+    assert stats.reasons == {"not_object": 1} and stats.other == 1
+
+
+def test_record_ultraleap_bridge_round_trip(tmp_path):
+    frames = json.loads(data_file("leapjs-playback/decoded/grab.json").read_text())["frames"][:40]
+    out = tmp_path / "u.jsonl"
+    from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+
+    with (
+        running(FakeLeapService(frames, profile="ultraleap", port=0, speed=8)) as svc,
+        JsonlRecorder(out) as rec,
+    ):
+        src = LeapWebSocketSource(svc.url, on_message=rec.write)
+        live = [f for _, f in zip(range(40), src, strict=False)]
+        src.close()
+    assert list(read_recording(out)) == live
+    assert all(f.interaction_box is None for f in live)

@@ -4,7 +4,11 @@ VENV := .venv
 BIN := $(VENV)/bin
 export UV_PYTHON_DOWNLOADS := never
 
-.PHONY: setup demo test lint format fuzz bench
+.PHONY: setup demo test lint format fuzz bench firmware firmware-format firmware-arm
+FW := firmware
+FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/shim $(FW)/platform \
+               -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.ino')
+FUZZ_SECONDS ?= 60
 setup:
 	@bash scripts/setup.sh
 
@@ -19,8 +23,34 @@ format: setup
 	$(BIN)/ruff format src tests bench scripts
 	$(BIN)/ruff check --fix src tests bench scripts
 
-test: lint
+test: lint firmware-format firmware firmware-arm
 	$(BIN)/python -m pytest -q
+
+# The firmware core, its emulator and GoogleTest (incremental: cmake only rebuilds what changed).
+firmware:
+	@[ -f $(FW)/build/CMakeCache.txt ] || cmake -S $(FW) -B $(FW)/build -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+	cmake --build $(FW)/build -j2
+	ctest --test-dir $(FW)/build --output-on-failure -j2
+
+firmware-format:
+	clang-format --dry-run --Werror --style=file $(FW_SOURCES)
+
+# The core cross-compiled for the OpenCM 9.04's Cortex-M3, its size checked against 116,736 B / 20,480 B.
+firmware-arm:
+	@[ -f $(FW)/build-arm/CMakeCache.txt ] || cmake -S $(FW) -B $(FW)/build-arm \
+	  -DCMAKE_TOOLCHAIN_FILE=platform/opencm904/arm-none-eabi.cmake >/dev/null
+	cmake --build $(FW)/build-arm -j2
+
+# libFuzzer + ASan/UBSan over the line parser (and the controller behind it) and the Protocol 1.0 codec.
+fuzz:
+	@[ -f $(FW)/build-fuzz/CMakeCache.txt ] || CXX=clang++ CC=clang cmake -S $(FW) -B $(FW)/build-fuzz \
+	  -DPALMPICK_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+	cmake --build $(FW)/build-fuzz -j2
+	mkdir -p $(FW)/build-fuzz/corpus_line $(FW)/build-fuzz/corpus_dxl
+	cp $(FW)/fuzz/seeds/line/* $(FW)/build-fuzz/corpus_line/
+	cp $(FW)/fuzz/seeds/dxl/* $(FW)/build-fuzz/corpus_dxl/
+	$(FW)/build-fuzz/fuzz_line -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 $(FW)/build-fuzz/corpus_line
+	$(FW)/build-fuzz/fuzz_dxl -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 $(FW)/build-fuzz/corpus_dxl
 
 bench: setup
 	$(BIN)/palmpick bench ik --json

@@ -14,6 +14,7 @@ declare -A WHY=(
   [clang]="libFuzzer with ASan/UBSan for the firmware fuzz targets"
   [gcc-arm-none-eabi]="cross-compiles the firmware core for the OpenCM 9.04's Cortex-M3"
   [libnewlib-arm-none-eabi]="the C library for the Cortex-M3 cross build"
+  [libstdc++-arm-none-eabi-newlib]="the C++ headers (cstdint, new) for the Cortex-M3 cross build"
   [clang-format]="checks the firmware's C++ formatting in make test"
   [chromium]="the real browser that the interface tests drive through Playwright"
   [iproute2]="network namespaces for the remote-operation tests"

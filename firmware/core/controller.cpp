@@ -167,6 +167,23 @@ bool Controller::arrived(int32_t tolerance_cdeg) {
   return true;
 }
 
+void Controller::present(int32_t* servo_cdeg) {
+  for (int j = 0; j < kJoints; ++j)
+    servo_cdeg[j] = joints_[j].present ? joints_[j].cdeg : joints_[j].goal_cdeg;
+}
+
+bool Controller::pose_in_limits(const int32_t* pose) const {
+  for (int j = 0; j < kJoints; ++j) {
+    const int32_t lo = params_.get(static_cast<ParamIndex>(kLo1 + j));
+    const int32_t hi = params_.get(static_cast<ParamIndex>(kHi1 + j));
+    uint16_t tick = 0;
+    if (pose[j] < lo || pose[j] > hi || !joints_[j].model ||
+        !cdeg_to_ticks(*joints_[j].model, pose[j], &tick))
+      return false;
+  }
+  return true;
+}
+
 void Controller::hold_here() {
   read_positions(false);
   int32_t here[kJoints];
@@ -347,11 +364,15 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
         nak(c.seq, "busy", nullptr, letter);
         return;
       }
+      if (c.nargs == 4 && !pose_in_limits(c.args)) {
+        nak(c.seq, "range", "pose", letter);
+        return;
+      }
       read_positions(false);
       harvest_seq_ = c.seq;
       hold_ = false;
       stopped_ = false;
-      harvest_.start_pick(io_.clock.millis(), params_);
+      harvest_.start_pick(io_.clock.millis(), params_, c.nargs == 4 ? c.args : nullptr);
       executed();
       break;
     case Cmd::kZero:
@@ -372,14 +393,11 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
       } else {
         int32_t pose[kJoints] = {0, 0, 0, 0};  // zero mode: every servo at its zero (paper 2.8.2)
         if (c.cmd == Cmd::kReady)
-          for (int j = 0; j < kJoints; ++j) pose[j] = params_.get(static_cast<ParamIndex>(kReady1 + j));
-        for (int j = 0; j < kJoints; ++j) {
-          const int32_t lo = params_.get(static_cast<ParamIndex>(kLo1 + j));
-          const int32_t hi = params_.get(static_cast<ParamIndex>(kHi1 + j));
-          if (pose[j] < lo || pose[j] > hi) {
-            nak(c.seq, "range", "pose", letter);
-            return;
-          }
+          for (int j = 0; j < kJoints; ++j)
+            pose[j] = c.nargs == 4 ? c.args[j] : params_.get(static_cast<ParamIndex>(kReady1 + j));
+        if (!pose_in_limits(pose)) {
+          nak(c.seq, "range", "pose", letter);
+          return;
         }
         ok = move_to(pose, params_.get(kVmode));
       }

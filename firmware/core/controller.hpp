@@ -71,6 +71,7 @@ class Controller : public ArmMotion {
 
   bool move_to(const int32_t* servo_cdeg, int32_t speed_cdeg_s) override;
   bool arrived(int32_t tolerance_cdeg) override;
+  void present(int32_t* servo_cdeg) override;
 
   const JointState& joint(int j) const { return joints_[j]; }
   const Harvest& harvest() const { return harvest_; }
@@ -85,6 +86,7 @@ class Controller : public ArmMotion {
   void exec_control(const Command& c, const char* line, size_t len);
   bool exec_params(const Command& c);
   bool motion_allowed(uint16_t seq);
+  bool pose_in_limits(const int32_t* pose) const;
   void init_servos();
   bool read_positions(bool full);
   void react_to_errors();

@@ -55,8 +55,13 @@ bool Harvest::running() const {
   return phase_ != Phase::kIdle && phase_ != Phase::kDone && phase_ != Phase::kAborted;
 }
 
-bool Harvest::start_pick(uint32_t now_ms, const Params& p) {
+bool Harvest::start_pick(uint32_t now_ms, const Params& p, const int32_t* return_pose) {
   if (running()) return false;
+  if (return_pose) {
+    for (int j = 0; j < 4; ++j) return_[j] = return_pose[j];
+  } else {
+    arm_.present(return_);
+  }
   is_drop_ = false;
   finished_ = false;
   reason_ = "";
@@ -97,9 +102,13 @@ void Harvest::enter(Phase ph, uint32_t now_ms, const Params& p) {
       set_twist(static_cast<uint16_t>(p.get(kTwistTurn)));
       break;
     case Phase::kCarrying: {
-      int32_t pose[4];
-      for (int j = 0; j < 4; ++j) pose[j] = p.get(static_cast<ParamIndex>(kBasket1 + j));
-      if (!arm_.move_to(pose, p.get(kVmode))) abort("bus");
+      // fruit -> (fruit's waist, tucked) -> (drop waist, tucked) -> drop: the gripper leaves the tree
+      // backwards and up instead of sweeping through it (control/pick.py does the same in the simulator)
+      int32_t here[4], drop[4];
+      arm_.present(here);
+      for (int j = 0; j < 4; ++j) drop[j] = p.get(static_cast<ParamIndex>(kBasket1 + j));
+      plan(here, drop, p);
+      if (!next_waypoint(p)) abort("bus");
       break;
     }
     case Phase::kReleasing:
@@ -107,9 +116,10 @@ void Harvest::enter(Phase ph, uint32_t now_ms, const Params& p) {
       set_twist(static_cast<uint16_t>(p.get(kTwistHome)));
       break;
     case Phase::kReturning: {
-      int32_t pose[4];
-      for (int j = 0; j < 4; ++j) pose[j] = p.get(static_cast<ParamIndex>(kReady1 + j));
-      if (!arm_.move_to(pose, p.get(kVmode))) abort("bus");
+      int32_t drop[4];
+      for (int j = 0; j < 4; ++j) drop[j] = p.get(static_cast<ParamIndex>(kBasket1 + j));
+      plan(drop, return_, p);
+      if (!next_waypoint(p)) abort("bus");
       break;
     }
     case Phase::kDone:
@@ -119,6 +129,25 @@ void Harvest::enter(Phase ph, uint32_t now_ms, const Params& p) {
     default:
       break;
   }
+}
+
+void Harvest::plan(const int32_t* from, const int32_t* to, const Params& p) {
+  path_len_ = 0;
+  path_pos_ = 0;
+  if (p.get(kViaOn)) {
+    const int32_t waists[2] = {from[0], to[0]};
+    for (const int32_t waist : waists) {
+      int32_t* w = path_[path_len_++];
+      w[0] = waist;
+      for (int j = 1; j < 4; ++j) w[j] = p.get(static_cast<ParamIndex>(kVia2 + j - 1));
+    }
+  }
+  for (int j = 0; j < 4; ++j) path_[path_len_][j] = to[j];
+  ++path_len_;
+}
+
+bool Harvest::next_waypoint(const Params& p) {
+  return arm_.move_to(path_[path_pos_++], p.get(kVmode));
 }
 
 bool Harvest::step(uint32_t now_ms, const Params& p) {
@@ -140,7 +169,9 @@ bool Harvest::step(uint32_t now_ms, const Params& p) {
         break;
       case Phase::kCarrying:
       case Phase::kReturning:
-        if (arm_.arrived(p.get(kArrive))) {
+        if (arm_.arrived(p.get(kArrive)) && path_pos_ < path_len_) {
+          if (!next_waypoint(p)) abort("bus");
+        } else if (arm_.arrived(p.get(kArrive))) {
           enter(phase_ == Phase::kCarrying ? Phase::kReleasing : Phase::kDone, now_ms, p);
         } else if (in_phase >= static_cast<uint32_t>(p.get(kTMoveMax))) {
           abort("move_timeout");

@@ -32,13 +32,15 @@ class ArmMotion {
   virtual ~ArmMotion() = default;
   virtual bool move_to(const int32_t* servo_cdeg, int32_t speed_cdeg_s) = 0;  // false: bus failure
   virtual bool arrived(int32_t tolerance_cdeg) = 0;
+  virtual void present(int32_t* servo_cdeg) = 0;
 };
 
 class Harvest {
  public:
   Harvest(Knife& knife, PwmOut& twist, PwmOut& gripper, ArmMotion& arm);
   void home_tools(const Params& p);  // gripper open, twist home: the boot state
-  bool start_pick(uint32_t now_ms, const Params& p);
+  // return_pose: where the pick comes back to (servo 0.01 deg); null: where it began.
+  bool start_pick(uint32_t now_ms, const Params& p, const int32_t* return_pose);
   bool start_drop(uint32_t now_ms, const Params& p);
   // Advances the sequence; returns true exactly once when it finishes (done or aborted).
   bool step(uint32_t now_ms, const Params& p);
@@ -56,6 +58,8 @@ class Harvest {
   void enter(Phase ph, uint32_t now_ms, const Params& p);
   void set_gripper(uint16_t us, bool closed);
   void set_twist(uint16_t us);
+  void plan(const int32_t* from, const int32_t* to, const Params& p);  // waypoints via the tucked pose
+  bool next_waypoint(const Params& p);                                 // false: bus failure
 
   Knife& knife_;
   PwmOut& twist_;
@@ -70,6 +74,10 @@ class Harvest {
   uint32_t entered_ = 0;
   uint32_t picks_ = 0;
   const char* reason_ = "";
+  int32_t return_[4] = {};
+  int32_t path_[3][4] = {};
+  uint8_t path_len_ = 0;
+  uint8_t path_pos_ = 0;
 };
 
 }  // namespace pp

@@ -47,8 +47,18 @@ bool parse_int(const char* s, size_t n, int32_t* out) {
   return true;
 }
 
-uint8_t expected_args(Cmd c) {
-  return c == Cmd::kControl ? 5 : 0;
+// 'c' takes four angles and a speed; 'd' and 'r' an optional pose (four angles: the pose to return to / to
+// go to); the rest nothing.
+bool args_ok(Cmd c, size_t n) {
+  switch (c) {
+    case Cmd::kControl:
+      return n == 5;
+    case Cmd::kHarvest:
+    case Cmd::kReady:
+      return n == 0 || n == 4;
+    default:
+      return n == 0;
+  }
 }
 
 }  // namespace
@@ -153,7 +163,7 @@ LineError parse_line(const char* line, size_t len, Command* out, uint16_t* seq_o
     }
     c.npairs = static_cast<uint8_t>(nargs);
   } else {
-    if (nargs != expected_args(c.cmd)) return LineError::kArgs;
+    if (!args_ok(c.cmd, nargs)) return LineError::kArgs;
     for (size_t t = 0; t < nargs; ++t) {
       if (!parse_int(line + starts[2 + t], lens[2 + t], &c.args[t])) return LineError::kSyntax;
     }

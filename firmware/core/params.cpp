@@ -44,6 +44,10 @@ const ParamDef kParamDefs[kParamCount] = {
     {"knife_max", 100, 10000, 2000},
     {"arrive", 10, 2000, 200},
     {"t_move_max", 500, 60000, 10000},
+    {"via2", -18000, 18000, 0},
+    {"via3", -18000, 18000, 0},
+    {"via4", -15000, 15000, 0},
+    {"via_on", 0, 1, 0},
     {"baud", 7843, 1000000, 1000000},
     {"cfg", 0, 0x0FFFFFFF, 0},
 };
@@ -95,6 +99,10 @@ ParamIndex Params::inconsistent() const {
     if (values_[rdy] < values_[lo] || values_[rdy] > values_[hi]) return rdy;
     const auto bsk = static_cast<ParamIndex>(kBasket1 + j);
     if (values_[bsk] < values_[lo] || values_[bsk] > values_[hi]) return bsk;
+    if (j >= 1 && values_[kViaOn]) {
+      const auto via = static_cast<ParamIndex>(kVia2 + j - 1);
+      if (values_[via] < values_[lo] || values_[via] > values_[hi]) return via;
+    }
     for (int k = j + 1; k < 4; ++k)
       if (values_[kId1 + j] == values_[kId1 + k]) return static_cast<ParamIndex>(kId1 + k);
   }

@@ -55,8 +55,12 @@ enum ParamIndex : uint8_t {
   kKnifeMax,  // the knife's maximum on-time, ms
   kArrive,    // a joint has arrived within this many 0.01 deg
   kTMoveMax,  // a carry or return move that takes longer aborts the pick, ms
-  kBaud,      // read-only check: the servo bus baud the board runs
-  kCfg,       // the host config's id (first 7 hex digits of its sha256), echoed
+  kVia2,
+  kVia3,
+  kVia4,
+  kViaOn,  // the tucked carry pose (joints 2-4, servo 0.01 deg) and whether carrying passes through it
+  kBaud,   // read-only check: the servo bus baud the board runs
+  kCfg,    // the host config's id (first 7 hex digits of its sha256), echoed
   kParamCount
 };
 

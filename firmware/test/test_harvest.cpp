@@ -26,6 +26,10 @@ struct Arm : ArmMotion {
     return true;
   }
   bool arrived(int32_t) override { return at_target; }
+  void present(int32_t* out) override {
+    for (int i = 0; i < 4; ++i) out[i] = here[i];
+  }
+  int32_t here[4] = {100, 200, -300, 400};
 };
 struct Rig {
   Gate gate;
@@ -42,7 +46,7 @@ TEST(Harvest, RunsThePaperSequenceInOrder) {
   r.h.home_tools(r.p);
   EXPECT_EQ(r.gripper.us, r.p.get(kGripOpen));
   uint32_t t = 1000;
-  ASSERT_TRUE(r.h.start_pick(t, r.p));
+  ASSERT_TRUE(r.h.start_pick(t, r.p, nullptr));
   std::vector<Phase> seen{r.h.phase()};
   bool knife_seen_open_gripper = false;
   bool finished = false;
@@ -62,13 +66,41 @@ TEST(Harvest, RunsThePaperSequenceInOrder) {
   EXPECT_EQ(r.h.picks_done(), 1u);
   EXPECT_EQ(r.gripper.us, r.p.get(kGripOpen));
   EXPECT_EQ(r.twist.us, r.p.get(kTwistHome));
-  EXPECT_EQ(r.arm.target[0], r.p.get(kReady1));  // came back to ready
+  for (int j = 0; j < 4; ++j) EXPECT_EQ(r.arm.target[j], r.arm.here[j]);  // came back to where it began
+}
+
+TEST(Harvest, CarriesThroughTheTuckedPoseAndReturnsToTheGivenPose) {
+  Rig r;
+  r.p.set(kViaOn, 1);
+  r.p.set(kVia2, 4400);
+  r.p.set(kVia3, -13300);
+  r.p.set(kVia4, -100);
+  r.p.set(kBasket1, -8000);
+  const int32_t ret[4] = {500, 600, -700, 800};
+  uint32_t t = 0;
+  ASSERT_TRUE(r.h.start_pick(t, r.p, ret));
+  std::vector<std::vector<int32_t>> targets;
+  int last_moves = 0;
+  bool finished = false;
+  for (; t < 100000 && !finished; t += 10) {
+    if (r.arm.moves != last_moves) {
+      last_moves = r.arm.moves;
+      targets.emplace_back(r.arm.target, r.arm.target + 4);
+    }
+    if (t % 200 == 0) r.arm.at_target = true;
+    finished = r.h.step(t, r.p);
+  }
+  ASSERT_EQ(r.h.phase(), Phase::kDone);
+  const std::vector<std::vector<int32_t>> expect{
+      {100, 4400, -13300, -100},   {-8000, 4400, -13300, -100}, {-8000, 0, 0, 0},        // carry
+      {-8000, 4400, -13300, -100}, {500, 4400, -13300, -100},   {500, 600, -700, 800}};  // return
+  EXPECT_EQ(targets, expect);
 }
 
 TEST(Harvest, KnifeRunsOnlyDuringTheCutForTCut) {
   Rig r;
   uint32_t t = 0;
-  r.h.start_pick(t, r.p);
+  r.h.start_pick(t, r.p, nullptr);
   uint32_t on_ms = 0;
   for (; t < 5000; t += 1) {
     r.h.step(t, r.p);
@@ -86,7 +118,7 @@ TEST(Harvest, KnifeMaximumOnTimeAbortsThePick) {
   r.p.set(kTCut, 5000);
   r.p.set(kKnifeMax, 300);  // inconsistent on purpose: the knife itself must still stop at 300 ms
   uint32_t t = 0;
-  r.h.start_pick(t, r.p);
+  r.h.start_pick(t, r.p, nullptr);
   uint32_t knife_off_at = 0;
   bool finished = false;
   for (; t < 3000 && !finished; ++t) {
@@ -116,7 +148,7 @@ TEST(Harvest, KnifeInterlockNeedsClosedGripperAndCutPhase) {
 TEST(Harvest, AbortKillsTheKnifeAtOnce) {
   Rig r;
   uint32_t t = 0;
-  r.h.start_pick(t, r.p);
+  r.h.start_pick(t, r.p, nullptr);
   while (r.h.phase() != Phase::kCutting) r.h.step(++t, r.p);
   ASSERT_TRUE(r.gate.high);
   r.h.abort("stop");

@@ -385,7 +385,10 @@ class ControlLoop:
     # -- the pick ------------------------------------------------------------------------------------
     def _on_trigger(self, trig, state, t_us: int, now: float) -> None:
         running = state.pick_phase not in ("idle", "done", "aborted")
-        refusal = self.safety.pick_refusal(running, self.robot.capabilities.can_pick, state.joints_deg)
+        target = self._last_good if self._last_good is not None else None
+        refusal = self.safety.pick_refusal(
+            running, self.robot.capabilities.can_pick, state.joints_deg, target
+        )
         if refusal is None:
             refusal = self.safety.path_refusal(
                 [np.asarray(state.joints_deg), np.asarray(self.cfg.pick.drop_pose_deg), self.ready_deg]

@@ -142,8 +142,12 @@ class SafetyGate:
                     return "out_of_box"
         return None
 
-    def pick_refusal(self, pick_running: bool, can_pick: bool, measured_deg, ready_deg=None) -> str | None:
-        """Why a pick trigger must be refused now, or None to allow it."""
+    def pick_refusal(self, pick_running: bool, can_pick: bool, measured_deg, target_deg=None) -> str | None:
+        """Why a pick trigger must be refused now, or None to allow it.
+
+        far_from_target: the arm (measured) is further than pick_max_error_deg from where the hand points
+        (target_deg, the IK solution; default the last command) on some joint.
+        """
         if self.stopped:
             return "stopped"
         if not can_pick:
@@ -153,7 +157,8 @@ class SafetyGate:
         m = np.asarray(measured_deg, dtype=float)
         if not np.all(np.isfinite(m)):
             return "no_feedback"
-        if float(np.max(np.abs(m - self.last))) > self.cfg.pick_max_error_deg:
+        goal = self.last if target_deg is None else np.asarray(target_deg, dtype=float)
+        if not np.all(np.isfinite(goal)) or float(np.max(np.abs(m - goal))) > self.cfg.pick_max_error_deg:
             return "far_from_target"
         return None
 

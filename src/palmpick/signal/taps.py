@@ -13,9 +13,10 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   recognised at that return, which is what costs latency: ~20-90 ms after the lowest point.
 - The palm must stay slow during the tap (`max_palm_speed_mm_s` over onset..recognition): a sweeping,
   waving or clapping hand produces dips but not taps.
-- Dips of several fingers of one hand whose lowest points lie within `group_s` of the tap's first lowest
-  point are one tap (fingers merged): in finger-tap-54fps the middle finger bottoms out 0.19-0.22 s before the
-  pinky in the same tap. A finger already in a tap that dips again starts a new tap.
+- Dips of several fingers of one hand are one tap (fingers merged) when each bottoms out within `group_s` of
+  another finger of the tap and the whole tap spans at most 2 `group_s`: in finger-tap-54fps's second tap the
+  index, middle, ring and pinky bottom out in turn over 0.36 s. A finger already in a tap that dips again
+  starts a new tap.
 - A double tap is two taps of one hand whose finger sets intersect, with lowest points `min_gap_s` ..
   `window_s` apart. A tap is used by at most one double tap.
 
@@ -45,6 +46,7 @@ class TapConfig:
     min_return_mm: float = 4.0
     return_frac: float = 0.15
     max_palm_speed_mm_s: float = 150.0
+    speed_span_s: float = 0.06
     group_s: float = 0.25
     window_s: float = 0.40
     min_gap_s: float = 0.08
@@ -59,6 +61,7 @@ class TapConfig:
         number(self.min_return_mm, f + "min_return_mm", lo=0.0, lo_open=True)
         number(self.return_frac, f + "return_frac", lo=0.0, hi=1.0)
         number(self.max_palm_speed_mm_s, f + "max_palm_speed_mm_s", lo=0.0, lo_open=True)
+        number(self.speed_span_s, f + "speed_span_s", lo=0.0, lo_open=True, hi=0.5)
         number(self.group_s, f + "group_s", lo=0.0, hi=1.0)
         number(self.window_s, f + "window_s", lo=0.0, lo_open=True, hi=2.0)
         number(self.min_gap_s, f + "min_gap_s", lo=0.0)
@@ -147,7 +150,12 @@ class TapDetector:
         self._taps: dict[str, list[Tap]] = {}
 
     def _palm_speed(self, hk: str, t_from_us: int) -> float:
-        """Max palm speed (mm/s) since t_from_us, each over >= 25 ms so one noisy frame cannot fake it."""
+        """Max palm speed (mm/s) since t_from_us, each over >= `speed_span_s`.
+
+        The span keeps sensor noise out of the gate: 1 mm of palm noise over 60 ms reads as ~25 mm/s per axis,
+        while a wave or a flap (>= 500 mm/s at its middle) stays far above the gate over any span this short.
+        """
+        span = int(self.cfg.speed_span_s * 1e6)
         hist = self._palms.get(hk)
         if not hist or len(hist) < 2:
             return 0.0
@@ -158,9 +166,9 @@ class TapDetector:
         for i in range(len(ts)):
             if ts[i] < t_from_us:
                 continue
-            while j < i and ts[i] - ts[j + 1] >= 25_000:
+            while j < i and ts[i] - ts[j + 1] >= span:
                 j += 1
-            if j < i and ts[i] - ts[j] >= 25_000:
+            if j < i and ts[i] - ts[j] >= span:
                 best = max(best, float(np.linalg.norm(ps[i] - ps[j])) / ((ts[i] - ts[j]) * 1e-6))
         return best
 
@@ -233,11 +241,17 @@ class TapDetector:
         for _ in range(k + 1):
             tr.t.popleft()
             tr.d.popleft()
-        down_s = (ts[k] - ts[j]) * 1e-6
-        up_s = (t - ts[k]) * 1e-6
         if not (cfg.min_depth_mm <= depth <= cfg.max_depth_mm):
             return None
-        if down_s <= 0 or depth / down_s < cfg.min_down_speed_mm_s or up_s > cfg.max_up_s:
+        # Speed of the stroke from its 10 % to its 90 % level: the window's minimum alone would date the onset
+        # by whichever noisy sample happened to be lowest, and make a quick tap look slow.
+        i10 = j + int(np.flatnonzero(d[j : k + 1] <= d[j] + 0.1 * depth)[-1])
+        i90 = i10 + int(np.flatnonzero(d[i10 : k + 1] >= d[j] + 0.9 * depth)[0])
+        rise_s = max((ts[i90] - ts[i10]) * 1e-6, (ts[k] - ts[k - 1]) * 1e-6 if k > 0 else 1e-3)
+        j = i10
+        down_s = (ts[k] - ts[j]) * 1e-6
+        up_s = (t - ts[k]) * 1e-6
+        if down_s > cfg.max_down_s or 0.8 * depth / rise_s < cfg.min_down_speed_mm_s or up_s > cfg.max_up_s:
             return None
         if self._palm_speed(key[0], int(ts[j])) > cfg.max_palm_speed_mm_s:
             return None
@@ -250,12 +264,15 @@ class TapDetector:
         )
 
     def _merge(self, hk: str, tap: Tap) -> Tap | None:
-        """Fold `tap` into a recent tap of the same hand whose lowest point is within group_s."""
+        """Fold `tap` into a recent tap of the same hand: one that lacks this finger and has a finger whose
+        lowest point is within group_s of this one, as long as the merged tap spans at most 2 group_s."""
         taps = self._taps.setdefault(hk, [])
+        g = self.cfg.group_s * 1e6
         for prev in reversed(taps):
-            if abs(tap.t_low_us - prev.t_low_us) <= self.cfg.group_s * 1e6 and not (
-                tap.fingers & prev.fingers
-            ):
+            lows = prev.lows_us.values()
+            near = min(abs(tap.t_low_us - v) for v in lows) <= g
+            span = max(*lows, tap.t_low_us) - min(*lows, tap.t_low_us)
+            if near and span <= 2 * g and not (tap.fingers & prev.fingers):
                 prev.lows_us.update(tap.lows_us)
                 prev.depth_mm = max(prev.depth_mm, tap.depth_mm)
                 return prev

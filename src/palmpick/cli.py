@@ -25,6 +25,8 @@ COMMANDS = [
     "replay",
     "record",
     "fake-leap",
+    "robot-station",
+    "operator",
 ]
 
 

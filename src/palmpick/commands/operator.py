@@ -1,0 +1,166 @@
+"""`palmpick operator`: the operator's half of remote operation (docs/remote.md), at the sensor.
+
+Takes the lease of robot --robot-id, streams the filtered hand and the pick trigger from --hand, and
+prints one JSON object per line: {"type": "lease", ...} first (or {"type": "refused", ...} and exit 3),
+the robot's holds, picks and mode changes as they come, and {"type": "summary", ...} at the end.
+--list prints the robots it can reach; --estop stops a robot and prints its acknowledgement;
+--serve opens the browser interface on the remote robot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import threading
+import time
+
+from palmpick.commands._common import add_config_option, emit
+from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
+
+EXIT_REFUSED = 3
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("operator", help="remote operation: the operator's station (Zenoh)")
+    p.add_argument(
+        "--id", default="operator", help="this operator's id = its certificate CN (default operator)"
+    )
+    p.add_argument("--robot-id", default="r1", help="the robot to drive (default r1)")
+    p.add_argument("--hand", help="replay:FILE or leap[:ws://host:port] (the Leap service)")
+    p.add_argument("--speed", type=float, default=1.0, help="replay pace (1 = as recorded)")
+    p.add_argument("--loop", action="store_true", help="replay the recording over and over")
+    p.add_argument(
+        "--engage", action="store_true", help="switch collaborative control on once the lease is held"
+    )
+    p.add_argument("--mode", dest="robot_mode", choices=("zero", "ready"), help="ask for this mode first")
+    p.add_argument("--list", action="store_true", help="print the robots reachable and exit")
+    p.add_argument("--estop", action="store_true", help="send the emergency stop, print the ack and exit")
+    p.add_argument("--watch", action="store_true", help="take no lease: only watch the robot")
+    p.add_argument("--serve", action="store_true", help="the browser interface on the remote robot")
+    p.add_argument("--port", type=int, default=8080, help="--serve: page port (default 8080, 0: any free)")
+    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: when the hand ends)")
+    p.add_argument(
+        "--wait-robot", type=float, default=10.0, help="seconds to wait for the robot (default 10)"
+    )
+    add_zenoh_options(p, None, ["tcp/127.0.0.1:7447"])
+    add_config_option(p)
+    p.set_defaults(func=run)
+
+
+def make_hand(spec: str, speed: float, loop: bool):
+    from palmpick.errors import ConfigError
+
+    if spec.startswith("replay:"):
+        from palmpick.hand.sources.replay import ReplaySource
+
+        path = spec.split(":", 1)[1]
+        source = ReplaySource(path, speed=speed)
+        return _looped(path, speed) if loop else source
+    if spec == "leap" or spec.startswith("leap:"):
+        from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+
+        url = spec.split(":", 1)[1] if ":" in spec else "ws://127.0.0.1:6437"
+        return LeapWebSocketSource(url)
+    raise ConfigError("--hand", f"{spec!r}: use replay:FILE or leap[:URL]")
+
+
+def _looped(path: str, speed: float):
+    """A recording over and over, its device time shifted on so it never goes back (the robot drops that)."""
+    import dataclasses
+
+    from palmpick.hand.sources.replay import ReplaySource
+
+    shift, last = 0, None
+    while True:
+        first = None
+        for f in ReplaySource(path, speed=speed):
+            if first is None:
+                first = f.timestamp_us
+                if last is not None:
+                    shift = last + 10_000 - first
+            last = f.timestamp_us + shift
+            yield dataclasses.replace(f, timestamp_us=last)
+
+
+def run(args: argparse.Namespace) -> int:
+    from palmpick.config import load_config
+    from palmpick.remote.config import RemoteConfig
+    from palmpick.remote.operator_station import LeaseRefused, OperatorStation, discover_robots
+
+    cfg = load_config(args.config)
+    rcfg = RemoteConfig.from_dict(cfg.raw.get("remote"))
+    zopts = zenoh_options(args, args.id)
+    seen: dict[str, object] = {}
+
+    def on_event(topic: str, payload: dict) -> None:
+        if topic == "safety" and seen.get("safety") == payload:
+            return  # a hold repeats every frame while it lasts: print changes
+        seen[topic] = payload
+        emit({"type": "robot", "topic": topic, "payload": payload})
+
+    station = OperatorStation(args.id, args.robot_id, zopts, cfg, rcfg, on_event=on_event)
+    station.open()
+    try:
+        if args.list:
+            emit({"type": "robots", "robots": discover_robots(station.session, 1.0)})
+            return 0
+        station.wait_for_robot(args.wait_robot)
+        if args.estop:
+            emit({"type": "estop_ack"} | station.emergency_stop())
+            return 0
+        if not args.watch:
+            try:
+                emit({"type": "lease"} | station.acquire())
+            except LeaseRefused as exc:
+                emit({"type": "refused", "robot": exc.robot, "reason": exc.reason, "holder": exc.holder})
+                return EXIT_REFUSED
+            if args.robot_mode:
+                station.control.set_mode(args.robot_mode)
+            if args.engage:
+                station.control.set_collaborative(True)
+        ui = None
+        if args.serve:
+            ui = _serve(station, cfg, args)
+            emit({"type": "interface", "url": ui.url})
+        done = threading.Event()
+        signal.signal(signal.SIGTERM, lambda *_: done.set())
+        if args.seconds:
+            threading.Timer(args.seconds, done.set).start()
+        try:
+            if args.hand and not args.watch:
+                station.run(make_hand(args.hand, args.speed, args.loop), done)
+                if args.serve or args.seconds:
+                    done.wait(None if not args.seconds else args.seconds)
+            else:
+                done.wait(args.seconds)
+        except KeyboardInterrupt:
+            pass
+        if ui is not None:
+            ui.close()
+        time.sleep(0.2)  # the robot's last state reaches us
+        emit(
+            {
+                "type": "summary",
+                "operator": args.id,
+                "robot": station.robot_id,
+                "frames_sent": station.frames_sent,
+                "picks_sent": station.picks_sent,
+                "camera_frames": station.camera_frames,
+                "camera_shape": None if station.camera_image is None else list(station.camera_image.shape),
+                "robot_state": station.latest.get("joints/state"),
+            }
+        )
+    finally:
+        station.close()
+    return 0
+
+
+def _serve(station, cfg, args):
+    from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
+
+    extras = Extras(
+        robot_name=f"remote {station.robot_id}",
+        hand_name=args.hand or "none",
+        camera=lambda: station.camera_image,
+    )
+    return OperatorInterface(station.control, station.bus, cfg, ServeOptions(port=args.port), extras)

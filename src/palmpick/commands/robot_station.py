@@ -1,0 +1,138 @@
+"""`palmpick robot-station`: the robot's half of remote operation (docs/remote.md), next to the arm.
+
+Prints one JSON object per line: first {"type": "ready", "robot", "backend", "listen", "connect", "auth",
+"operators", "watchers"}, then station events (lease, hold, estop), and at exit (SIGINT, SIGTERM or
+--seconds) {"type": "summary", ...}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import threading
+import time
+
+from palmpick.commands._common import add_config_option, emit
+from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("robot-station", help="remote operation: the robot's station (Zenoh)")
+    p.add_argument("--id", default="r1", help="this robot's id, its key in palmpick/robot/<id> (default r1)")
+    p.add_argument("--robot", default="sim", help="sim (default: the MuJoCo arm)")
+    p.add_argument(
+        "--operator",
+        action="append",
+        default=[],
+        metavar="CN",
+        help="an operator allowed to drive (its certificate CN; needs --tls-dir); repeat for more",
+    )
+    p.add_argument("--watchers", action="store_true", help="peers not listed may watch state and camera")
+    p.add_argument("--fruits", type=int, default=6, help="fruit on the simulated tree (default 6)")
+    p.add_argument("--seed", type=int, default=1, help="the simulated tree's seed (default 1)")
+    p.add_argument("--no-camera", action="store_true", help="do not publish the robot's camera")
+    p.add_argument("--record", metavar="FILE.mcap", help="record the session (MCAP)")
+    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    add_zenoh_options(p, ["tcp/127.0.0.1:7447"], None)
+    add_config_option(p)
+    p.set_defaults(func=run)
+
+
+def make_robot(spec: str, cfg, fruits: int, seed: int):
+    from palmpick.errors import ConfigError
+
+    if spec == "sim":
+        from palmpick.robots.sim.robot import SimRobot
+        from palmpick.robots.sim.scene import make_scene
+
+        return SimRobot(cfg, make_scene(cfg, fruits, seed))
+    raise ConfigError(
+        "--robot", f"{spec!r}: the robot station drives sim so far (the serial backend is issue 6)"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")  # the camera renders headless
+    from palmpick.config import load_config
+    from palmpick.control.loop import ControlLoop
+    from palmpick.remote.config import RemoteConfig
+    from palmpick.remote.robot_station import RobotStation
+
+    cfg = load_config(args.config)
+    rcfg = RemoteConfig.from_dict(cfg.raw.get("remote"))
+    zopts = zenoh_options(args, args.id, operators=tuple(args.operator), watchers=args.watchers)
+    robot = make_robot(args.robot, cfg, args.fruits, args.seed)
+    loop = ControlLoop(cfg, robot, robot.clock)
+    recorder = None
+    if args.record:
+        from palmpick.record.mcap_writer import SessionRecorder
+
+        recorder = SessionRecorder(args.record, cfg, extra_metadata={"remote_robot": args.id})
+        recorder.attach(loop.bus)
+    station = RobotStation(args.id, loop, zopts, rcfg, on_event=_printer())
+    camera = None
+    if not args.no_camera and rcfg.camera_hz > 0 and args.robot == "sim":
+        from palmpick.remote.camera import SimCamera
+
+        camera = station.camera = SimCamera(robot, station.lock, rcfg.camera_size)
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    station.start()
+    emit(
+        {
+            "type": "ready",
+            "robot": args.id,
+            "backend": robot.capabilities.name,
+            "listen": list(zopts.listen),
+            "connect": list(zopts.connect),
+            "auth": "tls+acl" if zopts.tls else "none (loopback only)",
+            "operators": list(zopts.operators),
+            "watchers": zopts.watchers,
+            "hold_bound_ms": rcfg.hold_bound_ms,
+        }
+    )
+    end = time.monotonic() + args.seconds if args.seconds else None
+    try:
+        while not done.wait(0.1):
+            if end is not None and time.monotonic() >= end:
+                break
+    except KeyboardInterrupt:
+        pass
+    finally:
+        station.close()
+        if camera is not None:
+            camera.close()
+        if recorder is not None:
+            recorder.close()
+    s, ls = station.stats, loop.stats
+    emit(
+        {
+            "type": "summary",
+            "hand_received": s.hand_received,
+            "hand_applied": s.hand_applied,
+            "dropped": s.dropped,
+            "estops": s.estops,
+            "holds_on_silence": s.holds_on_silence,
+            "limit_violations": ls.limit_violations,
+            "max_step_ratio": ls.max_step_ratio,
+            "picks": [{"accepted": p.accepted, "refusal": p.refusal, "result": p.result} for p in loop.picks],
+            "sim_violations": getattr(robot, "violations", None),
+            "joints_deg": list(robot.state().joints_deg),
+            "mode": loop.modes.mode,
+        }
+    )
+    return 0
+
+
+def _printer():
+    last: dict[str, object] = {}
+
+    def show(event: dict) -> None:
+        key = (event.get("type"), event.get("event"), event.get("reason"), event.get("op"))
+        if last.get("key") == key and event.get("event") == "control":
+            return
+        last["key"] = key
+        emit(event)
+
+    return show

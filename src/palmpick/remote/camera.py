@@ -1,0 +1,85 @@
+"""The robot's camera for the operator: a MuJoCo render of the simulated arm's "operator" camera.
+
+A real arm would give a USB camera here (any callable returning HxWx3 uint8). MuJoCo needs an OpenGL
+context: headless hosts use EGL (MUJOCO_GL=egl). Software rendering takes 60-100 ms a frame on a laptop
+without a GPU and holds the interpreter meanwhile, which would delay the hand stream and trip the
+hold-on-silence watchdog; so the render runs in its own process, at a lower priority, on a copy of the
+arm's joint positions taken under the station's lock.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import threading
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+
+def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        os.nice(10)  # the arm's control comes first
+    except OSError:
+        pass
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    renderer = mujoco.Renderer(model, size[0], size[1])
+    while True:
+        q = conn.recv()
+        if q is None:
+            break
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera)
+        conn.send_bytes(np.ascontiguousarray(renderer.render(), dtype=np.uint8).tobytes())
+    renderer.close()
+
+
+class SimCamera:
+    def __init__(
+        self,
+        robot,
+        lock: threading.RLock,
+        size: tuple[int, int] = (120, 160),
+        name: str = "operator",
+        timeout_s: float = 5.0,
+    ):
+        self.robot = robot
+        self.lock = lock
+        self.size = (int(size[0]), int(size[1]))
+        self.timeout_s = timeout_s
+        ctx = mp.get_context("spawn")  # never fork a process that runs Zenoh's threads
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(
+            target=_render_worker,
+            args=(robot.xml, self.size, name, child),
+            daemon=True,
+            name="palmpick-camera",
+        )
+        self._proc.start()
+
+    def __call__(self) -> np.ndarray | None:
+        with self.lock:  # the physics steps in another thread
+            q = self.robot.data.qpos.copy()
+        self._conn.send(q)
+        if not self._conn.poll(self.timeout_s):
+            raise RuntimeError(f"the camera renderer did not answer within {self.timeout_s} s")
+        raw = self._conn.recv_bytes()
+        h, w = self.size
+        return np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
+
+    def close(self) -> None:
+        if self._proc.is_alive():
+            try:
+                self._conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+            self._proc.join(timeout=2.0)
+            if self._proc.is_alive():
+                self._proc.terminate()

@@ -1,0 +1,473 @@
+"""The robot's station: the back half of the control loop, fed by a remote operator over Zenoh.
+
+Runs next to the arm: the robot backend, mapping, IK, safety, the pick sequence and recording are the
+ControlLoop's (control/loop.py), unchanged. What this adds:
+- the loop's filter is empty (the operator filtered) and its trigger is the operator's (remote_trigger.py);
+- hand messages reach the loop only if the sender holds the lease, is engaged, and the message is fresh
+  and in order (freshness.py); whatever arrives, the loop's SafetyGate still enforces every limit;
+- a watchdog holds the arm within silence_timeout_ms + tick_ms of the operator falling silent, says why,
+  and stays held until the operator re-engages (watchdog.py);
+- the emergency stop from any authorised operator, with or without the lease, always goes through and is
+  acknowledged;
+- the loop's EventBus topics, the robot's state and its camera are published for the operators.
+
+Threads: Zenoh delivers messages on its own threads; one lock serialises every call into the loop and the
+robot. The ticker thread advances a simulated robot in real time and runs the watchdog and the lease.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from palmpick.control.loop import ControlLoop
+from palmpick.hand.frame import HandFrame
+from palmpick.remote import keys
+from palmpick.remote.config import RemoteConfig
+from palmpick.remote.freshness import StreamGate
+from palmpick.remote.lease import LeaseTable
+from palmpick.remote.messages import MessageError, Sender, decode, encode_image, frame_from_hand_body
+from palmpick.remote.remote_trigger import RemoteTrigger, pick_from_event
+from palmpick.remote.watchdog import HoldWatchdog
+from palmpick.remote.zsession import ZenohOptions, open_session, robot_acl
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class StationStats:
+    hand_received: int = 0
+    hand_applied: int = 0
+    dropped: dict[str, int] = field(default_factory=dict)
+    estops: int = 0
+    holds_on_silence: int = 0
+    last_hold: dict[str, Any] | None = None
+    latency_ms: deque = field(default_factory=lambda: deque(maxlen=20_000))  # published -> applied
+
+    def drop(self, why: str) -> None:
+        self.dropped[why] = self.dropped.get(why, 0) + 1
+
+
+def _json_state(state) -> dict[str, Any]:
+    d = dataclasses.asdict(state)
+    d["servos"] = [dict(s) for s in d["servos"]]
+    return d
+
+
+class RobotStation:
+    def __init__(
+        self,
+        robot_id: str,
+        loop: ControlLoop,
+        zenoh: ZenohOptions,
+        cfg: RemoteConfig | None = None,
+        camera: Callable[[], Any] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        on_event: Callable[[dict[str, Any]], None] | None = None,
+    ) -> None:
+        keys.check_name(robot_id, "robot id")
+        self.robot_id = robot_id
+        self.loop = loop
+        self.cfg = cfg or RemoteConfig()
+        self.zopts = zenoh
+        self.clock = clock
+        self.camera = camera
+        self.on_event = on_event or (lambda e: None)
+        self.lock = threading.RLock()
+        self.stats = StationStats()
+        self.lease = LeaseTable(self.cfg.lease_ttl_s, frozenset(zenoh.operators) if zenoh.operators else None)
+        self.hand_gate = StreamGate(self.cfg.max_age_ms, self.cfg.synced_clocks)
+        self.event_gate = StreamGate(self.cfg.max_age_ms * 5, self.cfg.synced_clocks)
+        self.watchdog = HoldWatchdog(self.cfg.silence_timeout_ms / 1000.0)
+        self.sender = Sender(robot_id)
+        self.engaged = False
+        self.hold_reason: str | None = "no_operator"
+        self._estops_seen: deque[tuple[str, int]] = deque(maxlen=256)
+        self._last_applied_s = -1e9
+        self._idle_t_us = 0
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self.session = None
+        # The operator filtered and detected the taps: the loop here must neither filter again nor detect.
+        loop.filter = type(loop.filter)(loop.cfg.filter.with_stages())
+        self.trigger = RemoteTrigger()
+        loop.trigger = self.trigger
+
+    # -- life cycle ---------------------------------------------------------------------------------
+    def start(self) -> None:
+        import zenoh
+
+        acl = robot_acl(self.robot_id, self.zopts.operators, self.zopts.watchers) if self.zopts.tls else None
+        self.session = s = open_session(self.zopts, acl)
+        rid = self.robot_id
+        self._pub = {
+            t: s.declare_publisher(
+                keys.state(rid, t),
+                congestion_control=zenoh.CongestionControl.BLOCK
+                if t in ("mode", "safety", "pick", "lease")
+                else zenoh.CongestionControl.DROP,
+                priority=zenoh.Priority.INTERACTIVE_HIGH if t in ("safety", "mode") else zenoh.Priority.DATA,
+                express=True,
+            )
+            for t in keys.STATE_TOPICS
+        }
+        self._cam_pub = s.declare_publisher(keys.camera(rid), congestion_control=zenoh.CongestionControl.DROP)
+        self._subs = [
+            s.declare_subscriber(keys.all_operators(rid, "hand"), self._on_hand),
+            s.declare_subscriber(keys.all_operators(rid, "event"), self._on_event),
+            s.declare_subscriber(keys.all_operators(rid, "estop"), self._on_estop_put),
+            s.liveliness().declare_subscriber(keys.all_operators(rid, "alive"), self._on_liveliness),
+        ]
+        self._queryables = [
+            s.declare_queryable(keys.all_operators(rid, "lease"), self._on_lease),
+            s.declare_queryable(keys.all_operators(rid, "control"), self._on_control),
+            s.declare_queryable(keys.all_operators(rid, "estop"), self._on_estop_query),
+        ]
+        with self.lock:
+            self.loop.start()
+        self._unsubscribe = self.loop.bus.subscribe(self._forward)
+        self._token = s.liveliness().declare_token(keys.alive(rid))
+        self._threads = [threading.Thread(target=self._tick_loop, name="station-tick", daemon=True)]
+        if self.camera is not None and self.cfg.camera_hz > 0:
+            self._threads.append(
+                threading.Thread(target=self._camera_loop, name="station-camera", daemon=True)
+            )
+        for t in self._threads:
+            t.start()
+        self._status("started")
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout=2.0)
+        with self.lock:
+            self.engaged = False
+        if self.session is not None:
+            self._unsubscribe()
+            self._token.undeclare()
+            self.session.close()
+            self.session = None
+
+    # -- what the robot says --------------------------------------------------------------------------
+    def _put(self, topic: str, payload: dict[str, Any], t_us: int = 0) -> None:
+        if self.session is None:
+            return
+        try:
+            self._pub[topic].put(
+                self.sender.encode("state", {"topic": topic, "t_dev_us": t_us, "payload": payload})
+            )
+        except MessageError as exc:
+            log.warning("state/%s not sent: %s", topic, exc)
+
+    def _forward(self, topic: str, t_us: int, payload: dict[str, Any]) -> None:
+        """The loop's EventBus -> state/<topic> (the topics operators watch)."""
+        if topic in self._pub:
+            self._put(topic, payload, t_us)
+
+    def _status(self, what: str, **extra: Any) -> None:
+        body = {
+            "event": what,
+            "robot": self.robot_id,
+            "holder": self.lease.holder,
+            "engaged": self.engaged,
+            "hold": self.hold_reason,
+            "mode": self.loop.modes.mode,
+        } | extra
+        self._put("station", body)
+        self.on_event({"type": "station"} | body)
+
+    def _hold(self, reason: str, **extra: Any) -> None:
+        """Stop following the hand: the loop's collaborative switch off holds the arm where it is."""
+        with self.lock:
+            self.engaged = False
+            self.hold_reason = reason
+            try:
+                if self.loop.modes.mode == "ready":
+                    self.loop.set_collaborative(False)
+            except ValueError as exc:
+                log.warning("hold: %s", exc)
+            self.loop.bus.publish("safety", self._idle_t_us, {"hold": reason} | extra)
+        self.stats.last_hold = {"hold": reason} | extra
+        self._status("hold", reason=reason, **extra)
+
+    # -- the operator's stream ----------------------------------------------------------------------------
+    def _operator_of(self, key: str, src: str) -> str:
+        op, _ = keys.parse_operator_key(self.robot_id, key)
+        if src != op:
+            raise MessageError(f"sender {src!r} writes under operator {op!r}")
+        return op
+
+    def _on_hand(self, sample) -> None:
+        recv_ns = time.time_ns()
+        self.stats.hand_received += 1
+        try:
+            env = decode(sample.payload.to_bytes(), "hand")
+            op = self._operator_of(str(sample.key_expr), env.src)
+            frame = frame_from_hand_body(env.body)
+        except (MessageError, ValueError) as exc:
+            self.stats.drop("malformed")
+            log.debug("hand message dropped: %s", exc)
+            return
+        now = self.clock()
+        with self.lock:
+            if not self.lease.holds(op, env.session, now):
+                self.stats.drop("no_lease")
+                return
+            why = self.hand_gate.check(env, frame.timestamp_us, recv_ns)
+            if why is not None:
+                self.stats.drop(why)
+                return
+            if not self.engaged or not self.watchdog.feed(now):
+                self.stats.drop("not_engaged")
+                return
+            self.loop.on_frame(frame)
+            self._last_applied_s = now
+            self._idle_t_us = frame.timestamp_us
+            self.stats.hand_applied += 1
+        self.stats.latency_ms.append((time.time_ns() - env.t_ns) / 1e6)
+
+    def _on_event(self, sample) -> None:
+        try:
+            env = decode(sample.payload.to_bytes(), "event")
+            op = self._operator_of(str(sample.key_expr), env.src)
+            t = env.body.get("timestamp")
+            if isinstance(t, bool) or not isinstance(t, int):
+                raise MessageError(f"event timestamp must be an integer, got {t!r}")
+        except (MessageError, ValueError) as exc:
+            self.stats.drop("malformed_event")
+            log.debug("event dropped: %s", exc)
+            return
+        with self.lock:
+            if not self.lease.holds(op, env.session, self.clock()) or not self.engaged:
+                self.stats.drop("event_not_engaged")
+                return
+            if self.event_gate.check(env, t, time.time_ns()) is not None:
+                self.stats.drop("event_stale_or_reordered")
+                return
+            kind = env.body.get("type")
+            if kind == "pick":
+                try:
+                    self.trigger.push(pick_from_event(env.body))
+                except MessageError as exc:
+                    self.stats.drop("malformed_event")
+                    log.debug("pick dropped: %s", exc)
+                    return
+            elif kind == "tap":
+                self.loop.bus.publish("tap", t, {k: v for k, v in env.body.items() if k != "type"})
+
+    # -- the lease ------------------------------------------------------------------------------------
+    def _reply(self, query, body: dict[str, Any]) -> None:
+        try:
+            data = self.sender.encode("reply", body)
+        except MessageError as exc:  # e.g. a NaN in a snapshot: answer, but say so
+            data = self.sender.encode("reply", {"ok": False, "error": f"reply not encodable: {exc}"})
+        query.reply(query.key_expr, data)
+
+    def _on_lease(self, query) -> None:
+        try:
+            env = decode(query.payload.to_bytes() if query.payload is not None else b"", "lease")
+            op = self._operator_of(str(query.key_expr), env.src)
+            action = env.body.get("op")
+            if action not in ("acquire", "renew", "release"):
+                raise MessageError(f"lease op must be acquire, renew or release, got {action!r}")
+        except (MessageError, ValueError) as exc:
+            self._reply(query, {"granted": False, "reason": "bad_request", "error": str(exc)})
+            return
+        now = self.clock()
+        with self.lock:
+            before = self.lease.holder
+            rep = getattr(self.lease, action)(op, env.session, now)
+            if (
+                action == "acquire"
+                and rep.granted
+                and (before != op or self.hand_gate.session != env.session)
+            ):
+                # a new holder (or the same operator restarted): fresh sequence, not engaged yet
+                self.hand_gate.reset(env.session)
+                self.event_gate.reset(env.session)
+                self.engaged = False
+                self.watchdog.disarm()
+                self.hold_reason = "not_engaged"
+            elif action == "release" and rep.granted:
+                self.hand_gate.reset(None)
+                self.event_gate.reset(None)
+        self._reply(query, rep.as_dict())
+        if action == "release" and rep.granted:
+            self._hold("operator_released", operator=op)
+        if rep.granted and action != "renew" or (not rep.granted and action == "acquire"):
+            self._put("lease", {"holder": self.lease.holder, "by": op, "op": action} | rep.as_dict())
+            self.on_event({"type": "lease", "operator": op, "op": action} | rep.as_dict())
+
+    def _on_liveliness(self, sample) -> None:
+        import zenoh
+
+        if sample.kind != zenoh.SampleKind.DELETE:
+            return
+        try:
+            op, _ = keys.parse_operator_key(self.robot_id, str(sample.key_expr))
+        except ValueError:
+            return
+        with self.lock:
+            dropped = self.lease.drop(op)
+            if dropped:
+                self.hand_gate.reset(None)
+                self.event_gate.reset(None)
+        if dropped:
+            # its session closed (process killed, cable pulled and the transport noticed): hold now
+            self._hold("operator_gone", operator=op)
+            self._put("lease", {"holder": None, "by": op, "op": "lost"})
+
+    # -- control and the emergency stop ----------------------------------------------------------------
+    def _on_control(self, query) -> None:
+        try:
+            env = decode(query.payload.to_bytes() if query.payload is not None else b"", "control")
+            op = self._operator_of(str(query.key_expr), env.src)
+        except (MessageError, ValueError) as exc:
+            self._reply(query, {"ok": False, "error": str(exc)})
+            return
+        body = env.body
+        action = body.get("action")
+        if action == "snapshot":  # watching needs no lease
+            with self.lock:
+                snap = self.loop.snapshot()
+            self._reply(query, {"ok": True, "snapshot": snap, "holder": self.lease.holder})
+            return
+        with self.lock:
+            if not self.lease.holds(op, env.session, self.clock()):
+                holder = self.lease.holder
+                self._reply(
+                    query, {"ok": False, "error": f"no lease (held by {holder})" if holder else "no lease"}
+                )
+                return
+            try:
+                if action == "set_mode":
+                    self.loop.set_mode(body.get("mode"))
+                elif action in ("set_collaborative", "engage"):
+                    on = bool(body.get("on", True))
+                    if on:
+                        self._engage_locked()
+                    self.loop.set_collaborative(on)
+                    if not on:
+                        self.engaged = False
+                        self.watchdog.disarm()
+                        self.hold_reason = "collaborative_off"
+                elif action == "set_setting":
+                    self.loop.set_setting(body.get("key"), body.get("value"))
+                else:
+                    raise ValueError(f"unknown action {action!r}")
+            except (ValueError, TypeError, RuntimeError) as exc:
+                self._reply(query, {"ok": False, "error": str(exc)})
+                return
+            mode = self.loop.modes.mode
+        self._reply(query, {"ok": True, "mode": mode, "engaged": self.engaged})
+        self._status("control", action=action)
+
+    def _engage_locked(self) -> None:
+        """Re-engage after a hold: the gate continues from where the arm is, so nothing jumps."""
+        self.engaged = True
+        self.hold_reason = None
+        self.watchdog.disarm()  # armed by the first fresh frame (watchdog.feed)
+        self.hand_gate.last_t_dev_us = None  # a new hand stretch may start from any device time
+
+    def emergency_stop(self, by: str, key: tuple[str, int] | None = None) -> dict[str, Any]:
+        with self.lock:
+            first = key is None or key not in self._estops_seen
+            if key is not None and first:
+                self._estops_seen.append(key)
+            if first:
+                self.loop.emergency_stop()
+                self.stats.estops += 1
+                self.engaged = False
+                self.watchdog.disarm()
+                self.hold_reason = "emergency_stop"
+            mode = self.loop.modes.mode
+            joints = list(self.loop.robot.state().joints_deg)
+        if first:
+            self._status("estop", by=by)
+        return {"stopped": mode == "stopped", "mode": mode, "joints_deg": joints, "by": by}
+
+    def _estop_from(self, key: str, payload) -> tuple[str, tuple[str, int] | None]:
+        """Who asked; a stop that cannot be parsed still stops (safety first), it just cannot be deduplicated."""
+        try:
+            op, _ = keys.parse_operator_key(self.robot_id, key)
+        except ValueError:
+            op = "?"
+        try:
+            env = decode(payload.to_bytes() if payload is not None else b"", "estop")
+            return op, (env.session, env.seq)
+        except MessageError:
+            return op, None
+
+    def _on_estop_put(self, sample) -> None:
+        op, k = self._estop_from(str(sample.key_expr), sample.payload)
+        self.emergency_stop(op, k)
+
+    def _on_estop_query(self, query) -> None:
+        op, k = self._estop_from(str(query.key_expr), query.payload)
+        self._reply(query, self.emergency_stop(op, k))
+
+    # -- the ticker --------------------------------------------------------------------------------------
+    def _tick_loop(self) -> None:
+        tick = self.cfg.tick_ms / 1000.0
+        state_every = 1.0 / self.cfg.state_hz
+        next_state = 0.0
+        robot = self.loop.robot
+        advance = getattr(robot, "advance_to", None)
+        t0_wall, t0_sim = self.clock(), self.loop.clock.now_s()
+        while not self._stop.is_set():
+            now = self.clock()
+            with self.lock:
+                if advance is not None:  # the simulator runs in real time on the robot station
+                    advance(t0_sim + (now - t0_wall))
+                silent = self.watchdog.check(now) if self.engaged else None
+                lost = self.lease.tick(now)
+                idle = (not self.engaged or not self.watchdog.armed) and now - self._last_applied_s > 2 * tick
+                if idle:
+                    # nobody steers: the loop still runs (ramps to zero/ready, watches a pick) on frames
+                    # without a hand, so the gate holds wherever following the hand would be needed
+                    self._idle_t_us += int(tick * 1e6)
+                    self.loop.on_frame(HandFrame(self._idle_t_us, -1, ()))
+            if silent is not None:
+                self.stats.holds_on_silence += 1
+                self._hold("operator_silent", silent_ms=round(silent * 1000.0, 1))
+            if lost is not None:
+                with self.lock:
+                    self.hand_gate.reset(None)
+                    self.event_gate.reset(None)
+                self._hold("lease_expired", operator=lost)
+                self._put("lease", {"holder": None, "by": lost, "op": "expired"})
+            if now >= next_state:
+                next_state = now + state_every
+                with self.lock:
+                    st = robot.state()
+                self._put(
+                    "joints/state",
+                    _json_state(st)
+                    | {
+                        "mode": self.loop.modes.mode,
+                        "engaged": self.engaged,
+                        "hold": self.hold_reason,
+                        "holder": self.lease.holder,
+                    },
+                )
+            self._stop.wait(max(0.0, tick - (self.clock() - now)))
+
+    def _camera_loop(self) -> None:
+        period = 1.0 / self.cfg.camera_hz
+        seq = 0
+        while not self._stop.wait(period):
+            try:
+                img = self.camera()
+            except Exception:  # noqa: BLE001 - a broken camera must not stop the arm
+                log.exception("camera failed; no more frames")
+                return
+            if img is None:
+                continue
+            seq += 1
+            self._cam_pub.put(encode_image(self.robot_id, seq, img))

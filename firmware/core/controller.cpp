@@ -322,6 +322,12 @@ void Controller::handle_line(const char* line, size_t len) {
 }
 
 bool Controller::motion_allowed(uint16_t seq) {
+  // Nothing moves before the host has sent its parameters: a board that rebooted behind the host's back
+  // must not run a retransmitted command with its compiled-in defaults.
+  if (!params_from_host_) {
+    nak(seq, "param", "none");
+    return false;
+  }
   const ParamIndex bad = params_.inconsistent();
   if (bad != kParamCount) {
     nak(seq, "param", kParamDefs[bad].key);

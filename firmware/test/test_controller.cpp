@@ -76,6 +76,8 @@ struct Board {
     ctl = new (storage) Controller(io);
     ctl->begin();
     EXPECT_EQ(take_line().substr(0, 4), "B 0 ");
+    EXPECT_EQ(send("c 1 0 0 0 0 100"), "N 1 param none");  // nothing moves before the host's params
+    EXPECT_EQ(send("p 60000 cfg=0").substr(0, 8), "A 60000 ");
   }
   ~Board() { ctl->~Controller(); }
   // Sends one line, polls until one reply line arrives; returns it without its CRC.
@@ -257,7 +259,9 @@ TEST(Controller, MissingServoIsNamed) {
   BoardIo io{host, bus, nullptr, clock, knife, twist, gripper, 1000000};
   Controller ctl(io);
   ctl.begin();
-  for (const char ch : with_crc("c 1 0 0 0 0 100") + "\n") host.in.push_back(static_cast<uint8_t>(ch));
+  for (const char ch : with_crc("p 9 cfg=0") + "\n" + with_crc("c 1 0 0 0 0 100") + "\n")
+    host.in.push_back(static_cast<uint8_t>(ch));
+  for (int i = 0; i < 100 && host.out.find("A 9 ") == std::string::npos; ++i) ctl.poll();
   host.out.clear();
   for (int i = 0; i < 100 && host.out.find('\n') == std::string::npos; ++i) ctl.poll();
   EXPECT_EQ(host.out.substr(0, 12), "N 1 servo 4*");

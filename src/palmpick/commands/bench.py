@@ -11,6 +11,9 @@ from palmpick.config import load_config
 # kind -> "module:function(config, args) -> dict"
 KINDS = {
     "ik": "palmpick.commands.bench:_ik",
+    "signal": "palmpick.benchmarks.signal:from_cli",
+    "latency": "palmpick.commands.bench_latency:from_cli",
+    "remote": "palmpick.benchmarks.remote:from_cli",
 }
 
 

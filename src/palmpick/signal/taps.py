@@ -26,6 +26,7 @@ pointable id when the type is unknown (-1). A hand is its side, or its id when t
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -189,21 +190,29 @@ class TapDetector:
             ph.append((t, palm))
             while ph and t - ph[0][0] > horizon:
                 ph.popleft()
-            n = np.asarray(
-                hand.palm_normal if hand.palm_normal is not None else (0.0, -1.0, 0.0), dtype=float
-            )
-            n = n / max(float(np.linalg.norm(n)), 1e-9)
+            nx, ny, nz = hand.palm_normal if hand.palm_normal is not None else (0.0, -1.0, 0.0)
+            norm = max(math.sqrt(nx * nx + ny * ny + nz * nz), 1e-9)
+            nx, ny, nz = nx / norm, ny / norm, nz / norm
+            px, py, pz = hand.palm_position
             for finger in hand.fingers:
                 key = (hk, finger_key(finger.type, finger.id))
-                tr = self._fingers.setdefault(key, _FingerTrack())
+                tr = self._fingers.get(key)
+                if tr is None:
+                    tr = self._fingers[key] = _FingerTrack()
                 if tr.t and t - tr.t[-1] > horizon:
                     tr.t.clear()
                     tr.d.clear()
+                tx, ty, tz = finger.tip_position
+                # plain floats: this runs for every finger of every frame
+                d = (tx - px) * nx + (ty - py) * ny + (tz - pz) * nz
                 tr.t.append(t)
-                tr.d.append(float((np.asarray(finger.tip_position) - palm) @ n))
+                tr.d.append(d)
                 while tr.t and t - tr.t[0] > horizon:
                     tr.t.popleft()
                     tr.d.popleft()
+                # nothing to judge until the dip has come back by min_return_mm from its deepest point
+                if max(tr.d) - d < cfg.min_return_mm:
+                    continue
                 tap = self._finger_tap(key, tr, t)
                 if tap is None:
                     continue

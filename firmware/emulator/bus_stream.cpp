@@ -42,7 +42,8 @@ size_t EmuBusStream::write(const uint8_t* data, size_t len) {
   // The status packet arrives after Return Delay Time plus its own bytes on the wire; the master's read loop
   // polls until then, as it would poll Serial3.
   ready_at_us_ = tx_end + reply_time;
-  awaiting_ = true;
+  // A unicast instruction expects a status packet: while it is due, an empty bus is waited on, not spun on.
+  awaiting_ = len >= 3 && data[2] != dxl::kBroadcastId;
   return len;
 }
 

@@ -261,8 +261,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  std::printf("{\"port\": \"%s\", \"mode\": \"%s\", \"baud\": %u}\n", emu.pty.public_path().c_str(),
-              opt.servos_only ? "servos-only" : "lower-computer", opt.baud);
+  std::printf("{\"port\": \"%s\"}\n", emu.pty.public_path().c_str());
   std::fflush(stdout);
 
   if (opt.servos_only) {

@@ -27,6 +27,7 @@ COMMANDS = [
     "fake-leap",
     "robot-station",
     "operator",
+    "emulate",
 ]
 
 

@@ -166,6 +166,26 @@ class SerialLink:
             return None
         return reply
 
+    # -- pipelining (benchmarks: several lines in flight) ----------------------------------------------
+    def send_line(self, line: bytes) -> None:
+        try:
+            self._write(line)
+        except _Gone as exc:
+            raise LinkError(f"{self.port} went away: {exc}") from exc
+
+    def read_reply(self, deadline: float) -> Reply | None:
+        """The next acknowledgement or refusal before the deadline (harvest and boot lines go to events)."""
+        try:
+            while True:
+                raw = self._readline(deadline)
+                if raw is None:
+                    return None
+                reply = self._take_unsolicited(raw)
+                if reply is not None:
+                    return reply
+        except _Gone as exc:
+            raise LinkError(f"{self.port} went away: {exc}") from exc
+
     # -- requests ---------------------------------------------------------------------------------------
     def next_seq(self) -> int:
         self._seq = self._seq % 65535 + 1  # 1..65535: seq 0 is the board's "unknown"

@@ -105,16 +105,11 @@ def run(args: argparse.Namespace) -> int:
             camera.close()
         if recorder is not None:
             recorder.close()
-    s, ls = station.stats, loop.stats
+    ls = loop.stats
     emit(
-        {
-            "type": "summary",
-            "hand_received": s.hand_received,
-            "hand_applied": s.hand_applied,
-            "dropped": s.dropped,
-            "estops": s.estops,
-            "holds_on_silence": s.holds_on_silence,
-            "limit_violations": ls.limit_violations,
+        {"type": "summary"}
+        | station.stats_dict()
+        | {
             "max_step_ratio": ls.max_step_ratio,
             "picks": [{"accepted": p.accepted, "refusal": p.refusal, "result": p.result} for p in loop.picks],
             "sim_violations": getattr(robot, "violations", None),

@@ -26,7 +26,7 @@ from palmpick.hand.frame import HandFrame
 from palmpick.pipeline import steering_hand
 from palmpick.remote import keys
 from palmpick.remote.config import RemoteConfig
-from palmpick.remote.messages import MessageError, Sender, decode, decode_image, hand_body
+from palmpick.remote.messages import MessageError, Sender, decode, decode_image, encode, hand_body
 from palmpick.remote.remote_trigger import pick_event
 from palmpick.remote.zsession import ZenohOptions, open_session
 from palmpick.signal.base import SignalError
@@ -83,6 +83,8 @@ class OperatorStation:
         self.bus = EventBus()
         self.control = RemoteControl(self)
         self.latest: dict[str, dict[str, Any]] = {}
+        self.latest_t_ns: dict[str, int] = {}  # the robot's send time of each topic's latest message
+        self.last_hand_t_ns: int | None = None
         self.camera_image: np.ndarray | None = None
         self.camera_frames = 0
         self.frames_sent = 0
@@ -255,7 +257,9 @@ class OperatorStation:
                 log.debug("frame refused by the filter: %s", exc)
                 return None
         body = hand_body(frame, hand, palm)
-        self._hand_pub.put(self.sender.encode("hand", body))
+        env = self.sender.envelope("hand", body)
+        self._hand_pub.put(encode(env))
+        self.last_hand_t_ns = env.t_ns
         self.frames_sent += 1
         if hand is not None:
             try:
@@ -293,6 +297,7 @@ class OperatorStation:
             return
         with self._lock:
             self.latest[topic] = payload
+            self.latest_t_ns[topic] = env.t_ns
         self.bus.publish(topic, t_us, payload)
         if topic in ("safety", "pick", "lease", "mode", "station"):
             self.on_event(topic, payload)

@@ -49,6 +49,8 @@ class StationStats:
     holds_on_silence: int = 0
     last_hold: dict[str, Any] | None = None
     latency_ms: deque = field(default_factory=lambda: deque(maxlen=20_000))  # published -> applied
+    transport_ms: deque = field(default_factory=lambda: deque(maxlen=20_000))  # published -> received
+    wait_ms: deque = field(default_factory=lambda: deque(maxlen=20_000))  # received -> loop free
 
     def drop(self, why: str) -> None:
         self.dropped[why] = self.dropped.get(why, 0) + 1
@@ -185,6 +187,9 @@ class RobotStation:
     def _hold(self, reason: str, **extra: Any) -> None:
         """Stop following the hand: the loop's collaborative switch off holds the arm where it is."""
         with self.lock:
+            since = (self.clock() - self._last_applied_s) * 1000.0
+            if since < 1e6:  # after at least one frame: how long the arm went without one when it held
+                extra = extra | {"since_last_frame_ms": round(since, 1)}
             self.engaged = False
             self.hold_reason = reason
             try:
@@ -216,6 +221,7 @@ class RobotStation:
             return
         now = self.clock()
         with self.lock:
+            locked_ns = time.time_ns()
             if not self.lease.holds(op, env.session, now):
                 self.stats.drop("no_lease")
                 return
@@ -231,6 +237,8 @@ class RobotStation:
             self._idle_t_us = frame.timestamp_us
             self.stats.hand_applied += 1
         self.stats.latency_ms.append((time.time_ns() - env.t_ns) / 1e6)
+        self.stats.transport_ms.append((recv_ns - env.t_ns) / 1e6)
+        self.stats.wait_ms.append((locked_ns - recv_ns) / 1e6)
 
     def _on_event(self, sample) -> None:
         try:
@@ -333,6 +341,9 @@ class RobotStation:
             return
         body = env.body
         action = body.get("action")
+        if action == "stats":  # watching needs no lease
+            self._reply(query, {"ok": True} | self.stats_dict())
+            return
         if action == "snapshot":  # watching needs no lease
             with self.lock:
                 snap = self.loop.snapshot()
@@ -357,6 +368,8 @@ class RobotStation:
                         self.engaged = False
                         self.watchdog.disarm()
                         self.hold_reason = "collaborative_off"
+                elif action == "reset_latency":
+                    self.reset_latency()
                 elif action == "set_setting":
                     self.loop.set_setting(body.get("key"), body.get("value"))
                 else:
@@ -367,6 +380,40 @@ class RobotStation:
             mode = self.loop.modes.mode
         self._reply(query, {"ok": True, "mode": mode, "engaged": self.engaged})
         self._status("control", action=action)
+
+    def stats_dict(self) -> dict[str, Any]:
+        import numpy as np
+
+        s = self.stats
+
+        def summary(d) -> dict[str, Any]:
+            a = np.asarray(d, dtype=float)
+            if not a.size:
+                return {"n": 0, "p50": None, "p99": None, "max": None}
+            r = lambda v: round(float(v), 3)  # noqa: E731
+            return {
+                "n": int(a.size),
+                "p50": r(np.percentile(a, 50)),
+                "p99": r(np.percentile(a, 99)),
+                "max": r(a.max()),
+            }
+
+        return {
+            "hand_received": s.hand_received,
+            "hand_applied": s.hand_applied,
+            "dropped": dict(s.dropped),
+            "estops": s.estops,
+            "holds_on_silence": s.holds_on_silence,
+            "last_hold": s.last_hold,
+            "latency_ms": summary(s.latency_ms),
+            "transport_ms": summary(s.transport_ms),
+            "lock_wait_ms": summary(s.wait_ms),
+            "limit_violations": self.loop.stats.limit_violations,
+        }
+
+    def reset_latency(self) -> None:
+        for d in (self.stats.latency_ms, self.stats.transport_ms, self.stats.wait_ms):
+            d.clear()
 
     def _engage_locked(self) -> None:
         """Re-engage after a hold: the gate continues from where the arm is, so nothing jumps."""

@@ -54,7 +54,7 @@ class HoldWatchdog:
         if self.last_feed_s is None or self.tripped:
             return None
         silent = now_s - self.last_feed_s
-        if silent >= self.timeout_s:
+        if silent >= self.timeout_s - 1e-9:  # float sums of tick periods land a hair short
             self.tripped = True
             self.tripped_at_s = now_s
             self.trips += 1

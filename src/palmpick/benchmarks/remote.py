@@ -1,0 +1,183 @@
+"""`palmpick bench remote`: the remote link on loopback, both stations as separate processes.
+
+Measures, over mutual TLS with the generated access control (as a deployment runs it):
+- p50_ms / p99_ms: hand frame published at the operator -> joint command applied at the robot (the robot's
+  command_joints returned), from the sender's timestamp in the envelope to the robot's clock after the
+  command; one host, one clock. A warm-up of `warmup` frames is excluded (and said so in the output).
+- hold_after_loss_ms: the operator falls silent -> the robot has applied the hold: the last hand message's
+  send time to the robot's send time of its `operator_silent` safety message.
+- unauthorised_refused: an operator whose certificate is CA-signed but not listed gets no lease, no control
+  and moves nothing (the robot received none of its frames).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from palmpick.config import RobotConfig
+from palmpick.hand.sources.replay import read_recording
+from palmpick.remote.operator_station import LeaseRefused, OperatorStation, RemoteError
+from palmpick.remote.pki import make_pki
+from palmpick.remote.zsession import TlsFiles, ZenohOptions
+
+ROBOT, OPERATOR, INTRUDER = "bench-robot", "bench-op", "intruder"
+RECORDING = "leapjs-playback/decoded/test-paddle-rightwards.json"  # 100 Hz, one right hand throughout
+
+
+def leap_data_dir() -> Path:
+    env = os.environ.get("PALMPICK_LEAP_DATA")
+    if env:
+        return Path(env)
+    return (Path(__file__).resolve().parents[3] / "../shared/data/leap").resolve()
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _frames(n: int, rate_hz: float = 100.0):
+    """The recording, back and forth, n frames with device time going forward at rate_hz."""
+    base = list(read_recording(leap_data_dir() / RECORDING))
+    seq = base + base[::-1]
+    import dataclasses
+
+    t0 = seq[0].timestamp_us
+    return [
+        dataclasses.replace(seq[i % len(seq)], timestamp_us=t0 + int(i * 1e6 / rate_hz)) for i in range(n)
+    ]
+
+
+def start_robot_station(tls_dir: Path, port: int, extra: list[str] | None = None) -> subprocess.Popen:
+    cmd = [
+        sys.executable,
+        "-m",
+        "palmpick.cli",
+        "robot-station",
+        "--id",
+        ROBOT,
+        "--listen",
+        f"tls/127.0.0.1:{port}",
+        "--tls-dir",
+        str(tls_dir),
+        "--operator",
+        OPERATOR,
+        "--no-camera",
+        *(extra or []),
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    if not line or json.loads(line).get("type") not in ("station", "ready"):
+        proc.kill()
+        raise RuntimeError(f"robot station did not start: {line!r} {proc.stderr.read()[-2000:]}")
+    return proc
+
+
+def run(cfg: RobotConfig, frames: int = 2000, warmup: int = 200, rate_hz: float = 100.0) -> dict:
+    with tempfile.TemporaryDirectory(prefix="palmpick-bench-remote-") as tmp:
+        tls_dir = make_pki(Path(tmp), [ROBOT, OPERATOR, INTRUDER])
+        port = free_port()
+        proc = start_robot_station(tls_dir, port)
+        try:
+            return _measure(cfg, tls_dir, port, frames, warmup, rate_hz)
+        finally:
+            proc.terminate()
+            try:
+                proc.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def _opts(tls_dir: Path, who: str, port: int) -> ZenohOptions:
+    return ZenohOptions(connect=(f"tls/127.0.0.1:{port}",), tls=TlsFiles.from_dir(tls_dir, who))
+
+
+def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
+    op = OperatorStation(OPERATOR, ROBOT, _opts(tls_dir, OPERATOR, port), cfg)
+    op.open()
+    try:
+        op.wait_for_robot(15.0)
+        op.acquire()
+        op.control.set_mode("ready")
+        op.control.set_collaborative(True)
+        frames = _frames(warmup + n_frames, rate_hz)
+        period = 1.0 / rate_hz
+        t_next = time.monotonic()
+        for i, f in enumerate(frames):
+            if i == warmup:
+                op.control._ask({"action": "reset_latency"})
+            op.feed(f)
+            t_next += period
+            time.sleep(max(0.0, t_next - time.monotonic()))
+        time.sleep(0.05)
+        stats = op.request("control", {"action": "stats"})
+        # fall silent: when does the robot hold?
+        last_sent = op.last_hand_t_ns
+        t_end = time.monotonic() + 2.0
+        while time.monotonic() < t_end:
+            hold = op.latest.get("safety", {})
+            if hold.get("hold") == "operator_silent" and op.latest_t_ns.get("safety", 0) > last_sent:
+                break
+            time.sleep(0.005)
+        hold_ms = None
+        if op.latest.get("safety", {}).get("hold") == "operator_silent":
+            hold_ms = (op.latest_t_ns["safety"] - last_sent) / 1e6
+        refused = _intruder(cfg, tls_dir, port, op, frames[:50])
+        after = op.request("control", {"action": "stats"})
+    finally:
+        op.close()
+    lat = stats["latency_ms"]
+    return {
+        "p50_ms": lat["p50"],
+        "p99_ms": lat["p99"],
+        "max_ms": lat["max"],
+        "transport_ms": stats["transport_ms"],
+        "lock_wait_ms": stats["lock_wait_ms"],
+        "hold_after_loss_ms": None if hold_ms is None else round(hold_ms, 1),
+        "unauthorised_refused": refused and after["hand_received"] == stats["hand_received"],
+        "frames": lat["n"],
+        "warmup_frames": warmup,
+        "rate_hz": rate_hz,
+        "dropped": stats["dropped"],
+        "limit_violations": after["limit_violations"],
+        "transport": "tls (mutual) + access control, loopback, separate processes",
+    }
+
+
+def _intruder(cfg, tls_dir, port, op: OperatorStation, frames) -> bool:
+    """A CA-signed peer that is not a listed operator: every request must go unanswered or refused."""
+    intruder = OperatorStation(INTRUDER, ROBOT, _opts(tls_dir, INTRUDER, port), cfg)
+    intruder.open()
+    try:
+        time.sleep(0.3)
+        try:
+            intruder.acquire()
+            return False
+        except LeaseRefused:
+            pass
+        try:
+            intruder.control.set_collaborative(True)
+            return False
+        except (RemoteError, ValueError):
+            pass
+        stop = threading.Event()
+        intruder.run(frames, stop)
+        time.sleep(0.2)
+        return True
+    finally:
+        intruder.close()
+
+
+def from_cli(cfg: RobotConfig, args) -> dict:
+    if getattr(args, "quick", False):
+        return run(cfg, frames=300, warmup=50)
+    return run(cfg)

@@ -1,0 +1,36 @@
+"""Shared by tests/test_remote_*.py: free loopback ports, a throwaway PKI, the recording to replay."""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from pathlib import Path
+
+import pytest
+
+LEAP = Path(os.environ.get("PALMPICK_LEAP_DATA", Path(__file__).resolve().parents[1] / "../shared/data/leap"))
+# 367 frames at 100 Hz of one right hand moving to the operator's right (leapjs-playback, Apache-2.0)
+PADDLE = LEAP / "leapjs-playback/decoded/test-paddle-rightwards.json"
+
+
+def recording() -> Path:
+    if not PADDLE.is_file():
+        pytest.skip(f"shared Leap recordings not found at {LEAP} (set PALMPICK_LEAP_DATA)")
+    return PADDLE
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.01):
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        v = pred()
+        if v:
+            return v
+        time.sleep(period_s)
+    return pred()

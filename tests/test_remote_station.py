@@ -1,0 +1,191 @@
+"""The robot station on the MuJoCo arm, driven by an operator station over real Zenoh (loopback, tcp).
+
+Both stations run in this process (the separate-process runs are in test_remote_processes.py), so the
+test can look at the loop and the arm directly: what arrives stale, reordered or malformed is never
+acted on; silence holds the arm within 150 ms and it stays held until the operator re-engages; the
+resumption does not jump; the e-stop is acknowledged whoever holds the lease; the lease keeps one
+operator.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from palmpick.hand.sources.replay import read_recording
+from palmpick.remote.messages import Sender
+from palmpick.remote.operator_station import LeaseRefused, OperatorStation
+from palmpick.remote.zsession import ZenohOptions
+from tests._remote_helpers import free_port, recording, wait_for
+
+pytest.importorskip("zenoh")
+pytest.importorskip("mujoco")
+
+
+@pytest.fixture
+def rig(config):
+    from palmpick.control.loop import ControlLoop
+    from palmpick.remote.robot_station import RobotStation
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.sim.scene import make_scene
+
+    port = free_port()
+    robot = SimRobot(config, make_scene(config, 2, 1))
+    loop = ControlLoop(config, robot, robot.clock)
+    st = RobotStation("r1", loop, ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",)))
+    st.start()
+    ops = []
+
+    def operator(name="op-a"):
+        op = OperatorStation(name, "r1", ZenohOptions(connect=(f"tcp/127.0.0.1:{port}",)), config)
+        op.open()
+        op.wait_for_robot(10.0)
+        ops.append(op)
+        return op
+
+    yield st, robot, operator
+    for op in ops:
+        op.close()
+    st.close()
+
+
+def _frames():
+    return list(read_recording(recording()))
+
+
+def _stream(op, frames, rate_hz=100.0):
+    t = time.monotonic()
+    for f in frames:
+        op.feed(f)
+        t += 1.0 / rate_hz
+        time.sleep(max(0.0, t - time.monotonic()))
+
+
+def _engage(op, st):
+    op.acquire()
+    op.control.set_collaborative(True)
+    assert wait_for(lambda: st.loop.tracking, 15.0), "the arm did not reach the ready pose"
+
+
+def test_replayed_hand_moves_the_arm_within_limits(rig):
+    st, robot, operator = rig
+    op = operator()
+    _engage(op, st)
+    start = np.array(robot.joints_deg())
+    _stream(op, _frames())
+    end = np.array(robot.joints_deg())
+    # the recording's hand moves to the operator's right: the waist turns from 90 deg toward 30 (Fig. 10)
+    assert end[0] < start[0] - 10.0
+    assert st.stats.hand_applied >= 360 and st.loop.stats.limit_violations == 0
+    assert st.loop.stats.max_step_ratio <= 1.0 + 1e-6
+    assert robot.violations == {"position": 0, "speed": 0}
+
+
+def test_stale_reordered_and_malformed_hand_data_is_never_acted_on(rig):
+    st, robot, operator = rig
+    op = operator()
+    _engage(op, st)
+    frames = _frames()
+    _stream(op, frames[:50])
+    time.sleep(0.05)
+    applied = st.stats.hand_applied
+    pub = op._hand_pub
+    from palmpick.remote.messages import encode, hand_body
+
+    f = frames[200]  # far from where the hand is: acting on it would move the arm
+    body = hand_body(f, f.hands[0], f.hands[0].palm_position)
+    old = op.sender.envelope("hand", body)
+    newer = op.sender.envelope(
+        "hand", hand_body(frames[51], frames[51].hands[0], frames[51].hands[0].palm_position)
+    )
+    pub.put(encode(newer))
+    time.sleep(0.05)
+    q = st.loop.safety.last.copy()  # the command in force after the last good frame
+    pub.put(encode(old))  # reordered: an older sequence number after a newer one
+    stale = op.sender.envelope("hand", body, t_ns=time.time_ns() - 2_000_000_000)  # 2 s old
+    pub.put(encode(stale))
+    pub.put(b'{"v": 1, "kind": "hand", "nonsense": true}')
+    pub.put(encode(op.sender.envelope("hand", body | {"palm_mm": [0.0, None, 3.0]})))
+    foreign = Sender("op-a")  # same name, another session that holds no lease
+    pub.put(foreign.encode("hand", body))
+    time.sleep(0.1)
+    assert st.stats.hand_applied == applied + 1
+    assert st.stats.dropped.get("reordered", 0) >= 1 and st.stats.dropped.get("stale", 0) >= 1
+    assert st.stats.dropped.get("malformed", 0) >= 2 and st.stats.dropped.get("no_lease", 0) >= 1
+    np.testing.assert_array_equal(st.loop.safety.last, q)  # nothing they said reached the servos
+
+
+def test_silence_holds_within_150_ms_and_only_reengaging_resumes_without_a_jump(rig):
+    st, robot, operator = rig
+    op = operator()
+    _engage(op, st)
+    frames = _frames()
+    holds = []
+    op.bus.subscribe(
+        lambda topic, t, p: holds.append((time.time_ns(), p)) if p.get("hold") == "operator_silent" else None
+    )
+    _stream(op, frames[:150])
+    last_sent = op.last_hand_t_ns
+    assert wait_for(lambda: holds, 2.0)
+    t_seen, hold = holds[0]
+    # last frame published -> the hold seen back at the operator (an upper bound of "hold applied")
+    assert (t_seen - last_sent) / 1e6 <= 150.0
+    assert hold["since_last_frame_ms"] <= 150.0
+    q_hold = st.loop.safety.last.copy()
+    time.sleep(0.3)
+    np.testing.assert_array_equal(st.loop.safety.last, q_hold)  # it stays where it held
+    assert np.max(np.abs(np.array(robot.joints_deg()) - q_hold)) < 0.5  # and the arm is there
+    # the stream comes back by itself: not acted on until the operator re-engages
+    applied = st.stats.hand_applied
+    _stream(op, frames[150:200])
+    assert st.stats.hand_applied == applied and st.stats.dropped.get("not_engaged", 0) >= 50
+    np.testing.assert_array_equal(st.loop.safety.last, q_hold)
+    op.control.set_collaborative(True)
+    _stream(op, frames[300:367])  # the hand is elsewhere now: the arm ramps there, no jump
+    assert st.stats.hand_applied >= applied + 60
+    assert st.loop.stats.max_step_ratio <= 1.0 + 1e-6 and st.loop.stats.limit_violations == 0
+    assert robot.violations == {"position": 0, "speed": 0}
+
+
+def test_lease_keeps_one_operator_and_passes_on_release(rig):
+    st, robot, operator = rig
+    a, b = operator("op-a"), operator("op-b")
+    a.acquire()
+    with pytest.raises(LeaseRefused) as exc:
+        b.acquire()
+    assert exc.value.reason == "held_by_other" and exc.value.holder == "op-a"
+    with pytest.raises(ValueError, match="no lease"):
+        b.control.set_mode("ready")  # no lease, no control
+    a.release()
+    assert b.acquire()["granted"]
+
+
+def test_emergency_stop_is_acknowledged_from_an_operator_without_the_lease(rig):
+    st, robot, operator = rig
+    a, b = operator("op-a"), operator("op-b")
+    _engage(a, st)
+    ack = b.emergency_stop()
+    assert ack["stopped"] is True and ack["mode"] == "stopped" and ack["by"] == "op-b"
+    assert st.loop.modes.mode == "stopped" and robot.stopped
+    assert st.stats.estops == 1  # put and query of the same stop count once
+    q = st.loop.safety.last.copy()
+    _stream(a, _frames()[100:150])
+    np.testing.assert_array_equal(st.loop.safety.last, q)
+    assert np.max(np.abs(np.array(robot.joints_deg()) - q)) < 1.0  # the servos hold where they stopped
+
+
+def test_a_crashed_operator_loses_the_lease_and_the_robot_holds(rig):
+    st, robot, operator = rig
+    a = operator("op-a")
+    _engage(a, st)
+    _stream(a, _frames()[:60])
+    a.session.close()  # as a killed process: no release is sent, the link closes
+    a.session = None
+    a.has_lease = False
+    assert wait_for(lambda: st.lease.holder is None, 3.0)
+    assert st.hold_reason in ("operator_gone", "operator_silent", "lease_expired")
+    assert st.stats.last_hold["since_last_frame_ms"] <= 150.0 or st.stats.holds_on_silence == 1
+    b = operator("op-b")
+    assert b.acquire()["granted"]

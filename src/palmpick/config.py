@@ -38,7 +38,9 @@ class BusConfig:
             raise ConfigError(f"{field_name}.baud", f"must be a Dynamixel 1.0 baud rate, got {baud!r}")
         delay = raw.get("return_delay_us", 0)
         if isinstance(delay, bool) or not isinstance(delay, int) or not 0 <= delay <= 508 or delay % 2:
-            raise ConfigError(f"{field_name}.return_delay_us", f"must be 0..508 in steps of 2 us, got {delay!r}")
+            raise ConfigError(
+                f"{field_name}.return_delay_us", f"must be 0..508 in steps of 2 us, got {delay!r}"
+            )
         return cls(baud=baud, return_delay_us=delay)
 
 

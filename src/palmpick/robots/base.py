@@ -9,7 +9,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
-PICK_PHASES = ("idle", "closing", "cutting", "twisting", "carrying", "releasing", "returning", "done", "aborted")
+PICK_PHASES = (
+    "idle",
+    "closing",
+    "cutting",
+    "twisting",
+    "carrying",
+    "releasing",
+    "returning",
+    "done",
+    "aborted",
+)
 
 
 @dataclass(frozen=True)

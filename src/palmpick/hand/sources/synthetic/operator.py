@@ -1,0 +1,261 @@
+"""The synthetic operator: a seeded, reproducible hand that reaches, dwells and taps like a person.
+
+- reach(target): a minimum-jerk primary stroke that undershoots (gain 0.88-0.97) with a small directional
+  error, then overlapping corrective sub-movements (each a minimum-jerk stroke superposed on the ones
+  before, as in Flash & Henis 1991 and Meyer et al.'s optimised-submovement model) until the true palm is
+  on the target. Stroke times follow Fitts' law.
+- dwell(s): hold still; only sway, tremor and sensor noise move the measured palm (noise.py).
+- tap(n, interval_s): a finger dips 20-45 mm toward the surface and springs back in 0.14-0.18 s (the
+  shared recordings' finger taps: dips of 21-56 mm, Leap's keyTap events 92-110 ms long); the neighbouring
+  fingers follow at a quarter of the depth, as real fingers do.
+- lose(s): the hand leaves the view; it comes back with a new id (as the Leap service does).
+
+Frames come at `rate_hz` (110 Hz, the Leap's usual rate) with small timestamp jitter, in Leap mm. Every
+frame's noise-free truth is in `truth` (same order), every tap's in `taps`: for evaluating filters and
+tap detectors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from palmpick.hand.frame import FINGER_NAMES, Finger, Hand, HandFrame, InteractionBox
+from palmpick.hand.sources.synthetic.hand_model import FINGER_LENGTH_MM, hand_axes, tip_positions
+from palmpick.hand.sources.synthetic.minimum_jerk import shape, shape_rate, stroke_duration_s
+from palmpick.hand.sources.synthetic.noise import PROFILES, HandNoise
+
+# The interaction box the device reports (DESIGN.md; every v6 file in ../shared/data/leap)
+PAPER_BOX = InteractionBox(center=(0.0, 200.0, 0.0), size=(235.247, 235.247, 147.751))
+
+
+@dataclass(frozen=True)
+class Truth:
+    timestamp_us: int
+    frame_id: int
+    palm_mm: tuple[float, float, float] | None  # None while the hand is out of view
+    phase: str  # reach | dwell | tap | lost
+    dips_mm: tuple[float, ...]  # each finger's true dip (thumb .. pinky)
+
+
+@dataclass(frozen=True)
+class TapTruth:
+    finger: str
+    onset_us: int
+    lowest_us: int
+    end_us: int
+    depth_mm: float
+
+
+@dataclass(frozen=True)
+class _Stroke:
+    start_s: float
+    duration_s: float
+    displacement: np.ndarray
+
+
+class SyntheticOperator:
+    def __init__(
+        self,
+        seed: int = 0,
+        rate_hz: float = 110.0,
+        side: str = "right",
+        start_mm: tuple[float, float, float] = (0.0, 200.0, 0.0),
+        noise: str = "recorded",
+        t0_us: int = 1_000_000,
+        first_id: int = 1000,
+    ) -> None:
+        if side not in ("right", "left"):
+            raise ValueError("side must be right or left")
+        if noise not in PROFILES:
+            raise ValueError(f"noise must be one of {sorted(PROFILES)}")
+        if not 10.0 <= rate_hz <= 1000.0:
+            raise ValueError("rate_hz must be 10..1000")
+        self.rng = np.random.default_rng(seed)
+        self.rate_hz = rate_hz
+        self.side = side
+        self.noise_name = noise
+        self.noise = HandNoise(PROFILES[noise], self.rng, rate_hz)
+        self.position = np.asarray(start_mm, dtype=float)  # the true palm
+        self.t_us = int(t0_us)
+        self.frame_id = int(first_id)
+        self.hand_id = 1
+        self.confidence = float(self.rng.uniform(0.9, 1.0))
+        self.direction = np.array([0.0, 0.0, -1.0])  # palm down, fingers away from the operator
+        self.normal = np.array([0.0, -1.0, 0.0])
+        self.truth: list[Truth] = []
+        self.taps: list[TapTruth] = []
+        self._last_measured: np.ndarray | None = None
+        self._visible = True
+        self._dip_rate = np.zeros(5)  # d(dip)/dt of each finger (mm/s) during a tap
+
+    # -- frame making ---------------------------------------------------------------------------------
+    def _tick(self) -> None:
+        period = 1e6 / self.rate_hz
+        self.t_us += int(round(period + self.rng.uniform(-0.03, 0.03) * period))
+        self.frame_id += 1
+
+    def _frame(self, velocity: np.ndarray, phase: str, dips: np.ndarray | None = None) -> HandFrame:
+        self._tick()
+        dips = np.zeros(5) if dips is None else dips
+        if not self._visible:
+            self.truth.append(Truth(self.t_us, self.frame_id, None, "lost", tuple(float(d) for d in dips)))
+            return HandFrame(self.t_us, self.frame_id, (), PAPER_BOX)
+        measured = self.position + self.noise.step()
+        vel = velocity + self.rng.normal(0.0, self.noise.p.velocity_mm_s, 3)
+        tilt = self.rng.normal(0.0, self.noise.p.tilt_rad, 3)
+        d = self.direction + tilt
+        d /= np.linalg.norm(d)
+        n = self.normal - d * float(self.normal @ d)  # keep the normal orthogonal to the direction
+        n /= np.linalg.norm(n)
+        axes = hand_axes(d, n)
+        tips = tip_positions(measured, axes, self.side, dips)
+        fingers = []
+        for k in range(5):
+            tip_vel = vel + self._dip_rate[k] * axes[2]
+            fdir = d * FINGER_LENGTH_MM[k] + axes[2] * dips[k]
+            fingers.append(
+                Finger(
+                    type=k,
+                    id=self.hand_id * 10 + k,
+                    tip_position=_t(tips[k]),
+                    tip_velocity=_t(tip_vel),
+                    direction=_t(fdir / np.linalg.norm(fdir)),
+                    extended=bool(dips[k] < 0.5 * FINGER_LENGTH_MM[k]),
+                )
+            )
+        hand = Hand(
+            id=self.hand_id,
+            side=self.side,  # type: ignore[arg-type]
+            confidence=self.confidence,
+            palm_position=_t(measured),
+            palm_velocity=_t(vel),
+            palm_normal=_t(n),
+            direction=_t(d),
+            grab_strength=0.0,
+            pinch_strength=0.0,
+            fingers=tuple(fingers),
+            stabilized_palm_position=None,
+        )
+        self.truth.append(
+            Truth(self.t_us, self.frame_id, _t(self.position), phase, tuple(float(x) for x in dips))
+        )
+        return HandFrame(self.t_us, self.frame_id, (hand,), PAPER_BOX)
+
+    @property
+    def dt_s(self) -> float:
+        return 1.0 / self.rate_hz
+
+    # -- movements -----------------------------------------------------------------------------------
+    def reach(
+        self,
+        target_mm: tuple[float, float, float] | np.ndarray,
+        duration_s: float | None = None,
+        corrective: bool = True,
+    ) -> Iterator[HandFrame]:
+        """Move the true palm to `target_mm` (Leap mm); see the module text."""
+        target = np.asarray(target_mm, dtype=float)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            raise ValueError(f"target_mm must be 3 finite numbers, got {target_mm!r}")
+        start = self.position.copy()
+        dist = float(np.linalg.norm(target - start))
+        strokes: list[_Stroke] = []
+        t1 = duration_s if duration_s is not None else stroke_duration_s(dist)
+        if not corrective or dist < 5.0:
+            strokes.append(_Stroke(0.0, max(t1, 0.1), target - start))
+        else:
+            gain = self.rng.uniform(0.88, 0.97)
+            u = (target - start) / dist
+            perp = np.cross(u, self.rng.normal(size=3))
+            perp /= np.linalg.norm(perp) if np.linalg.norm(perp) > 1e-9 else 1.0
+            aim = start + (target - start) * gain + perp * self.rng.normal(0.0, 0.03 * dist)
+            strokes.append(_Stroke(0.0, t1, aim - start))
+            reached, t_start = aim, t1 * self.rng.uniform(0.8, 0.95)
+            for k in range(3):  # at most three corrections; the last lands on the target
+                err = target - reached
+                e = float(np.linalg.norm(err))
+                if e < 0.3:
+                    break
+                last = k == 2 or e < 4.0
+                miss = np.zeros(3) if last else self.rng.normal(0.0, 0.08 * e, 3)
+                tk = max(0.15, stroke_duration_s(e, width_mm=5.0) * 0.8)
+                strokes.append(_Stroke(t_start, tk, err + miss))
+                reached = reached + err + miss
+                t_start = t_start + tk * self.rng.uniform(0.7, 0.9)
+                if last:
+                    break
+        yield from self._play(start, strokes, "reach")
+        self.position = start + sum((s.displacement for s in strokes), np.zeros(3))
+
+    def _play(self, start: np.ndarray, strokes: list[_Stroke], phase: str) -> Iterator[HandFrame]:
+        end = max(s.start_s + s.duration_s for s in strokes)
+        n = int(np.ceil(end / self.dt_s))
+        for i in range(1, n + 1):
+            t = min(i * self.dt_s, end)
+            pos = start.copy()
+            vel = np.zeros(3)
+            for s in strokes:
+                tau = (t - s.start_s) / s.duration_s
+                pos += s.displacement * shape(tau)
+                if 0.0 < tau < 1.0:
+                    vel += s.displacement * shape_rate(tau) / s.duration_s
+            self.position = pos
+            yield self._frame(vel, phase)
+
+    def dwell(self, seconds: float) -> Iterator[HandFrame]:
+        if not 0 <= seconds <= 3600:
+            raise ValueError("seconds must be 0..3600")
+        for _ in range(int(round(seconds * self.rate_hz))):
+            yield self._frame(np.zeros(3), "dwell")
+
+    def tap(
+        self, n: int = 2, interval_s: float = 0.3, finger: str = "index", depth_mm: float | None = None
+    ) -> Iterator[HandFrame]:
+        """n taps of one finger, `interval_s` from onset to onset."""
+        if finger not in FINGER_NAMES:
+            raise ValueError(f"finger must be one of {FINGER_NAMES}")
+        if n < 1 or interval_s <= 0:
+            raise ValueError("n must be >= 1 and interval_s > 0")
+        k = FINGER_NAMES.index(finger)
+        plan = []
+        for i in range(n):
+            dur = self.rng.uniform(0.14, 0.18)
+            depth = depth_mm if depth_mm is not None else self.rng.uniform(20.0, 45.0)
+            plan.append((i * interval_s, dur, depth))
+        end = max(start + dur for start, dur, _ in plan)
+        t0_us = self.t_us
+        for start, dur, depth in plan:
+            onset = t0_us + int(start * 1e6)
+            self.taps.append(TapTruth(finger, onset, onset + int(dur * 5e5), onset + int(dur * 1e6), depth))
+        coupling = np.zeros(5)
+        coupling[k] = 1.0
+        for j in (k - 1, k + 1):
+            if 1 <= j <= 4:  # the thumb moves on its own
+                coupling[j] = 0.25
+        steps = int(np.ceil(end / self.dt_s))
+        for i in range(1, steps + 1):
+            t = i * self.dt_s
+            dip = 0.0
+            rate = 0.0
+            for start, dur, depth in plan:
+                tau = (t - start) / dur
+                if 0.0 < tau < 1.0:
+                    dip += depth * np.sin(np.pi * tau) ** 2
+                    rate += depth * np.pi / dur * np.sin(2 * np.pi * tau)
+            self._dip_rate = coupling * rate
+            yield self._frame(np.zeros(3), "tap", coupling * dip)
+        self._dip_rate = np.zeros(5)
+
+    def lose(self, seconds: float) -> Iterator[HandFrame]:
+        """The hand leaves the view for `seconds`; it returns with a new id."""
+        self._visible = False
+        for _ in range(int(round(seconds * self.rate_hz))):
+            yield self._frame(np.zeros(3), "lost")
+        self._visible = True
+        self.hand_id += 1
+
+
+def _t(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))

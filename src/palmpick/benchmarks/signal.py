@@ -57,6 +57,100 @@ def filter_figures(cfg: FilterConfig, seeds: int = 5, fps: float = 110.0) -> dic
     return out
 
 
+def operator_path(seed: int, noise: str = "paper", rate_hz: float = 110.0):
+    """A LabelledPath from the hand engineer's SyntheticOperator: 10 reaches (with corrective sub-movements)
+    and dwells, its measured palm against its noise-free truth."""
+    from palmpick.hand.sources.synthetic.operator import SyntheticOperator
+    from palmpick.signal.paths import LabelledPath
+
+    op = SyntheticOperator(seed=seed, noise=noise, rate_hz=rate_hz)
+    rng = np.random.default_rng(1000 + seed)
+    frames = list(op.dwell(1.5))
+    for _ in range(10):
+        target = (rng.uniform(-90, 90), rng.uniform(130, 270), rng.uniform(-55, 55))
+        frames += list(op.reach(target))
+        frames += list(op.dwell(rng.uniform(1.0, 2.0)))
+    t = np.array([x.timestamp_us for x in op.truth], dtype=np.int64)
+    truth = np.array([x.palm_mm for x in op.truth], dtype=float)
+    reaching = np.array([x.phase == "reach" for x in op.truth])
+    measured = np.array([f.hands[0].palm_position for f in frames], dtype=float)
+    age = np.full(len(t), np.inf)
+    last = None
+    for i in range(len(t)):
+        if reaching[i]:
+            age[i], last = 0.0, t[i]
+        elif last is not None:
+            age[i] = (t[i] - last) * 1e-6
+    return LabelledPath(t_us=t, truth=truth, measured=measured, reaching=reaching, rest_age_s=age)
+
+
+def operator_filter_figures(cfg: FilterConfig, seeds: int = 3) -> dict[str, Any]:
+    try:
+        import palmpick.hand.sources.synthetic.operator  # noqa: F401
+    except ImportError as exc:
+        return {"error": f"no synthetic operator: {exc}"}
+    out: dict[str, Any] = {}
+    for noise in ("paper", "recorded"):
+        paths = [operator_path(seed, noise) for seed in range(seeds)]
+        out[noise] = {}
+        for name, vcfg in filter_variants(cfg).items():
+            figs = [figures(p, FilterChain(vcfg).run(p.t_us, p.measured)) for p in paths]
+            out[noise][name] = {
+                k: round(float(np.mean([getattr(f, k) for f in figs])), 2)
+                for k in ("rest_mm_per_s", "lag_ms", "settle_error_mm", "reach_rms_mm")
+            }
+    return out
+
+
+def operator_trigger(config: RobotConfig, sessions: int = 20) -> dict[str, Any]:
+    """Double taps by the SyntheticOperator (tap(2, interval 0.15-0.38 s), index or middle) after reaches."""
+    try:
+        from palmpick.hand.sources.synthetic.operator import SyntheticOperator
+    except ImportError as exc:
+        return {"error": f"no synthetic operator: {exc}"}
+    labelled = detected = false = 0
+    latencies: list[float] = []
+    minutes = 0.0
+    for seed in range(sessions):
+        for noise in ("paper", "recorded"):
+            op = SyntheticOperator(seed=seed, noise=noise, rate_hz=110.0 if seed % 2 == 0 else 54.0)
+            rng = np.random.default_rng(seed)
+            frames = list(op.dwell(1.0))
+            lows = []
+            for _ in range(8):
+                frames += list(op.reach((rng.uniform(-90, 90), rng.uniform(130, 270), rng.uniform(-55, 55))))
+                frames += list(op.dwell(rng.uniform(0.3, 0.8)))
+                n0 = len(op.taps)
+                frames += list(op.tap(2, rng.uniform(0.15, 0.38), str(rng.choice(["index", "middle"]))))
+                lows.append(op.taps[n0 + 1].lowest_us)
+                frames += list(op.dwell(1.3))
+            minutes += (frames[-1].timestamp_us - frames[0].timestamp_us) / 60e6
+            _, picks = _run_trigger(frames, config.trigger)
+            matched: set[int] = set()
+            for low in lows:
+                labelled += 1
+                hit = [p for p in picks if low - 50_000 <= p.timestamp_us <= low + 300_000]
+                if hit:
+                    detected += 1
+                    matched.add(id(hit[0]))
+                    latencies.append((hit[0].timestamp_us - low) / 1e3)
+            false += sum(1 for p in picks if id(p) not in matched)
+    return _trigger_summary(labelled, detected, false, minutes, latencies)
+
+
+def _trigger_summary(labelled, detected, false, minutes, latencies) -> dict[str, Any]:
+    return {
+        "double_taps": labelled,
+        "detected": detected,
+        "detection_rate": round(detected / labelled, 4) if labelled else None,
+        "false_picks": false,
+        "minutes": round(minutes, 2),
+        "false_picks_per_min": round(false / minutes, 3) if minutes else None,
+        "latency_ms_median": round(float(np.median(latencies)), 1) if latencies else None,
+        "latency_ms_p95": round(float(np.percentile(latencies, 95)), 1) if latencies else None,
+    }
+
+
 def _run_trigger(frames, cfg) -> tuple[list, list]:
     trig = PickTrigger(cfg)
     taps, picks = [], []
@@ -85,16 +179,7 @@ def synthetic_trigger(config: RobotConfig, sessions: int = 20, trials: int = 10)
                 matched.add(id(hit[0]))
                 latencies.append((hit[0].timestamp_us - second) / 1e3)
         false += sum(1 for p in picks if id(p) not in matched)
-    return {
-        "double_taps": labelled,
-        "detected": detected,
-        "detection_rate": round(detected / labelled, 4) if labelled else None,
-        "false_picks": false,
-        "minutes": round(minutes, 2),
-        "false_picks_per_min": round(false / minutes, 3) if minutes else None,
-        "latency_ms_median": round(float(np.median(latencies)), 1) if latencies else None,
-        "latency_ms_p95": round(float(np.percentile(latencies, 95)), 1) if latencies else None,
-    }
+    return _trigger_summary(labelled, detected, false, minutes, latencies)
 
 
 def real_trigger(config: RobotConfig) -> dict[str, Any]:
@@ -155,7 +240,9 @@ def host_cost(config: RobotConfig) -> dict[str, Any]:
     return {
         "frames": len(times),
         "p50_us": round(float(np.median(times)), 1),
+        "p90_us": round(float(np.percentile(times, 90)), 1),
         "p99_us": round(float(np.percentile(times, 99)), 1),
+        "load_average_1min": round(os.getloadavg()[0], 2),  # the machine is shared: the tail is its load
     }
 
 
@@ -163,7 +250,9 @@ def run(config: RobotConfig, quick: bool = False) -> dict[str, Any]:
     return {
         "filter_110fps": filter_figures(config.filter, seeds=2 if quick else 5, fps=110.0),
         "filter_57fps": filter_figures(config.filter, seeds=2 if quick else 5, fps=57.5),
+        "filter_operator": operator_filter_figures(config.filter, seeds=1 if quick else 3),
         "trigger_synthetic": synthetic_trigger(config, sessions=4 if quick else 20),
+        "trigger_operator": operator_trigger(config, sessions=3 if quick else 20),
         "trigger_real": real_trigger(config),
         "host_per_frame": host_cost(config),
     }

@@ -232,17 +232,22 @@ def host_cost(config: RobotConfig) -> dict[str, Any]:
     pipe = Pipeline(config=config)
     for f in s.frames[:50]:
         pipe.step(f)  # compile and warm up
-    times = []
+    times, cpu = [], []
     for f in s.frames[50:]:
-        t = time.perf_counter_ns()
+        t, c = time.perf_counter_ns(), time.thread_time_ns()
         pipe.step(f)
+        cpu.append((time.thread_time_ns() - c) / 1e3)
         times.append((time.perf_counter_ns() - t) / 1e3)
     return {
         "frames": len(times),
         "p50_us": round(float(np.median(times)), 1),
         "p90_us": round(float(np.percentile(times, 90)), 1),
         "p99_us": round(float(np.percentile(times, 99)), 1),
-        "load_average_1min": round(os.getloadavg()[0], 2),  # the machine is shared: the tail is its load
+        # this thread's CPU time: the wall-clock tail above is the shared machine preempting the process
+        "cpu_p50_us": round(float(np.median(cpu)), 1),
+        "cpu_p99_us": round(float(np.percentile(cpu, 99)), 1),
+        "cpu_max_us": round(float(np.max(cpu)), 1),
+        "load_average_1min": round(os.getloadavg()[0], 2),
     }
 
 

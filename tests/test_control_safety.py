@@ -205,3 +205,22 @@ def test_property_no_command_outside_limits_or_too_fast(config, events, speed):
         assert np.all(np.abs(q - prev) <= allowed + 1e-9)
         assert g.keepout.violation(q) is None or np.allclose(q, prev)
         prev = q
+
+
+def test_compiled_keepout_agrees_with_the_sampled_points(config):
+    ko = KeepOut(config.arm, config.safety)
+    rng = np.random.default_rng(3)
+    lim = config.arm.limits_deg
+    poses = rng.uniform(lim[:, 0], lim[:, 1], size=(400, 4))
+    pts = ko.points(poses)  # (K, M, 3), numpy
+    lo, hi = ko._lo, ko._hi
+    ref = []
+    for p in pts:
+        if np.any(p[:, 2] < ko.ground_z + ko.radius):
+            ref.append("ground")
+            continue
+        inside = np.all((p[:, None, :] > lo) & (p[:, None, :] < hi), axis=2).any(axis=0)
+        ref.append(ko.names[int(np.argmax(inside))] if inside.any() else None)
+    got = ko.violations(poses)
+    assert got == ref
+    assert {"basket", "pedestal", None} <= set(got)  # the sample exercises several outcomes

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from palmpick.arm.model import ArmModel
+from palmpick.control import _keepout_kernel as _kernel
 from palmpick.control.safety_config import SafetyConfig
 
 GRIPPER_REACH_M = 0.035  # the jaws' tips beyond frame {4} (robots/sim builds them this long)
@@ -33,7 +34,9 @@ class KeepOut:
             self._hi = np.array([b.max_m for b in cfg.keepout]) + self.radius
         else:
             self._lo = self._hi = np.zeros((0, 3))
-        self._offsets = np.radians([r.theta_offset_deg for r in arm.dh])
+        self._lo = np.ascontiguousarray(self._lo, dtype=np.float64)
+        self._hi = np.ascontiguousarray(self._hi, dtype=np.float64)
+        self._offsets = np.radians(np.array([r.theta_offset_deg for r in arm.dh], dtype=np.float64))
         lengths = [arm.a1, arm.a2, arm.a3, GRIPPER_REACH_M]
         # fractions along each of the 4 segments: (segment index, fraction)
         seg, frac = [], []
@@ -42,45 +45,51 @@ class KeepOut:
             for k in range(n + 1):
                 seg.append(i)
                 frac.append(k / n)
-        self._seg = np.array(seg)
-        self._frac = np.array(frac)
+        self._seg = np.array(seg, dtype=np.int64)
+        self._frac = np.array(frac, dtype=np.float64)
+        self._lengths = np.array(lengths)
 
     def points(self, joints_deg) -> np.ndarray:
         """(M, 3) sample points on the links (metres, frame {0}) for one pose or (K, 4) poses -> (K, M, 3)."""
         q = np.radians(np.asarray(joints_deg, dtype=float)) + self._offsets
         single = q.ndim == 1
         q = np.atleast_2d(q)
-        t1 = q[:, 0:1]
-        a = self.arm
-        # cumulative planar angles of the 4 segments: theta2, theta23, theta234, theta234 (gripper)
-        cum = np.stack([q[:, 1], q[:, 1] + q[:, 2], q[:, 1] + q[:, 2] + q[:, 3]], axis=1)
-        cum = np.concatenate([cum, cum[:, 2:3]], axis=1)
-        lengths = np.array([a.a1, a.a2, a.a3, GRIPPER_REACH_M])
-        dr = lengths * np.cos(cum)  # (K, 4)
-        dz = lengths * np.sin(cum)
-        r0 = np.concatenate([np.zeros((q.shape[0], 1)), np.cumsum(dr, axis=1)[:, :-1]], axis=1)
-        z0 = np.concatenate([np.zeros((q.shape[0], 1)), np.cumsum(dz, axis=1)[:, :-1]], axis=1) + a.d1
+        # cumulative planar angles of the 4 segments: theta2, theta23, theta234 and the jaws along theta234
+        c2 = q[:, 1]
+        c23 = c2 + q[:, 2]
+        c234 = c23 + q[:, 3]
+        cum = np.stack([c2, c23, c234, c234], axis=1)
+        dr = self._lengths * np.cos(cum)  # (K, 4)
+        dz = self._lengths * np.sin(cum)
+        r0 = np.cumsum(dr, axis=1) - dr  # where each segment starts
+        z0 = np.cumsum(dz, axis=1) - dz + self.arm.d1
         r = r0[:, self._seg] + self._frac * dr[:, self._seg]
         z = z0[:, self._seg] + self._frac * dz[:, self._seg]
+        t1 = q[:, 0:1]
         pts = np.stack([np.cos(t1) * r, np.sin(t1) * r, z], axis=-1)
         return pts[0] if single else pts
 
+    def violations(self, poses) -> list[str | None]:
+        """For each of (K, 4) poses, the name of the first volume it enters, or None (compiled kernel)."""
+        q = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=np.float64)))
+        out = np.empty(q.shape[0], dtype=np.int64)
+        _kernel.violations(
+            q, self._offsets, self._lengths, self._seg, self._frac, self.arm.d1,
+            self.ground_z + self.radius, self._lo, self._hi, out,
+        )  # fmt: skip
+        return [None if c < 0 else ("ground" if c == 0 else self.names[c - 1]) for c in out]
+
     def violation(self, joints_deg) -> str | None:
         """Name of the first volume a pose (or any of (K, 4) poses) enters, or None."""
-        pts = self.points(joints_deg).reshape(-1, 3)
-        if np.any(pts[:, 2] < self.ground_z + self.radius):
-            return "ground"
-        if len(self.names):
-            inside = np.all((pts[:, None, :] > self._lo) & (pts[:, None, :] < self._hi), axis=2)  # (M, B)
-            hit = np.flatnonzero(inside.any(axis=0))
-            if hit.size:
-                return self.names[int(hit[0])]
-        return None
+        return next((v for v in self.violations(np.atleast_2d(joints_deg)) if v is not None), None)
 
-    def motion_violation(self, start_deg, end_deg) -> str | None:
-        """Check a joint-interpolated motion at poses at most MOTION_STEP_DEG apart, both ends included."""
+    def motion_poses(self, start_deg, end_deg) -> np.ndarray:
+        """A joint-interpolated motion as poses at most MOTION_STEP_DEG apart, both ends included."""
         a = np.asarray(start_deg, dtype=float)
         b = np.asarray(end_deg, dtype=float)
         n = max(1, math.ceil(float(np.max(np.abs(b - a))) / MOTION_STEP_DEG))
         s = np.linspace(0.0, 1.0, n + 1)[:, None]
-        return self.violation(a + s * (b - a))
+        return a + s * (b - a)
+
+    def motion_violation(self, start_deg, end_deg) -> str | None:
+        return self.violation(self.motion_poses(start_deg, end_deg))

@@ -23,6 +23,7 @@ from palmpick.config import RobotConfig
 from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
 from palmpick.control.modes import ModeMachine
+from palmpick.control.pick import PickRunner
 from palmpick.control.safety import Command, SafetyGate
 from palmpick.hand.frame import HandFrame
 from palmpick.mapping import Mapper
@@ -109,6 +110,7 @@ class ControlLoop:
         self.mapper = Mapper(cfg.mapping)
         self.trigger = PickTrigger(cfg.trigger)
         self.modes = ModeMachine()
+        self._pick_plan = PickRunner(cfg.pick)  # only for the path the robot's pick will take
         self.stats = LoopStats()
         self.picks: list[PickRecord] = []
         self.ready_deg = self._ready_pose()
@@ -390,9 +392,8 @@ class ControlLoop:
             running, self.robot.capabilities.can_pick, state.joints_deg, target
         )
         if refusal is None:
-            refusal = self.safety.path_refusal(
-                [np.asarray(state.joints_deg), np.asarray(self.cfg.pick.drop_pose_deg), self.ready_deg]
-            )
+            path = self._pick_plan.planned_path(state.joints_deg, tuple(self.ready_deg))
+            refusal = self.safety.path_refusal([np.asarray(p) for p in path])
         resp, self._acks_since_pick = self._acks_since_pick, []
         rec = PickRecord(
             trigger_us=t_us,

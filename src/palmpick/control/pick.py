@@ -44,6 +44,22 @@ class PickRunner:
         self.twist_us = seq.twist_neutral_us
         self._path: list[Pose] = []  # the waypoints of the current move
 
+    def planned_path(self, hold_deg: Pose, return_deg: Pose) -> list[Pose]:
+        """Every pose the pick passes through in order (hold, carry waypoints, drop, return waypoints,
+        ready): what the host checks against the keep-out volumes before it allows the pick."""
+        drop = self.seq.drop_pose_deg
+        hold = tuple(float(x) for x in hold_deg)
+        ret = tuple(float(x) for x in return_deg)
+        return [
+            hold,  # type: ignore[list-item]
+            *self._via(hold[0]),
+            *self._via(drop[0]),
+            drop,
+            *self._via(drop[0]),
+            *self._via(ret[0]),
+            ret,  # type: ignore[list-item]
+        ]
+
     def _via(self, waist: float) -> list[Pose]:
         v = self.seq.carry_via_deg
         return [] if v is None else [(waist, v[0], v[1], v[2])]
@@ -121,6 +137,8 @@ class PickRunner:
             if (t_s - self._t0) * 1000.0 >= s.twist_ms:
                 self._enter("carrying", t_s)
         if self.phase == "carrying":
+            # the stalk is off: untwist on the way so the jaws open sideways over the basket
+            self.twist_us = s.twist_neutral_us
             goal, arrived = self._move(measured_deg)
             if arrived:
                 self._enter("releasing", t_s)
@@ -129,7 +147,6 @@ class PickRunner:
         if self.phase == "releasing":
             goal = s.drop_pose_deg
             self.gripper_us = s.gripper_open_us
-            self.twist_us = s.twist_neutral_us
             if (t_s - self._t0) * 1000.0 >= s.release_ms:
                 self._enter("returning", t_s)
         if self.phase == "returning":

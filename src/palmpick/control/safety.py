@@ -102,9 +102,6 @@ class SafetyGate:
         if np.any(q < lim[:, 0] - 1e-6) or np.any(q > lim[:, 1] + 1e-6):
             return self._hold("joint_limit", vcmd)
         q = np.clip(q, self.lo, self.hi)  # inside the limits by the margin
-        hit = self.keepout.violation(q)
-        if hit is not None:
-            return self._hold(f"keepout:{hit}", vcmd)
         dt = dt_s if math.isfinite(dt_s) and dt_s > 0 else 0.0
         dt = min(dt, self.cfg.max_step_dt_s)
         bound = v * dt
@@ -112,8 +109,13 @@ class SafetyGate:
         step = np.clip(delta, -bound, bound)
         limited = bool(np.any(np.abs(delta) > bound + 1e-12))
         cmd = last + step
-        if self.keepout.violation(last) is None:
-            hit = self.keepout.motion_violation(last, cmd)
+        # one keep-out pass: the target, where the arm is, and the motion from there to this command
+        motion = self.keepout.motion_poses(last, cmd)
+        hits = self.keepout.violations(np.vstack([q[None, :], motion]))
+        if hits[0] is not None:
+            return self._hold(f"keepout:{hits[0]}", vcmd)
+        if hits[1] is None:  # an arm already inside a volume may move (out); one outside may not enter
+            hit = next((h for h in hits[2:] if h is not None), None)
             if hit is not None:
                 return self._hold(f"keepout:{hit}", vcmd)
         self._last = cmd

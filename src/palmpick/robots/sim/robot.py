@@ -75,6 +75,7 @@ class SimRobot:
         self._top = cfg.arm.max_speed_deg_s
         # a position beyond a limit by less than one servo tick is not one the servo can tell from the limit
         self._tick = np.array([j.servo.deg_per_tick for j in cfg.arm.joints])
+        self._lo_tick, self._hi_tick = self._lo - self._tick, self._hi + self._tick
         self._stall = np.array(
             [sim_params()["servo"][j.servo.name]["stall_torque_nm"] for j in cfg.arm.joints]
         )
@@ -91,6 +92,7 @@ class SimRobot:
         self.cut: set[int] = set()
         self._knife_on_held_s = 0.0
         self.knife_on = False
+        self._pick_goal = None
         self._knife_shown = False
         self.stopped = False
         self.violations = {"position": 0, "speed": 0}
@@ -144,6 +146,7 @@ class SimRobot:
             raise RuntimeError("stopped: a pick needs the stop released first")
         q = self.joints_deg()
         ret = tuple(return_deg) if return_deg is not None else q
+        self._pick_goal = None
         self.pick.start(self.clock.now_s(), tuple(self.servos.goal), ret)
 
     def stop(self) -> None:
@@ -193,8 +196,9 @@ class SimRobot:
         if self.pick.running:
             was = self.pick.phase
             out = self.pick.step(t, self.joints_deg())
-            if out.joint_goal is not None and not self.stopped:
+            if out.joint_goal is not None and not self.stopped and out.joint_goal != self._pick_goal:
                 self.servos.set_goal(out.joint_goal, out.speed_deg_s)
+                self._pick_goal = out.joint_goal
             self.knife_on = out.knife_on
             if was == "closing" and out.phase != "closing":
                 self._grasp()
@@ -226,12 +230,13 @@ class SimRobot:
         self._monitor()
 
     def _monitor(self) -> None:
-        q = np.degrees(self.data.qpos[self._jq])
-        if np.any(q < self._lo - self._tick) or np.any(q > self._hi + self._tick):
+        """Count simulated positions beyond a limit (by more than a tick) and speeds above the top speed."""
+        q = self.data.qpos[self._jq] * (180.0 / math.pi)
+        if (q < self._lo_tick).any() or (q > self._hi_tick).any():
             self.violations["position"] += 1
-        qd = np.abs(np.degrees(self.data.qvel[self._jv]))
-        ratio = float(np.max(qd / self._top))
-        self.max_speed_ratio = max(self.max_speed_ratio, ratio)
+        ratio = float((np.abs(self.data.qvel[self._jv]) * (180.0 / math.pi) / self._top).max())
+        if ratio > self.max_speed_ratio:
+            self.max_speed_ratio = ratio
         if ratio > 1.0:
             self.violations["speed"] += 1
 

@@ -66,7 +66,8 @@ MIN_SEPARATION_M = 0.11
 READY_CLEARANCE_M = 0.09
 
 
-def _reachable(cfg: RobotConfig, p: np.ndarray) -> bool:
+def _reachable(cfg: RobotConfig, p: np.ndarray, keepout) -> bool:
+    """The arm can take it: a level-gripper IK solution inside the limits (with room) and out of keep-out."""
     from palmpick.arm.kinematics import solve
 
     res = solve(cfg.arm, p)
@@ -74,7 +75,9 @@ def _reachable(cfg: RobotConfig, p: np.ndarray) -> bool:
         return False
     lim = cfg.arm.limits_deg
     m = cfg.safety.limit_margin_deg + 1.0
-    return bool(np.all(res.joints_deg >= lim[:, 0] + m) and np.all(res.joints_deg <= lim[:, 1] - m))
+    q = res.joints_deg
+    inside = bool(np.all(q >= lim[:, 0] + m) and np.all(q <= lim[:, 1] - m))
+    return inside and keepout.violation(q) is None
 
 
 def make_scene(cfg: RobotConfig, n_fruits: int, seed: int) -> Scene:
@@ -86,6 +89,9 @@ def make_scene(cfg: RobotConfig, n_fruits: int, seed: int) -> Scene:
 
     # the ready pose (the box centre's point) is where the arm waits: no fruit in its way there
     ready = np.asarray(Mapper(cfg.mapping).centre_target())
+    from palmpick.control.keepout import KeepOut
+
+    keepout = KeepOut(cfg.arm, cfg.safety)
     fruits: list[Fruit] = []
     tries = 0
     while len(fruits) < n_fruits:
@@ -102,7 +108,7 @@ def make_scene(cfg: RobotConfig, n_fruits: int, seed: int) -> Scene:
             continue
         if np.linalg.norm(p - ready) < READY_CLEARANCE_M:
             continue
-        if not _reachable(cfg, p):
+        if not _reachable(cfg, p, keepout):
             continue
         radius = float(rng.uniform(*FRUIT_RADIUS_M))
         fruits.append(

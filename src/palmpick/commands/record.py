@@ -8,11 +8,18 @@ import threading
 from palmpick.commands._common import emit
 from palmpick.hand.recording import JsonlRecorder
 from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+from palmpick.hand.sources.leapc import LeapCSource
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("record", help="record a live hand source as JSONL of WebSocket messages")
-    p.add_argument("--hand", choices=["leap"], default="leap", help="the live source (the Leap WebSocket)")
+    p.add_argument(
+        "--hand",
+        choices=["leap", "leapc"],
+        default="leap",
+        help="the live source: leap = the Leap WebSocket (service v2-v4, Ultraleap bridge), "
+        "leapc = Ultraleap's LeapC bindings (frames written as Leap v6 JSON)",
+    )
     p.add_argument("--out", required=True, metavar="FILE.jsonl")
     p.add_argument(
         "--url", default="ws://127.0.0.1:6437", help="the Leap service (default ws://127.0.0.1:6437)"
@@ -26,9 +33,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     events: list[dict] = []
     with JsonlRecorder(args.out) as rec:
-        src = LeapWebSocketSource(
-            args.url, gestures=args.gestures, on_message=rec.write, on_event=events.append
-        )
+        src: LeapWebSocketSource | LeapCSource
+        if args.hand == "leapc":
+            src = LeapCSource(on_message=rec.write, on_event=events.append)
+        else:
+            src = LeapWebSocketSource(
+                args.url, gestures=args.gestures, on_message=rec.write, on_event=events.append
+            )
         # The timer ends the recording even when the service sends nothing.
         timer = threading.Timer(args.duration, src.close) if args.duration is not None else None
         if timer is not None:
@@ -52,8 +63,9 @@ def run(args: argparse.Namespace) -> int:
             "messages": rec.messages,
             "frames": src.stats.frames,
             "dropped": src.stats.dropped,
-            "version": src.version,
-            "serviceVersion": src.service_version,
+            "hand": args.hand,
+            "version": getattr(src, "version", 6),  # LeapC frames are written as v6 JSON
+            "serviceVersion": getattr(src, "service_version", "leapc"),
             "events": [e.get("type") for e in events],
         }
     )

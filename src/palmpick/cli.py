@@ -15,6 +15,7 @@ from palmpick.errors import PalmpickError
 
 # Subcommand modules, in the order `palmpick --help` lists them. Each has register(subparsers).
 COMMANDS = [
+    "demo",
     "ik",
     "table2",
     "workspace",

@@ -11,6 +11,7 @@ Times come from the simulated clock; the physics runs only as fast as the host s
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
@@ -123,6 +124,8 @@ class Mission:
         loop_mode: str = "stream",
         bus: EventBus | None = None,
         on_frame: Callable[[HandFrame], None] | None = None,
+        realtime: bool = False,
+        lock: Any = None,
     ) -> None:
         from palmpick.hand.sources.synthetic import SyntheticOperator
 
@@ -133,14 +136,24 @@ class Mission:
         self.op = SyntheticOperator(seed=seed, t0_us=T0_US)
         self.stats = DriveStats()
         self.on_frame = on_frame
+        self.realtime = realtime  # pace the frames on the wall clock (someone is watching)
+        self.lock = lock if lock is not None else contextlib.nullcontext()
         self._t0 = T0_US - int(SETTLE_S * 1e6)  # device time of sim time 0
+        self._wall0: float | None = None
 
     def _wait(self, dt: float) -> None:
         self.sim.advance_to(self.sim.clock.now_s() + dt)
 
     def _pump(self, frames: Iterator[HandFrame]) -> None:
         for f in frames:
-            take_frame(self.loop, self.sim, f, self._t0, self.stats)
+            if self.realtime:
+                if self._wall0 is None:
+                    self._wall0 = time.monotonic() - self.sim.clock.now_s()
+                lag = (f.timestamp_us - self._t0) / 1e6 - (time.monotonic() - self._wall0)
+                if lag > 0:
+                    time.sleep(lag)
+            with self.lock:
+                take_frame(self.loop, self.sim, f, self._t0, self.stats)
             if self.on_frame is not None:
                 self.on_frame(f)
 
@@ -175,7 +188,8 @@ class Mission:
             i = min(left, key=lambda k: float(np.linalg.norm(pos[k] - here)))  # nearest first
             left.remove(i)
             self._pick_one(i, results[i])
-        self.loop.park()
+        with self.lock:
+            self.loop.park()
         report.parked = bool(
             np.max(np.abs(np.asarray(self.sim.joints_deg()) - self.cfg.arm.zero_pose_deg)) < 0.6
         )

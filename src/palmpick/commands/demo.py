@@ -1,0 +1,232 @@
+"""`palmpick demo`: the whole mission: the synthetic operator picks a seeded citrus tree with the simulated arm.
+
+Default: the MuJoCo robot and the synthetic operator, at the wall clock's pace, with the operator
+interface in the browser. `--headless` runs as fast as the host steps the physics and prints the
+operational test of the paper's Table 4; the last line (with --json) is the report DESIGN.md specifies.
+Other hands (`--hand leap`, `--hand replay:FILE`) steer the simulated arm through the same loop; a real
+arm (`--robot serial:PORT`) needs a real or recorded hand. The robot and hand in use are printed first;
+nothing switches silently.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+
+from palmpick.commands._common import add_config_option, emit
+from palmpick.errors import DeviceNotFound, PalmpickError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="the mission: the synthetic operator picks a simulated tree (Table 4)")
+    p.add_argument("--robot", default="sim", help="sim (default) or serial:PORT (the lower computer)")
+    p.add_argument("--hand", default="synthetic", help="synthetic (default), leap, leap:URL or replay:FILE")
+    p.add_argument("--headless", action="store_true", help="no interface; as fast as the physics runs")
+    p.add_argument("--fruits", type=int, default=12, help="fruit on the simulated tree (default 12)")
+    p.add_argument("--seed", type=int, default=7, help="seed of the tree and the operator (default 7)")
+    p.add_argument("--json", action="store_true", help="one JSON object per line; the last is the report")
+    p.add_argument(
+        "--loop-mode",
+        choices=("stream", "stop_and_wait"),
+        default="stream",
+        help="stream (default) or the paper's stop-and-wait",
+    )
+    p.add_argument("--port", type=int, default=8080, help="the interface's port (default 8080; 0: any free)")
+    add_config_option(p)
+    p.set_defaults(func=run)
+
+
+def _say(args: argparse.Namespace, obj: dict, text: str) -> None:
+    if args.json:
+        emit(obj)
+    else:
+        print(text, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from palmpick.config import load_config
+
+    cfg = load_config(args.config)
+    if not 0 <= args.fruits <= 40:
+        raise PalmpickError(f"--fruits must be 0..40, got {args.fruits}")
+    if args.robot != "sim" and not args.robot.startswith("serial:"):
+        raise PalmpickError(f"unknown --robot {args.robot!r} (known: sim, serial:PORT)")
+    if args.hand == "synthetic":
+        if args.robot != "sim":
+            raise PalmpickError(
+                "--hand synthetic needs the simulated tree (--robot sim): a real arm needs a real hand"
+            )
+        return _synthetic(args, cfg)
+    return _other_hand(args, cfg)
+
+
+def _synthetic(args: argparse.Namespace, cfg) -> int:
+    from palmpick.robots.sim.mission import Mission
+
+    lock = threading.RLock()
+    mission = Mission(
+        cfg, args.fruits, args.seed, loop_mode=args.loop_mode, realtime=not args.headless, lock=lock
+    )
+    _say(
+        args,
+        {
+            "type": "start",
+            "robot": mission.sim.capabilities.name,
+            "hand": "synthetic",
+            "fruits": args.fruits,
+            "seed": args.seed,
+        },
+        f"palmpick demo: robot {mission.sim.capabilities.name}, hand synthetic operator (seed {args.seed}), "
+        f"{args.fruits} fruit",
+    )
+    ui = None if args.headless else _open_interface(args, cfg, mission, lock)
+
+    def on_pick(topic: str, ts: int, payload: dict) -> None:
+        if topic == "pick" and "result" in payload:
+            _say(
+                args,
+                {"type": "pick", "timestamp": ts, **payload},
+                f"  pick {payload['result']}, fruit held: {payload['fruit_held']}",
+            )
+
+    mission.loop.bus.subscribe(on_pick)
+    try:
+        report = mission.run().as_json()
+    finally:
+        if ui is not None:
+            ui.close()
+    if not args.json:
+        print(f"{'fruit':8} {'targeting s':>12} {'double tap ms':>14} {'response ms':>12} picked basket")
+        for f in report["per_fruit"]:
+            cells = [f["targeting_s"], f["double_tap_ms"], f["response_ms"]]
+            txt = ["-" if c is None else f"{c:.3f}" if i != 1 else f"{c:.0f}" for i, c in enumerate(cells)]
+            print(f"{f['fruit']:8} {txt[0]:>12} {txt[1]:>14} {txt[2]:>12} {f['picked']!s:6} {f['in_basket']}")
+        print(
+            f"picked {report['picked']}/{report['fruits']}, in the basket {report['in_basket']}, "
+            f"limit violations {report['limit_violations']}, {report['sim_seconds']:.1f} s simulated in "
+            f"{report['wall_seconds']:.1f} s"
+        )
+    emit(report) if args.json else None
+    return 0
+
+
+def _open_interface(args: argparse.Namespace, cfg, mission, lock):
+    """The browser interface on the mission's loop, or say plainly why there is none."""
+    try:
+        from palmpick.hmi.live import LockedControl, _keepout, _sim_camera
+        from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
+    except ImportError as exc:
+        print(
+            f"palmpick demo: no browser interface in this build ({exc}); console output only", file=sys.stderr
+        )
+        return None
+    b = mission.scene.basket
+    extras = Extras(
+        robot_name=mission.sim.capabilities.name,
+        hand_name="synthetic",
+        fruits=tuple((f.name, tuple(f.position_m), f.radius_m) for f in mission.scene.fruits),
+        basket=(
+            (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
+            (b.inner_m, b.inner_m, b.height_m),
+        ),
+        keepout=_keepout(cfg),
+        camera=_sim_camera(mission.sim, lock),
+    )
+    ui = OperatorInterface(
+        LockedControl(mission.loop, lock), mission.loop.bus, cfg, ServeOptions(port=args.port), extras
+    )
+    _say(args, {"type": "interface", "url": ui.url}, f"palmpick demo: the interface is at {ui.url}")
+    return ui
+
+
+def _other_hand(args: argparse.Namespace, cfg) -> int:
+    """A live or recorded hand steering the simulated arm (on the frames' clock) or a real one (wall clock)."""
+    from palmpick.control.clock import WallClock
+    from palmpick.control.loop import ControlLoop
+
+    if args.hand.startswith("replay:"):
+        from palmpick.hand.sources.replay import ReplaySource
+
+        source = ReplaySource(args.hand.split(":", 1)[1], speed=0.0 if args.headless else 1.0)
+    elif args.hand == "leap" or args.hand.startswith("leap:"):
+        from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+
+        source = (
+            LeapWebSocketSource(args.hand[5:]) if args.hand.startswith("leap:") else LeapWebSocketSource()
+        )
+    else:
+        raise PalmpickError(f"unknown --hand {args.hand!r} (known: synthetic, leap, leap:URL, replay:FILE)")
+    sim = None
+    if args.robot == "sim":
+        from palmpick.robots.sim.robot import SimRobot
+        from palmpick.robots.sim.scene import make_scene
+
+        sim = SimRobot(cfg, make_scene(cfg, args.fruits, args.seed))
+        robot, clock = sim, sim.clock
+    else:
+        robot, clock = _lower(args.robot, cfg), WallClock()
+    loop = ControlLoop(
+        cfg,
+        robot,
+        clock,
+        loop_mode=args.loop_mode,
+        wait=(lambda dt: sim.advance_to(sim.clock.now_s() + dt)) if sim else time.sleep,
+    )
+    _say(
+        args,
+        {"type": "start", "robot": robot.capabilities.name, "hand": args.hand},
+        f"palmpick demo: robot {robot.capabilities.name}, hand {args.hand}",
+    )
+    wall0 = time.perf_counter()
+    loop.start()
+    loop.set_collaborative(True)
+    t0 = None
+    try:
+        for frame in source:
+            if sim is not None:
+                if t0 is None:
+                    t0 = frame.timestamp_us - int(sim.clock.now_s() * 1e6)
+                t = (frame.timestamp_us - t0) / 1e6
+                if t > sim.clock.now_s():
+                    sim.advance_to(t)
+            loop.on_frame(frame)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        close = getattr(source, "close", None)
+        if close:
+            close()
+    loop.park()
+    picks = [p for p in loop.picks if p.accepted]
+    done = [p for p in picks if p.result == "done" and p.fruit_held]
+    report = {
+        "fruits": args.fruits if sim else None,
+        "picked": len(done),
+        "in_basket": sum(sim.in_basket()) if sim else None,
+        "limit_violations": loop.stats.limit_violations + (sum(sim.violations.values()) if sim else 0),
+        "sim_seconds": round(sim.clock.now_s(), 3) if sim else None,
+        "wall_seconds": round(time.perf_counter() - wall0, 3),
+        "per_fruit": [
+            {
+                "targeting_s": round(p.targeting_s, 3),
+                "double_tap_ms": round(p.double_tap_ms, 1),
+                "response_ms": None if p.response_ms is None else round(p.response_ms, 3),
+                "picked": p in done,
+            }
+            for p in picks
+        ],
+    }
+    emit(report) if args.json else print(report)
+    robot.close()
+    return 0
+
+
+def _lower(spec: str, cfg):
+    port = spec.split(":", 1)[1]
+    try:
+        from palmpick.robots.lower.robot import LowerRobot
+    except ImportError as exc:
+        raise DeviceNotFound(f"--robot {spec}: the lower-computer backend is not in this build") from exc
+    return LowerRobot(port, cfg)

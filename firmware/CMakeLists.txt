@@ -14,6 +14,11 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(PALMPICK_FUZZ "build the libFuzzer targets (clang)" OFF)
+if(PALMPICK_FUZZ)
+  # Everything instrumented (coverage for libFuzzer, ASan, UBSan); UBSan findings abort.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 set(CORE_SOURCES
   core/crc16.cpp
@@ -58,11 +63,8 @@ if(PALMPICK_FUZZ)
   foreach(target fuzz_line fuzz_dxl)
     add_executable(${target} fuzz/${target}.cpp)
     target_link_libraries(${target} PRIVATE pp_emu)
-    target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
-    target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   endforeach()
-  target_compile_options(pp_core PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
-  target_compile_options(pp_emu PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
   return()
 endif()
 

@@ -12,6 +12,7 @@ declare -A WHY=(
   [g++]="compiles the firmware core for the host (emulator, tests)"
   [libgtest-dev]="GoogleTest for the firmware unit tests"
   [clang]="libFuzzer with ASan/UBSan for the firmware fuzz targets"
+  [libclang-rt-14-dev]="the libFuzzer, ASan and UBSan runtimes clang links the fuzz targets with"
   [gcc-arm-none-eabi]="cross-compiles the firmware core for the OpenCM 9.04's Cortex-M3"
   [libnewlib-arm-none-eabi]="the C library for the Cortex-M3 cross build"
   [libstdc++-arm-none-eabi-newlib]="the C++ headers (cstdint, new) for the Cortex-M3 cross build"

@@ -29,6 +29,7 @@ COMMANDS = [
     "robot-station",
     "operator",
     "emulate",
+    "bringup",
 ]
 
 

@@ -1,0 +1,120 @@
+"""palmpick bringup: set up a new arm's servos on the direct Dynamixel bus (Protocol 1.0, e.g. a U2D2).
+
+  scan          find every servo at every usual baud (MX-28 ship at 57,600 bps, AX-12A at 1 Mbps)
+  set-id        give a servo a new id (connect one new servo at a time)
+  set-baud      move a servo to another baud
+  return-delay  set a servo's Return Delay Time (palmpick uses 0)
+  limits        write each joint's angle limits and max torque from the robot config
+  arm           all of it for the config's servos: return delay, limits, max torque, the config's baud
+  calibrate     with the arm held at the zero pose (straight up, waist at the sector centre), record each
+                joint's offset (and sign) into the robot TOML
+One JSON object per line.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from palmpick.commands._common import add_config_option, emit
+from palmpick.config import load_config
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bringup",
+        help="set up a new arm's servos on the Dynamixel bus",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "action", choices=["scan", "set-id", "set-baud", "return-delay", "limits", "arm", "calibrate"]
+    )
+    p.add_argument("--port", required=True, help="the bus adapter, e.g. /dev/ttyUSB0")
+    add_config_option(p)
+    p.add_argument("--baud", type=int, help="the baud the servo is at now (default: the config's)")
+    p.add_argument("--id", type=int, help="the servo to change")
+    p.add_argument("--new-id", type=int)
+    p.add_argument("--new-baud", type=int)
+    p.add_argument("--us", type=int, default=0, help="return delay in us (even, 0..508)")
+    p.add_argument("--ids", default="0-253", help="ids to scan, e.g. 1-4 or 1,2,3")
+    p.add_argument("--max-torque", type=int, default=1023)
+    p.add_argument(
+        "--latency-ms", type=float, default=16.0, help="USB latency of the adapter (U2D2: 16 or 1)"
+    )
+    p.add_argument("--reference", type=float, nargs=4, metavar="DEG", help="calibration pose (D-H degrees)")
+    p.add_argument(
+        "--signs", type=int, nargs=4, metavar="S", help="joint signs (+1/-1; default: the config's)"
+    )
+    p.add_argument("--write", metavar="ROBOT.toml", help="calibrate: write the offsets into this file")
+    p.set_defaults(func=run)
+
+
+def _ids(spec: str) -> list[int]:
+    out: list[int] = []
+    for part in spec.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    if not all(0 <= i <= 253 for i in out):
+        raise SystemExit("palmpick bringup: ids must be 0..253")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from palmpick.robots.dynamixel import bringup as bu
+    from palmpick.robots.dynamixel.sdk_bus import SdkBus
+
+    cfg = load_config(args.config)
+    baud = args.baud or cfg.bus.baud
+    if args.action == "scan":
+        for f in bu.scan(args.port, ids=_ids(args.ids), latency_ms=args.latency_ms):
+            emit(
+                {
+                    "id": f.id,
+                    "model": f.model,
+                    "model_number": f.model_number,
+                    "baud": f.baud,
+                    "return_delay_us": f.return_delay_us,
+                }
+            )
+        return 0
+    if args.action == "arm":
+        emit(bu.bring_up_arm(args.port, cfg, args.latency_ms, args.max_torque))
+        return 0
+    bus = SdkBus(args.port, baud, args.latency_ms)
+    try:
+        if args.action in ("set-id", "set-baud", "return-delay") and args.id is None:
+            raise SystemExit(f"palmpick bringup {args.action}: --id is required")
+        if args.action == "set-id":
+            if args.new_id is None:
+                raise SystemExit("palmpick bringup set-id: --new-id is required")
+            bu.set_id(bus, args.id, args.new_id)
+            emit({"id": args.new_id, "was": args.id, "baud": baud})
+        elif args.action == "set-baud":
+            if args.new_baud is None:
+                raise SystemExit("palmpick bringup set-baud: --new-baud is required")
+            bu.set_baud(bus, args.id, args.new_baud)
+            emit({"id": args.id, "baud": args.new_baud, "was": baud})
+        elif args.action == "return-delay":
+            bu.set_return_delay(bus, args.id, args.us)
+            emit({"id": args.id, "return_delay_us": args.us})
+        elif args.action == "limits":
+            for row in bu.write_limits(bus, cfg, args.max_torque):
+                emit(row)
+        elif args.action == "calibrate":
+            reference = args.reference or [90.0, 90.0, 0.0, 0.0]  # zero mode, paper 2.8.2
+            offsets = bu.measure_offsets(bus, cfg, reference, args.signs)
+            emit(
+                {
+                    "reference_deg": reference,
+                    "offset_deg": offsets,
+                    "signs": args.signs or [j.sign for j in cfg.arm.joints],
+                }
+            )
+            if args.write:
+                path = Path(args.write)
+                path.write_text(bu.write_calibration(path.read_text(), offsets, args.signs))
+                emit({"written": str(path)})
+    finally:
+        bus.close()
+    return 0

@@ -1,0 +1,139 @@
+"""DynamixelRobot: the Robot protocol straight on the servo bus (dynamixel-sdk, Protocol 1.0).
+
+Motion only: the wrist-twist and gripper PWM servos and the knife hang off the lower computer, not this
+bus, so capabilities.can_pick is False and start_pick() refuses. There is no board between host and servos
+either, so nothing holds the arm if the host falls silent beyond the servos' own goal: the lower computer's
+watchdog exists only on the lower-computer path.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+from palmpick.config import RobotConfig
+from palmpick.errors import PalmpickError
+from palmpick.robots.base import Ack, Capabilities, RobotState, ServoState
+from palmpick.robots.dynamixel.protocol1 import le16, u16
+from palmpick.robots.dynamixel.sdk_bus import BusError, SdkBus
+
+log = logging.getLogger(__name__)
+
+GOAL_POSITION, PRESENT_POSITION = 30, 36
+FAULT_BITS = 0x20 | 0x04  # overload, overheating
+
+
+class CannotPick(PalmpickError):
+    """The direct bus drives only the four joints."""
+
+
+class DynamixelRobot:
+    def __init__(self, bus: SdkBus, config: RobotConfig) -> None:
+        self.bus = bus
+        self.config = config
+        self.capabilities = Capabilities(
+            can_pick=False, reports_fruit_held=False, name=f"Dynamixel bus on {bus.port_name}"
+        )
+        self._seq = 0
+        self._last_deg = tuple(config.arm.zero_pose_deg)
+
+    def connect(self) -> RobotState:
+        for j in self.config.arm.joints:
+            found = self.bus.ping(j.id)
+            if found is None:
+                raise BusError(
+                    f"{j.name}: no servo with id {j.id} at {self.bus.baud} bps on {self.bus.port_name}"
+                )
+            if found[1] != j.servo.model_number:
+                raise BusError(f"{j.name}: id {j.id} is model {found[1]}, the config says {j.servo.name}")
+        for j in self.config.arm.joints:
+            # Torque on holds the present position (Goal Position follows it at power-up).
+            self.bus.write(j.id, self.bus.item(j.servo.name, "torque_enable"), 1)
+        return self.state()
+
+    def _read_positions(self) -> tuple[tuple[float, float, float, float], tuple[int, ...]]:
+        # Protocol 1.0 has no SYNC_READ: one READ round trip per servo.
+        joints, errors = [], []
+        for j in self.config.arm.joints:
+            tick, err = self.bus.read(j.id, self.bus.item(j.servo.name, "present_position"))
+            joints.append(j.from_ticks(tick))
+            errors.append(err)
+        q = (joints[0], joints[1], joints[2], joints[3])
+        self._last_deg = q
+        return q, tuple(errors)
+
+    def command_joints(self, joints_deg, speed_deg_s: float) -> Ack:
+        q = [float(x) for x in joints_deg]
+        if len(q) != 4 or not all(math.isfinite(x) for x in q):
+            raise ValueError(f"joint targets must be 4 finite D-H angles, got {joints_deg!r}")
+        if not self.config.arm.within_limits(q):
+            raise ValueError(
+                f"joint targets {q} are outside the arm's limits {self.config.arm.limits_deg.tolist()}"
+            )
+        if not math.isfinite(speed_deg_s) or speed_deg_s <= 0:
+            raise ValueError(f"speed must be a positive number of deg/s, got {speed_deg_s!r}")
+        t0 = time.perf_counter()
+        # Joints share the speed bound and arrive together: each one's Moving Speed is its share of the
+        # largest move (never 0, which means "no speed control" = full speed).
+        deltas = [abs(a - b) for a, b in zip(q, self._last_deg, strict=True)]
+        top = max(deltas) or 1.0
+        data = {}
+        for j, target, d in zip(self.config.arm.joints, q, deltas, strict=True):
+            v = speed_deg_s * d / top if max(deltas) > 0 else speed_deg_s
+            data[j.id] = le16(j.to_ticks(target)) + le16(j.servo.speed_to_value(min(v, j.max_speed_deg_s)))
+        self.bus.sync_write(GOAL_POSITION, 4, data)
+        joints, errors = self._read_positions()
+        self._seq += 1
+        return Ack(seq=self._seq, joints_deg=joints, error_bits=errors, response_s=time.perf_counter() - t0)
+
+    def state(self) -> RobotState:
+        servos, joints, problems = [], [], []
+        for j in self.config.arm.joints:
+            block, err = self.bus.read_block(j.id, PRESENT_POSITION, 11)  # 36..46 in one packet
+            deg = j.from_ticks(u16(block[0:2]))
+            joints.append(deg)
+            load = u16(block[4:6])
+            servos.append(
+                ServoState(
+                    id=j.id,
+                    position_deg=deg,
+                    moving=bool(block[10]),
+                    error_bits=err,
+                    load_pct=(load & 0x3FF) / 10.23 * (-1 if load & 0x400 else 1),
+                    temperature_c=float(block[7]),
+                    voltage_v=block[6] / 10.0,
+                )
+            )
+            if err & FAULT_BITS:
+                problems.append(f"servo_fault:{j.name}")
+        q = (joints[0], joints[1], joints[2], joints[3])
+        self._last_deg = q
+        return RobotState(
+            time_s=time.monotonic(),
+            joints_deg=q,
+            servos=tuple(servos),
+            fruit_held=None,
+            errors=tuple(problems),
+        )
+
+    def start_pick(self, return_deg=None) -> None:
+        raise CannotPick(
+            "the direct Dynamixel bus has no knife nor gripper/twist PWM servos: picking needs the lower computer"
+        )
+
+    def stop(self) -> None:
+        """Hold every joint where it is (there is no knife on this bus to switch off)."""
+        data = {}
+        for j in self.config.arm.joints:
+            tick, _ = self.bus.read(j.id, self.bus.item(j.servo.name, "present_position"))
+            data[j.id] = le16(tick)
+        self.bus.sync_write(GOAL_POSITION, 2, data)
+
+    def close(self) -> None:
+        self.bus.close()
+
+
+def open_bus(port: str, config: RobotConfig, latency_ms: float = 16.0) -> DynamixelRobot:
+    """The arm on a direct Protocol 1.0 bus at the config's baud; DeviceNotFound naming the port if absent."""
+    return DynamixelRobot(SdkBus(port, config.bus.baud, latency_ms), config)

@@ -1,0 +1,108 @@
+"""The direct Dynamixel bus through ROBOTIS' dynamixel-sdk (Protocol 1.0), e.g. a U2D2 on /dev/ttyUSB0.
+
+A thin layer: named control-table items instead of raw addresses, errors instead of result codes, and a
+configurable USB latency (the SDK assumes 16 ms; a U2D2 set to latency_timer 1, or a pty, answers in far
+less, and the SDK's timeout is 2 x latency + 2 ms per packet).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+
+from palmpick.errors import DeviceNotFound, PalmpickError
+from palmpick.robots.dynamixel.control_table import ControlItem, control_table, model_by_number
+
+log = logging.getLogger(__name__)
+
+
+class BusError(PalmpickError):
+    """A servo did not answer, or answered with a corrupted packet."""
+
+
+def _sdk():
+    try:
+        import dynamixel_sdk
+    except ImportError as exc:  # the [hw] extra
+        raise DeviceNotFound("dynamixel-sdk is not installed (pip install 'palmpick[hw]')") from exc
+    return dynamixel_sdk
+
+
+class SdkBus:
+    def __init__(self, port: str, baud: int, latency_ms: float = 16.0) -> None:
+        sdk = _sdk()
+        if not os.path.exists(port):
+            raise DeviceNotFound(f"serial port {port} does not exist (is the U2D2 / bus adapter plugged in?)")
+        latency = float(latency_ms)
+
+        class _Port(sdk.PortHandler):
+            def setPacketTimeout(self, packet_length):  # noqa: N802 (SDK's name)
+                self.packet_start_time = self.getCurrentTime()
+                self.packet_timeout = self.tx_time_per_byte * packet_length + latency * 2.0 + 2.0
+
+        self._sdk = sdk
+        self.port_name = port
+        self.port = _Port(port)
+        self.packet = sdk.PacketHandler(1.0)
+        try:
+            ok = self.port.openPort() and self.port.setBaudRate(baud)
+        except Exception as exc:  # pyserial raises SerialException / OSError
+            raise DeviceNotFound(f"cannot open {port}: {exc}") from exc
+        if not ok:
+            raise DeviceNotFound(f"cannot open {port} at {baud} bps")
+        self.baud = baud
+
+    def set_baud(self, baud: int) -> None:
+        if not self.port.setBaudRate(baud):
+            raise BusError(f"{self.port_name}: cannot set {baud} bps")
+        self.baud = baud
+
+    def close(self) -> None:
+        try:
+            self.port.closePort()
+        except Exception:  # noqa: BLE001 - closing a vanished port
+            pass
+
+    def _check(self, what: str, dxl_id: int, result: int, error: int) -> int:
+        if result != self._sdk.COMM_SUCCESS:
+            raise BusError(f"servo {dxl_id} {what}: {self.packet.getTxRxResult(result)}")
+        return error
+
+    def ping(self, dxl_id: int) -> tuple[str | None, int] | None:
+        """(model name or None if unknown, model number), or None when nothing answers."""
+        number, result, _error = self.packet.ping(self.port, dxl_id)
+        if result != self._sdk.COMM_SUCCESS:
+            return None
+        return model_by_number(number), number
+
+    def read(self, dxl_id: int, item: ControlItem) -> tuple[int, int]:
+        """(value, status error byte)."""
+        if item.size == 1:
+            v, r, e = self.packet.read1ByteTxRx(self.port, dxl_id, item.address)
+        else:
+            v, r, e = self.packet.read2ByteTxRx(self.port, dxl_id, item.address)
+        return v, self._check(f"read {item.name}", dxl_id, r, e)
+
+    def read_block(self, dxl_id: int, address: int, length: int) -> tuple[bytes, int]:
+        data, r, e = self.packet.readTxRx(self.port, dxl_id, address, length)
+        return bytes(data), self._check(f"read {length} bytes at {address}", dxl_id, r, e)
+
+    def write(self, dxl_id: int, item: ControlItem, value: int) -> int:
+        item.check(value)
+        if item.size == 1:
+            r, e = self.packet.write1ByteTxRx(self.port, dxl_id, item.address, value)
+        else:
+            r, e = self.packet.write2ByteTxRx(self.port, dxl_id, item.address, value)
+        return self._check(f"write {item.name}={value}", dxl_id, r, e)
+
+    def sync_write(self, address: int, length: int, data: dict[int, bytes]) -> None:
+        group = self._sdk.GroupSyncWrite(self.port, self.packet, address, length)
+        for dxl_id, payload in data.items():
+            if not group.addParam(dxl_id, list(payload)):
+                raise BusError(f"sync write: bad parameter for servo {dxl_id}")
+        result = group.txPacket()
+        if result != self._sdk.COMM_SUCCESS:
+            raise BusError(f"sync write: {self.packet.getTxRxResult(result)}")
+
+    def item(self, model: str, name: str) -> ControlItem:
+        return control_table(model)[name]

@@ -1,0 +1,108 @@
+"""The direct-bus backend through dynamixel-sdk against the emulated servo bus on a pty (--servos-only)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from palmpick.errors import DeviceNotFound
+from palmpick.robots.base import Robot
+from palmpick.robots.dynamixel import CannotPick, open_bus
+from palmpick.robots.dynamixel.control_table import control_table
+from palmpick.robots.dynamixel.sdk_bus import BusError, SdkBus
+from palmpick.robots.lower.emulator import start_emulator
+from tests.lower_fixtures import quick_config
+
+
+@pytest.fixture
+def bus_emulator():
+    cfg = quick_config()
+    with start_emulator(cfg, servos_only=True) as emu:
+        yield cfg, emu
+
+
+def test_moves_reads_and_cannot_pick(bus_emulator):
+    cfg, emu = bus_emulator
+    robot = open_bus(emu.port, cfg)
+    assert isinstance(robot, Robot) and robot.capabilities.can_pick is False
+    st = robot.connect()
+    np.testing.assert_allclose(st.joints_deg, cfg.arm.zero_pose_deg, atol=0.1)
+    assert [s.temperature_c for s in st.servos] == [35.0] * 4 and st.servos[0].voltage_v == 12.0
+    target = (110.0, 80.0, -30.0, 15.0)
+    ack = robot.command_joints(target, 90.0)
+    assert ack.error_bits == (0, 0, 0, 0)
+    # goal registers hold the target's ticks, per model (MX-28 4096 over 360 deg, AX-12A 1024 over 300)
+    assert [s[2] for s in emu.stats()["servos"]] == cfg.arm.to_ticks(target)
+    time.sleep(0.6)  # the largest move, 30 deg at 90 deg/s, takes 0.33 s
+    st = robot.state()
+    np.testing.assert_allclose(st.joints_deg, target, atol=0.3)
+    assert not any(s.moving for s in st.servos)
+    with pytest.raises(CannotPick, match="lower computer"):
+        robot.start_pick()
+    with pytest.raises(ValueError, match="outside"):
+        robot.command_joints((90.0, 90.0, 20.0, 0.0), 60.0)
+    robot.close()
+
+
+def test_stop_holds_where_the_arm_is(bus_emulator):
+    cfg, emu = bus_emulator
+    robot = open_bus(emu.port, cfg)
+    robot.connect()
+    robot.command_joints((150.0, 90.0, 0.0, 0.0), 20.0)  # 60 deg at 20 deg/s: 3 s
+    time.sleep(0.5)
+    robot.stop()
+    s1 = emu.stats()["servos"][0]
+    time.sleep(0.3)
+    s2 = emu.stats()["servos"][0]
+    assert abs(s2[1] - s1[1]) <= 2 and abs(s2[2] - s2[1]) <= 2  # held, goal = where it is
+    assert 95.0 < robot.state().joints_deg[0] < 115.0  # part-way
+    robot.close()
+
+
+def test_overload_shows_in_state(bus_emulator):
+    cfg, emu = bus_emulator
+    robot = open_bus(emu.port, cfg)
+    robot.connect()
+    emu.control("overload 3")
+    time.sleep(0.05)
+    st = robot.state()
+    assert st.servos[2].error_bits == 0x20 and "servo_fault:elbow" in st.errors
+    robot.close()
+
+
+def test_config_that_does_not_match_the_bus_is_refused(bus_emulator):
+    cfg, emu = bus_emulator
+    import copy
+
+    from palmpick.config import RobotConfig
+
+    raw = copy.deepcopy(cfg.raw)
+    raw["arm"]["joints"][3]["id"] = 9
+    robot = open_bus(emu.port, RobotConfig.from_dict(raw))
+    with pytest.raises(BusError, match="no servo with id 9"):
+        robot.connect()
+    robot.close()
+
+
+def test_missing_adapter_is_named():
+    with pytest.raises(DeviceNotFound, match="/dev/ttyUSB9"):
+        open_bus("/dev/ttyUSB9", quick_config())
+
+
+def test_emulated_control_tables_match_the_python_tables():
+    """Every item with a factory value, read back through the SDK from emulated servos at factory settings:
+    the firmware's C++ tables and control_tables.toml say the same."""
+    cfg = quick_config()
+    with start_emulator(cfg, servos_only=True, factory=True) as emu:
+        for j in (cfg.arm.joints[0], cfg.arm.joints[3]):  # one MX-28, the AX-12A
+            bus = SdkBus(emu.port, j.servo.factory_baud)
+            table = control_table(j.servo.name)
+            for item in table.values():
+                if item.initial is None or item.name in ("id",):
+                    continue
+                value, err = bus.read(j.id, item)
+                assert err == 0
+                assert value == item.initial, (j.servo.name, item.name)
+            bus.close()

@@ -89,3 +89,19 @@ def test_steering_rules():
     two_left = HandFrame(1, 1, (_hand(1, "left", 0.0), _hand(2, "left", 9.0)))
     assert steering_hand(two_left, "right") == (None, "none")
     assert steering_hand(HandFrame(1, 1), "right") == (None, "none")
+
+
+def test_the_config_chooses_the_steering_hand(capsys, tmp_path):
+    import importlib.resources
+
+    body = importlib.resources.files("palmpick.configs").joinpath("paper.toml").read_text()
+    cfg = tmp_path / "robot.toml"
+    cfg.write_text(body + '\n[hand]\nsteering_side = "left"\n')
+    out = _run(
+        capsys, str(data_file("leapjs-playback/decoded/three-claps.json")), "--config", str(cfg), "--frames"
+    )
+    assert out[-1]["hand_side"] == "left"
+    assert {r["hand"]["side"] for r in out if r["type"] == "frame"} == {"left"}
+    cfg.write_text(body + '\n[hand]\nsteering_side = "middle"\n')
+    assert main(["replay", str(data_file("leapjs-playback/decoded/wave.json")), "--config", str(cfg)]) == 1
+    assert "hand.steering_side" in capsys.readouterr().err

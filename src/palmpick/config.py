@@ -18,6 +18,7 @@ from palmpick.arm.model import ArmModel
 from palmpick.control.pick_config import PickSequence
 from palmpick.control.safety_config import SafetyConfig
 from palmpick.errors import ConfigError
+from palmpick.hand.config import HandConfig
 from palmpick.mapping import MappingConfig
 from palmpick.signal.chain import FilterConfig
 from palmpick.signal.trigger import TriggerConfig
@@ -54,6 +55,7 @@ class RobotConfig:
     mapping: MappingConfig = field(default_factory=MappingConfig)  # mapping.py
     filter: FilterConfig = field(default_factory=FilterConfig)  # signal/chain.py
     trigger: TriggerConfig = field(default_factory=TriggerConfig)  # signal/trigger.py
+    hand: HandConfig = field(default_factory=HandConfig)  # hand/config.py
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     source: str = ""
 
@@ -74,6 +76,7 @@ class RobotConfig:
             mapping=MappingConfig.from_dict(raw.get("mapping"), "mapping"),
             filter=FilterConfig.from_dict(raw.get("filter"), "filter"),
             trigger=TriggerConfig.from_dict(raw.get("trigger"), "trigger"),
+            hand=HandConfig.from_dict(raw.get("hand"), "hand"),
             raw=raw,
             source=source,
         )

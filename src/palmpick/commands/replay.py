@@ -21,7 +21,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="one JSON object per line (the default output)")
     p.add_argument("--frames", action="store_true", help="also one line per frame")
     p.add_argument(
-        "--hand-side", choices=SIDES, default="right", help="the steering hand when two are in view"
+        "--hand-side",
+        choices=SIDES,
+        default=None,
+        help="the steering hand when two are in view (default: the config's hand.steering_side, right)",
     )
     p.add_argument(
         "--speed",
@@ -35,10 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     stats = FrameStats()
+    config = load_config(args.config)
+    side = args.hand_side or config.hand.steering_side
     frames = paced(read_recording(args.file, stats), args.speed)
-    for record in run_pipeline(
-        frames, Pipeline(hand_side=args.hand_side, config=load_config(args.config)), stats
-    ):
+    for record in run_pipeline(frames, Pipeline(hand_side=side, config=config), stats):
         if record["type"] == "frame" and not args.frames:
             continue
         emit(record)

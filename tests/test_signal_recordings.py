@@ -178,3 +178,39 @@ def test_replay_prints_a_pick_for_a_spliced_double_tap(tmp_path):
     assert len(picks) == 1 and "middle" in picks[0]["fingers"]
     assert 0 < picks[0]["timestamp"] - low2 <= 120_000
     assert lines[-1]["picks"] == 1
+
+
+@pytest.mark.parametrize(
+    "rel, gesture, expected_s",
+    [
+        # README: pinch > 0.8 from 0.62 to 1.67 s; grabs at 0.46-1.21 and 2.71-2.99 s; fist during 3 sweeps
+        ("leapjs-playback/decoded/pinch-57fps.json", "pinch", [0.62]),
+        ("leapjs-playback/decoded/grab.json", "grab", [0.46, 2.71]),
+        ("leapjs-playback/decoded/confidence-demo.json", "grab", [5.13, 8.17]),
+        ("leapjs-playback/decoded/test-paddle-rightwards.json", "grab", []),
+    ],
+)
+def test_pinch_and_grab_triggers_on_real_recordings(rel, gesture, expected_s):
+    from palmpick.signal.trigger import TriggerConfig
+
+    frames = list(read_recording(data_file(rel)))
+    t0 = frames[0].timestamp_us
+    trig = PickTrigger(TriggerConfig(gesture=gesture))
+    picks = [(p.timestamp_us - t0) * 1e-6 for f in frames for p in [trig.update(f)[1]] if p is not None]
+    assert len(picks) == len(expected_s)
+    for got, start in zip(picks, expected_s, strict=True):
+        assert start <= got <= start + 0.3  # held for hold_s (0.15 s) after the strength crossed 0.8
+
+
+def test_plot_filter_draws_fig8(tmp_path):
+    import matplotlib.image as mpimg
+
+    out = tmp_path / "fig8.png"
+    r = run_cli("plot-filter", str(data_file("jaanga-gestification/leapmotion-01.json")), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    img = mpimg.imread(out)
+    assert img.shape[0] > 500 and img.shape[1] > 800
+    # three panels of curves: a good share of the pixels are not white
+    assert (img[..., :3].mean(axis=2) < 0.9).mean() > 0.02
+    bad = run_cli("plot-filter", str(tmp_path / "missing.json"), "--out", str(tmp_path / "x.png"))
+    assert bad.returncode != 0 and "missing.json" in bad.stderr and not (tmp_path / "x.png").exists()

@@ -150,7 +150,7 @@ class TapDetector:
         self._palms: dict[str, deque] = {}
         self._taps: dict[str, list[Tap]] = {}
 
-    def _palm_speed(self, hk: str, t_from_us: int) -> float:
+    def palm_speed(self, hk: str, t_from_us: int) -> float:
         """Max palm speed (mm/s) since t_from_us, each over >= `speed_span_s`.
 
         The span keeps sensor noise out of the gate: 1 mm of palm noise over 60 ms reads as ~25 mm/s per axis,
@@ -262,7 +262,7 @@ class TapDetector:
         up_s = (t - ts[k]) * 1e-6
         if down_s > cfg.max_down_s or 0.8 * depth / rise_s < cfg.min_down_speed_mm_s or up_s > cfg.max_up_s:
             return None
-        if self._palm_speed(key[0], int(ts[j])) > cfg.max_palm_speed_mm_s:
+        if self.palm_speed(key[0], int(ts[j])) > cfg.max_palm_speed_mm_s:
             return None
         return Tap(
             hand=key[0],

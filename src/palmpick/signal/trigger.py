@@ -1,8 +1,10 @@
 """The pick trigger: which gesture picks (a setting, paper 2.8.2 / Fig. 13), one pick each, then a rest.
 
 - double_tap (default, the paper's choice: it misjudges less than a single tap): palmpick.signal.taps.
-- pinch / grab: the hand's pinchStrength / grabStrength reaches `strength_on` and stays there for `hold_s`;
-  it re-arms only after the strength falls below `strength_off` (hysteresis, so a wavering pinch is one pick).
+- pinch / grab: the hand's pinchStrength / grabStrength reaches `strength_on` and stays there for `hold_s`
+  while the palm stays slower than the taps' `max_palm_speed_mm_s` (test-paddle-rightwards sweeps a fist: no
+  pick); it re-arms only after the strength falls below `strength_off` (hysteresis: a wavering pinch is one
+  pick).
 
 After a pick, nothing triggers for `refractory_s`, and taps made before the pick cannot start a double tap.
 """
@@ -122,6 +124,10 @@ class PickTrigger:
                 self._strength_since.pop(hk, None) if s < cfg.strength_on else None
                 continue
             since = self._strength_since.setdefault(hk, t)
+            if self.taps.palm_speed(hk, since) > cfg.tap.max_palm_speed_mm_s:
+                # a fist swung across the tree is steering, not a pick request: start the hold again
+                self._strength_since[hk] = t
+                continue
             if t - since >= cfg.hold_s * 1e6 and not self._refractory(t):
                 self._armed[hk] = False
                 self._strength_since.pop(hk, None)

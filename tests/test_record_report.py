@@ -19,13 +19,18 @@ S = 1_000_000  # device microseconds per second
 
 def _session(path: Path) -> None:
     """Two picks published on a bus as the loop publishes them, with known timings:
-    fruit 1: ready at 1 s, acks of 70 and 80 ms, taps at 9.000 and 9.200 s, trigger at 9.332 s, done at 15 s;
-    fruit 2: acks of 60 ms, taps at 20.0 and 20.3 s, trigger 20.35 s, aborted at 22 s;
+    fruit 1: ready reached at 1 s, acks of 70 and 80 ms, a double tap of 332 ms, trigger at 9.332 s, done at 15 s;
+    a trigger at 19 s refused by the safety layer;
+    fruit 2 (targeting from 15.5 s, when ready is reached again): acks of 60 ms, taps at 20.0 and 20.3 s,
+    trigger 20.35 s, aborted at 22 s;
     fruit 3: taps at 30 and 30.25 s, trigger 30.3 s, the session ends before its result."""
     bus = EventBus()
     with SessionRecorder(path) as rec:
         rec.attach(bus)
-        bus.publish("mode", 1 * S, {"mode": "ready", "collaborative": True})
+        bus.publish(
+            "mode", 0, {"mode": "ready", "collaborative": True}
+        )  # LoopControl's change: no frame time
+        bus.publish("mode", 1 * S, {"mode": "ready", "tracking": True, "collaborative": True})
         for t, palm in [(2 * S, [0, 200, 0]), (3 * S, [10, 210, -5])]:
             bus.publish("hand/raw", t, {"palm": palm, "side": "right"})
             bus.publish("hand/filtered", t, {"palm": palm})
@@ -34,13 +39,22 @@ def _session(path: Path) -> None:
         bus.publish("joints/state", 3 * S + 80_000, {"joints_deg": [80, 95, -45, 0], "response_ms": 80.0})
         bus.publish("tap", 9 * S + 100_000, {"fingers": [1], "onset_us": 9 * S})
         bus.publish("tap", 9 * S + 300_000, {"fingers": [1], "onset_us": 9 * S + 200_000})
-        bus.publish("pick", 9 * S + 332_000, {"phase": "trigger"})
+        bus.publish(
+            "pick",
+            9 * S + 332_000,
+            {"trigger": {"gesture_ms": 332.0, "fingers": ["index"]}, "accepted": True},
+        )
         # acks during the pick sequence belong to no fruit's targeting
         bus.publish("joints/state", 10 * S, {"joints_deg": [80, 95, -45, 0], "response_ms": 500.0})
-        bus.publish("pick", 15 * S, {"result": "done"})
+        bus.publish("pick", 15 * S, {"result": "done", "fruit_held": True})
+        bus.publish("mode", 15 * S, {"mode": "ready", "collaborative": True})
+        bus.publish("mode", 15 * S + 500_000, {"mode": "ready", "tracking": True, "collaborative": True})
         bus.publish("joints/state", 16 * S, {"joints_deg": [80, 95, -45, 0], "response_s": 0.060})
         bus.publish("tap", 20 * S + 50_000, {"fingers": [1], "onset_us": 20 * S})
         bus.publish("tap", 20 * S + 320_000, {"fingers": [1], "onset_us": 20 * S + 300_000})
+        bus.publish(
+            "pick", 19 * S, {"trigger": {"gesture_ms": 310.0}, "accepted": False, "reason": "keepout"}
+        )
         bus.publish("pick", 20 * S + 350_000, {"phase": "trigger"})
         bus.publish("pick", 22 * S, {"result": "aborted"})
         bus.publish("tap", 30 * S + 10_000, {"fingers": [1], "onset_us": 30 * S})
@@ -51,17 +65,21 @@ def _session(path: Path) -> None:
 def test_table4_rows_follow_from_the_events(tmp_path: Path) -> None:
     _session(tmp_path / "s.mcap")
     t = table4(read_session(tmp_path / "s.mcap"))
-    assert len(t.rows) == 3
-    r1, r2, r3 = t.rows
+    assert len(t.rows) == 4
+    r1, refused, r2, r3 = t.rows
+    assert (
+        refused.picked is False and refused.refusal == "keepout" and refused.targeting_s == pytest.approx(3.5)
+    )
     assert r1.targeting_s == pytest.approx(8.332) and r1.double_tap_ms == pytest.approx(332.0)
     assert r1.response_ms == pytest.approx(75.0) and r1.acks == 2 and r1.picked is True
-    # fruit 2's targeting starts at fruit 1's end (15 s), not at ready
-    assert r2.targeting_s == pytest.approx(5.35) and r2.double_tap_ms == pytest.approx(350.0)
+    # fruit 2's targeting starts when the arm is back at ready after fruit 1 (15.5 s); the refusal does not reset it
+    assert r2.targeting_s == pytest.approx(4.85) and r2.double_tap_ms == pytest.approx(350.0)
     assert r2.response_ms == pytest.approx(60.0) and r2.picked is False
+    # fruit 3's targeting runs from fruit 2's end at 22 s (no ready event in between)
     assert r3.targeting_s == pytest.approx(8.3) and r3.picked is None and r3.response_ms is None
-    assert t.picks_done == 1 and t.picks_aborted == 1
-    assert t.averages["double_tap_ms"] == pytest.approx((332 + 350 + 300) / 3)
-    assert t.averages["response_ms"] == pytest.approx((75 + 60) / 2)
+    assert t.picks_done == 1 and t.picks_aborted == 1 and t.picks_refused == 1
+    assert t.averages["double_tap_ms"] == pytest.approx((332 + 310 + 350 + 300) / 4)
+    assert t.averages["response_ms"] == pytest.approx((75 + 60 + 60) / 3)  # the refused row had the 60 ms ack
     assert t.session_s == pytest.approx(29.3)
 
 
@@ -88,7 +106,7 @@ def test_report_command_prints_table_and_draws_plots(tmp_path: Path) -> None:
     )
     assert len(out) == 1
     rep = json.loads(out[0])
-    assert [p["picked"] for p in rep["picks"]] == [True, False, None]
+    assert [p["picked"] for p in rep["picks"]] == [True, False, False, None]
     assert rep["picks"][0]["double_tap_ms"] == pytest.approx(332.0)
     assert rep["paper_averages"] == {"response_ms": 74.4, "double_tap_ms": 332.0, "targeting_s": 8.3}
     for name in ("palm.png", "joints.png", "targeting.png"):
@@ -101,7 +119,7 @@ def test_report_command_prints_table_and_draws_plots(tmp_path: Path) -> None:
         check=True,
     ).stdout
     assert "   1           75.0              332            8.3  yes" in text
-    assert "picks: 3 triggered, 1 done, 1 aborted" in text
+    assert "picks: 4 triggered, 1 done, 1 aborted, 1 refused" in text
 
 
 def test_report_of_a_non_mcap_file_fails_cleanly(tmp_path: Path) -> None:

@@ -22,6 +22,7 @@ COMMANDS = [
     "map",
     "plot-filter",
     "bench",
+    "serve",
     "report",
     "replay",
     "record",

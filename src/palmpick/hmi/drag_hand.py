@@ -7,7 +7,8 @@ device (DESIGN.md: centre (0, 200, 0), size 235.247 x 235.247 x 147.751 mm).
 
 The double tap is finger motion, not a flag: the index tip dips toward the palm (along the palm normal,
 which points down for a palm-down hand) by `TAP_DEPTH_MM` in `TAP_DOWN_S` and comes back in `TAP_UP_S`,
-twice, lowest points `TAP_GAP_S` apart. That is inside signal/taps.py's defaults (8-70 mm deep, >= 80 mm/s
+twice, lowest points `TAP_GAP_S` apart, slow enough to be sampled on a busy host (a 30 Hz source still
+sees four frames of each dip). That is inside signal/taps.py's defaults (8-70 mm deep, >= 80 mm/s
 down, back within 0.25 s, lowest points 0.08-0.40 s apart), so palmpick's own detector recognises it.
 The depth is 30 mm, not less: a perfectly still finger gives the detector a flat stretch before the dip,
 and it measures the down speed from the first point of that stretch within `max_down_s` (0.3 s), so
@@ -26,9 +27,9 @@ from palmpick.hand.frame import Finger, Hand, HandFrame, InteractionBox
 
 BOX = InteractionBox(center=(0.0, 200.0, 0.0), size=(235.247, 235.247, 147.751))
 TAP_DEPTH_MM = 30.0
-TAP_DOWN_S = 0.09
-TAP_UP_S = 0.09
-TAP_GAP_S = 0.26
+TAP_DOWN_S = 0.14
+TAP_UP_S = 0.12
+TAP_GAP_S = 0.32
 
 # Fingertips relative to the palm centre of a flat right hand, palm down (Leap mm): thumb .. pinky.
 _TIPS = ((-55.0, 5.0, -25.0), (-25.0, 0.0, -85.0), (0.0, 0.0, -92.0), (22.0, 0.0, -85.0), (42.0, 0.0, -65.0))

@@ -22,7 +22,7 @@ def _series(session: Session, topic: str, key: str, width: int) -> tuple[np.ndar
 
 
 def _t0(session: Session) -> int:
-    return min((e.timestamp_us for e in session.events), default=0)
+    return min((e.timestamp_us for e in session.events if e.timestamp_us > 0), default=0)
 
 
 def plot_session(session: Session, table: Table4, out_dir: str | Path) -> list[Path]:

@@ -5,11 +5,12 @@ Definitions (DESIGN.md, `demo --json` per_fruit, paper section 3):
 - response_ms: command sent -> acknowledgement received (the paper's "response time of manipulator":
   host receive, process, send, lower computer's processing), averaged over the acks of that fruit's
   targeting window.
-- double_tap_ms: the first tap's onset -> the pick trigger ("response time of double-click command").
-- targeting_s: ready (or the previous pick's end) -> the pick trigger ("time consumption of manipulator
-  movement").
-All three are computed here from the recorded events, independently of what the loop reported, so a
-session's report is a check on the loop's own figures.
+- double_tap_ms: the first tap's onset -> the pick trigger ("response time of double-click command"), as
+  the trigger event reports it (tap events carry no onset).
+- targeting_s: ready reached (or the previous pick's end) -> the pick trigger ("time consumption of
+  manipulator movement"), from the events' device timestamps.
+targeting_s and response_ms are computed here from the recorded events, not copied from the loop's
+summary, so a session's report is a check on the loop's own figures.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class PickRow:
     targeting_s: float | None
     picked: bool | None  # None: the session ended before the pick reported its result
     acks: int
+    refusal: str | None = None  # the safety layer refused the trigger (no pick sequence ran)
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,7 @@ class Table4:
     averages: dict[str, float | None] = field(default_factory=dict)
     picks_done: int = 0
     picks_aborted: int = 0
+    picks_refused: int = 0
     session_s: float | None = None
     complete_file: bool = True
 
@@ -55,6 +58,7 @@ class Table4:
                     "targeting_s": r.targeting_s,
                     "picked": r.picked,
                     "acks": r.acks,
+                    "refusal": r.refusal,
                 }
                 for r in self.rows
             ],
@@ -62,6 +66,7 @@ class Table4:
             "paper_averages": PAPER_AVERAGES,
             "picks_done": self.picks_done,
             "picks_aborted": self.picks_aborted,
+            "picks_refused": self.picks_refused,
             "session_s": self.session_s,
             "complete_file": self.complete_file,
         }
@@ -69,7 +74,16 @@ class Table4:
 
 def _is_trigger(ev: Event) -> bool:
     p = ev.payload
-    return p.get("phase", p.get("event")) == "trigger" or ("result" not in p and "phase" not in p)
+    return "trigger" in p or p.get("phase") == "trigger"
+
+
+def _starts_targeting(ev: Event) -> bool:
+    """Ready reached: control/loop.py marks it with tracking = true once the arm is at the ready pose;
+    a loop that does not say so starts targeting at the mode change itself."""
+    p = ev.payload
+    if p.get("mode") != "ready":
+        return False
+    return p["tracking"] is True if "tracking" in p else True
 
 
 def _result(ev: Event) -> str | None:
@@ -93,39 +107,56 @@ def _mean(values: list[float]) -> float | None:
     return sum(vals) / len(vals) if vals else None
 
 
+def _double_tap_ms(ev: Event, tap_onsets: list[int]) -> float | None:
+    trig = ev.payload.get("trigger")
+    if isinstance(trig, dict) and isinstance(trig.get("gesture_ms"), int | float):
+        # signal/trigger.py's figure: the first tap's onset (which tap events do not carry) -> decision
+        return float(trig["gesture_ms"])
+    first = ev.payload.get("first_tap_onset_us")
+    if isinstance(first, int):
+        return (ev.timestamp_us - first) / 1000.0
+    if len(tap_onsets) >= 2:  # the double tap = the last two taps before the trigger
+        return (ev.timestamp_us - tap_onsets[-2]) / 1000.0
+    return None
+
+
 def table4(session: Session) -> Table4:
     rows: list[PickRow] = []
     window_start: int | None = None
     tap_onsets: list[int] = []
     acks: list[float] = []
     pending: dict[str, Any] | None = None  # a triggered pick waiting for its result
-    done = aborted = 0
+    done = aborted = refused = 0
     for ev in session.events:
         if ev.topic == "mode":
-            if ev.payload.get("mode") == "ready" and pending is None:
+            if _starts_targeting(ev) and pending is None:
                 window_start, tap_onsets, acks = ev.timestamp_us, [], []
         elif ev.topic == "tap":
-            onset = ev.payload.get("onset_us", ev.timestamp_us)
-            tap_onsets.append(int(onset))
-        elif ev.topic in ("joints/state", "joints/ack"):
+            tap_onsets.append(int(ev.payload.get("onset_us", ev.timestamp_us)))
+        elif ev.topic in ("joints/command", "joints/state"):
             r = _response_ms(ev.payload)
             if r is not None and pending is None:
                 acks.append(r)
         elif ev.topic == "pick":
             result = _result(ev)
             if result is None and _is_trigger(ev):
-                first = ev.payload.get("first_tap_onset_us")
-                if first is None and len(tap_onsets) >= 2:
-                    first = tap_onsets[-2]  # the double tap = the last two taps before the trigger
-                pending = {
+                row = {
                     "trigger_us": ev.timestamp_us,
-                    "double_tap_ms": (ev.timestamp_us - int(first)) / 1000.0 if first is not None else None,
+                    "double_tap_ms": _double_tap_ms(ev, tap_onsets),
                     "targeting_s": (ev.timestamp_us - window_start) / 1e6
                     if window_start is not None
                     else None,
                     "response_ms": _mean(acks),
                     "acks": len(acks),
                 }
+                if ev.payload.get("accepted") is False:
+                    # refused by the safety layer: no sequence runs and targeting goes on (as in the loop)
+                    rows.append(
+                        PickRow(no=len(rows) + 1, picked=False, refusal=ev.payload.get("reason"), **row)
+                    )
+                    refused += 1
+                else:
+                    pending = row
             elif result is not None and pending is not None:
                 picked = result == "done"
                 done += picked
@@ -140,9 +171,10 @@ def table4(session: Session) -> Table4:
         key: _mean([getattr(r, key) for r in rows if getattr(r, key) is not None])
         for key in ("response_ms", "double_tap_ms", "targeting_s")
     }
-    stamps = [e.timestamp_us for e in session.events]
+    # control/loop.py stamps operator requests (mode changes, settings) 0: they belong to no frame
+    stamps = [e.timestamp_us for e in session.events if e.timestamp_us > 0]
     span = (max(stamps) - min(stamps)) / 1e6 if stamps else None
-    return Table4(tuple(rows), averages, done, aborted, span, session.complete)
+    return Table4(tuple(rows), averages, done, aborted, refused, span, session.complete)
 
 
 def format_table(t: Table4) -> str:
@@ -171,7 +203,8 @@ def format_table(t: Table4) -> str:
         f"{'paper':>5} {p['response_ms']:>13.1f}  {p['double_tap_ms']:>15.0f}  {p['targeting_s']:>13.1f}"
     )
     lines.append(
-        f"picks: {len(t.rows)} triggered, {t.picks_done} done, {t.picks_aborted} aborted; "
+        f"picks: {len(t.rows)} triggered, {t.picks_done} done, {t.picks_aborted} aborted, "
+        f"{t.picks_refused} refused; "
         f"session {f(t.session_s, '.1f')} s{'' if t.complete_file else ' (file cut short: crash or kill)'}"
     )
     return "\n".join(lines)

@@ -1,0 +1,71 @@
+"""`palmpick serve`: the operator interface in the browser, on a live robot and hand, every session recorded.
+
+Loopback (127.0.0.1) unless --host says otherwise; any other host needs --token (the page is then opened
+with ?token=...). The first line printed is `{"url", "robot", "hand", "record"}`; it then serves until
+Ctrl-C (or SIGTERM), parks the arm and closes the recording.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import threading
+import time
+from datetime import UTC, datetime
+
+from palmpick.commands._common import add_config_option, emit
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("serve", help="the operator interface (browser) on a live robot and hand")
+    p.add_argument("--robot", default="sim", help="sim (default) or serial:PORT")
+    p.add_argument(
+        "--hand", default="dragged", help="dragged (default: a hand moved in the page), leap, replay:FILE"
+    )
+    p.add_argument(
+        "--host", default="127.0.0.1", help="listen address (default 127.0.0.1; others need --token)"
+    )
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
+    p.add_argument("--token", help="access token (>= 16 characters), required with a non-loopback --host")
+    p.add_argument("--record", metavar="FILE.mcap", help="session file (default palmpick-session-<UTC>.mcap)")
+    p.add_argument("--no-record", action="store_true", help="do not record the session")
+    p.add_argument("--fruits", type=int, default=6, help="fruit on the simulated tree (default 6)")
+    p.add_argument("--seed", type=int, default=1, help="the simulated tree's seed (default 1)")
+    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--open", action="store_true", help="open the page in the default browser")
+    add_config_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from palmpick.config import load_config
+    from palmpick.hmi.live import start_live
+    from palmpick.hmi.server import ServeOptions
+
+    options = ServeOptions(host=args.host, port=args.port, token=args.token)
+    options.policy()  # refuse a public host without a token before touching any device
+    cfg = load_config(args.config)
+    record = None
+    if not args.no_record:
+        record = args.record or f"palmpick-session-{datetime.now(UTC):%Y%m%d-%H%M%S}.mcap"
+    live = start_live(cfg, args.robot, args.hand, options, record, args.fruits, args.seed)
+    emit({"url": live.interface.url, "robot": args.robot, "hand": args.hand, "record": record})
+    if args.open:
+        import webbrowser
+
+        webbrowser.open(live.interface.url)
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    end = time.monotonic() + args.seconds if args.seconds else None
+    try:
+        while not done.is_set() and live.alive():
+            done.wait(0.2)
+            if end is not None and time.monotonic() >= end:
+                break
+    except KeyboardInterrupt:
+        pass
+    finally:
+        live.close()
+    if live.error is not None:
+        raise live.error
+    return 0

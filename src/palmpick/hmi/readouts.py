@@ -1,0 +1,154 @@
+"""What the page shows, as text, from the latest loop events: the paper's monitoring areas (2.8.3: palm
+centre, stance, left/right, finger count, gesture, fingertip coordinates; the data sent and received)
+and palmpick's additions (the arm, the target, why it holds). Pure functions of the event payloads, so
+they are tested without a browser and the page only places them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from palmpick.hand.frame import FINGER_NAMES
+
+
+def _vec(v: Any) -> list[float] | None:
+    if isinstance(v, list | tuple) and len(v) == 3 and all(isinstance(x, int | float) for x in v):
+        return [float(x) for x in v]
+    return None
+
+
+def _first(p: dict[str, Any], *keys: str) -> Any:
+    for k in keys:
+        if k in p and p[k] is not None:
+            return p[k]
+    return None
+
+
+def _fmt3(v: Sequence[float] | None, nd: int = 1) -> str:
+    if v is None:
+        return "—"
+    return "(" + ", ".join(f"{x:.{nd}f}" if math.isfinite(x) else "nan" for x in v) + ")"
+
+
+def stance(normal: Sequence[float] | None, grab: float | None = None) -> str:
+    """The hand's stance from its palm normal (Leap: +y up) and grab strength."""
+    if normal is None:
+        return "—"
+    ny = normal[1]
+    face = "palm down" if ny < -0.7 else "palm up" if ny > 0.7 else "palm sideways"
+    if grab is not None and grab > 0.8:
+        return face + ", fist"
+    return face + ", open" if grab is not None else face
+
+
+def hand_from_leap_frame(frame: dict[str, Any] | None, side: str = "right") -> dict[str, Any] | None:
+    """The steering hand of a raw Leap JSON frame ("hand/frame"), in hand_monitor's terms: the only hand,
+    or the one of `side` when there are several (as palmpick.pipeline.steering_hand chooses)."""
+    if not frame or not isinstance(frame.get("hands"), list) or not frame["hands"]:
+        return None
+    hands = [h for h in frame["hands"] if isinstance(h, dict)]
+    if not hands:
+        return None
+    hand = hands[0] if len(hands) == 1 else next((h for h in hands if h.get("type") == side), hands[0])
+    fingers = [
+        {
+            "type": p.get("type", -1),
+            "id": p.get("id"),
+            "tip": p.get("tipPosition"),
+            "extended": p.get("extended"),
+        }
+        for p in frame.get("pointables", [])
+        if isinstance(p, dict) and p.get("handId") == hand.get("id")
+    ]
+    return {
+        "palm": hand.get("palmPosition"),
+        "normal": hand.get("palmNormal"),
+        "side": hand.get("type"),
+        "confidence": hand.get("confidence"),
+        "grab_strength": hand.get("grabStrength"),
+        "fingers": fingers,
+    }
+
+
+def hand_monitor(raw: dict[str, Any] | None, last_gesture: str | None = None) -> str:
+    """The hand monitoring area as markdown."""
+    if not raw or _vec(_first(raw, "palm", "palm_mm", "palm_position", "palmPosition")) is None:
+        return "**Hand**: none in view" + (f"  \n**Gesture**: {last_gesture}" if last_gesture else "")
+    palm = _vec(_first(raw, "palm", "palm_mm", "palm_position", "palmPosition"))
+    fingers = raw.get("fingers") or []
+    extended = [f for f in fingers if isinstance(f, dict) and f.get("extended") in (True, None)]
+    side = raw.get("side") or "unknown"
+    conf = raw.get("confidence")
+    lines = [
+        f"**Palm centre** (mm): {_fmt3(palm)}",
+        f"**Stance**: {stance(_vec(_first(raw, 'normal', 'palm_normal', 'palmNormal')), raw.get('grab_strength'))}",
+        f"**Hand**: {side}" + (f", confidence {conf:.2f}" if isinstance(conf, int | float) else ""),
+        f"**Fingers**: {len(extended)} extended of {len(fingers)}",
+        f"**Gesture**: {last_gesture or 'none'}",
+    ]
+    for f in fingers:
+        if not isinstance(f, dict):
+            continue
+        t = f.get("type", -1)
+        name = FINGER_NAMES[t] if isinstance(t, int) and 0 <= t < 5 else f"id {f.get('id', '?')}"
+        lines.append(f"- {name}: {_fmt3(_vec(_first(f, 'tip', 'tip_mm', 'tip_position', 'tipPosition')))}")
+    return "  \n".join(lines[:5]) + (
+        "\n\n**Fingertips** (mm)\n\n" + "\n".join(lines[5:]) if lines[5:] else ""
+    )
+
+
+def arm_monitor(
+    command: dict[str, Any] | None, state: dict[str, Any] | None, target: dict[str, Any] | None
+) -> str:
+    """Joint angles (D-H deg, eq. 1), the target and why the arm holds."""
+
+    def joints(p: dict[str, Any] | None) -> str:
+        q = p.get("joints_deg") if p else None
+        if not isinstance(q, list | tuple) or len(q) != 4:
+            return "—"
+        return ", ".join(
+            f"θ{i + 1} {x:7.2f}°" if isinstance(x, int | float) else f"θ{i + 1} —" for i, x in enumerate(q)
+        )
+
+    lines = [f"**Measured**: {joints(state)}", f"**Commanded**: {joints(command)}"]
+    if command and isinstance(command.get("speed_deg_s"), int | float):
+        lines.append(f"**Speed**: {command['speed_deg_s']:.0f} °/s")
+    if target:
+        t = _vec(target.get("target_m"))
+        lines.append(
+            f"**Target** (m): {_fmt3(t, 3)}" + ("" if target.get("reachable", True) else " — unreachable")
+        )
+        if target.get("reason"):
+            lines.append(f"**Hold**: {target['reason']}")
+    if state:
+        phase = state.get("pick_phase") or state.get("phase")
+        if phase:
+            lines.append(f"**Pick phase**: {phase}")
+        if state.get("picks_done") is not None:
+            lines.append(f"**Picks done**: {state['picks_done']}")
+    return "  \n".join(lines)
+
+
+def status_line(mode: dict[str, Any] | None, safety: dict[str, Any] | None, robot: str, hand: str) -> str:
+    m = (mode or {}).get("mode", "?")
+    collab = (mode or {}).get("collaborative")
+    out = f"**Mode**: {m} · collaborative {'on' if collab else 'off'} · robot: {robot} · hand: {hand}"
+    if safety and safety.get("reason"):
+        out += f"  \n**Safety**: {safety['reason']}"
+    return out
+
+
+def serial_log(lines: Iterable[tuple[int, str]], empty: str = "(nothing yet)") -> str:
+    """The 'data sending' / 'data receiving' areas: the last lines, newest last, as a code block."""
+    body = "\n".join(f"{ts / 1e6:10.3f}  {line}" for ts, line in lines)
+    return f"```\n{body}\n```" if body else empty
+
+
+def serial_line(payload: dict[str, Any]) -> str:
+    """One serial event's text, whatever key the link layer used."""
+    v = _first(payload, "line", "text", "data", "bytes_hex")
+    if isinstance(v, str):
+        return v.rstrip("\r\n")
+    return str(payload)

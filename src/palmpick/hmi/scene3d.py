@@ -1,0 +1,81 @@
+"""The 3D view: the arm (eq. 1's chain), the working sector ring (Fig. 10), the tree's fruit and the
+basket when the robot is simulated, the target, and the operator's box with the hand in it.
+
+Scene units are metres in the robot base frame {0} (z0 up, y0 into the working sector). The operator's
+interaction box is drawn 1:1 in front of the robot (toward the operator, -y0) with Leap's axes turned
+into the robot's: Leap x -> x0, Leap y (up) -> z0, Leap z (toward the operator) -> -y0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from palmpick.arm.kinematics import dh_transform
+from palmpick.arm.model import ArmModel
+
+# Where the operator's box sits in the scene: its centre, in frame {0} metres.
+OPERATOR_BOX_CENTRE_M = np.array([0.0, -0.42, 0.10])
+LEAP_BOX_CENTRE_MM = np.array([0.0, 200.0, 0.0])
+
+# The working region of 2.8.1 / Fig. 10 (DESIGN.md).
+SECTOR = {"theta_deg": (30.0, 150.0), "r_m": (0.24, 0.44), "z_m": (-0.09, 0.27)}
+
+
+def leap_to_scene(palm_mm: Sequence[float]) -> np.ndarray:
+    x, y, z = (float(v) for v in palm_mm)
+    c = LEAP_BOX_CENTRE_MM
+    return OPERATOR_BOX_CENTRE_M + np.array([x - c[0], -(z - c[2]), y - c[1]]) / 1000.0
+
+
+def scene_to_leap(p_m: Sequence[float]) -> tuple[float, float, float]:
+    d = (np.asarray(p_m, dtype=float) - OPERATOR_BOX_CENTRE_M) * 1000.0
+    c = LEAP_BOX_CENTRE_MM
+    return (float(d[0] + c[0]), float(d[2] + c[1]), float(-d[1] + c[2]))
+
+
+def chain_points(arm: ArmModel, joints_deg: Sequence[float]) -> np.ndarray:
+    """(5, 3) origins of frames {0}..{4} (eq. 1: T01 T12 T23 T34)."""
+    T = np.eye(4)
+    pts = [T[:3, 3].copy()]
+    for row, q in zip(arm.dh, joints_deg, strict=True):
+        T = T @ dh_transform(
+            math.radians(q + row.theta_offset_deg), row.d, row.a, math.radians(row.alpha_deg)
+        )
+        pts.append(T[:3, 3].copy())
+    return np.asarray(pts)
+
+
+def segments(points: np.ndarray) -> np.ndarray:
+    """Consecutive points -> (N-1, 2, 3) line segments."""
+    return np.stack([points[:-1], points[1:]], axis=1)
+
+
+def sector_segments(n: int = 24) -> np.ndarray:
+    """The sector ring's edges: arcs at r_min / r_max at both heights, and the radial/vertical edges."""
+    t0, t1 = np.radians(SECTOR["theta_deg"])
+    r0, r1 = SECTOR["r_m"]
+    z0, z1 = SECTOR["z_m"]
+    th = np.linspace(t0, t1, n + 1)
+    segs = []
+    for r in (r0, r1):
+        for z in (z0, z1):
+            p = np.stack([r * np.cos(th), r * np.sin(th), np.full_like(th, z)], axis=1)
+            segs.append(segments(p))
+    for t in (t0, t1):
+        c, s = math.cos(t), math.sin(t)
+        for z in (z0, z1):
+            segs.append(np.array([[[r0 * c, r0 * s, z], [r1 * c, r1 * s, z]]]))
+        for r in (r0, r1):
+            segs.append(np.array([[[r * c, r * s, z0], [r * c, r * s, z1]]]))
+    return np.concatenate(segs, axis=0)
+
+
+def box_segments(centre: Sequence[float], size: Sequence[float]) -> np.ndarray:
+    """The 12 edges of an axis-aligned box."""
+    c, h = np.asarray(centre, dtype=float), np.asarray(size, dtype=float) / 2
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h + c
+    edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
+    return np.array([[corners[i], corners[j]] for i, j in edges])

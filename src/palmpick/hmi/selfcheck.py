@@ -1,0 +1,74 @@
+"""The self-check window (paper 2.8.3, Fig. 13): communication, Leap data, operating range, manipulator
+motion, each judged from what the loop has published in the last seconds."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from palmpick.arm.model import ArmModel
+from palmpick.hmi.state import View
+
+STALE_S = 2.0  # no acknowledgement / no hand frame for this long: that unit fails the check
+TRACK_TOL_DEG = 5.0  # measured vs commanded, once the arm has had time to get there
+MIN_HAND_HZ = 10.0  # the Leap streams at 30-120 fps; below this the filter and tap detector starve
+
+
+@dataclass(frozen=True)
+class CheckItem:
+    name: str
+    ok: bool
+    detail: str
+
+
+def self_check(view: View, arm: ArmModel, now: float) -> list[CheckItem]:
+    items = []
+    age = view.age_s("joints/state", now)
+    state = view.payload("joints/state") or {}
+    resp = state.get("response_ms")
+    items.append(
+        CheckItem(
+            "communication",
+            age is not None and age <= STALE_S,
+            "no reply from the robot yet"
+            if age is None
+            else f"last reply {age:.1f} s ago"
+            + (f", response {resp:.1f} ms" if isinstance(resp, int | float) else ""),
+        )
+    )
+    hage = view.age_s("hand/raw", now)
+    items.append(
+        CheckItem(
+            "Leap data",
+            hage is not None and hage <= STALE_S and view.hand_rate_hz >= MIN_HAND_HZ,
+            "no hand frames yet"
+            if hage is None
+            else f"{view.hand_rate_hz:.0f} frames/s, last {hage:.1f} s ago",
+        )
+    )
+    q = state.get("joints_deg")
+    lim = arm.limits_deg
+    target = view.payload("target") or {}
+    if isinstance(q, list) and len(q) == 4 and all(isinstance(x, int | float) for x in q):
+        inside = all(lim[i][0] - 1e-6 <= q[i] <= lim[i][1] + 1e-6 for i in range(4))
+        detail = "joints within their limits" if inside else "a joint is outside its limits"
+        if target and target.get("reachable") is False:
+            detail += f"; target unreachable ({target.get('reason', '?')})"
+        items.append(CheckItem("operating range", inside, detail))
+    else:
+        items.append(CheckItem("operating range", False, "no joint state yet"))
+    cmd = (view.payload("joints/command") or {}).get("joints_deg")
+    cage = view.age_s("joints/command", now)
+    if isinstance(q, list) and isinstance(cmd, list) and len(cmd) == 4 and len(q) == 4:
+        err = max(
+            abs(float(a) - float(b)) for a, b in zip(q, cmd, strict=True) if a is not None and b is not None
+        )
+        settled = cage is not None and cage > 1.0  # a fresh command is still being driven toward
+        ok = err <= TRACK_TOL_DEG or not settled
+        items.append(CheckItem("manipulator motion", ok, f"measured vs commanded: {err:.1f}° max"))
+    else:
+        items.append(CheckItem("manipulator motion", False, "no command / state yet"))
+    return items
+
+
+def format_check(items: list[CheckItem]) -> str:
+    return "  \n".join(f"{'✅' if i.ok else '❌'} **{i.name}**: {i.detail}" for i in items)

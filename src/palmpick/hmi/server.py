@@ -1,0 +1,441 @@
+"""The operator interface: a viser page that watches the loop's EventBus and steers it via LoopControl.
+
+What the paper's MFC window has (2.8.3, Figs. 12-13) and where it is here:
+- communication settings (port, baud, connect): "Communication";
+- system operation: the self-check window ("Self-check") and the settings window (harvest gesture,
+  moving speed: "Settings", with the steering hand, sensitivity and keep-out boxes);
+- harvest mode selection (zero, picking ready, fruit dropping, collaborative on/off): "Harvest mode";
+- real-time hand monitoring (palm centre, stance, left/right, finger count, gesture, fingertips): "Hand";
+- the sent and received data: "Data sent / received".
+Beyond it: the 3D view (arm, tree and fruit, sector ring, the operator's box and hand), the robot's camera,
+an emergency stop at the top of the panel, and a hand dragged in 3D with a double-tap button.
+
+Every control goes through LoopControl; a refused request (a mode change the mode machine forbids, a
+setting out of range) is shown on the page and changes nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from palmpick.config import RobotConfig
+from palmpick.control.events import EventBus, LoopControl
+from palmpick.errors import ConfigError
+from palmpick.hmi import readouts, scene3d
+from palmpick.hmi.drag_hand import BOX, DraggedHand
+from palmpick.hmi.security import AccessPolicy, is_loopback
+from palmpick.hmi.selfcheck import format_check, self_check
+from palmpick.hmi.state import InterfaceState
+from palmpick.hmi.viser_gate import open_viser
+
+log = logging.getLogger(__name__)
+
+MODE_BUTTONS = {"Zero": "zero", "Picking ready": "ready", "Fruit dropping": "drop"}
+BAUD_RATES = ("1000000", "500000", "400000", "250000", "200000", "115200", "57600", "9600")
+TRIGGERS = ("double tap", "single tap")  # the settings window's "harvest gesture"
+ORANGE, GREY, BLUE, RED, GREEN = (240, 140, 20), (120, 120, 120), (40, 110, 220), (220, 30, 30), (40, 170, 60)
+
+
+@dataclass(frozen=True)
+class ServeOptions:
+    host: str = "127.0.0.1"
+    port: int = 8080
+    token: str | None = None
+    allowed_origins: tuple[str, ...] = ()
+    refresh_hz: float = 10.0  # page updates per second (the loop may publish at 60+ Hz)
+    camera_hz: float = 5.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.port, bool) or not isinstance(self.port, int) or not 0 <= self.port <= 65535:
+            raise ConfigError("hmi.port", f"must be 0..65535, got {self.port!r}")
+        if not 1.0 <= self.refresh_hz <= 60.0:
+            raise ConfigError("hmi.refresh_hz", f"must be 1..60, got {self.refresh_hz!r}")
+        if not 0.0 <= self.camera_hz <= 30.0:
+            raise ConfigError("hmi.camera_hz", f"must be 0..30, got {self.camera_hz!r}")
+
+    def policy(self) -> AccessPolicy:
+        return AccessPolicy(host=self.host, token=self.token, allowed_origins=self.allowed_origins)
+
+
+@dataclass(frozen=True)
+class Extras:
+    """What a particular robot and hand add to the page; all optional."""
+
+    robot_name: str = "?"
+    hand_name: str = "?"
+    fruits: tuple[tuple[str, tuple[float, float, float], float], ...] = ()  # name, centre (m), radius (m)
+    basket: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None  # centre, size (m)
+    keepout: tuple[
+        tuple[str, tuple[float, float, float], tuple[float, float, float]], ...
+    ] = ()  # name, min, max
+    camera: Callable[[], np.ndarray | None] | None = None  # the robot's camera (sim render or USB camera)
+    # called in the thread that called camera(), when the page closes: a GL context is bound to its thread
+    camera_close: Callable[[], None] | None = None
+    dragged_hand: DraggedHand | None = None
+    connect: Callable[[str, int], str] | None = None  # (port, baud) -> status text; None: fixed at start
+
+
+class OperatorInterface:
+    def __init__(
+        self,
+        control: LoopControl,
+        bus: EventBus,
+        config: RobotConfig,
+        options: ServeOptions | None = None,
+        extras: Extras | None = None,
+    ) -> None:
+        self.control = control
+        self.config = config
+        self.options = options or ServeOptions()
+        self.extras = extras or Extras()
+        self.state = InterfaceState()
+        self._stop = threading.Event()
+        policy = self.options.policy()
+        # viser's banner goes to stdout; palmpick's CLI keeps stdout for its own JSON lines.
+        with contextlib.redirect_stdout(sys.stderr):
+            self.server = open_viser(policy, self.options.port, label="palmpick")
+        self.port = self.server.get_port()
+        self._build()
+        self._unsubscribe = bus.subscribe(self.state)
+        snap = {}
+        try:
+            snap = control.snapshot() or {}
+        except Exception:  # noqa: BLE001 - a loop without a snapshot yet still gets a page
+            log.exception("snapshot() failed; the page starts empty")
+        for topic, item in snap.items():
+            if isinstance(item, dict) and "payload" in item:
+                self.state(topic, int(item.get("timestamp", 0)), item["payload"])
+            elif isinstance(item, dict):
+                self.state(topic, 0, item)
+        self._thread = threading.Thread(target=self._refresh_loop, name="hmi-refresh", daemon=True)
+        self._thread.start()
+        log.info("operator interface at %s", self.url)
+
+    @property
+    def url(self) -> str:
+        host = self.options.host
+        shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
+        shown = f"[{shown}]" if ":" in shown else shown
+        q = f"/?token={self.options.token}" if self.options.token else "/"
+        return f"http://{shown}:{self.port}{q}"
+
+    # -- the page ------------------------------------------------------------------------------------
+    def _build(self) -> None:
+        s, gui, scene = self.server, self.server.gui, self.server.scene
+        gui.configure_theme(control_width="large", dark_mode=False)
+        scene.set_up_direction("+z")
+        s.initial_camera.position = (0.15, -1.05, 0.75)
+        s.initial_camera.look_at = (0.0, 0.1, 0.1)
+
+        self.stop_button = gui.add_button("EMERGENCY STOP", color="red", icon="hand-stop", order=0)
+        self.stop_button.on_click(lambda _: self._call("emergency stop", self.control.emergency_stop))
+        self.status_md = gui.add_markdown("**Mode**: …", order=1)
+        self.action_md = gui.add_markdown("", order=2)
+
+        with gui.add_folder("Harvest mode", order=10):
+            self.mode_group = gui.add_button_group("Mode", tuple(MODE_BUTTONS))
+            self.mode_group.on_click(
+                lambda e: self._call(
+                    f"mode {e.target.value}", self.control.set_mode, MODE_BUTTONS[e.target.value]
+                )
+            )
+            self.collab = gui.add_checkbox("Collaborative control", False, hint="Switch On (Fig. 11)")
+            self.collab.on_update(lambda _: self._collab_changed())
+        with gui.add_folder("Arm", order=20):
+            self.arm_md = gui.add_markdown("—")
+        with gui.add_folder("Hand", order=30):
+            self.hand_md = gui.add_markdown("—")
+        if self.extras.dragged_hand is not None:
+            with gui.add_folder("Hand without a Leap", order=35):
+                gui.add_markdown("Drag the gizmo in the operator's box (front); the target follows.")
+                self.present = gui.add_checkbox("Hand in view", True)
+                self.present.on_update(
+                    lambda _: self.extras.dragged_hand.set_present(bool(self.present.value))
+                )
+                self.tap_button = gui.add_button("Double tap (pick)", color="orange", icon="hand-finger")
+                self.tap_button.on_click(lambda _: self._tap())
+        if self.extras.camera is not None:
+            with gui.add_folder("Robot camera", order=40):
+                self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
+        with gui.add_folder("Data sent / received", order=50, expand_by_default=False):
+            gui.add_markdown("**Sent**")
+            self.tx_md = gui.add_markdown("(nothing yet)")
+            gui.add_markdown("**Received**")
+            self.rx_md = gui.add_markdown("(nothing yet)")
+        with gui.add_folder("Self-check", order=60, expand_by_default=False):
+            self.check_button = gui.add_button("Run self-check")
+            self.check_md = gui.add_markdown("")
+            self.check_button.on_click(lambda _: self._self_check())
+        with gui.add_folder("Settings", order=70, expand_by_default=False):
+            speed_max = float(np.min(self.config.arm.max_speed_deg_s))
+            self.speed = gui.add_slider(
+                "Moving speed (°/s)", 5.0, round(speed_max), 5.0, min(60.0, speed_max)
+            )
+            self.speed.on_update(lambda _: self._setting("moving_speed_deg_s", float(self.speed.value)))
+            self.hand_choice = gui.add_dropdown("Steering hand", ("right", "left"), initial_value="right")
+            self.hand_choice.on_update(lambda _: self._steering(self.hand_choice.value))
+            self.sensitivity = gui.add_slider(
+                "Sensitivity",
+                0.25,
+                2.0,
+                0.05,
+                1.0,
+                hint="hand motion -> arm motion gain (1 = the paper's mapping)",
+            )
+            self.sensitivity.on_update(lambda _: self._setting("sensitivity", float(self.sensitivity.value)))
+            self.trigger = gui.add_dropdown("Harvest gesture", TRIGGERS, initial_value=TRIGGERS[0])
+            self.trigger.on_update(lambda _: self._setting("trigger", self.trigger.value))
+            boxes = "\n".join(f"- {n}: {_fmt(lo)} → {_fmt(hi)} m" for n, lo, hi in self.extras.keepout)
+            gui.add_markdown("**Keep-out boxes** (robot config [safety])\n\n" + (boxes or "none"))
+            self.keepout_show = gui.add_checkbox("Show keep-out boxes", True)
+            self.keepout_show.on_update(lambda _: self._show_keepout(bool(self.keepout_show.value)))
+        with gui.add_folder("Communication", order=80, expand_by_default=False):
+            self.port_text = gui.add_text("Port", self.extras.robot_name)
+            self.baud = gui.add_dropdown(
+                "Baud rate",
+                BAUD_RATES,
+                initial_value=str(self.config.bus.baud)
+                if str(self.config.bus.baud) in BAUD_RATES
+                else BAUD_RATES[0],
+            )
+            self.connect_button = gui.add_button(
+                "Connect",
+                disabled=self.extras.connect is None,
+                hint=None if self.extras.connect else "the robot is chosen when palmpick starts (--robot)",
+            )
+            self.connect_md = gui.add_markdown(f"connected: {self.extras.robot_name}")
+            self.connect_button.on_click(lambda _: self._connect())
+
+        # 3D: ground, sector ring, arm, target, fruit, basket, keep-outs, operator's box, hand.
+        scene.add_grid("/ground", width=1.6, height=1.6, cell_size=0.1, position=(0.0, 0.2, -0.09))
+        scene.add_line_segments("/sector", scene3d.sector_segments(), (90, 160, 90), thickness=0.003)
+        self.arm_line = scene.add_line_segments(
+            "/arm/links", np.zeros((4, 2, 3)), (30, 30, 30), thickness=0.018
+        )
+        self.arm_ghost = scene.add_line_segments(
+            "/arm/command", np.zeros((4, 2, 3)), (150, 170, 220), thickness=0.006
+        )
+        self.tool = scene.add_icosphere("/arm/tool", radius=0.015, color=GREY)
+        self.target = scene.add_icosphere("/target", radius=0.012, color=BLUE, visible=False)
+        self.fruit_nodes = {
+            name: scene.add_icosphere(f"/tree/{name}", radius=r, color=ORANGE, position=c)
+            for name, c, r in self.extras.fruits
+        }
+        if self.extras.basket is not None:
+            c, size = self.extras.basket
+            scene.add_line_segments("/basket", scene3d.box_segments(c, size), (120, 80, 40), thickness=0.004)
+        self.keepout_nodes = [
+            scene.add_line_segments(
+                f"/keepout/{n}",
+                scene3d.box_segments((np.add(lo, hi) / 2), np.subtract(hi, lo)),
+                RED,
+                thickness=0.002,
+            )
+            for n, lo, hi in self.extras.keepout
+        ]
+        scene.add_line_segments(
+            "/operator/box",
+            scene3d.box_segments(
+                scene3d.OPERATOR_BOX_CENTRE_M, (BOX.size[0] / 1000, BOX.size[2] / 1000, BOX.size[1] / 1000)
+            ),
+            (200, 120, 200),
+            thickness=0.002,
+        )
+        scene.add_label(
+            "/operator/label",
+            "operator's box (Leap)",
+            position=scene3d.OPERATOR_BOX_CENTRE_M + np.array([0.0, 0.0, BOX.size[1] / 2000 + 0.02]),
+        )
+        self.palm_node = scene.add_icosphere(
+            "/operator/palm", radius=0.014, color=(200, 120, 200), visible=False
+        )
+        self.tips_node = scene.add_point_cloud(
+            "/operator/tips", np.zeros((1, 3)), colors=(200, 120, 200), point_size=0.008, visible=False
+        )
+        if self.extras.dragged_hand is not None:
+            half = np.array([BOX.size[0], BOX.size[2], BOX.size[1]]) / 2000
+            lo, hi = scene3d.OPERATOR_BOX_CENTRE_M - half, scene3d.OPERATOR_BOX_CENTRE_M + half
+            self.gizmo = scene.add_transform_controls(
+                "/operator/drag",
+                scale=0.12,
+                disable_rotations=True,
+                translation_limits=tuple((float(a), float(b)) for a, b in zip(lo, hi, strict=True)),
+                position=scene3d.leap_to_scene(self.extras.dragged_hand.palm),
+            )
+            self.gizmo.on_update(lambda _: self._drag())
+
+    # -- actions -------------------------------------------------------------------------------------
+    def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> bool:
+        try:
+            fn(*args)
+        except Exception as exc:  # noqa: BLE001 - every refusal is shown, none changes anything
+            self.action_md.content = f"⚠️ refused: {what}: {exc}"
+            log.warning("interface request refused: %s: %s", what, exc)
+            return False
+        self.action_md.content = f"✔ {what}"
+        return True
+
+    def _collab_changed(self) -> None:
+        want = bool(self.collab.value)
+        mode = self.state.view().payload("mode") or {}
+        if mode.get("collaborative") is not None and bool(mode["collaborative"]) == want:
+            return  # the page caught up with the loop (or the loop already is there): nothing to ask
+        if not self._call(f"collaborative {'on' if want else 'off'}", self.control.set_collaborative, want):
+            self.collab.value = not want  # refused: show the loop's state, not the click
+
+    steering_side = "right"
+
+    def _steering(self, side: str) -> None:
+        if self._call(f"steering hand = {side}", self.control.set_setting, "hand_side", side):
+            self.steering_side = side
+
+    def _setting(self, key: str, value: Any) -> None:
+        self._call(f"{key} = {value}", self.control.set_setting, key, value)
+
+    def _tap(self) -> None:
+        hand = self.extras.dragged_hand
+        if hand is not None:
+            self.action_md.content = (
+                "✔ double tap" if hand.double_tap() else "⚠️ a double tap is still under way"
+            )
+
+    def _drag(self) -> None:
+        hand = self.extras.dragged_hand
+        if hand is None:
+            return
+        palm = hand.set_palm(scene3d.scene_to_leap(self.gizmo.position))
+        self.action_md.content = f"✔ hand at {readouts._fmt3(palm)} mm"
+
+    def _connect(self) -> None:
+        if self.extras.connect is None:
+            return
+        try:
+            baud = int(self.baud.value)
+            self.connect_md.content = self.extras.connect(self.port_text.value, baud)
+        except Exception as exc:  # noqa: BLE001 - shown on the page
+            self.connect_md.content = f"⚠️ not connected: {exc}"
+
+    def _self_check(self) -> None:
+        items = self_check(self.state.view(), self.config.arm, time.monotonic())
+        self.check_md.content = format_check(items)
+
+    def _show_keepout(self, on: bool) -> None:
+        for node in self.keepout_nodes:
+            node.visible = on
+
+    # -- refresh ---------------------------------------------------------------------------------------
+    def _refresh_loop(self) -> None:
+        period = 1.0 / self.options.refresh_hz
+        cam_period = 1.0 / self.options.camera_hz if self.options.camera_hz > 0 else math.inf
+        seen, next_cam = -1, 0.0
+        while not self._stop.wait(period):
+            try:
+                view = self.state.view()
+                if view.version != seen:
+                    seen = view.version
+                    self._render(view)
+                now = time.monotonic()
+                if self.extras.camera is not None and now >= next_cam:
+                    next_cam = now + cam_period
+                    img = self.extras.camera()
+                    if img is not None:
+                        self.camera_image.image = img
+            except Exception:  # noqa: BLE001 - the page must keep refreshing whatever one event holds
+                log.exception("page refresh failed")
+        if self.extras.camera_close is not None:
+            try:
+                self.extras.camera_close()
+            except Exception:  # noqa: BLE001 - closing a camera must not hide the real exit
+                log.exception("closing the camera failed")
+
+    def _render(self, view) -> None:
+        mode = view.payload("mode")
+        self.status_md.content = readouts.status_line(
+            mode, view.payload("safety"), self.extras.robot_name, self.extras.hand_name
+        )
+        state, command, target = (
+            view.payload("joints/state"),
+            view.payload("joints/command"),
+            view.payload("target"),
+        )
+        self.arm_md.content = readouts.arm_monitor(command, state, target)
+        # the raw frame (fingers, stance) when the source publishes it; else the loop's steering palm
+        raw = readouts.hand_from_leap_frame(view.payload("hand/frame"), self.steering_side) or view.payload(
+            "hand/raw"
+        )
+        if view.age_s("hand/frame", time.monotonic()) is not None and view.payload("hand/frame") is not None:
+            if not view.payload("hand/frame").get("hands"):
+                raw = None  # the newest frame has no hand: say so, not the last hand seen
+        self.hand_md.content = readouts.hand_monitor(raw, view.last_gesture)
+        self.tx_md.content = readouts.serial_log(view.tx)
+        self.rx_md.content = readouts.serial_log(view.rx)
+        if mode is not None and "collaborative" in mode and bool(mode["collaborative"]) != self.collab.value:
+            self.collab.value = bool(mode["collaborative"])
+        for payload, node in ((state, self.arm_line), (command, self.arm_ghost)):
+            q = (payload or {}).get("joints_deg")
+            if isinstance(q, list) and len(q) == 4 and all(isinstance(x, int | float) for x in q):
+                pts = scene3d.chain_points(self.config.arm, q)
+                node.points = scene3d.segments(pts)
+                if node is self.arm_line:
+                    self.tool.position = pts[-1]
+        t = (target or {}).get("target_m")
+        if isinstance(t, list) and len(t) == 3 and all(isinstance(x, int | float) for x in t):
+            self.target.position = tuple(t)
+            self.target.color = BLUE if target.get("reachable", True) else RED
+            self.target.visible = True
+        palm = readouts._vec(readouts._first(raw or {}, "palm", "palm_mm", "palm_position", "palmPosition"))
+        self.palm_node.visible = palm is not None
+        if palm is not None:
+            self.palm_node.position = scene3d.leap_to_scene(palm)
+            tips = [
+                readouts._vec(readouts._first(f, "tip", "tip_mm", "tip_position", "tipPosition"))
+                for f in (raw.get("fingers") or [])
+                if isinstance(f, dict)
+            ]
+            tips = [scene3d.leap_to_scene(p) for p in tips if p is not None]
+            if tips:
+                self.tips_node.points = np.asarray(tips)
+                self.tips_node.visible = True
+        pick = view.payload("pick") or {}
+        fruit = pick.get("fruit")
+        if pick.get("result") == "done" and fruit in self.fruit_nodes:
+            self.fruit_nodes[fruit].color = GREEN
+
+    def close(self) -> None:
+        self._stop.set()
+        self._unsubscribe()
+        self._thread.join(timeout=2.0)
+        with contextlib.redirect_stdout(sys.stderr):
+            self.server.stop()
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{float(x):.3f}" for x in v) + ")"
+
+
+def serve_loop(
+    loop: Any,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    token: str | None = None,
+    *,
+    config: RobotConfig | None = None,
+    extras: Extras | None = None,
+) -> OperatorInterface:
+    """Open the interface on a running loop (it must offer `.bus` and the LoopControl methods)."""
+    if not is_loopback(host) and not token:
+        raise ConfigError("hmi.token", f"--host {host} needs --token")
+    cfg = config or getattr(loop, "config", None)
+    if cfg is None:
+        raise ConfigError("config", "serve_loop needs the robot config (loop.config or config=)")
+    return OperatorInterface(loop, loop.bus, cfg, ServeOptions(host=host, port=port, token=token), extras)

@@ -1,0 +1,82 @@
+"""What the interface knows of the loop: the latest event of every topic and a little history, kept by an
+EventBus listener. Thread-safe; the page reads a consistent copy at its own refresh rate, so a 60 Hz
+loop never floods the browser."""
+
+from __future__ import annotations
+
+import copy
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from palmpick.hmi.readouts import serial_line
+
+
+@dataclass
+class View:
+    """A copy of the interface state at one instant."""
+
+    latest: dict[str, tuple[int, dict[str, Any]]] = field(default_factory=dict)  # topic -> (ts_us, payload)
+    received_at: dict[str, float] = field(default_factory=dict)  # topic -> host monotonic s of last event
+    tx: list[tuple[int, str]] = field(default_factory=list)
+    rx: list[tuple[int, str]] = field(default_factory=list)
+    last_gesture: str | None = None
+    hand_rate_hz: float = 0.0
+    counts: dict[str, int] = field(default_factory=dict)
+    version: int = 0
+
+    def payload(self, topic: str) -> dict[str, Any] | None:
+        item = self.latest.get(topic)
+        return item[1] if item else None
+
+    def age_s(self, topic: str, now: float) -> float | None:
+        t = self.received_at.get(topic)
+        return None if t is None else now - t
+
+
+class InterfaceState:
+    """EventBus listener keeping the latest of everything; `view()` for a consistent copy."""
+
+    def __init__(self, log_lines: int = 14, clock: Callable[[], float] = time.monotonic) -> None:
+        self._lock = threading.Lock()
+        self._clock = clock
+        self._v = View()
+        self._tx: deque[tuple[int, str]] = deque(maxlen=log_lines)
+        self._rx: deque[tuple[int, str]] = deque(maxlen=log_lines)
+        self._hand_times: deque[float] = deque(maxlen=240)
+
+    def __call__(self, topic: str, timestamp_us: int, payload: dict[str, Any]) -> None:
+        now = self._clock()
+        if topic == "mode" and "mode" not in payload:
+            topic = "mode/setting"  # control/loop.py reports a changed setting on "mode" too
+        with self._lock:
+            v = self._v
+            v.latest[topic] = (timestamp_us, payload)
+            v.received_at[topic] = now
+            v.counts[topic] = v.counts.get(topic, 0) + 1
+            v.version += 1
+            if topic == "serial/tx":
+                self._tx.append((timestamp_us, serial_line(payload)))
+            elif topic == "serial/rx":
+                self._rx.append((timestamp_us, serial_line(payload)))
+            elif topic == "hand/raw":
+                self._hand_times.append(now)
+            elif topic == "tap":
+                v.last_gesture = f"tap ({', '.join(map(str, payload.get('fingers', [])))})"
+            elif topic == "pick" and payload.get("result") is None:
+                v.last_gesture = "double tap → pick"
+
+    def view(self) -> View:
+        now = self._clock()
+        with self._lock:
+            v = copy.copy(self._v)
+            v.latest = dict(self._v.latest)
+            v.received_at = dict(self._v.received_at)
+            v.counts = dict(self._v.counts)
+            v.tx, v.rx = list(self._tx), list(self._rx)
+            recent = [t for t in self._hand_times if now - t <= 1.0]
+        v.hand_rate_hz = float(len(recent)) if recent else 0.0
+        return v

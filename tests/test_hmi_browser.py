@@ -1,0 +1,191 @@
+"""The interface in a real browser (Debian's chromium driven by Playwright) on the real control loop and
+the MuJoCo arm: open the page, switch modes, see the arm move in the readouts, pick with the dragged
+hand's double-tap button, press stop; a foreign page in the same browser cannot open the WebSocket.
+Screenshots go to test-artifacts/."""
+
+from __future__ import annotations
+
+import http.server
+import re
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+]
+MEASURED = re.compile(r"Measured: θ1\s*(-?[\d.]+)°, θ2\s*(-?[\d.]+)°, θ3\s*(-?[\d.]+)°, θ4\s*(-?[\d.]+)°")
+
+
+def in_browser(scenario, *args) -> None:
+    """Run scenario(browser, *args) with Playwright in a thread of its own.
+
+    Playwright's sync API runs on greenlets, and on CPython 3.11 a greenlet switch leaves the thread's
+    recursion counter off, after which any ast.parse/compile in that thread raises "AST constructor
+    recursion depth mismatch" (seen here in pytest's summary, importing hypothesis). A separate thread
+    keeps the test runner's own thread clean. Exceptions (assertions included) are re-raised here.
+    """
+    if not CHROMIUM.exists():
+        pytest.fail("Debian chromium is missing: run scripts/setup.sh (make setup), which installs it")
+    failure: list[BaseException] = []
+
+    def body() -> None:
+        from playwright.sync_api import sync_playwright
+
+        try:
+            with sync_playwright() as p:
+                b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+                try:
+                    scenario(b, *args)
+                finally:
+                    b.close()
+        except BaseException as exc:  # noqa: BLE001 - handed to the test's thread
+            failure.append(exc)
+
+    t = threading.Thread(target=body, name="playwright")
+    t.start()
+    t.join(timeout=240)
+    assert not t.is_alive(), "the browser scenario hung"
+    if failure:
+        raise failure[0]
+
+
+@pytest.fixture()
+def live(tmp_path: Path):
+    from palmpick.config import load_config
+    from palmpick.hmi.live import start_live
+    from palmpick.hmi.server import ServeOptions
+
+    session = start_live(load_config(), "sim", "dragged", ServeOptions(port=0), tmp_path / "s.mcap", fruits=3)
+    yield session
+    session.close(park=False)
+
+
+def _text(page) -> str:
+    return page.inner_text("body")
+
+
+def _measured(page) -> tuple[float, ...] | None:
+    m = MEASURED.search(_text(page))
+    return tuple(float(x) for x in m.groups()) if m else None
+
+
+def _until(pred, timeout: float = 20.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        v = pred()
+        if v:
+            return v
+        time.sleep(0.1)
+    return pred()
+
+
+def test_modes_readouts_tap_and_stop(live) -> None:
+    in_browser(_modes_readouts_tap_and_stop, live)
+
+
+def _modes_readouts_tap_and_stop(browser, live) -> None:
+    ARTIFACTS.mkdir(exist_ok=True)
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    page.goto(live.interface.url)
+    page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=30_000)
+    assert _until(lambda: "Mode: zero" in _text(page))
+    zero = _until(lambda: _measured(page))
+    assert zero == pytest.approx((90.0, 90.0, 0.0, 0.0), abs=0.5)  # zero mode: the arm straight up (2.8.2)
+
+    # a mode the mode machine forbids from zero is refused on the page and changes nothing
+    page.get_by_role("button", name="Fruit dropping").click()
+    assert _until(lambda: "refused: mode Fruit dropping" in _text(page))
+    assert live.loop.modes.mode == "zero"
+
+    page.get_by_role("button", name="Picking ready").click()
+    assert _until(lambda: "Mode: ready · collaborative on" in _text(page))
+    ready = live.loop.ready_deg
+    # the arm moves at the limited speed toward the ready pose, and the readouts follow it
+    moving = _until(
+        lambda: (q := _measured(page)) and max(abs(a - b) for a, b in zip(q, zero, strict=True)) > 2.0 and q
+    )
+    assert moving, "the measured joints never left the zero pose"
+    arrived = _until(
+        lambda: (q := _measured(page)) and max(abs(a - b) for a, b in zip(q, ready, strict=True)) < 1.5 and q,
+        30,
+    )
+    assert arrived, f"the readouts never showed the ready pose {ready}"
+    assert _until(lambda: live.loop.tracking, 10)
+    page.screenshot(path=str(ARTIFACTS / "hmi-ready.png"))
+
+    # the hand monitor shows the dragged hand
+    assert _until(lambda: "Palm centre (mm): (0.0, 200.0, 0.0)" in _text(page))
+    assert "Hand: right, confidence 1.00" in _text(page) and "Fingers: 5 extended of 5" in _text(page)
+
+    # the dragged hand's double tap is recognised by the loop's own detector and starts the pick
+    page.get_by_role("button", name="Double tap (pick)").click()
+    assert _until(lambda: "Mode: drop" in _text(page), 10), "the double tap did not start a pick"
+    assert len(live.loop.picks) == 1 and live.loop.picks[0].accepted
+    page.screenshot(path=str(ARTIFACTS / "hmi-picking.png"))
+
+    page.get_by_role("button", name="EMERGENCY STOP").click()
+    assert _until(lambda: "Mode: stopped" in _text(page))
+    assert live.robot.stopped and not live.robot.knife_on
+    q1 = _measured(page)
+    time.sleep(1.0)
+    q2 = _measured(page)
+    assert q1 == pytest.approx(q2, abs=0.2), "the arm moved after the emergency stop"
+    page.screenshot(path=str(ARTIFACTS / "hmi-stopped.png"))
+    page.close()
+
+
+class _Foreign(http.server.BaseHTTPRequestHandler):
+    target = ""
+
+    def do_GET(self):  # noqa: N802 - http.server's name
+        body = f"""<html><body><script>
+        window.result = "pending";
+        const ws = new WebSocket("{self.target}", ["viser-v{__import__("viser").__version__}"]);
+        ws.onopen = () => {{ window.result = "open"; }};
+        ws.onerror = () => {{ if (window.result === "pending") window.result = "refused"; }};
+        ws.onclose = () => {{ if (window.result === "pending") window.result = "refused"; }};
+        </script></body></html>""".encode()
+        self.send_response(200)
+        self.send_header("Content-Type", "text/html")
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    def log_message(self, *a):
+        pass
+
+
+def test_a_foreign_page_in_the_same_browser_cannot_open_the_socket(live) -> None:
+    in_browser(_foreign_page, live)
+
+
+def _foreign_page(browser, live) -> None:
+    _Foreign.target = f"ws://127.0.0.1:{live.interface.port}"
+    evil = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _Foreign)
+    threading.Thread(target=evil.serve_forever, daemon=True).start()
+    try:
+        page = browser.new_page()
+        page.goto(f"http://127.0.0.1:{evil.server_address[1]}/")
+        page.wait_for_function("window.result !== 'pending'", timeout=15_000)
+        assert page.evaluate("window.result") == "refused"
+        # the same socket from the interface's own page opens: the refusal is the origin, not the socket
+        own = browser.new_page()
+        own.goto(live.interface.url)
+        own.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=30_000)
+        assert "Mode: zero" in _until(lambda: _text(own) if "Mode:" in _text(own) else "")
+        own.close()
+        page.close()
+    finally:
+        evil.shutdown()
+    assert live.loop.modes.mode == "zero"

@@ -191,3 +191,39 @@ def test_detector_reset():
     det.reset()
     assert [len(det.update(f)[0]) for f in frames] == first
     assert np.sum(first) == 1
+
+
+def test_v1_ids_that_change_mid_gesture_keep_the_finger_through_the_typer():
+    """Protocol v1: no types, and the pointable ids change (here every 15 frames, between the two taps too).
+    The source's FingerTyper (palmpick.hand.fingers) infers the types from the hand's geometry; the double
+    tap is then seen on the same finger."""
+    from dataclasses import replace
+
+    from palmpick.hand.fingers import FingerTyper
+
+    frames = make_frames(2.0, [(MIDDLE, 0.6, 25.0), (MIDDLE, 0.9, 25.0)], v1=True)
+    typer = FingerTyper()
+    typed = []
+    for i, f in enumerate(frames):
+        h = f.hands[0]
+        fingers = [replace(x, id=x.id + 100 * (i // 15)) for x in h.fingers]
+        h = replace(h, fingers=tuple(typer.assign(h, fingers)))
+        typed.append(replace(f, hands=(h,)))
+    assert {x.type for x in typed[100].hands[0].fingers} == {0, 1, 2, 3, 4}
+    taps, picks = run(typed)
+    assert len(picks) == 1 and picks[0].fingers == ("middle",)
+    # without the typer each id is its own finger: the dips are cut into pieces of 15 frames, and no tap or
+    # double tap is claimed from pieces of different ids
+    untyped = [
+        replace(
+            f,
+            hands=(
+                replace(
+                    f.hands[0],
+                    fingers=tuple(replace(x, id=x.id + 100 * (i // 15)) for x in f.hands[0].fingers),
+                ),
+            ),
+        )
+        for i, f in enumerate(frames)
+    ]
+    assert run(untyped)[1] == []

@@ -29,6 +29,7 @@ class KeepOut:
         self.radius = cfg.link_radius_m
         self.ground_z = cfg.ground_z_m
         self.names = [b.name for b in cfg.keepout]
+        self.motion_step_deg = MOTION_STEP_DEG
         if cfg.keepout:
             self._lo = np.array([b.min_m for b in cfg.keepout]) - self.radius
             self._hi = np.array([b.max_m for b in cfg.keepout]) + self.radius

@@ -110,6 +110,7 @@ class ControlLoop:
         self.mapper = Mapper(cfg.mapping)
         self.trigger = PickTrigger(cfg.trigger)
         self.modes = ModeMachine()
+        self._limits = [tuple(r) for r in cfg.arm.limits_deg.tolist()]
         self._pick_plan = PickRunner(cfg.pick)  # only for the path the robot's pick will take
         self.stats = LoopStats()
         self.picks: list[PickRecord] = []
@@ -145,7 +146,7 @@ class ControlLoop:
         state = self.robot.connect()
         self.measured = state.joints_deg
         self.safety.reset(state.joints_deg)
-        self._last_cmd = np.asarray(state.joints_deg, dtype=float)
+        self._last_cmd = tuple(float(x) for x in state.joints_deg)
         self._last_t = self.clock.now_s()
         self._publish(
             "mode",
@@ -345,18 +346,18 @@ class ControlLoop:
 
     def _audit(self, cmd: Command, dt: float) -> None:
         """Independent check of every command: inside the limits, no step beyond the speed bound."""
-        q = np.asarray(cmd.joints_deg)
-        if not self.arm.within_limits(q):
+        q = cmd.joints_deg
+        if not all(lo <= x <= hi for x, (lo, hi) in zip(q, self._limits, strict=True)):
             self.stats.limit_violations += 1
-        if self._last_cmd is not None:
-            bound = self.safety.speed_bound() * min(max(dt, 0.0), self.cfg.safety.max_step_dt_s)
-            step = np.abs(q - self._last_cmd)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = float(
-                    np.max(
-                        np.where(bound > 0, step / np.maximum(bound, 1e-12), np.where(step > 1e-9, np.inf, 0))
-                    )
-                )
+        last = self._last_cmd
+        if last is not None:
+            span = min(max(dt, 0.0), self.cfg.safety.max_step_dt_s)
+            ratio = 0.0
+            for x, a, v in zip(q, last, self.safety.speed_bound().tolist(), strict=True):
+                step = abs(x - a)
+                b = v * span
+                r = step / b if b > 0 else (math.inf if step > 1e-9 else 0.0)
+                ratio = max(ratio, r)
             self.stats.max_step_ratio = max(self.stats.max_step_ratio, ratio)
             if ratio > 1.0 + 1e-9:
                 self.stats.limit_violations += 1
@@ -424,7 +425,7 @@ class ControlLoop:
                 rec.result = state.pick_phase
                 rec.fruit_held = self._held_during_pick
             self.safety.reset(state.joints_deg)  # the pick moved the arm: the gate continues from here
-            self._last_cmd = np.asarray(state.joints_deg, dtype=float)
+            self._last_cmd = tuple(float(x) for x in state.joints_deg)
             self.modes.change("ready", f"pick {state.pick_phase}")
             self.tracking = False
             self._held_during_pick = False

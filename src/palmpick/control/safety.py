@@ -43,6 +43,8 @@ class SafetyGate:
         lim = arm.limits_deg
         self.lo = lim[:, 0] + cfg.limit_margin_deg
         self.hi = lim[:, 1] - cfg.limit_margin_deg
+        self._limits = [tuple(r) for r in lim.tolist()]
+        self._lo_m, self._hi_m = self.lo.tolist(), self.hi.tolist()
         self.servo_max = arm.max_speed_deg_s
         self.moving_speed = cfg.moving_speed_deg_s
         self._last: np.ndarray | None = None
@@ -70,6 +72,8 @@ class SafetyGate:
     def speed_bound(self, speed_deg_s: float | None = None) -> np.ndarray:
         """Per-joint bound: the servo's top speed, the configured moving speed, and any requested speed."""
         v = np.minimum(self.servo_max, self.moving_speed)
+        if speed_deg_s is None:
+            return v
         if speed_deg_s is not None and math.isfinite(speed_deg_s) and speed_deg_s > 0:
             v = np.minimum(v, speed_deg_s)
         return v
@@ -84,46 +88,58 @@ class SafetyGate:
         self.reset(measured_deg)
 
     # -- the gate ---------------------------------------------------------------------------------------
+    # Plain floats on four joints: this runs every frame (bench loop), numpy's per-call cost would dominate.
     def step(
         self, target_deg, dt_s: float, reason: str | None = None, speed_deg_s: float | None = None
     ) -> Command:
         """One command toward target_deg (None = hold, with reason) after dt_s seconds of the loop's clock."""
         last = self.last
-        v = self.speed_bound(speed_deg_s)
-        vcmd = float(np.max(v))
+        v = self.speed_bound(speed_deg_s).tolist()
+        vcmd = max(v)
         if self.stopped:
             return self._hold("stopped", vcmd)
         if target_deg is None:
             return self._hold(reason or "no_target", vcmd)
-        q = np.asarray(target_deg, dtype=float)
-        if q.shape != (4,) or not np.all(np.isfinite(q)):
+        try:
+            q = [float(x) for x in target_deg]
+        except (TypeError, ValueError):
             return self._hold("bad_target", vcmd)
-        lim = self.arm.limits_deg
-        if np.any(q < lim[:, 0] - 1e-6) or np.any(q > lim[:, 1] + 1e-6):
+        if len(q) != 4 or not all(math.isfinite(x) for x in q):
+            return self._hold("bad_target", vcmd)
+        lim = self._limits
+        if any(x < lo - 1e-6 or x > hi + 1e-6 for x, (lo, hi) in zip(q, lim, strict=True)):
             return self._hold("joint_limit", vcmd)
-        q = np.clip(q, self.lo, self.hi)  # inside the limits by the margin
-        dt = dt_s if math.isfinite(dt_s) and dt_s > 0 else 0.0
+        q = [min(max(x, lo), hi) for x, lo, hi in zip(q, self._lo_m, self._hi_m, strict=True)]  # the margin
+        dt = dt_s if isinstance(dt_s, int | float) and math.isfinite(dt_s) and dt_s > 0 else 0.0
         dt = min(dt, self.cfg.max_step_dt_s)
-        bound = v * dt
-        delta = q - last
-        step = np.clip(delta, -bound, bound)
-        limited = bool(np.any(np.abs(delta) > bound + 1e-12))
-        cmd = last + step
+        lastl = last.tolist()
+        cmd, limited = [], False
+        for x, a, vi in zip(q, lastl, v, strict=True):
+            b = vi * dt
+            d = x - a
+            if d > b:
+                d, limited = b, limited or d > b + 1e-12
+            elif d < -b:
+                d, limited = -b, limited or d < -b - 1e-12
+            cmd.append(a + d)
         # one keep-out pass: the target, where the arm is, and the motion from there to this command
-        motion = self.keepout.motion_poses(last, cmd)
-        hits = self.keepout.violations(np.vstack([q[None, :], motion]))
+        if max(abs(c - a) for c, a in zip(cmd, lastl, strict=True)) <= self.keepout.motion_step_deg:
+            poses = np.array([q, lastl, cmd])
+        else:
+            poses = np.vstack([np.array([q]), self.keepout.motion_poses(last, cmd)])
+        hits = self.keepout.violations(poses)
         if hits[0] is not None:
             return self._hold(f"keepout:{hits[0]}", vcmd)
         if hits[1] is None:  # an arm already inside a volume may move (out); one outside may not enter
             hit = next((h for h in hits[2:] if h is not None), None)
             if hit is not None:
                 return self._hold(f"keepout:{hit}", vcmd)
-        self._last = cmd
-        return Command(tuple(float(x) for x in cmd), vcmd, False, reason, limited)  # type: ignore[arg-type]
+        self._last = np.array(cmd)
+        return Command((cmd[0], cmd[1], cmd[2], cmd[3]), vcmd, False, reason, limited)
 
     def _hold(self, reason: str, speed: float) -> Command:
-        q = self.last
-        return Command(tuple(float(x) for x in q), speed, True, reason, False)  # type: ignore[arg-type]
+        q = self.last.tolist()
+        return Command((q[0], q[1], q[2], q[3]), speed, True, reason, False)
 
     # -- checks that are not joint commands -------------------------------------------------------------
     def hand_hold_reason(self, hand: Hand | None, box: InteractionBox | None) -> str | None:

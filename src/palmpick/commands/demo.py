@@ -34,6 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="stream (default) or the paper's stop-and-wait",
     )
     p.add_argument("--port", type=int, default=8080, help="the interface's port (default 8080; 0: any free)")
+    p.add_argument(
+        "--record", metavar="FILE.mcap", help="record the session (palmpick report / replay read it)"
+    )
     add_config_option(p)
     p.set_defaults(func=run)
 
@@ -82,6 +85,15 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
         f"{args.fruits} fruit",
     )
     ui = None if args.headless else _open_interface(args, cfg, mission, lock)
+    recorder = None
+    if args.record:  # every event of the loop and every raw frame of the operator (palmpick.record)
+        from palmpick.record.mcap_writer import SessionRecorder
+
+        recorder = SessionRecorder(
+            args.record, cfg, extra_metadata={"command": "demo", "seed": str(args.seed)}
+        )
+        recorder.attach(mission.loop.bus)
+        mission.on_frame = recorder.record_frame
 
     def on_pick(topic: str, ts: int, payload: dict) -> None:
         if topic == "pick" and "result" in payload:
@@ -97,6 +109,8 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
     finally:
         if ui is not None:
             ui.close()
+        if recorder is not None:
+            recorder.close()
     if not args.json:
         print(f"{'fruit':8} {'targeting s':>12} {'double tap ms':>14} {'response ms':>12} picked basket")
         for f in report["per_fruit"]:

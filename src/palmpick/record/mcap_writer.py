@@ -32,6 +32,7 @@ from palmpick import __version__
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
 from palmpick.errors import ConfigError
+from palmpick.hand.frame import HandFrame
 from palmpick.record.schemas import schema_for
 
 log = logging.getLogger(__name__)
@@ -142,6 +143,12 @@ class SessionRecorder:
     def attach(self, bus: EventBus) -> Callable[[], None]:
         """Subscribe to a loop's bus; returns the unsubscribe function."""
         return bus.subscribe(self)
+
+    def record_frame(self, frame: HandFrame) -> None:
+        """One raw hand frame, as the Leap v6 JSON it came as ("hand/frame"; `palmpick replay` reads it)."""
+        from palmpick.record.leap_json import FRAME_TOPIC, frame_to_leap_json
+
+        self(FRAME_TOPIC, frame.timestamp_us, frame_to_leap_json(frame))
 
     def _write(self, topic: str, timestamp_us: int, payload: dict[str, Any]) -> None:
         try:

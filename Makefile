@@ -13,7 +13,7 @@ setup:
 	@bash scripts/setup.sh
 
 demo: setup
-	$(BIN)/palmpick table2
+	$(BIN)/palmpick demo
 
 lint: setup
 	$(BIN)/ruff check src tests bench scripts

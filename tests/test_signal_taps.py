@@ -227,3 +227,29 @@ def test_v1_ids_that_change_mid_gesture_keep_the_finger_through_the_typer():
         for i, f in enumerate(frames)
     ]
     assert run(untyped)[1] == []
+
+
+def test_bad_frames_raise_and_change_nothing():
+    from dataclasses import replace
+
+    from palmpick.signal.base import SignalError
+
+    frames = make_frames(2.0, [(MIDDLE, 0.6, 25.0), (MIDDLE, 0.9, 25.0)])
+    good = PickTrigger()
+    bad = PickTrigger()
+    out_good, out_bad = [], []
+    for i, f in enumerate(frames):
+        if i == 70:  # in the middle of the first dip
+            h = f.hands[0]
+            nan_tip = replace(h.fingers[2], tip_position=(float("nan"), 0.0, 0.0))
+            for broken in (
+                replace(f, hands=(replace(h, fingers=(*h.fingers[:2], nan_tip, *h.fingers[3:])),)),
+                replace(f, hands=(replace(h, palm_position=(0.0, float("inf"), 0.0)),)),
+                replace(f, timestamp_us=frames[i - 1].timestamp_us),  # time does not advance
+            ):
+                with pytest.raises(SignalError):
+                    bad.update(broken)
+        out_good.append(good.update(f)[1])
+        out_bad.append(bad.update(f)[1])
+    assert [p is not None for p in out_good] == [p is not None for p in out_bad]
+    assert sum(p is not None for p in out_bad) == 1

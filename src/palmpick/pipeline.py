@@ -102,7 +102,11 @@ class Pipeline:
                 record["joints_deg"] = None if joints is None else [float(v) for v in joints]
                 record["clamped"] = list(m.clamped)
                 record["reason"] = reason
-        taps, pick = self.trigger.update(frame)
+        try:
+            taps, pick = self.trigger.update(frame)
+        except SignalError as exc:  # FrameIntake's checks make this unreachable from a source; say so if not
+            record["error"] = str(exc)
+            taps, pick = [], None
         for tap in taps:
             self.taps += 1
             events.append(

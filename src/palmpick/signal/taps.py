@@ -8,8 +8,8 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   leaves d nearly unchanged; only a finger bending toward the palm changes it.
 - A tap is a quick dip and back (Leap's KeyTap: min down speed 50 mm/s over 0.1 s history, 3 mm min distance;
   palmpick asks more of the motion because its noise floor is ~1 mm): d rises by `min_depth_mm` ..
-  `max_depth_mm` within `max_down_s` at a mean speed of at least `min_down_speed_mm_s`, peaks (the tip's
-  lowest point), and falls back by max(`min_return_mm`, `return_frac` x depth) within `max_up_s`. It is
+  `max_depth_mm` within `max_down_s`, at least `min_down_speed_mm_s` from its 10 % to its 90 % level, peaks
+  (the tip's lowest point), and falls back by max(`min_return_mm`, `return_frac` x depth) within `max_up_s`. It is
   recognised at that return, which is what costs latency: ~20-90 ms after the lowest point.
 - The palm must stay slow during the tap (`max_palm_speed_mm_s` over onset..recognition): a sweeping,
   waving or clapping hand produces dips but not taps.
@@ -17,8 +17,10 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   another finger of the tap and the whole tap spans at most 2 `group_s`: in finger-tap-54fps's second tap the
   index, middle, ring and pinky bottom out in turn over 0.36 s. A finger already in a tap that dips again
   starts a new tap.
-- A double tap is two taps of one hand whose finger sets intersect, with lowest points `min_gap_s` ..
+- A double tap is two taps of one hand that share a finger whose two lowest points lie `min_gap_s` ..
   `window_s` apart. A tap is used by at most one double tap.
+- A frame whose timestamp does not advance, or with a non-finite palm or fingertip, raises SignalError and
+  changes nothing.
 
 Finger identity: a finger is its `type` (v6 data; v1 types are inferred by palmpick.hand.fingers), or its
 pointable id when the type is unknown (-1). A hand is its side, or its id when the side is unknown (v1).
@@ -34,6 +36,7 @@ import numpy as np
 
 from palmpick.errors import ConfigError
 from palmpick.hand.frame import Hand, HandFrame
+from palmpick.signal.base import SignalError
 from palmpick.signal.fields import number, reject_unknown, table
 
 
@@ -149,6 +152,7 @@ class TapDetector:
         self._fingers: dict[tuple[str, str], _FingerTrack] = {}
         self._palms: dict[str, deque] = {}
         self._taps: dict[str, list[Tap]] = {}
+        self._last_t: int | None = None
 
     def palm_speed(self, hk: str, t_from_us: int) -> float:
         """Max palm speed (mm/s) since t_from_us, each over >= `speed_span_s`.
@@ -173,9 +177,22 @@ class TapDetector:
                 best = max(best, float(np.linalg.norm(ps[i] - ps[j])) / ((ts[i] - ts[j]) * 1e-6))
         return best
 
+    @staticmethod
+    def _check(frame: HandFrame, last_t: int | None) -> None:
+        if last_t is not None and frame.timestamp_us <= last_t:
+            raise SignalError(f"timestamp {frame.timestamp_us} us does not advance past {last_t} us")
+        for hand in frame.hands:
+            values = [*hand.palm_position, *(hand.palm_normal or ())]
+            for f in hand.fingers:
+                values.extend(f.tip_position)
+            if not all(math.isfinite(v) for v in values):
+                raise SignalError(f"hand {hand.id}: palm, normal and fingertips must be finite")
+
     def update(self, frame: HandFrame) -> tuple[list[Tap], list[DoubleTap]]:
         cfg = self.cfg
+        self._check(frame, self._last_t)  # before any state changes
         t = frame.timestamp_us
+        self._last_t = t
         new_taps: list[Tap] = []
         doubles: list[DoubleTap] = []
         horizon = int((cfg.max_down_s + cfg.max_up_s + 0.1) * 1e6)

@@ -153,3 +153,8 @@ def test_cli_map_unreachable():
     out = json.loads(run_cli("map", "0", str(y), str(D / 2), "--json").stdout)
     assert out["joints_deg"] is None and out["reachable"] is False
     assert out["reason"] in ("interference", "theta3_range")
+
+
+def test_cli_map_refuses_non_finite_input():
+    r = run_cli("map", "nan", "200", "0", "--json")
+    assert r.returncode != 0 and "finite" in r.stderr and r.stdout == ""

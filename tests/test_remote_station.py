@@ -158,8 +158,16 @@ def test_lease_keeps_one_operator_and_passes_on_release(rig):
     assert exc.value.reason == "held_by_other" and exc.value.holder == "op-a"
     with pytest.raises(ValueError, match="no lease"):
         b.control.set_mode("ready")  # no lease, no control
+    _engage(a, st)
+    _stream(a, _frames()[:100])
     a.release()
     assert b.acquire()["granted"]
+    # b's device time starts over (its own recording): after its engage the robot follows it
+    b.control.set_collaborative(True)
+    applied = st.stats.hand_applied
+    _stream(b, _frames()[:100])
+    assert st.stats.hand_applied >= applied + 95
+    assert st.loop.stats.holds.get("bad_frame", 0) == 0
 
 
 def test_emergency_stop_is_acknowledged_from_an_operator_without_the_lease(rig):

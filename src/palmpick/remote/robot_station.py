@@ -188,7 +188,9 @@ class RobotStation:
         """Stop following the hand: the loop's collaborative switch off holds the arm where it is."""
         with self.lock:
             since = (self.clock() - self._last_applied_s) * 1000.0
-            if since < 1e6:  # after at least one frame: how long the arm went without one when it held
+            if not self.engaged:
+                extra = extra | {"already_held": self.hold_reason}
+            elif since < 1e6:  # this hold stopped a moving stream: how long the arm went without a frame
                 extra = extra | {"since_last_frame_ms": round(since, 1)}
             self.engaged = False
             self.hold_reason = reason
@@ -302,6 +304,7 @@ class RobotStation:
                 self.engaged = False
                 self.watchdog.disarm()
                 self.hold_reason = "not_engaged"
+                self._last_applied_s = -1e9  # "since the last frame" counts this operator's frames only
             elif action == "release" and rep.granted:
                 self.hand_gate.reset(None)
                 self.event_gate.reset(None)
@@ -421,6 +424,7 @@ class RobotStation:
         self.hold_reason = None
         self.watchdog.disarm()  # armed by the first fresh frame (watchdog.feed)
         self.hand_gate.last_t_dev_us = None  # a new hand stretch may start from any device time
+        self.loop.filter.reset()  # (its sample check refuses time going back, as a new operator's may)
 
     def emergency_stop(self, by: str, key: tuple[str, int] | None = None) -> dict[str, Any]:
         with self.lock:

@@ -54,7 +54,23 @@ def _integer(value: Any, field: str) -> int:
     return int(value)
 
 
+_NUM = (float, int)
+
+
 def _vec3(value: Any, field: str, limit: float) -> Vec3:
+    # Fast path for the common, good case (a frame has ~40 vectors at 110 Hz); NaN fails every
+    # comparison and inf the range, so anything unusual takes the checked path below and its message.
+    if type(value) is list and len(value) == 3:
+        x, y, z = value
+        if (
+            type(x) in _NUM
+            and type(y) in _NUM
+            and type(z) in _NUM
+            and -limit <= x <= limit
+            and -limit <= y <= limit
+            and -limit <= z <= limit
+        ):
+            return (float(x), float(y), float(z))
     if not isinstance(value, list | tuple) or len(value) != 3:
         raise FrameError("bad_type", field, f"expected 3 numbers, got {value!r:.60}")
     x, y, z = (_number(v, f"{field}[{i}]") for i, v in enumerate(value))

@@ -137,6 +137,7 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
         )
         return None
     b = mission.scene.basket
+    camera = _sim_camera(mission.sim, lock)  # (render, close)
     extras = Extras(
         robot_name=mission.sim.capabilities.name,
         hand_name="synthetic",
@@ -146,7 +147,8 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
             (b.inner_m, b.inner_m, b.height_m),
         ),
         keepout=_keepout(cfg),
-        camera=_sim_camera(mission.sim, lock),
+        camera=camera[0] if isinstance(camera, tuple) else camera,
+        camera_close=camera[1] if isinstance(camera, tuple) else None,
     )
     ui = OperatorInterface(
         LockedControl(mission.loop, lock), mission.loop.bus, cfg, ServeOptions(port=args.port), extras

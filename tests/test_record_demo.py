@@ -14,6 +14,20 @@ from palmpick.record.mcap_reader import read_session
 from palmpick.record.table4 import table4
 
 
+def cli(*args: str) -> list[str]:
+    """Run a palmpick command in this process (as `palmpick ARGS`); its stdout lines."""
+    import contextlib
+    import io
+
+    from palmpick.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(list(args))
+    assert rc == 0, f"palmpick {' '.join(args)} exited {rc}"
+    return buf.getvalue().splitlines()
+
+
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")
@@ -61,23 +75,9 @@ def test_report_matches_the_demos_own_figures(demo) -> None:
 
 def test_report_command_and_replay_of_the_demo_session(demo, tmp_path: Path) -> None:
     session, report = demo
-    r = subprocess.run(
-        [sys.executable, "-m", "palmpick.cli", "report", str(session), "--json", "--plots", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=True,
-    )
-    rep = json.loads(r.stdout)
+    rep = json.loads(cli("report", str(session), "--json", "--plots", str(tmp_path))[-1])
     assert rep["picks_done"] == report["picked"]
     assert all((tmp_path / n).stat().st_size > 10_000 for n in ("palm.png", "joints.png", "targeting.png"))
-    r = subprocess.run(
-        [sys.executable, "-m", "palmpick.cli", "replay", str(session), "--json"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=True,
-    )
-    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    summary = json.loads(cli("replay", str(session), "--json")[-1])
     # the raw frames the operator produced hold every double tap the loop acted on
     assert summary["type"] == "summary" and summary["frames"] > 1000 and summary["picks"] >= report["picked"]

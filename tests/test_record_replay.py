@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -20,15 +18,22 @@ from palmpick.record.mcap_writer import SessionRecorder
 LEAP = Path(os.environ.get("PALMPICK_LEAP_DATA", Path(__file__).resolve().parents[1] / "../shared/data/leap"))
 
 
+def cli(*args: str) -> list[str]:
+    """Run a palmpick command in this process (as `palmpick ARGS`); its stdout lines."""
+    import contextlib
+    import io
+
+    from palmpick.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(list(args))
+    assert rc == 0, f"palmpick {' '.join(args)} exited {rc}"
+    return buf.getvalue().splitlines()
+
+
 def _replay(path: Path) -> list[dict]:
-    out = subprocess.run(
-        [sys.executable, "-m", "palmpick.cli", "replay", str(path), "--json", "--frames"],
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=120,
-    ).stdout
-    return [json.loads(line) for line in out.splitlines()]
+    return [json.loads(line) for line in cli("replay", str(path), "--json", "--frames")]
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,42 @@
+"""`palmpick demo` with its interface: the page is served while the mission runs at the wall clock's pace."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import urllib.request
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_demo_serves_the_interface_and_reports():
+    exe = Path(sys.executable).with_name("palmpick")
+    proc = subprocess.Popen(
+        [str(exe), "demo", "--fruits", "1", "--seed", "3", "--port", "0", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
+    try:
+        lines = []
+        page = None
+        for raw in proc.stdout:
+            line = json.loads(raw)
+            lines.append(line)
+            if line.get("type") == "interface":
+                with urllib.request.urlopen(line["url"], timeout=10) as resp:
+                    page = resp.read().decode()
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, proc.stderr.read()
+    assert lines[0]["type"] == "start" and lines[0]["hand"] == "synthetic"
+    assert page is not None and "<html" in page.lower()
+    report = lines[-1]
+    assert report["fruits"] == 1 and report["in_basket"] == 1 and report["limit_violations"] == 0
+    # at the wall clock's pace: the wall time is not far below the simulated time (the final park is instant)
+    assert report["wall_seconds"] > 0.6 * report["sim_seconds"]

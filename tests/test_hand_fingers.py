@@ -80,3 +80,18 @@ def test_a_right_hand_thumb_is_on_the_operators_left():
     for msg in list(iter_messages(LEAP_DATA / "leapjs-plugins/decoded/finger-tap-54fps.json"))[:20]:
         h = parse_frame(_strip(msg, side=True)).hands[0]
         assert h.fingers[0].tip_position[0] < h.fingers[4].tip_position[0]
+
+
+def test_the_typer_forgets_hands_that_left():
+    need_data()
+    typer = FingerTyper()
+    msgs = list(iter_messages(LEAP_DATA / "leapjs-playback/decoded/wave.json"))[:40]
+    for i, m in enumerate(msgs):
+        m = _strip(m, side=True)
+        if i >= 20:  # the hand left and came back: the Leap gives it a new id
+            m["hands"][0]["id"] = 99
+            for p in m["pointables"]:
+                p["handId"] = 99
+        f = parse_frame(m, typer)
+        assert sorted(x.type for x in f.hands[0].fingers) == [0, 1, 2, 3, 4]
+    assert set(typer._types) == {99} and set(typer._votes) == {99}

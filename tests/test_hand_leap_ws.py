@@ -169,3 +169,17 @@ def test_wrong_path_is_404(wave):
 
     with running(FakeLeapService(wave, port=0)) as svc, pytest.raises(InvalidStatus, match="404"):
         asyncio.run(main(svc.port))
+
+
+def test_protocol_v2_clients_send_heartbeats(wave):
+    svc = FakeLeapService(wave, profile="v2", port=0, speed=1)
+    frames, src, _ = _take(svc, 100, version=2)  # ~0.87 s of recording at its own pace
+    assert src.version == 2 and svc.clients[-1].path == "/v2.json"
+    assert {"heartbeat": True} in svc.clients[-1].received  # one every 0.5 s (v1/v2 services want them)
+    assert all(f.hands[0].side is None for f in frames)  # a v2 frame has no v6 fields
+
+
+def test_v6_clients_send_no_heartbeat(wave):
+    svc = FakeLeapService(wave, profile="v2", port=0, speed=1)
+    _take(svc, 100)
+    assert {"heartbeat": True} not in svc.clients[-1].received

@@ -95,6 +95,13 @@ class FingerTyper:
         self._offsets: dict[int, dict[int, float]] = {}  # hand id -> type -> last lateral offset (mm)
         self._votes: dict[int, float] = {}  # hand id -> running chirality vote (see _order)
 
+    def retain(self, hand_ids: set[int]) -> None:
+        """Forget hands no longer in view: the Leap gives a returning hand a new id, so nothing is lost,
+        and a long session does not accumulate state."""
+        for table in (self._types, self._offsets, self._votes):
+            for hid in [h for h in table if h not in hand_ids]:
+                del table[hid]
+
     def assign(self, hand: Hand, fingers: list[Finger]) -> list[Finger]:
         known = self._types.setdefault(hand.id, {})
         offsets = self._offsets.setdefault(hand.id, {})

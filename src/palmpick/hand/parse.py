@@ -194,6 +194,8 @@ def parse_frame(obj: Any, typer: FingerTyper | None = None) -> HandFrame:
             raise FrameError("duplicate", f"hand {hand.id} pointables", f"two fingers of one type ({seen})")
         out.append(_with_fingers(hand, tuple(fingers)))
 
+    if typer is not None:
+        typer.retain(set(ids))
     box = None
     raw_box = obj.get("interactionBox")
     if raw_box is not None:

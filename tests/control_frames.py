@@ -41,6 +41,7 @@ def frame(
     box=BOX,
     fid: int = 0,
     noise_mm: float = 0.2,
+    grab: float = 0.0,
 ) -> HandFrame:
     """A right palm-down hand; the index finger dips dip_mm toward the palm; Leap-like noise on the tips."""
     palm = np.asarray(palm, dtype=float)
@@ -68,7 +69,7 @@ def frame(
         palm_velocity=(0.0, 0.0, 0.0),
         palm_normal=(0.0, -1.0, 0.0),
         direction=(0.0, 0.0, -1.0),
-        grab_strength=0.0,
+        grab_strength=grab,
         pinch_strength=0.0,
         fingers=fingers,
     )

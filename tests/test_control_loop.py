@@ -272,6 +272,23 @@ def test_clutch_freezes_and_reanchors_without_a_jump(config):
     assert_speed_ok(rig, rig.commands)
 
 
+def test_fist_is_the_clutch_gesture(config):
+    rig = Rig(config, mapping="clutch")
+    rig.ready()
+    q0 = np.array(rig.sim.joints_deg())
+    far = CENTRE + [50.0, 0, 0]
+    # a fist, the hand moves 50 mm right and rests: the arm stays
+    rig.feed(lambda t: frame(T0 + int(t * 1e6), CENTRE + [50.0 * min(1.0, t % 100), 0, 0], grab=0.95), 1.2)
+    cmds = rig.hold_at(far, 0.5, grab=0.95)
+    assert all(c["reason"] == "clutch" for c in cmds)
+    rig.hold_at(far, 0.5, grab=0.6)  # between release and engage thresholds: still held
+    assert np.max(np.abs(np.array(rig.sim.joints_deg()) - q0)) < 0.3
+    rig.hold_at(far, 0.5, grab=0.1)  # the hand opens: re-anchored here, no jump
+    assert np.max(np.abs(np.array(rig.sim.joints_deg()) - q0)) < 1.0
+    rig.hold_at(far + [40.0, 0, 0], 3.0)  # 40 mm right: the waist turns toward 30 deg
+    assert rig.sim.joints_deg()[0] < q0[0] - 5
+
+
 def test_moving_speed_setting_applies(config):
     rig = Rig(config)
     rig.loop.set_setting("moving_speed_deg_s", 20.0)

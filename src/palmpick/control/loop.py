@@ -41,6 +41,7 @@ except ImportError:  # pragma: no cover - older kinematics
 log = logging.getLogger(__name__)
 
 LOOP_MODES = ("stream", "stop_and_wait")
+CLUTCH_ON, CLUTCH_OFF = 0.8, 0.5  # grabStrength hysteresis of the clutch gesture
 MAPPINGS = ("absolute", "clutch")
 
 
@@ -229,6 +230,18 @@ class ControlLoop:
     def snapshot(self) -> dict[str, Any]:
         return dict(self.latest)
 
+    def _fist_clutch(self, hand) -> bool:
+        """The clutch gesture: a fist (grabStrength >= 0.8, released below 0.5) holds the arm while the
+        hand re-centres; off when the pick trigger itself is the grab gesture."""
+        g = hand.grab_strength
+        if self.cfg.trigger.gesture == "grab" or g is None or not math.isfinite(g):
+            return False
+        was = self._fist
+        self._fist = g >= CLUTCH_ON if not was else g >= CLUTCH_OFF
+        if was and not self._fist:
+            self._reanchor = True  # the fist opened: re-anchor at the next frame
+        return self._fist
+
     def set_clutch(self, engaged: bool) -> None:
         """Clutch (mapping = "clutch"): engaged freezes the arm; on release the hand re-anchors, no jump."""
         if self.mapping != "clutch" and engaged:
@@ -310,6 +323,8 @@ class ControlLoop:
             return None, "bad_frame"
         target = np.asarray(m.target_m)
         if self.mapping == "clutch":
+            if self._fist_clutch(hand):
+                return None, "clutch"
             if self.clutch:
                 return None, "clutch"
             if getattr(self, "_reanchor", False) and self._last_target_m is not None:
@@ -441,6 +456,7 @@ class ControlLoop:
 
     _held_during_pick = False
     _reanchor = False
+    _fist = False
     _acks_since_pick: list[float]
 
     def _publish(self, topic: str, t_us: int, payload: dict[str, Any]) -> None:

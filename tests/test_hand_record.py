@@ -100,3 +100,20 @@ def test_record_ultraleap_bridge_round_trip(tmp_path):
         src.close()
     assert list(read_recording(out)) == live
     assert all(f.interaction_box is None for f in live)
+
+
+def test_synthetic_session_served_recorded_and_replayed_gives_its_picks(tmp_path, capsys):
+    from palmpick.hand.fake_leap import load_frames
+    from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+    frames = load_frames("synthetic:3")  # 5 reaches, each followed by a double tap
+    assert all(f["hands"] and f["hands"][0]["type"] == "right" for f in frames)
+    out = tmp_path / "syn.jsonl"
+    with running(FakeLeapService(frames, profile="v2", port=0, speed=20)) as svc, JsonlRecorder(out) as rec:
+        src = LeapWebSocketSource(svc.url, on_message=rec.write)
+        n = sum(1 for _, _f in zip(range(len(frames)), src, strict=False))
+        src.close()
+    assert n == len(frames)
+    assert main(["replay", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert summary["frames"] == len(frames) and summary["dropped"] == 0
+    assert summary["picks"] == 5

@@ -14,7 +14,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "fake-leap", help="play a recording as a Leap service on loopback (WebSocket protocol)"
     )
-    p.add_argument("file", metavar="FILE", help="a recording (any format palmpick replay reads)")
+    p.add_argument(
+        "file",
+        metavar="FILE",
+        help="a recording (any format palmpick replay reads), or synthetic[:SEED] for the synthetic operator",
+    )
     p.add_argument(
         "--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT}; 0 = any)"
     )

@@ -39,7 +39,18 @@ log = logging.getLogger(__name__)
 
 
 def load_frames(path: str | Path) -> list[dict[str, Any]]:
-    """The frame messages of a recording, as recorded (version and event lines are the server's own)."""
+    """The frame messages of a recording, as recorded (version and event lines are the server's own).
+
+    `synthetic` or `synthetic:SEED` (when no such file exists) is a session of the synthetic operator
+    (palmpick.hand.sources.synthetic.script) as Leap v6 JSON frames.
+    """
+    text = str(path)
+    if not Path(text).exists() and (text == "synthetic" or text.startswith("synthetic:")):
+        from palmpick.hand.sources.synthetic.script import session
+        from palmpick.record.leap_json import frame_to_leap_json
+
+        seed = int(text.split(":", 1)[1]) if ":" in text else 0
+        return [frame_to_leap_json(f) for f in session(seed)[0]]
     out = []
     for item in iter_messages(path):
         if isinstance(item, BadItem):

@@ -189,3 +189,52 @@ def _foreign_page(browser, live) -> None:
     finally:
         evil.shutdown()
     assert live.loop.modes.mode == "zero"
+
+
+TOKEN = "browser-token-0123456789abcdef"
+
+
+@pytest.fixture()
+def token_interface():
+    """The interface with a token, on the real loop and the simulated arm (no hand: nothing moves)."""
+    from palmpick.config import load_config
+    from palmpick.control.loop import ControlLoop
+    from palmpick.hmi.live import LockedControl
+    from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.sim.scene import make_scene
+
+    cfg = load_config()
+    sim = SimRobot(cfg, make_scene(cfg, 2, 3))
+    loop = ControlLoop(cfg, sim, sim.clock)
+    loop.start()
+    ui = OperatorInterface(
+        LockedControl(loop, threading.RLock()), loop.bus, cfg, ServeOptions(port=0, token=TOKEN), Extras()
+    )
+    yield ui, loop
+    ui.close()
+
+
+def test_token_page_opens_only_with_the_token(token_interface) -> None:
+    ui, loop = token_interface
+    assert ui.url.endswith(f"/?token={TOKEN}")
+    in_browser(_token_page, ui, loop)
+
+
+def _token_page(browser, ui, loop) -> None:
+    page = browser.new_page()
+    resp = page.goto(f"http://127.0.0.1:{ui.port}/")
+    assert resp.status == 401 and "no token" in page.inner_text("body")
+    # with the token: the page loads, the cookie it sets rides on the WebSocket (opened from viser's
+    # worker), the page connects and shows the loop's state, and its buttons reach the loop
+    page.goto(ui.url)
+    page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=30_000)
+    assert _until(lambda: "Mode: zero" in _text(page))
+    page.get_by_role("button", name="EMERGENCY STOP").click()
+    assert _until(lambda: loop.modes.mode == "stopped")
+    page.close()
+    # a new browser context has no cookie: no page, no socket
+    ctx = browser.new_context()
+    other = ctx.new_page()
+    assert other.goto(f"http://127.0.0.1:{ui.port}/").status == 401
+    ctx.close()

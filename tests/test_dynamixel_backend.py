@@ -15,6 +15,10 @@ from palmpick.robots.dynamixel.sdk_bus import BusError, SdkBus
 from palmpick.robots.lower.emulator import start_emulator
 from tests.lower_fixtures import quick_config
 
+# The emulator answers in well under a millisecond, but on a loaded CI machine the scheduler can hold it for
+# tens: a 50 ms adapter latency (a 102 ms packet timeout in the SDK) keeps that from failing a ping.
+LATENCY_MS = 50.0
+
 
 @pytest.fixture
 def bus_emulator():
@@ -25,7 +29,7 @@ def bus_emulator():
 
 def test_moves_reads_and_cannot_pick(bus_emulator):
     cfg, emu = bus_emulator
-    robot = open_bus(emu.port, cfg)
+    robot = open_bus(emu.port, cfg, LATENCY_MS)
     assert isinstance(robot, Robot) and robot.capabilities.can_pick is False
     st = robot.connect()
     np.testing.assert_allclose(st.joints_deg, cfg.arm.zero_pose_deg, atol=0.1)
@@ -48,7 +52,7 @@ def test_moves_reads_and_cannot_pick(bus_emulator):
 
 def test_stop_holds_where_the_arm_is(bus_emulator):
     cfg, emu = bus_emulator
-    robot = open_bus(emu.port, cfg)
+    robot = open_bus(emu.port, cfg, LATENCY_MS)
     robot.connect()
     robot.command_joints((150.0, 90.0, 0.0, 0.0), 20.0)  # 60 deg at 20 deg/s: 3 s
     time.sleep(0.5)
@@ -63,7 +67,7 @@ def test_stop_holds_where_the_arm_is(bus_emulator):
 
 def test_overload_shows_in_state(bus_emulator):
     cfg, emu = bus_emulator
-    robot = open_bus(emu.port, cfg)
+    robot = open_bus(emu.port, cfg, LATENCY_MS)
     robot.connect()
     emu.control("overload 3")
     time.sleep(0.05)
@@ -80,7 +84,7 @@ def test_config_that_does_not_match_the_bus_is_refused(bus_emulator):
 
     raw = copy.deepcopy(cfg.raw)
     raw["arm"]["joints"][3]["id"] = 9
-    robot = open_bus(emu.port, RobotConfig.from_dict(raw))
+    robot = open_bus(emu.port, RobotConfig.from_dict(raw), LATENCY_MS)
     with pytest.raises(BusError, match="no servo with id 9"):
         robot.connect()
     robot.close()
@@ -97,7 +101,7 @@ def test_emulated_control_tables_match_the_python_tables():
     cfg = quick_config()
     with start_emulator(cfg, servos_only=True, factory=True) as emu:
         for j in (cfg.arm.joints[0], cfg.arm.joints[3]):  # one MX-28, the AX-12A
-            bus = SdkBus(emu.port, j.servo.factory_baud)
+            bus = SdkBus(emu.port, j.servo.factory_baud, LATENCY_MS)
             table = control_table(j.servo.name)
             for item in table.values():
                 if item.initial is None or item.name in ("id",):

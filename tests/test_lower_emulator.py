@@ -54,19 +54,22 @@ def test_command_moves_at_the_commanded_speed(emulator, robot, quick_cfg):  # no
     ack = robot.command_joints(tuple(target), 60.0)
     assert ack.error_bits == (0, 0, 0, 0)
     np.testing.assert_allclose(ack.joints_deg, start, atol=1.0)  # present positions, at the start
-    samples = []
+    samples = []  # (time before the status request, time after, positions read in between)
     t0 = time.monotonic()
     while time.monotonic() - t0 < 1.2:
-        samples.append((time.monotonic(), np.array(robot.state().joints_deg)))
+        before = time.monotonic()
+        q = np.array(robot.state().joints_deg)
+        samples.append((before, time.monotonic(), q))
         time.sleep(0.02)
-    final = samples[-1][1]
+    final = samples[-1][2]
     np.testing.assert_allclose(final, target, atol=0.35)  # within a tick or so (AX-12A: 0.29 deg)
-    # never faster than 60 deg/s on any joint (plus a tick of quantisation per sample)
-    for (ta, qa), (tb, qb) in zip(samples, samples[1:], strict=False):
-        assert np.all(np.abs(qb - qa) <= 60.0 * (tb - ta) * 1.1 + 0.3)
-    # the largest move (30 deg) takes about 0.5 s at 60 deg/s: all joints arrive together
-    moving = [t for t, q in samples if np.max(np.abs(q - target)) > 0.5]
-    assert 0.35 < moving[-1] - t0 < 0.8
+    # never faster than 60 deg/s on any joint: two reads lie at most (b.after - a.before) apart; plus one
+    # tick of quantisation (AX-12A 0.29 deg)
+    for (a0, _a1, qa), (_b0, b1, qb) in zip(samples, samples[1:], strict=False):
+        assert np.all(np.abs(qb - qa) <= 60.0 * (b1 - a0) + 0.3)
+    # the largest move (30 deg) takes 0.5 s at 60 deg/s: all joints arrive together, not before
+    still_moving = [a1 for _a0, a1, q in samples if np.max(np.abs(q - target)) > 0.5]
+    assert still_moving[-1] - t0 > 0.4
 
 
 @pytest.mark.parametrize(

@@ -128,3 +128,27 @@ def test_a_pick_start_is_not_resent_after_a_reconnect(tmp_path):
         assert st.pick_phase == "idle"
         assert not any(ln.startswith("d ") for ln in log.read_text().splitlines())
         robot.close()
+
+
+def test_a_board_that_rebooted_gets_its_parameters_again(tmp_path):
+    """The board loses power (new emulator process on the same device path): the host reconnects, the board
+    refuses motion until it has parameters again, the host sends them, and the command then runs once."""
+    cfg = quick_config()
+    link = str(tmp_path / "ttyPALMPICK")
+    first = start_emulator(cfg, link=link)
+    robot = LowerRobot(link, cfg, reconnect_s=5.0)
+    robot.connect()
+    q = np.array(robot.state().joints_deg)
+    first.stop()  # power gone: the device node disappears with the process
+    log = tmp_path / "after.log"
+    second = start_emulator(cfg, link=link, exec_log=str(log))
+    try:
+        ack = robot.command_joints(tuple(q + np.array([5.0, 0, 0, 0])), 30.0)
+        assert ack.error_bits == (0, 0, 0, 0)
+        lines = [ln for ln in log.read_text().splitlines() if ln]
+        assert [ln[0] for ln in lines] == ["p"] * 6 + ["c"]  # parameters first, then the command, once
+        assert robot.link.stats.reconnects == 1
+        assert "params_set" in robot.link.request("s").flag_names
+    finally:
+        robot.close()
+        second.stop()

@@ -20,7 +20,10 @@ BusResult DxlBus::receive(uint8_t id, uint8_t expect_params, dxl::Packet* out) {
   const uint32_t budget_us =
       1500u + 508u + byte_time_us() * static_cast<uint32_t>(dxl::packet_size(expect_params));
   const uint32_t start = clock_.micros();
-  while (static_cast<uint32_t>(clock_.micros() - start) < budget_us) {
+  for (;;) {
+    // Check the clock before draining: bytes that arrived while this loop was held up (an interrupt, the
+    // emulator's process being descheduled) still count; only an empty buffer after the deadline times out.
+    const bool late = static_cast<uint32_t>(clock_.micros() - start) >= budget_us;
     while (port_.available() > 0) {
       const int c = port_.read();
       if (c < 0) break;
@@ -43,6 +46,7 @@ BusResult DxlBus::receive(uint8_t id, uint8_t expect_params, dxl::Packet* out) {
         return BusResult::kBadChecksum;
       }
     }
+    if (late) break;
   }
   ++timeouts_;
   return BusResult::kTimeout;

@@ -240,6 +240,7 @@ void Controller::send(LineWriter& w, bool cache_for_seq, uint16_t seq, char cmd)
     std::memcpy(last_reply_, w.data(), n);
     last_reply_len_ = n;
     last_seq_ = seq;
+    last_crc_ = current_crc_;
     last_cmd_ = cmd;
   }
 }
@@ -313,8 +314,9 @@ void Controller::handle_line(const char* line, size_t len) {
   if (c.cmd == Cmd::kStop) {
     knife_.off();  // stop kills the knife before anything else
   }
-  if (c.seq != 0 && c.seq == last_seq_ && static_cast<char>(c.cmd) == last_cmd_ && c.cmd != Cmd::kStop &&
-      c.cmd != Cmd::kStatus && last_reply_len_ > 0) {
+  current_crc_ = c.crc;
+  if (c.seq != 0 && c.seq == last_seq_ && c.crc == last_crc_ && static_cast<char>(c.cmd) == last_cmd_ &&
+      c.cmd != Cmd::kStop && c.cmd != Cmd::kStatus && last_reply_len_ > 0) {
     io_.host.write(reinterpret_cast<const uint8_t*>(last_reply_), last_reply_len_);
     return;  // a retransmission: same answer, not run twice
   }

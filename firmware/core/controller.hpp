@@ -116,8 +116,10 @@ class Controller : public ArmMotion {
   uint32_t last_monitor_ms_ = 0;
   uint32_t bad_lines_ = 0;
   uint32_t watchdog_holds_ = 0;
-  // At-most-once: a retransmitted line (same seq and letter) gets the same reply, and is not run twice.
+  // At-most-once: a retransmitted line (same seq, letter and CRC) gets the same reply, and is not run twice.
   uint16_t last_seq_ = 0;
+  uint16_t last_crc_ = 0;
+  uint16_t current_crc_ = 0;
   char last_cmd_ = 0;
   char last_reply_[kLineMax + 8] = {};
   size_t last_reply_len_ = 0;

@@ -144,6 +144,7 @@ LineError parse_line(const char* line, size_t len, Command* out, uint16_t* seq_o
   Command c;
   c.cmd = static_cast<Cmd>(line[0]);
   c.seq = static_cast<uint16_t>(seq);
+  c.crc = crc;
   const size_t nargs = ntok - 2;
   if (c.cmd == Cmd::kParams) {
     if (nargs < 1 || nargs > kMaxPairs) return LineError::kArgs;

@@ -33,6 +33,7 @@ const char* line_error_name(LineError e);
 struct Command {
   Cmd cmd = Cmd::kStatus;
   uint16_t seq = 0;
+  uint16_t crc = 0;  // the line's own CRC: tells a retransmission from a new line that reuses a seq
   uint8_t nargs = 0;
   int32_t args[kMaxArgs] = {};
   uint8_t npairs = 0;

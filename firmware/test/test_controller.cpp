@@ -194,6 +194,15 @@ TEST(Controller, RetransmittedHarvestRunsOnce) {
   ASSERT_EQ(done.substr(0, 11), "D 9 done 1");
 }
 
+TEST(Controller, ANewLineThatReusesASeqIsExecuted) {
+  // A host that restarted may reuse the seq of the board's last reply: only an identical line is a retry.
+  Board b;
+  ASSERT_EQ(b.send("c 77 1000 1000 -1000 1000 9000").substr(0, 5), "A 77 ");
+  EXPECT_EQ(b.goal(1), 2048 + 114);
+  ASSERT_EQ(b.send("c 77 2000 1000 -1000 1000 9000").substr(0, 5), "A 77 ");
+  EXPECT_EQ(b.goal(1), 2048 + 228);  // 20 deg = 227.6 ticks
+}
+
 TEST(Controller, WatchdogHoldsTheArmWhenTheHostFallsSilent) {
   Board b;
   b.send("p 1 wdt_ms=100");

@@ -191,6 +191,18 @@ def test_no_pick_while_far_from_the_target(config):
     assert rig.loop.modes.mode == "ready" and rig.sim.pick.phase == "idle"
 
 
+def test_no_pick_from_an_unsure_hand(config):
+    rig = Rig(config)
+    rig.ready()
+    palm = palm_for_target(rig.sim.fruit_positions()[0])
+    rig.hold_at(palm, 4.0)
+    start = rig.k / FPS
+    rig.feed(lambda t: frame(T0 + int(t * 1e6), palm, double_tap_dip(t, start + 0.5), confidence=0.05), 1.2)
+    assert rig.loop.picks and not rig.loop.picks[-1].accepted
+    assert rig.loop.picks[-1].refusal == "holding:low_confidence"
+    assert rig.sim.pick.phase == "idle"
+
+
 def test_no_second_pick_while_one_runs(config):
     rig = Rig(config)
     rig.ready()

@@ -295,7 +295,7 @@ class ControlLoop:
             for tap in taps:
                 self._publish("tap", t_us, tap.as_event())
             if trig is not None:
-                self._on_trigger(trig, state, t_us, now)
+                self._on_trigger(trig, state, t_us, now, hold=why)
         return sent
 
     def _track(self, frame: HandFrame, hand, t_us: int) -> tuple[np.ndarray | None, str | None]:
@@ -401,12 +401,14 @@ class ControlLoop:
         return cmd
 
     # -- the pick ------------------------------------------------------------------------------------
-    def _on_trigger(self, trig, state, t_us: int, now: float) -> None:
+    def _on_trigger(self, trig, state, t_us: int, now: float, hold: str | None = None) -> None:
         running = state.pick_phase not in ("idle", "done", "aborted")
         target = self._last_good if self._last_good is not None else None
         refusal = self.safety.pick_refusal(
             running, self.robot.capabilities.can_pick, state.joints_deg, target
         )
+        if refusal is None and hold is not None:
+            refusal = f"holding:{hold}"  # an unsure, out-of-box or clutched hand does not pick
         if refusal is None:
             path = self._pick_plan.planned_path(state.joints_deg, tuple(self.ready_deg))
             refusal = self.safety.path_refusal([np.asarray(p) for p in path])

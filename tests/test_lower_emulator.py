@@ -172,3 +172,14 @@ def test_overload_holds_and_refuses_motion_until_it_clears(emulator, robot):  # 
     time.sleep(0.05)
     assert "servo_fault" not in robot.state().errors
     robot.command_joints(st.joints_deg, 30.0)
+
+
+def test_status_reports_each_moving_joint(emulator, robot):  # noqa: F811
+    q = np.array(robot.state().joints_deg)
+    robot.command_joints(tuple(q + np.array([0.0, 0.0, -20.0, 0.0])), 20.0)  # only the elbow moves, 1 s
+    time.sleep(0.2)
+    st = robot.state()
+    assert [s.moving for s in st.servos] == [False, False, True, False]
+    time.sleep(1.2)
+    robot.state()
+    assert not any(s.moving for s in robot.state().servos)

@@ -421,15 +421,20 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
       ack_begin(w, c.seq);
       w.add_kv("g", harvest_.gripper_us());
       w.add_kv("w", harvest_.twist_us());
-      w.add_kv("n", static_cast<int32_t>(harvest_.picks_done()));
-      w.add_kv("bad", static_cast<int32_t>(bad_lines_ & 0xFFFFFF));
+      w.add_kv("n", static_cast<int32_t>(harvest_.picks_done() & 0xFFFF));
+      w.add_kv("bad", static_cast<int32_t>(bad_lines_ & 0xFFFF));
       w.add_kv("wd", static_cast<int32_t>(watchdog_holds_ & 0xFFFF));
       {
         uint8_t tmax = 0;
         for (const auto& js : joints_)
           if (js.temperature > tmax) tmax = js.temperature;
         w.add_kv("t", tmax);
+        int32_t moving = 0;  // bit j: joint j+1's Moving flag (addr 46)
+        for (int j = 0; j < kJoints; ++j)
+          if (joints_[j].moving) moving |= 1 << j;
+        w.add_kv("mv", moving);
       }
+      // Worst case 113 of the 115 characters before "*CRC" (test_line_protocol.cpp builds it).
       send(w, false, c.seq, letter);
       return;
     case Cmd::kStop:

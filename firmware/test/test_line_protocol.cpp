@@ -101,7 +101,14 @@ TEST(LineProtocol, WriterProducesValidLinesAndNeverOverflows) {
   w.add_hex2(0x7f);
   for (int i = 0; i < 4; ++i) w.add_int(-18000);
   for (int i = 0; i < 4; ++i) w.add_hex2(0xff);
-  w.add_kv("bad", 16777215);
+  // the longest status the controller sends (controller.cpp, 's')
+  w.add_kv("g", 2500);
+  w.add_kv("w", 2500);
+  w.add_kv("n", 65535);
+  w.add_kv("bad", 65535);
+  w.add_kv("wd", 65535);
+  w.add_kv("t", 255);
+  w.add_kv("mv", 15);
   const size_t n = w.finish();
   ASSERT_GT(n, 0u);
   EXPECT_LE(n - 1, kLineMax);

@@ -225,7 +225,7 @@ class LowerRobot:
             ServoState(
                 id=j.id,
                 position_deg=joints[i],
-                moving=bool(reply.flags & 0x08),
+                moving=bool(int(reply.extras.get("mv", "0")) >> i & 1),
                 error_bits=reply.errors[i] if reply.errors[i] is not None else -1,
                 temperature_c=float(reply.extras["t"]) if "t" in reply.extras else None,
             )

@@ -203,7 +203,14 @@ def start_live(
     options.policy()  # a public host without a token fails here, before any device is opened
     robot, extras = open_robot(robot_spec, cfg, fruits, seed)
     source = open_hand(hand_spec)
-    loop = ControlLoop(cfg, robot, robot.clock if hasattr(robot, "clock") else _wall_clock())
+    if hasattr(
+        robot, "advance_to"
+    ):  # the simulator: waiting means letting the physics run (park, stop-and-wait)
+        loop = ControlLoop(
+            cfg, robot, robot.clock, wait=lambda dt: robot.advance_to(robot.clock.now_s() + dt)
+        )
+    else:
+        loop = ControlLoop(cfg, robot, _wall_clock())
     recorder = (
         SessionRecorder(record, cfg, extra_metadata={"robot": robot_spec, "hand": hand_spec})
         if record

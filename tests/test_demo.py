@@ -66,7 +66,8 @@ def test_same_seed_same_tree_and_operator(config):
         (["--hand", "glove"], "unknown --hand"),
     ],
 )
-def test_bad_arguments_are_clear_errors(args, message):
-    out = run_cli("demo", "--headless", "--json", *args, timeout=120)
-    assert out.returncode == 1
-    assert message in out.stderr
+def test_bad_arguments_are_clear_errors(args, message, capsys):
+    from palmpick.cli import main
+
+    assert main(["demo", "--headless", "--json", *args]) == 1
+    assert message in capsys.readouterr().err

@@ -29,26 +29,9 @@ def test_cli_round_trip_fake_leap_record_replay(tmp_path, capsys):
         hello = json.loads(server.stdout.readline())
         assert hello["profile"] == "v2" and hello["frames"] == 403 and "/v6.json" in hello["paths"]
         out = tmp_path / "rec.jsonl"
-        rec = subprocess.run(
-            [
-                *PALMPICK,
-                "record",
-                "--hand",
-                "leap",
-                "--url",
-                hello["url"],
-                "--out",
-                str(out),
-                "--frames",
-                "120",
-                "--gestures",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-        assert rec.returncode == 0, rec.stderr
-        summary = json.loads(rec.stdout.splitlines()[-1])
+        argv = ["record", "--hand", "leap", "--url", hello["url"], "--out", str(out), "--frames", "120"]
+        assert main([*argv, "--gestures"]) == 0  # in-process: the server above is a real separate process
+        summary = json.loads(capsys.readouterr().out.splitlines()[-1])
         assert summary["frames"] >= 120 and summary["version"] == 6 and summary["dropped"] == 0
     finally:
         server.terminate()
@@ -105,6 +88,7 @@ def test_record_ultraleap_bridge_round_trip(tmp_path):
 def test_synthetic_session_served_recorded_and_replayed_gives_its_picks(tmp_path, capsys):
     from palmpick.hand.fake_leap import load_frames
     from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+
     frames = load_frames("synthetic:3")  # 5 reaches, each followed by a double tap
     assert all(f["hands"] and f["hands"][0]["type"] == "right" for f in frames)
     out = tmp_path / "syn.jsonl"

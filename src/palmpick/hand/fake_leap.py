@@ -94,7 +94,9 @@ class FakeLeapService:
         self._server: Server | None = None
 
     async def start(self) -> None:
-        self._server = await serve(self._handler, self.host, self.port, process_request=self._check_path)
+        self._server = await serve(
+            self._handler, self.host, self.port, process_request=self._check_path, close_timeout=1.0
+        )
         self.port = self._server.sockets[0].getsockname()[1]
         log.info("fake Leap service (%s) on ws://%s:%d", self.profile.name, self.host, self.port)
 
@@ -214,6 +216,11 @@ def running(service: FakeLeapService) -> Iterator[FakeLeapService]:
         ready.set()
         loop.run_forever()
         loop.run_until_complete(service.close())
+        pending = [t for t in asyncio.all_tasks(loop) if not t.done()]
+        for t in pending:
+            t.cancel()
+        if pending:
+            loop.run_until_complete(asyncio.gather(*pending, return_exceptions=True))
         loop.close()
 
     thread = threading.Thread(target=main, name="fake-leap", daemon=True)

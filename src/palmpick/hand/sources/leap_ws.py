@@ -36,6 +36,7 @@ EventCallback = Callable[[dict[str, Any]], None]
 MessageCallback = Callable[[str], None]
 HEARTBEAT_S = 0.5
 MAX_MESSAGE = 4 * 1024 * 1024  # a two-hand v6 frame is ~10 kB
+CLOSE_TIMEOUT_S = 1.0  # bound the closing handshake: a source being stopped must not hang its caller
 
 
 class LeapWebSocketSource:
@@ -90,7 +91,12 @@ class LeapWebSocketSource:
             url = url_for(self.url, version)
             verified = False
             try:
-                async with connect(url, max_size=MAX_MESSAGE, open_timeout=self.connect_timeout_s) as ws:
+                async with connect(
+                    url,
+                    max_size=MAX_MESSAGE,
+                    open_timeout=self.connect_timeout_s,
+                    close_timeout=CLOSE_TIMEOUT_S,
+                ) as ws:
                     first = await ws.recv()
                     header = json.loads(first)
                     if not isinstance(header, dict) or not isinstance(header.get("version"), int):
@@ -109,10 +115,11 @@ class LeapWebSocketSource:
                         }
                     )
                     yield first if isinstance(first, str) else first.decode()
-                    if self.background:
-                        await ws.send(json.dumps({"background": True}))
+                    # leapjs's order: gestures first, so no frame streams before the service knows
                     if self.gestures:
                         await ws.send(json.dumps({"enableGestures": True}))
+                    if self.background:
+                        await ws.send(json.dumps({"background": True}))
                     beat = asyncio.create_task(self._heartbeat(ws)) if self.version <= 2 else None
                     try:
                         async for raw in ws:
@@ -201,7 +208,7 @@ class LeapWebSocketSource:
             self._task = task
             with contextlib.suppress(asyncio.CancelledError):
                 loop.run_until_complete(task)
-            loop.close()
+            _finish(loop)
 
         thread = threading.Thread(target=main, name="leap-ws", daemon=True)
         thread.start()
@@ -225,3 +232,13 @@ class LeapWebSocketSource:
         task = getattr(self, "_task", None)
         if loop is not None and task is not None and not loop.is_closed():
             loop.call_soon_threadsafe(task.cancel)
+
+
+def _finish(loop: asyncio.AbstractEventLoop) -> None:
+    """Cancel what the connection left running (keepalive pings) and close the loop cleanly."""
+    pending = [t for t in asyncio.all_tasks(loop) if not t.done()]
+    for t in pending:
+        t.cancel()
+    if pending:
+        loop.run_until_complete(asyncio.gather(*pending, return_exceptions=True))
+    loop.close()

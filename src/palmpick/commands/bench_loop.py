@@ -3,7 +3,8 @@
 The whole chain of the control loop runs per frame (steering hand, hand checks, filter chain, mapping,
 IK with the four-step choice, safety gate with the keep-out check, trigger, events); the robot is a
 stand-in that acknowledges at once, so only the host's work is timed. Frames come from the synthetic
-operator (reaches, dwells and double taps across the interaction box) at 110 Hz.
+operator (reaches, dwells and double taps across the interaction box) at 110 Hz. p50/p99 are wall time
+per frame (what the contract asks); cpu_p50/p99 the thread's CPU time, which a busy host does not inflate.
 """
 
 from __future__ import annotations
@@ -74,20 +75,26 @@ def run(config, frames: int = 20_000, seed: int = 1) -> dict:
     robot.q = tuple(float(x) for x in loop.ready_deg)
     t0 = fr[0].timestamp_us
     times = np.empty(len(fr))
+    cpu = np.empty(len(fr))
     for i, f in enumerate(fr):
         clock.advance_to((f.timestamp_us - t0) / 1e6)
-        a = time.perf_counter_ns()
+        a, c = time.perf_counter_ns(), time.thread_time_ns()
         loop.on_frame(f)
         times[i] = (time.perf_counter_ns() - a) / 1e3
+        cpu[i] = (time.thread_time_ns() - c) / 1e3
         if loop.modes.mode != "ready":
             loop.set_mode("ready")
     us = times[WARMUP_FRAMES:]
+    cus = cpu[WARMUP_FRAMES:]
     return {
         "p50_us": round(float(np.percentile(us, 50)), 1),
         "p99_us": round(float(np.percentile(us, 99)), 1),
         "frames": int(us.size),
         "mean_us": round(float(us.mean()), 1),
         "max_us": round(float(us.max()), 1),
+        # the thread's CPU time per frame: the same work without the time the OS gave other processes
+        "cpu_p50_us": round(float(np.percentile(cus, 50)), 1),
+        "cpu_p99_us": round(float(np.percentile(cus, 99)), 1),
         "commands": loop.stats.commands,
         "holds": loop.stats.holds,
         "limit_violations": loop.stats.limit_violations,

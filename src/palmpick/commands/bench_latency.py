@@ -106,6 +106,29 @@ def _setting(cfg: RobotConfig, n: int, baud: int, return_delay_us: int) -> dict:
     return {"baud": baud, "return_delay_us": return_delay_us, "commands": n, **saw, **stream}
 
 
+def _direct_sdk(cfg: RobotConfig, n: int) -> dict:
+    """The peer: the same command (SYNC_WRITE goal + speed, four READs) straight from dynamixel-sdk on the
+    emulated bus (--servos-only), as the direct backend sends it; no board in between."""
+    from palmpick.robots.dynamixel import open_bus
+    from palmpick.robots.dynamixel.sdk_bus import BusError
+
+    with start_emulator(cfg, servos_only=True) as emu:
+        # 50 ms adapter latency (a 102 ms SDK timeout): the emulator shares a loaded host's cores
+        robot = open_bus(emu.port, cfg, latency_ms=50.0)
+        robot.connect()
+        targets = _targets(cfg, n)
+        lat, failures = [], 0
+        t0 = time.perf_counter()
+        for q in targets:
+            try:
+                lat.append(robot.command_joints(q, 60.0).response_s * 1e3)
+            except BusError:  # the SDK does not retry: counted, not hidden
+                failures += 1
+        total = time.perf_counter() - t0
+        robot.close()
+    return {**_pcts(lat), "stop_and_wait_hz": n / total, "commands": n, "failed": failures}
+
+
 def _faults(cfg: RobotConfig, n: int, byte_error_rate: float, drop_line_rate: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         log_path = Path(tmp) / "executed.log"
@@ -190,6 +213,7 @@ def run(cfg: RobotConfig, n: int = 2000, n_faults: int = 2000) -> dict:
     fast = _setting(cfg, n, 1_000_000, 0)
     factory = _setting(cfg, max(200, n // 5), 57_600, 500)
     faults = _faults(cfg, n_faults, 1e-3, 0.01)
+    direct = _direct_sdk(cfg, max(200, n // 5))
     return {
         "p50_ms": fast["p50_ms"],
         "p99_ms": fast["p99_ms"],
@@ -201,6 +225,7 @@ def run(cfg: RobotConfig, n: int = 2000, n_faults: int = 2000) -> dict:
         "paper_mean_response_ms": PAPER_MEAN_RESPONSE_MS,
         "goal": {"p99_ms_max": 5.0, "stream_hz_min": 110.0},
         "factory": factory,
+        "direct_sdk": direct,
         "faults": faults,
     }
 

@@ -49,6 +49,7 @@ def test_cli_round_trip_fake_leap_record_replay(tmp_path, capsys):
 
 def test_record_without_a_service_says_what_is_missing(tmp_path, capsys):
     argv = ["record", "--hand", "leap", "--url", "ws://127.0.0.1:9", "--out", str(tmp_path / "x.jsonl")]
+    argv += ["--connect-timeout", "0.5"]
     assert main(argv) == 1
     err = capsys.readouterr().err
     assert "no Leap service at ws://127.0.0.1:9/v6.json" in err and "fake-leap" in err

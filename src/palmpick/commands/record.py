@@ -27,6 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
     p.add_argument("--frames", type=int, default=None, metavar="N", help="stop after N good frames")
     p.add_argument("--gestures", action="store_true", help="ask an old service for its gestures too")
+    p.add_argument(
+        "--connect-timeout", type=float, default=3.0, metavar="S", help="give up if no service answers in S s"
+    )
     p.set_defaults(func=run)
 
 
@@ -38,7 +41,11 @@ def run(args: argparse.Namespace) -> int:
             src = LeapCSource(on_message=rec.write, on_event=events.append)
         else:
             src = LeapWebSocketSource(
-                args.url, gestures=args.gestures, on_message=rec.write, on_event=events.append
+                args.url,
+                gestures=args.gestures,
+                connect_timeout_s=args.connect_timeout,
+                on_message=rec.write,
+                on_event=events.append,
             )
         # The timer ends the recording even when the service sends nothing.
         timer = threading.Timer(args.duration, src.close) if args.duration is not None else None

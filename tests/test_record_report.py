@@ -129,3 +129,20 @@ def test_report_of_a_non_mcap_file_fails_cleanly(tmp_path: Path) -> None:
         [sys.executable, "-m", "palmpick.cli", "report", str(bad)], capture_output=True, text=True
     )
     assert r.returncode == 1 and "not an MCAP file" in r.stderr and r.stdout == ""
+
+
+def test_response_time_from_the_link_lines(tmp_path: Path) -> None:
+    """A "c" motion line and its "A <seq>" reply, timed on the host's clock (the recorder's log time)."""
+    clock = [0]
+    path = tmp_path / "link.mcap"
+    with SessionRecorder(path, wall_clock_ns=lambda: clock[0]) as rec:
+        rec("mode", 1 * S, {"mode": "ready", "tracking": True})
+        for k, (sent_ms, reply_ms) in enumerate([(1000, 1074), (1100, 1176), (1200, 1273)]):
+            clock[0] = sent_ms * 1_000_000
+            rec("serial/tx", 1 * S + k, {"line": f"c {100 + k} 0 0 -50 0 6000*ABCD"})
+            rec("serial/tx", 1 * S + k, {"line": f"s {200 + k}*ABCD"})  # a status poll: not a motion command
+            clock[0] = reply_ms * 1_000_000
+            rec("serial/rx", 1 * S + k, {"line": f"A {100 + k} idle 10 0 0 0 0 00 00 00 00*AE86"})
+        rec("pick", 2 * S, {"trigger": {"gesture_ms": 330.0}, "accepted": True})
+    (row,) = table4(read_session(path)).rows
+    assert row.acks == 3 and row.response_ms == pytest.approx((74 + 76 + 73) / 3)

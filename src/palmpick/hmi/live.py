@@ -102,15 +102,40 @@ def open_robot(spec: str, cfg: RobotConfig, fruits: int, seed: int) -> tuple[Any
         )
         return robot, extras
     if spec.startswith("serial:"):
-        try:
-            from palmpick.robots.lower import LowerComputerRobot  # type: ignore[attr-defined]
-        except ImportError as exc:
-            raise DeviceNotFound(f"--robot {spec}: the lower-computer backend is not in this build") from exc
         port = spec.split(":", 1)[1]
         if not Path(port).exists():
             raise DeviceNotFound(f"--robot {spec}: no serial port {port}")
-        return LowerComputerRobot(cfg, port), Extras(robot_name=f"lower computer on {port}")
+        try:
+            from palmpick.robots.lower.robot import LowerRobot
+        except ImportError as exc:
+            raise DeviceNotFound(f"--robot {spec}: the lower-computer backend is not in this build") from exc
+        return LowerRobot(port, cfg), Extras(robot_name=f"lower computer on {port}")
     raise PalmpickError(f"unknown --robot {spec!r} (known: {', '.join(ROBOTS)})")
+
+
+class FrameStamp:
+    """The device timestamp of the frame being run: serial lines belong to it (DESIGN.md event times)."""
+
+    us = 0
+
+
+def tap_serial(link: Any, publish: Any, stamp: FrameStamp) -> None:
+    """Publish every line the host writes to the lower computer ("serial/tx") and reads back ("serial/rx"),
+    for the page's sent/received areas (paper 2.8.3) and the session. It wraps the two byte-level methods
+    of palmpick.link.transport.SerialLink on this one object; the link itself is not changed."""
+    write, readline = link._write, link._readline  # noqa: SLF001 - the only place whole lines pass
+
+    def _write(data: bytes) -> None:
+        write(data)
+        publish("serial/tx", stamp.us, {"line": data.decode("ascii", "replace").rstrip("\r\n")})
+
+    def _readline(deadline: float) -> bytes | None:
+        line = readline(deadline)
+        if line:
+            publish("serial/rx", stamp.us, {"line": line.decode("ascii", "replace").rstrip("\r\n")})
+        return line
+
+    link._write, link._readline = _write, _readline  # noqa: SLF001
 
 
 def _keepout(cfg: RobotConfig) -> tuple:
@@ -127,6 +152,7 @@ class LiveSession:
     interface: OperatorInterface
     recorder: SessionRecorder | None
     lock: threading.RLock
+    stamp: FrameStamp
     state_hz: float = 20.0
 
     def __post_init__(self) -> None:
@@ -143,6 +169,7 @@ class LiveSession:
             for frame in self.source:
                 if self._stop.is_set():
                     break
+                self.stamp.us = frame.timestamp_us
                 with self.lock:
                     if sim:
                         self.robot.advance_to(sim0 + time.monotonic() - t0)
@@ -221,6 +248,9 @@ def start_live(
     # every raw frame goes on the bus as "hand/frame": the page's hand monitor and the recording use it
     source_for_loop: Iterable[HandFrame] = RecordedSource(source, loop.bus.publish)
     lock = threading.RLock()
+    stamp = FrameStamp()
+    if hasattr(robot, "link"):  # the lower computer: show and record the line protocol's traffic
+        tap_serial(robot.link, loop.bus.publish, stamp)
     loop.start()
     camera = _sim_camera(robot, lock) if robot_spec == "sim" else None
     extras = Extras(
@@ -234,7 +264,7 @@ def start_live(
         dragged_hand=source if isinstance(source, DraggedHand) else None,
     )
     ui = OperatorInterface(LockedControl(loop, lock), loop.bus, cfg, options, extras)
-    return LiveSession(cfg, robot, loop, source_for_loop, ui, recorder, lock)
+    return LiveSession(cfg, robot, loop, source_for_loop, ui, recorder, lock, stamp)
 
 
 def _wall_clock():

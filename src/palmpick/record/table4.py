@@ -4,7 +4,9 @@ double-tap duration and the targeting time, and their averages.
 Definitions (DESIGN.md, `demo --json` per_fruit, paper section 3):
 - response_ms: command sent -> acknowledgement received (the paper's "response time of manipulator":
   host receive, process, send, lower computer's processing), averaged over the acks of that fruit's
-  targeting window.
+  targeting window: a "c" line on serial/tx to its "A <seq>" reply on serial/rx (host clock, the
+  recorder's log time), or a response_ms / response_s a backend puts in joints/command or joints/state.
+  The simulator has no link and control/loop.py publishes no ack times, so a sim session has none.
 - double_tap_ms: the first tap's onset -> the pick trigger ("response time of double-click command"), as
   the trigger event reports it (tap events carry no onset).
 - targeting_s: ready reached (or the previous pick's end) -> the pick trigger ("time consumption of
@@ -102,6 +104,12 @@ def _response_ms(payload: dict[str, Any]) -> float | None:
     return None
 
 
+def _link_seq(line: str) -> str:
+    """'c 3661 0 0 -50 0 6000*E9E8' -> '3661' (docs/protocol.md: letter, sequence, fields, '*' CRC)."""
+    parts = line.split("*")[0].split()
+    return parts[1] if len(parts) > 1 else ""
+
+
 def _mean(values: list[float]) -> float | None:
     vals = [v for v in values if v is not None and math.isfinite(v)]
     return sum(vals) / len(vals) if vals else None
@@ -127,6 +135,7 @@ def table4(session: Session) -> Table4:
     acks: list[float] = []
     pending: dict[str, Any] | None = None  # a triggered pick waiting for its result
     done = aborted = refused = 0
+    sent_at: dict[str, int] = {}
     for ev in session.events:
         if ev.topic == "mode":
             if _starts_targeting(ev) and pending is None:
@@ -137,6 +146,16 @@ def table4(session: Session) -> Table4:
             r = _response_ms(ev.payload)
             if r is not None and pending is None:
                 acks.append(r)
+        elif ev.topic in ("serial/tx", "serial/rx"):
+            # the lower computer's link: a "c" (motion) line sent -> its "A <seq>" reply, on the host's clock
+            line = str(ev.payload.get("line", ""))
+            seq = _link_seq(line)
+            if ev.topic == "serial/tx" and line.startswith("c "):
+                sent_at[seq] = ev.log_time_ns
+            elif ev.topic == "serial/rx" and line.startswith("A ") and seq in sent_at:
+                t_sent = sent_at.pop(seq)
+                if pending is None:
+                    acks.append((ev.log_time_ns - t_sent) / 1e6)
         elif ev.topic == "pick":
             result = _result(ev)
             if result is None and _is_trigger(ev):

@@ -85,6 +85,18 @@ def main() -> int:
     if "error" not in op:
         for noise, figs in op.items():
             out += [filter_table(figs, f"SyntheticOperator, noise profile '{noise}', 110 fps (3 seeds)"), ""]
+    still = r.get("filter_real_still", {})
+    if still and "error" not in still:
+        names = list(next(iter(still.values())))
+        out += [
+            "**Real recordings, still stretches: path length per second (mm/s); no truth, the hand's own "
+            "drift is in every figure**",
+            "",
+            "| recording | " + " | ".join(names) + " |",
+            "|---" * (len(names) + 1) + "|",
+        ]
+        out += [f"| {k} | " + " | ".join(f"{v[n]:.2f}" for n in names) + " |" for k, v in still.items()]
+        out.append("")
     out += [trigger_table(r), ""]
     h = r["host_per_frame"]
     out.append(

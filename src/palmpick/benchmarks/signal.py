@@ -138,6 +138,34 @@ def operator_trigger(config: RobotConfig, sessions: int = 20) -> dict[str, Any]:
     return _trigger_summary(labelled, detected, false, minutes, latencies)
 
 
+def real_hover(cfg: FilterConfig) -> dict[str, Any]:
+    """Path length per second on the real recordings' still stretches (no truth there: the hand's own drift
+    is in every figure): jaanga leapmotion-01 2-4 s (a hovering hand), finger-tap-54fps and pinch-57fps."""
+    from palmpick.hand.sources.replay import read_recording
+    from palmpick.signal.metrics import rest_path_per_s
+    from palmpick.signal.series import filter_series, palm_series
+
+    root = leap_data()
+    spans = {
+        "jaanga-gestification/leapmotion-01.json": (2.0, 4.0),
+        "leapjs-playback/decoded/pinch-57fps.json": (0.0, 10.0),
+        "leapjs-plugins/decoded/finger-tap-54fps.json": (0.0, 10.0),
+    }
+    out: dict[str, Any] = {}
+    for rel, (a, b) in spans.items():
+        path = root / rel
+        if not path.is_file():
+            return {"error": f"missing {path}"}
+        t, palm = palm_series(read_recording(path))
+        rel_s = (t - t[0]) * 1e-6
+        mask = (rel_s >= a) & (rel_s <= b) & np.all(np.isfinite(palm), axis=1)
+        row = {"raw": round(rest_path_per_s(t, palm, mask), 2)}
+        for name, vcfg in filter_variants(cfg).items():
+            row[name] = round(rest_path_per_s(t, filter_series(t, palm, vcfg), mask), 2)
+        out[Path(rel).stem] = row
+    return out
+
+
 def _trigger_summary(labelled, detected, false, minutes, latencies) -> dict[str, Any]:
     return {
         "double_taps": labelled,
@@ -256,6 +284,7 @@ def run(config: RobotConfig, quick: bool = False) -> dict[str, Any]:
         "filter_110fps": filter_figures(config.filter, seeds=2 if quick else 5, fps=110.0),
         "filter_57fps": filter_figures(config.filter, seeds=2 if quick else 5, fps=57.5),
         "filter_operator": operator_filter_figures(config.filter, seeds=1 if quick else 3),
+        "filter_real_still": real_hover(config.filter),
         "trigger_synthetic": synthetic_trigger(config, sessions=4 if quick else 20),
         "trigger_operator": operator_trigger(config, sessions=3 if quick else 20),
         "trigger_real": real_trigger(config),

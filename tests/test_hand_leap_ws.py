@@ -183,3 +183,57 @@ def test_v6_clients_send_no_heartbeat(wave):
     svc = FakeLeapService(wave, profile="v2", port=0, speed=1)
     _take(svc, 100)
     assert {"heartbeat": True} not in svc.clients[-1].received
+
+
+def _raw_server(handler):
+    """A bare WebSocket server on loopback (for servers that are not a Leap service)."""
+    import contextlib
+    import threading
+
+    from websockets.asyncio.server import serve
+
+    @contextlib.contextmanager
+    def cm():
+        port: list[int] = []
+        ready, stop = threading.Event(), threading.Event()
+
+        async def main() -> None:
+            async with serve(handler, "127.0.0.1", 0) as server:
+                port.append(server.sockets[0].getsockname()[1])
+                ready.set()
+                while not stop.is_set():
+                    await asyncio.sleep(0.02)
+
+        th = threading.Thread(target=lambda: asyncio.run(main()), daemon=True)
+        th.start()
+        ready.wait()
+        try:
+            yield port[0]
+        finally:
+            stop.set()
+            th.join(timeout=5)
+
+    return cm()
+
+
+def test_a_server_refusing_every_version_is_device_not_found():
+    async def refuse(ws) -> None:
+        await ws.close(1001, "no")
+
+    with _raw_server(refuse) as port:
+        events: list[dict] = []
+        src = LeapWebSocketSource(f"ws://127.0.0.1:{port}", connect_timeout_s=0.5, on_event=events.append)
+        with pytest.raises(DeviceNotFound, match="/v1.json"):
+            next(iter(src))
+    assert [e["version"] for e in events if e["type"] == "version_refused"] == [6, 5, 4, 3, 2]
+
+
+def test_a_server_that_is_not_a_leap_service_is_device_not_found():
+    async def chatter(ws) -> None:
+        await ws.send("hello, I am a chat server")
+        await ws.wait_closed()
+
+    with _raw_server(chatter) as port:
+        src = LeapWebSocketSource(f"ws://127.0.0.1:{port}", connect_timeout_s=0.5)
+        with pytest.raises(DeviceNotFound, match="no Leap service"):
+            next(iter(src))

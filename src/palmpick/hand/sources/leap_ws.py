@@ -90,6 +90,7 @@ class LeapWebSocketSource:
         while not self._closed:
             url = url_for(self.url, version)
             verified = False
+            failure: BaseException | None = None
             try:
                 async with connect(
                     url,
@@ -136,16 +137,19 @@ class LeapWebSocketSource:
                     continue
                 if verified:
                     self._event({"type": "disconnected", "code": code})
+                else:
+                    failure = exc
             except (OSError, InvalidHandshake, TimeoutError, ValueError, InvalidURI) as exc:
                 if isinstance(exc, InvalidURI):
                     raise DeviceNotFound(f"bad Leap service URL {self.url!r}: {exc}") from exc
-                if not ever_connected and asyncio.get_running_loop().time() >= deadline:
-                    raise DeviceNotFound(
-                        f"no Leap service at {url} ({exc}); start the Leap service or the "
-                        "UltraleapTrackingWebSocket bridge, or `palmpick fake-leap FILE` for a recording"
-                    ) from exc
+                failure = exc
                 if ever_connected:
                     self._event({"type": "connect_failed", "url": url, "error": str(exc)[:120]})
+            if not ever_connected and failure is not None and asyncio.get_running_loop().time() >= deadline:
+                raise DeviceNotFound(
+                    f"no Leap service at {url} ({failure}); start the Leap service or the "
+                    "UltraleapTrackingWebSocket bridge, or `palmpick fake-leap FILE` for a recording"
+                ) from failure
             if not self.reconnect or self._closed:
                 return
             if not ever_connected:

@@ -28,13 +28,7 @@ def _run_with_faults(tmp_path, byte_error_rate, drop_line_rate, n, seed, retries
     ) as emu:
         robot = LowerRobot(emu.port, cfg, retries=retries, timeout_s=0.1)
         sent: list[bytes] = []
-        write = robot.link._write
-
-        def tap(data: bytes) -> None:  # every line the host puts on the wire
-            sent.append(data)
-            write(data)
-
-        robot.link._write = tap  # type: ignore[method-assign]
+        robot.link.on_send = sent.append  # every line the host puts on the wire
         robot.connect()
         acks = [robot.command_joints(q, 60.0) for q in _sweep(cfg, n)]
         stats = emu.stats()

@@ -143,13 +143,7 @@ def _faults(cfg: RobotConfig, n: int, byte_error_rate: float, drop_line_rate: fl
             robot = LowerRobot(link_path, cfg, retries=6)
             # every line the host puts on the wire, to compare with what the firmware executed
             sent_lines: set[str] = set()
-            orig = robot.link._write
-
-            def recording_write(data: bytes) -> None:
-                sent_lines.add(data.decode().rstrip("\n"))
-                orig(data)
-
-            robot.link._write = recording_write  # type: ignore[method-assign]
+            robot.link.on_send = lambda data: sent_lines.add(data.decode().rstrip("\n"))
             robot.connect()
             lat, failures = [], 0
             for q in _targets(cfg, n):

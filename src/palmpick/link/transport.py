@@ -13,6 +13,7 @@ import logging
 import os
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from palmpick.errors import DeviceNotFound
@@ -66,6 +67,9 @@ class SerialLink:
         self._buf = bytearray()
         self._seq = int.from_bytes(os.urandom(2), "little") % 60000 + 1
         self.reconnected = False  # set on every reconnect; the owner clears it after re-sending params
+        # called with every line put on the wire (the fault benchmark and tests compare it with what the
+        # firmware executed)
+        self.on_send: Callable[[bytes], None] | None = None
 
     # -- connection -------------------------------------------------------------------------------------
     def open(self) -> None:
@@ -110,6 +114,8 @@ class SerialLink:
 
         if self._ser is None:
             self._reconnect()
+        if self.on_send is not None:
+            self.on_send(data)
         try:
             self._ser.write(data)
         except (serial.SerialException, OSError) as exc:
@@ -187,6 +193,10 @@ class SerialLink:
             raise LinkError(f"{self.port} went away: {exc}") from exc
 
     # -- requests ---------------------------------------------------------------------------------------
+    def skip_to(self, seq: int) -> None:
+        """The next request uses seq + 1 (after lines numbered by the caller, e.g. the parameter lines)."""
+        self._seq = seq
+
     def next_seq(self) -> int:
         self._seq = self._seq % 65535 + 1  # 1..65535: seq 0 is the board's "unknown"
         return self._seq

@@ -78,7 +78,7 @@ class LowerRobot:
                 reply = self.link.request_line(seq, line)
             except Refused as exc:
                 raise ConfigMismatch(f"board refused parameter {exc.detail!r}: {exc.code}") from exc
-            self.link._seq = seq  # keep the sequence moving past the lines just used
+            self.link.skip_to(seq)  # keep the sequence moving past the lines just used
         assert reply is not None
         got = reply.extras.get("hash", "")
         if got != f"{self.expected_hash:08x}" or reply.extras.get("ok") != "1":

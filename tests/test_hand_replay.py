@@ -164,3 +164,30 @@ def test_leap_data_dir_resolves_outside_the_repo():
     need_data()
     assert (LEAP_DATA / "README.md").is_file()
     assert not LEAP_DATA.is_relative_to(Path(__file__).parents[1].resolve())  # never copied into the repo
+
+
+def test_the_quirks_of_real_recordings_are_not_errors():
+    # README "Data-quality observations": none of these may drop a frame.
+    entry = list(read_recording(data_file("leapjs-playback/decoded/rollAndPitchWithEntry.json")))
+    speeds = [math.dist(h.palm_velocity, (0, 0, 0)) for f in entry for h in f.hands]
+    assert len(entry) == 808 and 900 < max(speeds) < 1000  # the entry spike (~950 mm/s) is data, kept
+
+    path = data_file("jaanga-gestification/leapmotion-03.json")
+    msgs = [m for m in iter_messages(path) if isinstance(m, dict)]
+    frames = list(read_recording(path))
+    attached = [sum(p["handId"] != -1 for p in m["pointables"]) for m in msgs]
+    assert sum(len(m["pointables"]) for m in msgs) - sum(attached) == 5  # handId -1 pointables exist...
+    assert [sum(len(h.fingers) for h in f.hands) for f in frames] == attached  # ...and are not fingers
+    gaps = [b.frame_id - a.frame_id for a, b in zip(frames, frames[1:], strict=False)]
+    assert max(gaps) == 106 and len(frames) == 490  # the 0.92 s gap: kept, not an error
+
+    path = data_file("leapjs-playback/decoded/confidence-demo.json")
+    raw = [m["hands"][0]["timeVisible"] for m in iter_messages(path) if isinstance(m, dict) and m["hands"]]
+    assert max(raw) > 1000 > min(raw)  # timeVisible is corrupt in alternate frames; palmpick does not use it
+    assert len(list(read_recording(path))) == 1080
+
+    path = data_file("leapjs-playback/decoded/confidence2.json")
+    cfr = [m["currentFrameRate"] for m in iter_messages(path) if isinstance(m, dict)]
+    frames = list(read_recording(path))
+    delivered = (len(frames) - 1) / ((frames[-1].timestamp_us - frames[0].timestamp_us) / 1e6)
+    assert sorted(cfr)[len(cfr) // 2] == pytest.approx(115, abs=2) and delivered == pytest.approx(94, abs=2)

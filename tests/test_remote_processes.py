@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from palmpick.remote.pki import make_pki
-from tests._remote_helpers import free_port, recording, wait_for
+from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
 
 pytest.importorskip("zenoh")
 pytest.importorskip("mujoco")
@@ -74,6 +74,7 @@ def site(tmp_path_factory):
         "--watchers",
         "--fruits",
         "2",
+        *PRIORITY,
     )
     ready = wait_for(lambda: robot.find(lambda x: x.get("type") == "ready"), 60.0)
     assert ready, robot.stderr()

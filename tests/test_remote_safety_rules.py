@@ -141,3 +141,11 @@ def test_zenoh_options_refuse_unsafe_combinations():
         ZenohOptions(listen=("127.0.0.1:7447",))
     assert ZenohOptions(listen=("tcp/127.0.0.1:1",)).loopback_only
     assert not ZenohOptions(listen=("tcp/0.0.0.0:1",)).loopback_only
+
+
+def test_lease_expiry_noticed_by_any_call_is_still_reported_by_tick():
+    t = LeaseTable(ttl_s=1.0)
+    t.acquire("op-a", "s", 0.0)
+    assert t.acquire("op-b", "sb", 1.5).granted  # this call found op-a's lease expired
+    assert t.tick(1.6) == "op-a"  # and the station still hears of it (to hold and say why)
+    assert t.tick(1.7) is None

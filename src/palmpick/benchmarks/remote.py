@@ -74,11 +74,16 @@ def start_robot_station(tls_dir: Path, port: int, extra: list[str] | None = None
         "--no-camera",
         *(extra or []),
     ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     line = proc.stdout.readline()
-    if not line or json.loads(line).get("type") not in ("station", "ready"):
+    if line and json.loads(line).get("type") == "station":
+        line = proc.stdout.readline()  # then the ready line
+    if not line or json.loads(line).get("type") != "ready":
         proc.kill()
-        raise RuntimeError(f"robot station did not start: {line!r} {proc.stderr.read()[-2000:]}")
+        raise RuntimeError(f"robot station did not start: {line!r}")
+    proc.ready = json.loads(line)
+    # keep reading its output so a full pipe never blocks it
+    threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
     return proc
 
 
@@ -88,7 +93,9 @@ def run(cfg: RobotConfig, frames: int = 2000, warmup: int = 200, rate_hz: float 
         port = free_port()
         proc = start_robot_station(tls_dir, port)
         try:
-            return _measure(cfg, tls_dir, port, frames, warmup, rate_hz)
+            return _measure(cfg, tls_dir, port, frames, warmup, rate_hz) | {
+                "robot_priority": proc.ready["priority"]
+            }
         finally:
             proc.terminate()
             try:

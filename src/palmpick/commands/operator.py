@@ -1,7 +1,8 @@
 """`palmpick operator`: the operator's half of remote operation (docs/remote.md), at the sensor.
 
 Takes the lease of robot --robot-id, streams the filtered hand and the pick trigger from --hand, and
-prints one JSON object per line: {"type": "lease", ...} first (or {"type": "refused", ...} and exit 3),
+prints one JSON object per line: {"type": "lease", ...} first (or {"type": "refused", ...} and exit 3, or
+{"type": "unreachable", ...} and exit 4 when the robot cannot be seen at all),
 the robot's holds, picks and mode changes as they come, and {"type": "summary", ...} at the end.
 --list prints the robots it can reach; --estop stops a robot and prints its acknowledgement;
 --serve opens the browser interface on the remote robot.
@@ -18,6 +19,7 @@ from palmpick.commands._common import add_config_option, emit
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
 
 EXIT_REFUSED = 3
+EXIT_UNREACHABLE = 4
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -85,7 +87,7 @@ def _looped(path: str, speed: float):
 def run(args: argparse.Namespace) -> int:
     from palmpick.config import load_config
     from palmpick.remote.config import RemoteConfig
-    from palmpick.remote.operator_station import LeaseRefused, OperatorStation, discover_robots
+    from palmpick.remote.operator_station import LeaseRefused, OperatorStation, RemoteError, discover_robots
 
     cfg = load_config(args.config)
     rcfg = RemoteConfig.from_dict(cfg.raw.get("remote"))
@@ -104,7 +106,12 @@ def run(args: argparse.Namespace) -> int:
         if args.list:
             emit({"type": "robots", "robots": discover_robots(station.session, 1.0)})
             return 0
-        station.wait_for_robot(args.wait_robot)
+        try:
+            station.wait_for_robot(args.wait_robot)
+        except RemoteError as exc:
+            # without a watcher's rights the robot is invisible: unreachable and unauthorised look alike
+            emit({"type": "unreachable", "robot": args.robot_id, "reason": str(exc)})
+            return EXIT_UNREACHABLE
         if args.estop:
             emit({"type": "estop_ack"} | station.emergency_stop())
             return 0
@@ -118,6 +125,8 @@ def run(args: argparse.Namespace) -> int:
                 station.control.set_mode(args.robot_mode)
             if args.engage:
                 station.control.set_collaborative(True)
+                # the arm first ramps to the ready pose (paper 2.8.2); the hand steers from there
+                emit({"type": "engaged", "tracking": station.wait_until_tracking(30.0)})
         ui = None
         if args.serve:
             ui = _serve(station, cfg, args)

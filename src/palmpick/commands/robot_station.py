@@ -15,6 +15,7 @@ import time
 
 from palmpick.commands._common import add_config_option, emit
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
+from palmpick.errors import ConfigError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +35,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-camera", action="store_true", help="do not publish the robot's camera")
     p.add_argument("--record", metavar="FILE.mcap", help="record the session (MCAP)")
     p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument(
+        "--priority",
+        choices=("normal", "high", "realtime"),
+        default="normal",
+        help="scheduling of the station: high = nice -10, realtime = SCHED_RR (needs root or "
+        "CAP_SYS_NICE); keeps the hold-on-silence bound on a busy host",
+    )
     add_zenoh_options(p, ["tcp/127.0.0.1:7447"], None)
     add_config_option(p)
     p.set_defaults(func=run)
@@ -59,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     from palmpick.remote.config import RemoteConfig
     from palmpick.remote.robot_station import RobotStation
 
+    priority = set_priority(args.priority)  # before any thread starts: threads inherit it
     cfg = load_config(args.config)
     rcfg = RemoteConfig.from_dict(cfg.raw.get("remote"))
     zopts = zenoh_options(args, args.id, operators=tuple(args.operator), watchers=args.watchers)
@@ -90,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
             "operators": list(zopts.operators),
             "watchers": zopts.watchers,
             "hold_bound_ms": rcfg.hold_bound_ms,
+            "priority": priority,
         }
     )
     end = time.monotonic() + args.seconds if args.seconds else None
@@ -118,6 +128,22 @@ def run(args: argparse.Namespace) -> int:
         }
     )
     return 0
+
+
+def set_priority(level: str) -> str:
+    """Ask the OS to schedule the station ahead of other work; says what it got (never silently less)."""
+    if level == "normal":
+        return "normal"
+    try:
+        if level == "high":
+            os.setpriority(os.PRIO_PROCESS, 0, -10)
+            return "nice -10"
+        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))
+        return "SCHED_RR 10"
+    except (PermissionError, OSError) as exc:
+        raise ConfigError(
+            "--priority", f"{level} refused by the OS ({exc}); run as root or with CAP_SYS_NICE"
+        ) from exc
 
 
 def _printer():

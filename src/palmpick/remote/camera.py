@@ -30,6 +30,7 @@ def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     renderer = mujoco.Renderer(model, size[0], size[1])
+    conn.send_bytes(b"ready")
     while True:
         q = conn.recv()
         if q is None:
@@ -63,8 +64,18 @@ class SimCamera:
             name="palmpick-camera",
         )
         self._proc.start()
+        self._ready = False
 
     def __call__(self) -> np.ndarray | None:
+        """A frame, or None while the renderer process is still starting (imports take seconds)."""
+        if not self._ready:
+            if not self._conn.poll(0):
+                if not self._proc.is_alive():
+                    raise RuntimeError(f"the camera renderer exited (code {self._proc.exitcode})")
+                return None
+            if self._conn.recv_bytes() != b"ready":
+                raise RuntimeError("the camera renderer did not start")
+            self._ready = True
         with self.lock:  # the physics steps in another thread
             q = self.robot.data.qpos.copy()
         self._conn.send(q)

@@ -36,11 +36,13 @@ class LeaseTable:
         self.holder: str | None = None
         self.session: str | None = None
         self._expires: float = float("-inf")
+        self._unreported: str | None = None
 
     def _expire(self, now: float) -> str | None:
         """Drop an expired lease; returns the operator that lost it."""
         if self.holder is not None and now >= self._expires:
             lost, self.holder, self.session = self.holder, None, None
+            self._unreported = lost
             return lost
         return None
 
@@ -80,8 +82,10 @@ class LeaseTable:
         return False
 
     def tick(self, now: float) -> str | None:
-        """Call periodically: the operator whose lease just expired, if any."""
-        return self._expire(now)
+        """Call periodically: the operator whose lease expired since the last tick (whoever noticed it)."""
+        self._expire(now)
+        lost, self._unreported = self._unreported, None
+        return lost
 
     def holds(self, operator: str, session: str, now: float) -> bool:
         self._expire(now)

@@ -245,6 +245,16 @@ class OperatorStation:
                 raise RemoteError(f"robot {self.robot_id} did not acknowledge the emergency stop")
             self._estop_pub.put(payload)
 
+    def wait_until_tracking(self, timeout_s: float = 30.0) -> bool:
+        """After engaging: wait until the arm reached the ready pose and follows the hand (joints/state)."""
+        t_end = time.monotonic() + timeout_s
+        while time.monotonic() < t_end:
+            st = self.latest.get("joints/state") or {}
+            if st.get("tracking") and st.get("engaged"):
+                return True
+            time.sleep(0.02)
+        return False
+
     # -- the hand ------------------------------------------------------------------------------------
     def feed(self, frame: HandFrame) -> dict[str, Any] | None:
         """One sensor frame: filter the steering hand, detect taps, send both. Returns the hand body sent."""

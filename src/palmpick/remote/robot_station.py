@@ -489,8 +489,9 @@ class RobotStation:
                 self._hold("operator_silent", silent_ms=round(silent * 1000.0, 1))
             if lost is not None:
                 with self.lock:
-                    self.hand_gate.reset(None)
-                    self.event_gate.reset(None)
+                    if self.lease.holder is None:  # (not if another operator took it meanwhile)
+                        self.hand_gate.reset(None)
+                        self.event_gate.reset(None)
                 self._hold("lease_expired", operator=lost)
                 self._put("lease", {"holder": None, "by": lost, "op": "expired"})
             if now >= next_state:
@@ -503,6 +504,7 @@ class RobotStation:
                     | {
                         "mode": self.loop.modes.mode,
                         "engaged": self.engaged,
+                        "tracking": self.loop.tracking,
                         "hold": self.hold_reason,
                         "holder": self.lease.holder,
                     },
@@ -512,12 +514,18 @@ class RobotStation:
     def _camera_loop(self) -> None:
         period = 1.0 / self.cfg.camera_hz
         seq = 0
+        failures = 0
         while not self._stop.wait(period):
             try:
                 img = self.camera()
+                failures = 0
             except Exception:  # noqa: BLE001 - a broken camera must not stop the arm
-                log.exception("camera failed; no more frames")
-                return
+                failures += 1
+                log.exception("camera failed (%d in a row)", failures)
+                if failures >= 5:
+                    log.error("camera given up after 5 failures; the arm goes on without it")
+                    return
+                continue
             if img is None:
                 continue
             seq += 1

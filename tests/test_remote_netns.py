@@ -1,0 +1,167 @@
+"""The two stations in two network namespaces joined by a veth pair: a real link with real addresses.
+
+The robot station listens on tls/10.x.y.1 in one namespace, the operator connects from the other, and
+the cable is pulled (the operator's veth end set down) while it streams: the robot holds within 150 ms of
+its last frame. The namespaces are made by the test itself; where the machine refuses them (not root, no
+`ip`, a kernel without netns) the test is skipped and says why, it never passes.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+
+import pytest
+
+from palmpick.remote.pki import make_pki
+from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
+from tests.test_remote_processes import EXE, Proc
+
+pytestmark = pytest.mark.netns
+pytest.importorskip("zenoh")
+pytest.importorskip("mujoco")
+
+
+def _ip(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["ip", *args], capture_output=True, text=True, timeout=20)
+
+
+@pytest.fixture
+def netns():
+    if shutil.which("ip") is None:
+        pytest.skip("no `ip` command (iproute2): cannot make network namespaces")
+    if os.geteuid() != 0:
+        pytest.skip("network namespaces need root")
+    tag = f"{os.getpid() % 100000}"
+    ra, op = f"pprs{tag}", f"ppop{tag}"
+    va, vb = f"ppva{tag}"[:15], f"ppvb{tag}"[:15]
+    subnet = f"10.{200 + os.getpid() % 50}.{os.getpid() % 250}"
+    made: list[str] = []
+    try:
+        for ns in (ra, op):
+            r = _ip("netns", "add", ns)
+            if r.returncode != 0:
+                pytest.skip(f"the kernel refused a network namespace: {r.stderr.strip()}")
+            made.append(ns)
+        steps = [
+            ("link", "add", va, "type", "veth", "peer", "name", vb),
+            ("link", "set", va, "netns", ra),
+            ("link", "set", vb, "netns", op),
+            ("-n", ra, "addr", "add", f"{subnet}.1/24", "dev", va),
+            ("-n", op, "addr", "add", f"{subnet}.2/24", "dev", vb),
+            ("-n", ra, "link", "set", va, "up"),
+            ("-n", op, "link", "set", vb, "up"),
+            ("-n", ra, "link", "set", "lo", "up"),
+            ("-n", op, "link", "set", "lo", "up"),
+        ]
+        for s in steps:
+            r = _ip(*s)
+            if r.returncode != 0:
+                pytest.skip(f"`ip {' '.join(s)}` refused: {r.stderr.strip()}")
+        yield {"robot_ns": ra, "op_ns": op, "robot_ip": f"{subnet}.1", "op_if": vb}
+    finally:
+        for ns in made:
+            _ip("netns", "del", ns)  # takes the veth pair with it
+
+
+class NsProc(Proc):
+    def __init__(self, ns: str, *args: str) -> None:
+        import threading
+
+        self.p = subprocess.Popen(
+            ["ip", "netns", "exec", ns, EXE, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        self.lines = []
+        self._t = threading.Thread(target=self._read, daemon=True)
+        self._t.start()
+
+
+def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_path):
+    rip = netns["robot_ip"]
+    pki = make_pki(tmp_path / "pki", ["r1", "op-a", "intruder"], ips=(rip,))
+    port = free_port()
+    robot = NsProc(
+        netns["robot_ns"],
+        "robot-station",
+        "--id",
+        "r1",
+        "--listen",
+        f"tls/{rip}:{port}",
+        "--tls-dir",
+        str(pki),
+        "--operator",
+        "op-a",
+        "--fruits",
+        "2",
+        *PRIORITY,
+    )
+    procs = [robot]
+    try:
+        ready = wait_for(lambda: robot.find(lambda x: x.get("type") == "ready"), 60.0)
+        assert ready and ready["listen"] == [f"tls/{rip}:{port}"], robot.lines
+        op_args = ("operator", "--robot-id", "r1", "--connect", f"tls/{rip}:{port}", "--tls-dir", str(pki))
+        # 1. a replay from the other namespace moves the arm; the camera comes back across the link
+        a = NsProc(
+            netns["op_ns"],
+            *op_args,
+            "--id",
+            "op-a",
+            "--hand",
+            f"replay:{recording()}",
+            "--engage",
+            "--seconds",
+            "6",
+        )
+        procs.append(a)
+        assert a.wait(90) == 0, a.stderr()
+        s = a.find(lambda x: x.get("type") == "summary")
+        assert s["frames_sent"] == 367 and s["camera_frames"] >= 3
+        assert s["robot_state"]["joints_deg"][0] < 80.0
+        # 2. an unlisted peer from there is refused
+        intruder = NsProc(netns["op_ns"], *op_args, "--id", "intruder", "--hand", f"replay:{recording()}")
+        procs.append(intruder)
+        rc = intruder.wait(60)
+        # the robot allows no watchers here: an unlisted peer cannot even see it (4), let alone lease it (3)
+        assert rc in (3, 4), intruder.lines
+        assert intruder.find(lambda x: x.get("type") in ("refused", "unreachable"))
+        # 3. pull the cable while op-a streams: the robot holds within 150 ms of its last frame
+        a2 = NsProc(
+            netns["op_ns"],
+            *op_args,
+            "--id",
+            "op-a",
+            "--hand",
+            f"replay:{recording()}",
+            "--loop",
+            "--engage",
+            "--seconds",
+            "60",
+        )
+        procs.append(a2)
+        engaged = lambda x: x.get("topic") == "station" and x["payload"].get("engaged")  # noqa: E731
+        assert wait_for(lambda: a2.find(engaged), 60.0), a2.lines
+        time.sleep(2.5)
+        n = len(robot.lines)
+        assert _ip("-n", netns["op_ns"], "link", "set", netns["op_if"], "down").returncode == 0
+        hold = wait_for(lambda: next((x for x in robot.lines[n:] if x.get("event") == "hold"), None), 5.0)
+        assert hold is not None, robot.lines[-5:]
+        stopping = [x for x in robot.lines if x.get("event") == "hold" and "since_last_frame_ms" in x]
+        assert hold["reason"] == "operator_silent" or hold.get("already_held") == "operator_silent"
+        assert stopping and all(x["since_last_frame_ms"] <= 150.0 for x in stopping), stopping
+        # plug it back: op-a's stream returns, and is not acted on until op-a re-engages
+        assert _ip("-n", netns["op_ns"], "link", "set", netns["op_if"], "up").returncode == 0
+        time.sleep(2.0)
+    finally:
+        for p in procs:
+            if p.p.poll() is None:
+                p.p.send_signal(signal.SIGTERM)
+                try:
+                    p.p.wait(20)
+                except subprocess.TimeoutExpired:
+                    p.p.kill()
+    summary = robot.find(lambda x: x.get("type") == "summary")
+    assert summary is not None, robot.lines[-3:]
+    assert summary["limit_violations"] == 0 and summary["sim_violations"] == {"position": 0, "speed": 0}

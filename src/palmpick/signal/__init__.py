@@ -1,0 +1,12 @@
+"""From raw palm and fingertips to a steady palm and a pick request (paper 2.7 and 2.8.2).
+
+- base.py: SignalError, the sample check, the Stage protocol (update(t_us, xyz) / reset()).
+- deadzone.py: the paper's static dead zone (Table 3). lwlr.py: the paper's LWLR (eqs. 23-26), centred or
+  causal. one_euro.py: Casiez et al.'s One Euro filter. outliers.py: spike rejection.
+- chain.py: FilterConfig ([filter] in the robot TOML) and FilterChain, the configured stages in order.
+- taps.py: taps and double taps from finger dips relative to the palm. trigger.py: TriggerConfig ([trigger])
+  and PickTrigger (double tap, pinch or grab; one pick each, then a refractory time).
+- paths.py, metrics.py, series.py, splice.py: labelled palm paths, the filter figures, a recording's palm as
+  arrays, and a real double tap spliced from two real taps; used by the tests and `palmpick bench signal`.
+- fields.py: validated reading of TOML values; every error names its field.
+"""

@@ -33,7 +33,7 @@ firmware:
 	ctest --test-dir $(FW)/build --output-on-failure -j2
 
 firmware-format:
-	clang-format --dry-run --Werror --style=file $(FW_SOURCES)
+	@clang-format --dry-run --Werror --style=file $(FW_SOURCES) && echo "clang-format: firmware sources clean"
 
 # The core cross-compiled for the OpenCM 9.04's Cortex-M3, its size checked against 116,736 B / 20,480 B.
 firmware-arm:

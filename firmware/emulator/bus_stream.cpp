@@ -5,17 +5,17 @@ namespace pp::emu {
 int EmuBusStream::available() {
   if (rx_pos_ >= rx_.size()) {
     // Nothing will come (no servo answered): let the master's timeout run without spinning a host core.
-    if (awaiting_) sleep_until_us(now_us() + 100);
+    if (awaiting_ && realtime_) sleep_until_us(now_us() + 100);
     return 0;
   }
   awaiting_ = false;
   // A reply is on its way: it is readable once its last byte would have arrived.
-  if (now_us() < ready_at_us_) sleep_until_us(ready_at_us_);
+  if (realtime_ && now_us() < ready_at_us_) sleep_until_us(ready_at_us_);
   return static_cast<int>(rx_.size() - rx_pos_);
 }
 
 int EmuBusStream::read() {
-  if (rx_pos_ >= rx_.size() || now_us() < ready_at_us_) return -1;
+  if (rx_pos_ >= rx_.size() || (realtime_ && now_us() < ready_at_us_)) return -1;
   return rx_[rx_pos_++];
 }
 
@@ -38,7 +38,7 @@ size_t EmuBusStream::write(const uint8_t* data, size_t len) {
     }
   }
   wire_bytes_ += rx_.size() - rx_pos_;
-  sleep_until_us(tx_end);
+  if (realtime_) sleep_until_us(tx_end);
   // The status packet arrives after Return Delay Time plus its own bytes on the wire; the master's read loop
   // polls until then, as it would poll Serial3.
   ready_at_us_ = tx_end + reply_time;

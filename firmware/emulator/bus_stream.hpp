@@ -15,7 +15,9 @@ namespace pp::emu {
 
 class EmuBusStream : public ByteStream {
  public:
-  EmuBusStream(ServoBus& servos, uint32_t baud) : servos_(servos), baud_(baud) {}
+  // realtime = false: no wire time at all (the fuzz targets, which want throughput, not timing)
+  EmuBusStream(ServoBus& servos, uint32_t baud, bool realtime = true)
+      : servos_(servos), baud_(baud), realtime_(realtime) {}
   int available() override;
   int read() override;
   size_t write(const uint8_t* data, size_t len) override;
@@ -31,6 +33,7 @@ class EmuBusStream : public ByteStream {
   uint64_t ready_at_us_ = 0;  // replies are readable from this time on
   uint64_t wire_bytes_ = 0;
   bool awaiting_ = false;
+  bool realtime_ = true;
 };
 
 class MonotonicClock : public Clock {

@@ -1,5 +1,5 @@
 // libFuzzer over the host line protocol: framing, CRC check, parsing, and the whole controller behind it
-// (emulated servos at a fast baud so the fuzzer is not slowed by wire time). Invariants: nothing crashes
+// (emulated servos without wire time, so the fuzzer is not slowed by it). Invariants: nothing crashes
 // (ASan/UBSan), a line that parses re-encodes to a line that parses the same, and no reply exceeds kLineMax.
 #include <cstdint>
 #include <cstring>
@@ -76,7 +76,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   // One controller for the whole run (its begin() talks to the servos; per input it only polls).
   static MemStream host;
-  static pp::emu::EmuBusStream bus(*servos, 1000000);
+  static pp::emu::EmuBusStream bus(*servos, 1000000, false);  // no wire time: throughput
   static pp::emu::MonotonicClock clock;
   static NullOut knife;
   static NullPwm twist, gripper;

@@ -126,7 +126,13 @@ def _direct_sdk(cfg: RobotConfig, n: int) -> dict:
                 failures += 1
         total = time.perf_counter() - t0
         robot.close()
-    return {**_pcts(lat), "stop_and_wait_hz": n / total, "commands": n, "failed": failures}
+    return {
+        **_pcts(lat),
+        "stop_and_wait_hz": n / total,
+        "commands": n,
+        "failed": failures,
+        "read_retries": robot.bus.retries,
+    }
 
 
 def _faults(cfg: RobotConfig, n: int, byte_error_rate: float, drop_line_rate: float) -> dict:

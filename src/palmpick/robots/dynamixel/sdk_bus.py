@@ -51,6 +51,7 @@ class SdkBus:
         if not ok:
             raise DeviceNotFound(f"cannot open {port} at {baud} bps")
         self.baud = baud
+        self.retries = 0  # reads asked again after a lost or corrupted status
 
     def set_baud(self, baud: int) -> None:
         if not self.port.setBaudRate(baud):
@@ -75,16 +76,28 @@ class SdkBus:
             return None
         return model_by_number(number), number
 
+    # A READ changes nothing in the servo, so a lost or corrupted status packet is simply asked for again;
+    # writes are not retried here (an id or baud change that took effect would not answer the retry).
+    read_retries = 2
+
     def read(self, dxl_id: int, item: ControlItem) -> tuple[int, int]:
         """(value, status error byte)."""
-        if item.size == 1:
-            v, r, e = self.packet.read1ByteTxRx(self.port, dxl_id, item.address)
-        else:
-            v, r, e = self.packet.read2ByteTxRx(self.port, dxl_id, item.address)
+        for attempt in range(self.read_retries + 1):
+            if item.size == 1:
+                v, r, e = self.packet.read1ByteTxRx(self.port, dxl_id, item.address)
+            else:
+                v, r, e = self.packet.read2ByteTxRx(self.port, dxl_id, item.address)
+            if r == self._sdk.COMM_SUCCESS or attempt == self.read_retries:
+                break
+            self.retries += 1
         return v, self._check(f"read {item.name}", dxl_id, r, e)
 
     def read_block(self, dxl_id: int, address: int, length: int) -> tuple[bytes, int]:
-        data, r, e = self.packet.readTxRx(self.port, dxl_id, address, length)
+        for attempt in range(self.read_retries + 1):
+            data, r, e = self.packet.readTxRx(self.port, dxl_id, address, length)
+            if r == self._sdk.COMM_SUCCESS or attempt == self.read_retries:
+                break
+            self.retries += 1
         return bytes(data), self._check(f"read {length} bytes at {address}", dxl_id, r, e)
 
     def write(self, dxl_id: int, item: ControlItem, value: int) -> int:

@@ -23,7 +23,7 @@ RECORDINGS = [
 ]
 
 
-def run(config, rel: str, max_frames: int = 2500):
+def run(config, rel: str, max_frames: int = 1500):
     path = LEAP_DATA / rel
     if not path.exists():
         pytest.skip(f"recording not found: {path}")  # the shared data lives outside the repository

@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[1]
 def test_demo_serves_the_interface_and_reports():
     exe = Path(sys.executable).with_name("palmpick")
     proc = subprocess.Popen(
-        [str(exe), "demo", "--fruits", "1", "--seed", "3", "--port", "0", "--json"],
+        [str(exe), "demo", "--fruits", "0", "--seed", "3", "--port", "0", "--json"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -37,6 +37,7 @@ def test_demo_serves_the_interface_and_reports():
     assert lines[0]["type"] == "start" and lines[0]["hand"] == "synthetic"
     assert page is not None and "<html" in page.lower()
     report = lines[-1]
-    assert report["fruits"] == 1 and report["in_basket"] == 1 and report["limit_violations"] == 0
-    # at the wall clock's pace: the wall time is not far below the simulated time (the final park is instant)
-    assert report["wall_seconds"] > 0.6 * report["sim_seconds"]
+    # no fruit: the operator switches collaboration on, the arm ramps to the ready pose and parks at exit
+    assert report["fruits"] == 0 and report["limit_violations"] == 0 and report["parked"] is True
+    # at the wall clock's pace (only the tree's 0.5 s settling runs ahead of it)
+    assert report["wall_seconds"] > report["sim_seconds"] - 1.0

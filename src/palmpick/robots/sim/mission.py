@@ -142,7 +142,10 @@ class Mission:
         self._wall0: float | None = None
 
     def _wait(self, dt: float) -> None:
+        """The loop waits (parking): the physics runs on; a watched run also lets the wall clock pass."""
         self.sim.advance_to(self.sim.clock.now_s() + dt)
+        if self.realtime:
+            time.sleep(dt)
 
     def _pump(self, frames: Iterator[HandFrame]) -> None:
         for f in frames:
@@ -188,8 +191,9 @@ class Mission:
             i = min(left, key=lambda k: float(np.linalg.norm(pos[k] - here)))  # nearest first
             left.remove(i)
             self._pick_one(i, results[i])
-        with self.lock:
-            self.loop.park()
+        # not under the lock: the page's emergency stop must get through while the arm parks (the gate and
+        # the robot both refuse to move once stopped)
+        self.loop.park()
         report.parked = bool(
             np.max(np.abs(np.asarray(self.sim.joints_deg()) - self.cfg.arm.zero_pose_deg)) < 0.6
         )

@@ -110,3 +110,31 @@ def test_emulated_control_tables_match_the_python_tables():
                 assert err == 0
                 assert value == item.initial, (j.servo.name, item.name)
             bus.close()
+
+
+def test_byte_errors_on_the_direct_bus_never_write_a_corrupted_goal(tmp_path):
+    """1e-3 byte errors both ways on the servo bus: a corrupted instruction fails its checksum in the servo
+    and is dropped, a corrupted status is asked for again. Every write a servo accepted is byte for byte one
+    the host sent."""
+    cfg = quick_config()
+    log = tmp_path / "writes.log"
+    with start_emulator(cfg, servos_only=True, byte_error_rate=1e-3, exec_log=str(log), seed=3) as emu:
+        robot = open_bus(emu.port, cfg, LATENCY_MS)
+        sent: set[str] = set()
+        robot.bus.on_send = lambda pkt: sent.add(pkt.hex().upper())
+        robot.connect()
+        lim = cfg.arm.limits_deg
+        failures = 0
+        for i in range(300):
+            q = lim.mean(axis=1) + (lim[:, 1] - lim[:, 0]) * 0.2 * np.sin(2 * np.pi * i / 50)
+            try:
+                robot.command_joints(tuple(q), 90.0)
+            except BusError:
+                failures += 1  # a status lost three times in a row: reported, never silent
+        corrupted = emu.stats()["corrupted_bytes"]
+        robot.close()
+    writes = [ln for ln in log.read_text().splitlines() if ln]
+    assert corrupted > 0
+    assert len(writes) > 250
+    assert all(w in sent for w in writes)
+    assert robot.bus.retries > 0 and failures <= 3

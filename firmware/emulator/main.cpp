@@ -290,7 +290,17 @@ int main(int argc, char** argv) {
         uint64_t reply_us = 0;
         const size_t inst_len = dxl::packet_size(parser.packet().n);
         if (r == dxl::Parser::kPacket) {
-          reply_us = emu.servos.process(parser.packet(), line_baud, &out);
+          const dxl::Packet& pk = parser.packet();
+          if (pk.code == dxl::kWrite || pk.code == dxl::kSyncWrite) {
+            // Every accepted write, as the hex of its packet: the fault tests compare them with what the host
+            // sent.
+            uint8_t raw[dxl::packet_size(dxl::kMaxParams)];
+            const size_t n = dxl::encode(pk.id, pk.code, pk.params, pk.n, raw, sizeof(raw));
+            char hex[2 * sizeof(raw) + 1];
+            for (size_t k = 0; k < n; ++k) std::snprintf(hex + 2 * k, 3, "%02X", raw[k]);
+            log_exec(&emu.exec, hex, 2 * n);
+          }
+          reply_us = emu.servos.process(pk, line_baud, &out);
         } else if (r == dxl::Parser::kBadChecksum) {
           reply_us = emu.servos.process_bad_checksum(parser.packet().id, line_baud, &out);
         }

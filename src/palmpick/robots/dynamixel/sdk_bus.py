@@ -35,10 +35,20 @@ class SdkBus:
             raise DeviceNotFound(f"serial port {port} does not exist (is the U2D2 / bus adapter plugged in?)")
         latency = float(latency_ms)
 
+        owner = self
+
         class _Port(sdk.PortHandler):
             def setPacketTimeout(self, packet_length):  # noqa: N802 (SDK's name)
                 self.packet_start_time = self.getCurrentTime()
                 self.packet_timeout = self.tx_time_per_byte * packet_length + latency * 2.0 + 2.0
+
+            def writePort(self, packet):  # noqa: N802
+                if owner.on_send is not None:
+                    owner.on_send(bytes(packet))
+                return super().writePort(packet)
+
+        # called with every packet put on the wire (tests compare it with what the servos executed)
+        self.on_send = None
 
         self._sdk = sdk
         self.port_name = port
@@ -71,7 +81,10 @@ class SdkBus:
 
     def ping(self, dxl_id: int) -> tuple[str | None, int] | None:
         """(model name or None if unknown, model number), or None when nothing answers."""
-        number, result, _error = self.packet.ping(self.port, dxl_id)
+        try:
+            number, result, _error = self.packet.ping(self.port, dxl_id)
+        except IndexError:  # the SDK indexes a short model-number status (a byte error that passed)
+            return None
         if result != self._sdk.COMM_SUCCESS:
             return None
         return model_by_number(number), number
@@ -82,23 +95,22 @@ class SdkBus:
 
     def read(self, dxl_id: int, item: ControlItem) -> tuple[int, int]:
         """(value, status error byte)."""
-        for attempt in range(self.read_retries + 1):
-            if item.size == 1:
-                v, r, e = self.packet.read1ByteTxRx(self.port, dxl_id, item.address)
-            else:
-                v, r, e = self.packet.read2ByteTxRx(self.port, dxl_id, item.address)
-            if r == self._sdk.COMM_SUCCESS or attempt == self.read_retries:
-                break
-            self.retries += 1
-        return v, self._check(f"read {item.name}", dxl_id, r, e)
+        data, err = self.read_block(dxl_id, item.address, item.size)
+        return (data[0] if item.size == 1 else data[0] | (data[1] << 8)), err
 
     def read_block(self, dxl_id: int, address: int, length: int) -> tuple[bytes, int]:
+        # readTxRx, not read2ByteTxRx: the SDK's helpers index a short status packet (one whose checksum
+        # happened to pass after a byte error) and raise IndexError; here it is one more lost packet.
         for attempt in range(self.read_retries + 1):
             data, r, e = self.packet.readTxRx(self.port, dxl_id, address, length)
-            if r == self._sdk.COMM_SUCCESS or attempt == self.read_retries:
-                break
-            self.retries += 1
-        return bytes(data), self._check(f"read {length} bytes at {address}", dxl_id, r, e)
+            if r == self._sdk.COMM_SUCCESS and len(data) == length:
+                return bytes(data), e
+            if attempt < self.read_retries:
+                self.retries += 1
+        if r == self._sdk.COMM_SUCCESS:
+            raise BusError(f"servo {dxl_id} read {length} bytes at {address}: got {len(data)}")
+        self._check(f"read {length} bytes at {address}", dxl_id, r, e)
+        raise AssertionError("unreachable")
 
     def write(self, dxl_id: int, item: ControlItem, value: int) -> int:
         item.check(value)

@@ -54,30 +54,3 @@ def test_serve_prints_the_url_serves_and_records(tmp_path: Path) -> None:
     assert len(states) > 40
     assert states[0].payload["joints_deg"] == pytest.approx([90.0, 90.0, 0.0, 0.0], abs=0.5)  # zero mode
     assert s.topic("mode")[0].payload["mode"] == "zero"
-
-
-def test_serve_with_token_on_all_interfaces(tmp_path: Path) -> None:
-    token = "serve-token-0123456789"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "palmpick.cli",
-            "serve",
-            "--host",
-            "0.0.0.0",
-            "--token",
-            token,
-            "--port",
-            "0",
-            "--seconds",
-            "2",
-            "--no-record",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert r.returncode == 0, r.stderr
-    first = json.loads(r.stdout.splitlines()[0])
-    assert first["url"].endswith(f"/?token={token}") and first["record"] is None

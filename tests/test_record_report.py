@@ -17,6 +17,19 @@ from palmpick.record.table4 import table4
 S = 1_000_000  # device microseconds per second
 
 
+def cli(*args: str) -> tuple[int, str]:
+    """palmpick ARGS in this process: (exit code, stdout)."""
+    import contextlib
+    import io
+
+    from palmpick.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(list(args))
+    return rc, buf.getvalue()
+
+
 def _session(path: Path) -> None:
     """Two picks published on a bus as the loop publishes them, with known timings:
     fruit 1: ready reached at 1 s, acks of 70 and 80 ms, a double tap of 332 ms, trigger at 9.332 s, done at 15 s;
@@ -85,25 +98,9 @@ def test_table4_rows_follow_from_the_events(tmp_path: Path) -> None:
 
 def test_report_command_prints_table_and_draws_plots(tmp_path: Path) -> None:
     _session(tmp_path / "s.mcap")
-    out = (
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "palmpick.cli",
-                "report",
-                str(tmp_path / "s.mcap"),
-                "--json",
-                "--plots",
-                str(tmp_path),
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-        .stdout.strip()
-        .splitlines()
-    )
+    rc, text = cli("report", str(tmp_path / "s.mcap"), "--json", "--plots", str(tmp_path))
+    out = text.strip().splitlines()
+    assert rc == 0
     assert len(out) == 1
     rep = json.loads(out[0])
     assert [p["picked"] for p in rep["picks"]] == [True, False, False, None]
@@ -112,12 +109,8 @@ def test_report_command_prints_table_and_draws_plots(tmp_path: Path) -> None:
     for name in ("palm.png", "joints.png", "targeting.png"):
         png = tmp_path / name
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
-    text = subprocess.run(
-        [sys.executable, "-m", "palmpick.cli", "report", str(tmp_path / "s.mcap")],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
+    rc, text = cli("report", str(tmp_path / "s.mcap"))
+    assert rc == 0
     assert "   1           75.0              332            8.3  yes" in text
     assert "picks: 4 triggered, 1 done, 1 aborted, 1 refused" in text
 

@@ -37,12 +37,14 @@ from palmpick.hmi.security import AccessPolicy, is_loopback
 from palmpick.hmi.selfcheck import format_check, self_check
 from palmpick.hmi.state import InterfaceState
 from palmpick.hmi.viser_gate import open_viser
+from palmpick.signal.trigger import GESTURES
 
 log = logging.getLogger(__name__)
 
 MODE_BUTTONS = {"Zero": "zero", "Picking ready": "ready", "Fruit dropping": "drop"}
 BAUD_RATES = ("1000000", "500000", "400000", "250000", "200000", "115200", "57600", "9600")
-TRIGGERS = ("double tap", "single tap")  # the settings window's "harvest gesture"
+TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal/trigger.py's gestures
+
 ORANGE, GREY, BLUE, RED, GREEN = (240, 140, 20), (120, 120, 120), (40, 110, 220), (220, 30, 30), (40, 170, 60)
 
 
@@ -194,7 +196,7 @@ class OperatorInterface:
             )
             self.sensitivity.on_update(lambda _: self._setting("sensitivity", float(self.sensitivity.value)))
             self.trigger = gui.add_dropdown("Harvest gesture", TRIGGERS, initial_value=TRIGGERS[0])
-            self.trigger.on_update(lambda _: self._setting("trigger", self.trigger.value))
+            self.trigger.on_update(lambda _: self._setting("trigger_gesture", self.trigger.value))
             boxes = "\n".join(f"- {n}: {_fmt(lo)} → {_fmt(hi)} m" for n, lo, hi in self.extras.keepout)
             gui.add_markdown("**Keep-out boxes** (robot config [safety])\n\n" + (boxes or "none"))
             self.keepout_show = gui.add_checkbox("Show keep-out boxes", True)

@@ -83,6 +83,10 @@ def _check_good(frame: HandFrame) -> None:
         assert len(set(types)) == len(types) and all(0 <= t <= 4 for t in types)
         for f in h.fingers:
             assert all(math.isfinite(v) and abs(v) <= MAX_POSITION_MM for v in f.tip_position)
+    for g in frame.gestures:
+        for key in ("position", "startPosition", "center", "direction", "normal"):
+            if key in g:
+                assert all(math.isfinite(v) for v in g[key])
 
 
 @SETTINGS

@@ -133,3 +133,16 @@ def test_intake_counts_and_keeps_the_stream_going(v6):
     s = intake.stats
     assert (s.frames, s.dropped, s.other) == (2, 3, 2)
     assert s.reasons == {"non_finite": 1, "out_of_order": 1, "not_object": 1}
+
+
+def test_gestures_are_checked_too():
+    flap = json.loads(data_file("leapjs-playback/decoded/flapping.json").read_text())["frames"]
+    frame = next(f for f in flap if any(g["type"] == "keyTap" for g in f["gestures"]))
+    assert parse_frame(frame).gestures
+    i = next(i for i, g in enumerate(frame["gestures"]) if g["type"] == "keyTap")
+    with pytest.raises(FrameError, match=rf"gestures\[{i}\]\.position\[0\]: not finite"):
+        parse_frame(_mutate(frame, ("gestures", i, "position", 0), math.nan))
+    with pytest.raises(FrameError, match=rf"gestures\[{i}\]\.type"):
+        parse_frame(_mutate(frame, ("gestures", i, "type"), KeyError))
+    with pytest.raises(FrameError, match=rf"gestures\[{i}\]\.duration"):
+        parse_frame(_mutate(frame, ("gestures", i, "duration"), math.inf))

@@ -145,6 +145,26 @@ def _parse_pointable(raw: Any, field: str) -> tuple[int, int | None, Finger] | N
     return hand_id, ftype, finger
 
 
+# The vector fields of keyTap/screenTap/circle/swipe gestures (../shared/data/leap/README.md)
+_GESTURE_POINTS = ("position", "startPosition", "center")
+_GESTURE_UNITS = ("direction", "normal")
+
+
+def _check_gesture(g: Mapping[str, Any], field: str) -> None:
+    """Old services' gestures are passed on as sent, but never with a NaN or a nonsense value in them."""
+    if not isinstance(g.get("type"), str) or not isinstance(g.get("state", ""), str):
+        raise FrameError("bad_type", f"{field}.type", "a gesture needs a type (and state) string")
+    for key in _GESTURE_POINTS:
+        if key in g:
+            _vec3(g[key], f"{field}.{key}", MAX_POSITION_MM)
+    for key in _GESTURE_UNITS:
+        if key in g:
+            _vec3(g[key], f"{field}.{key}", 2.0)
+    for key in ("duration", "progress", "radius", "speed"):
+        if key in g:
+            _number(g[key], f"{field}.{key}")
+
+
 def parse_frame(obj: Any, typer: FingerTyper | None = None) -> HandFrame:
     """Check and convert one Leap JSON frame. Raises FrameError; never returns a half-valid frame.
 
@@ -211,6 +231,8 @@ def parse_frame(obj: Any, typer: FingerTyper | None = None) -> HandFrame:
     gestures = obj.get("gestures", [])
     if not isinstance(gestures, list) or not all(isinstance(g, Mapping) for g in gestures):
         raise FrameError("bad_type", "gestures", "expected a list of objects")
+    for i, g in enumerate(gestures):
+        _check_gesture(g, f"gestures[{i}]")
     return HandFrame(
         timestamp_us=timestamp,
         frame_id=frame_id,

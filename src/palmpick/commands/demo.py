@@ -93,7 +93,12 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
             args.record, cfg, extra_metadata={"command": "demo", "seed": str(args.seed)}
         )
         recorder.attach(mission.loop.bus)
-        mission.on_frame = recorder.record_frame
+    if ui is not None or recorder is not None:
+        # the operator's raw frames on the bus ("hand/frame"): the page's hand monitor and the recording
+        from palmpick.record.leap_json import FRAME_TOPIC, frame_to_leap_json
+
+        bus = mission.loop.bus
+        mission.on_frame = lambda f: bus.publish(FRAME_TOPIC, f.timestamp_us, frame_to_leap_json(f))
 
     def on_pick(topic: str, ts: int, payload: dict) -> None:
         if topic == "pick" and "result" in payload:

@@ -22,7 +22,10 @@ class CheckItem:
 
 def self_check(view: View, arm: ArmModel, now: float) -> list[CheckItem]:
     items = []
-    age = view.age_s("joints/state", now)
+    # a joints/command event is published after the robot acknowledged it (control/loop.py _send), so
+    # either topic proves the robot answers
+    ages = [a for a in (view.age_s("joints/state", now), view.age_s("joints/command", now)) if a is not None]
+    age = min(ages) if ages else None
     state = view.payload("joints/state") or {}
     resp = state.get("response_ms")
     items.append(

@@ -224,3 +224,13 @@ def test_compiled_keepout_agrees_with_the_sampled_points(config):
     got = ko.violations(poses)
     assert got == ref
     assert {"basket", "pedestal", None} <= set(got)  # the sample exercises several outcomes
+
+
+def test_motion_path_is_the_equal_speed_servo_path(config):
+    ko = KeepOut(config.arm, config.safety)
+    path = ko.motion_poses([60.0, 63.0, -115.0, 52.0], [120.0, 63.0, -100.0, 52.0])
+    assert np.allclose(path[0], [60, 63, -115, 52]) and np.allclose(path[-1], [120, 63, -100, 52])
+    assert np.max(np.abs(np.diff(path, axis=0))) <= 2.0 + 1e-9
+    # the elbow (15 deg to go) arrives first; the waist (60 deg) goes on alone
+    mid = path[np.argmin(np.abs(path[:, 0] - 90.0))]
+    assert np.allclose(mid, [90.0, 63.0, -100.0, 52.0])

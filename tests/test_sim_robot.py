@@ -190,3 +190,19 @@ def test_gripper_camera_renders_the_scene(config, scene3):
     assert shape.startswith("(120, 160, 3)") and png == "True"
     assert float(std) > 5.0  # a picture, not a blank
     assert float(fruit) > 0.01  # the orange fruit in front of the jaws is in view
+
+
+def test_servos_move_on_the_equal_speed_path_the_keepout_check_assumes(config, scene3):
+    from palmpick.control.keepout import KeepOut
+
+    sim = SimRobot(config, scene3, initial_deg=[60.0, 63.0, -115.0, 52.0])
+    sim.command_joints([120.0, 63.0, -100.0, 52.0], 60.0)
+    path = KeepOut(config.arm, config.safety).motion_poses(
+        [60.0, 63.0, -115.0, 52.0], [120.0, 63.0, -100.0, 52.0]
+    )
+    worst = 0.0
+    while sim.joints_deg()[0] < 119.0:
+        sim.advance_to(sim.clock.now_s() + 0.02)
+        q = np.array(sim.joints_deg())
+        worst = max(worst, float(np.min(np.max(np.abs(path - q), axis=1))))
+    assert worst < 1.5  # within the servo's tracking lag of the modelled path

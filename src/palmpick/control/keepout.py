@@ -85,12 +85,19 @@ class KeepOut:
         return next((v for v in self.violations(np.atleast_2d(joints_deg)) if v is not None), None)
 
     def motion_poses(self, start_deg, end_deg) -> np.ndarray:
-        """A joint-interpolated motion as poses at most MOTION_STEP_DEG apart, both ends included."""
+        """The path of a move as poses at most MOTION_STEP_DEG apart, both ends included.
+
+        Servos given one Moving Speed each run at that speed until their own goal (Dynamixel joint mode),
+        so the joints with less to go arrive first: the path is q_i(s) = a_i + sign(d_i) min(|d_i|, s), not
+        the straight line in joint space. The simulator moves exactly so; the pick's big moves follow it.
+        """
         a = np.asarray(start_deg, dtype=float)
         b = np.asarray(end_deg, dtype=float)
-        n = max(1, math.ceil(float(np.max(np.abs(b - a))) / MOTION_STEP_DEG))
-        s = np.linspace(0.0, 1.0, n + 1)[:, None]
-        return a + s * (b - a)
+        d = b - a
+        span = float(np.max(np.abs(d)))
+        n = max(1, math.ceil(span / MOTION_STEP_DEG))
+        s = np.linspace(0.0, span, n + 1)[:, None]
+        return a + np.sign(d) * np.minimum(np.abs(d), s)
 
     def motion_violation(self, start_deg, end_deg) -> str | None:
         return self.violation(self.motion_poses(start_deg, end_deg))

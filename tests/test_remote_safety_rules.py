@@ -149,3 +149,12 @@ def test_lease_expiry_noticed_by_any_call_is_still_reported_by_tick():
     assert t.acquire("op-b", "sb", 1.5).granted  # this call found op-a's lease expired
     assert t.tick(1.6) == "op-a"  # and the station still hears of it (to hold and say why)
     assert t.tick(1.7) is None
+
+
+def test_the_robot_config_carries_a_checked_remote_section(config):
+    from palmpick.config import RobotConfig
+
+    assert config.remote == RemoteConfig()
+    bad = dict(config.raw, remote={"silence_timeout_ms": 5000.0, "lease_ttl_s": -1})
+    with pytest.raises(ConfigError, match="remote.lease_ttl_s"):
+        RobotConfig.from_dict(bad)

@@ -20,6 +20,7 @@ from palmpick.control.safety_config import SafetyConfig
 from palmpick.errors import ConfigError
 from palmpick.hand.config import HandConfig
 from palmpick.mapping import MappingConfig
+from palmpick.remote.config import RemoteConfig
 from palmpick.signal.chain import FilterConfig
 from palmpick.signal.trigger import TriggerConfig
 
@@ -55,6 +56,7 @@ class RobotConfig:
     mapping: MappingConfig = field(default_factory=MappingConfig)  # mapping.py
     filter: FilterConfig = field(default_factory=FilterConfig)  # signal/chain.py
     trigger: TriggerConfig = field(default_factory=TriggerConfig)  # signal/trigger.py
+    remote: RemoteConfig = field(default_factory=RemoteConfig)  # remote/config.py
     hand: HandConfig = field(default_factory=HandConfig)  # hand/config.py
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     source: str = ""
@@ -76,6 +78,7 @@ class RobotConfig:
             mapping=MappingConfig.from_dict(raw.get("mapping"), "mapping"),
             filter=FilterConfig.from_dict(raw.get("filter"), "filter"),
             trigger=TriggerConfig.from_dict(raw.get("trigger"), "trigger"),
+            remote=RemoteConfig.from_dict(raw.get("remote"), "remote"),
             hand=HandConfig.from_dict(raw.get("hand"), "hand"),
             raw=raw,
             source=source,

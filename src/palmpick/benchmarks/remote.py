@@ -8,10 +8,14 @@ Measures, over mutual TLS with the generated access control (as a deployment run
   send time to the robot's send time of its `operator_silent` safety message.
 - unauthorised_refused: an operator whose certificate is CA-signed but not listed gets no lease, no control
   and moves nothing (the robot received none of its frames).
+Also reported: the transport part (published -> the robot's callback) and the wait for the loop's lock, so a
+slow figure says where the time went. Where allowed (root) both processes run at nice -10. The figures are
+of this host as it is: on a 2-core machine shared with other work the tail is the scheduler's.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import socket
@@ -49,7 +53,6 @@ def _frames(n: int, rate_hz: float = 100.0):
     """The recording, back and forth, n frames with device time going forward at rate_hz."""
     base = list(read_recording(leap_data_dir() / RECORDING))
     seq = base + base[::-1]
-    import dataclasses
 
     t0 = seq[0].timestamp_us
     return [
@@ -72,6 +75,7 @@ def start_robot_station(tls_dir: Path, port: int, extra: list[str] | None = None
         "--operator",
         OPERATOR,
         "--no-camera",
+        *(["--priority", "high"] if os.geteuid() == 0 else []),
         *(extra or []),
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -88,6 +92,10 @@ def start_robot_station(tls_dir: Path, port: int, extra: list[str] | None = None
 
 
 def run(cfg: RobotConfig, frames: int = 2000, warmup: int = 200, rate_hz: float = 100.0) -> dict:
+    if os.geteuid() == 0:
+        # both stations ahead of other work, as a deployment runs them (the robot station: --priority high);
+        # set before Zenoh starts its threads, which inherit it
+        os.setpriority(os.PRIO_PROCESS, 0, -10)
     with tempfile.TemporaryDirectory(prefix="palmpick-bench-remote-") as tmp:
         tls_dir = make_pki(Path(tmp), [ROBOT, OPERATOR, INTRUDER])
         port = free_port()
@@ -127,7 +135,14 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
             time.sleep(max(0.0, t_next - time.monotonic()))
         time.sleep(0.05)
         stats = op.request("control", {"action": "stats"})
-        # fall silent: when does the robot hold?
+        # fall silent: when does the robot hold? (re-engaged first, in case the run itself held: a stream
+        # starved on a busy host is silence too, and stays held until re-engaged)
+        op.control.set_collaborative(True)
+        for f in _frames(50, rate_hz)[:50]:
+            op.feed(
+                dataclasses.replace(f, timestamp_us=f.timestamp_us + int(1e6 * (n_frames + warmup) / rate_hz))
+            )
+            time.sleep(period)
         last_sent = op.last_hand_t_ns
         t_end = time.monotonic() + 2.0
         while time.monotonic() < t_end:
@@ -138,6 +153,7 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
         hold_ms = None
         if op.latest.get("safety", {}).get("hold") == "operator_silent":
             hold_ms = (op.latest_t_ns["safety"] - last_sent) / 1e6
+        before = op.request("control", {"action": "stats"})
         refused = _intruder(cfg, tls_dir, port, op, frames[:50])
         after = op.request("control", {"action": "stats"})
     finally:
@@ -150,8 +166,10 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
         "transport_ms": stats["transport_ms"],
         "lock_wait_ms": stats["lock_wait_ms"],
         "hold_after_loss_ms": None if hold_ms is None else round(hold_ms, 1),
-        "unauthorised_refused": refused and after["hand_received"] == stats["hand_received"],
-        "frames": lat["n"],
+        "unauthorised_refused": refused and after["hand_received"] == before["hand_received"],
+        "frames": n_frames,
+        "frames_applied": lat["n"],  # the rest were lost on the way (Zenoh drops, never queues, hand data)
+        "holds_during_run": stats["holds_on_silence"],
         "warmup_frames": warmup,
         "rate_hz": rate_hz,
         "dropped": stats["dropped"],

@@ -86,11 +86,10 @@ def _looped(path: str, speed: float):
 
 def run(args: argparse.Namespace) -> int:
     from palmpick.config import load_config
-    from palmpick.remote.config import RemoteConfig
     from palmpick.remote.operator_station import LeaseRefused, OperatorStation, RemoteError, discover_robots
 
     cfg = load_config(args.config)
-    rcfg = RemoteConfig.from_dict(cfg.raw.get("remote"))
+    rcfg = cfg.remote
     zopts = zenoh_options(args, args.id)
     seen: dict[str, object] = {}
 

@@ -64,12 +64,11 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")  # the camera renders headless
     from palmpick.config import load_config
     from palmpick.control.loop import ControlLoop
-    from palmpick.remote.config import RemoteConfig
     from palmpick.remote.robot_station import RobotStation
 
     priority = set_priority(args.priority)  # before any thread starts: threads inherit it
     cfg = load_config(args.config)
-    rcfg = RemoteConfig.from_dict(cfg.raw.get("remote"))
+    rcfg = cfg.remote
     zopts = zenoh_options(args, args.id, operators=tuple(args.operator), watchers=args.watchers)
     robot = make_robot(args.robot, cfg, args.fruits, args.seed)
     loop = ControlLoop(cfg, robot, robot.clock)

@@ -204,7 +204,9 @@ class OperatorStation:
 
     def _renew_loop(self) -> None:
         period = self.cfg.lease_ttl_s / 3.0
-        while not self._stop.wait(period):
+        wait = period
+        while not self._stop.wait(wait):
+            wait = period
             if not self.has_lease:
                 continue
             try:
@@ -214,7 +216,8 @@ class OperatorStation:
                     log.warning("lease on %s lost: %s", self.robot_id, rep.get("reason"))
                     self.on_event("lease", {"lost": True} | rep)
             except RemoteError as exc:
-                log.warning("lease renewal: %s", exc)
+                log.warning("lease renewal: %s (trying again)", exc)
+                wait = 0.05
 
     def switch(self, robot_id: str) -> dict[str, Any]:
         """Leave this robot (release its lease, it holds) and take the lease of another."""

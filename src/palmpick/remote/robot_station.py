@@ -474,8 +474,11 @@ class RobotStation:
         while not self._stop.is_set():
             now = self.clock()
             with self.lock:
-                if advance is not None:  # the simulator runs in real time on the robot station
-                    advance(t0_sim + (now - t0_wall))
+                if advance is not None:
+                    # the simulator runs in real time on the robot station; on an overloaded host it may
+                    # fall behind, but never holds the lock for more than two ticks of physics at once
+                    sim_now = self.loop.clock.now_s()
+                    advance(min(t0_sim + (now - t0_wall), sim_now + 2 * tick))
                 silent = self.watchdog.check(now) if self.engaged else None
                 lost = self.lease.tick(now)
                 idle = (not self.engaged or not self.watchdog.armed) and now - self._last_applied_s > 2 * tick

@@ -102,3 +102,18 @@ def test_synthetic_session_served_recorded_and_replayed_gives_its_picks(tmp_path
     summary = json.loads(capsys.readouterr().out.splitlines()[-1])
     assert summary["frames"] == len(frames) and summary["dropped"] == 0
     assert summary["picks"] == 5
+
+
+def test_fake_leap_on_a_busy_port_is_a_clear_error(capsys):
+    frames = json.loads(data_file("leapjs-playback/decoded/wave.json").read_text())["frames"][:5]
+    with running(FakeLeapService(frames, port=0)) as svc:
+        assert (
+            main(["fake-leap", str(data_file("leapjs-playback/decoded/wave.json")), "--port", str(svc.port)])
+            == 1
+        )
+    assert f"cannot listen on 127.0.0.1:{svc.port}" in capsys.readouterr().err
+
+
+def test_fake_leap_of_a_missing_file_is_a_clear_error(capsys, tmp_path):
+    assert main(["fake-leap", str(tmp_path / "missing.jsonl"), "--port", "0"]) == 1
+    assert "no such recording" in capsys.readouterr().err

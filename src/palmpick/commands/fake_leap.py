@@ -6,6 +6,7 @@ import argparse
 import asyncio
 
 from palmpick.commands._common import emit
+from palmpick.errors import PalmpickError
 from palmpick.hand.fake_leap import FakeLeapService, load_frames
 from palmpick.hand.wire import DEFAULT_PORT, PROFILES
 
@@ -41,7 +42,10 @@ def run(args: argparse.Namespace) -> int:
     )
 
     async def main() -> None:
-        await service.start()
+        try:
+            await service.start()
+        except OSError as exc:  # port in use, address not local...
+            raise PalmpickError(f"cannot listen on {args.host}:{args.port}: {exc.strerror or exc}") from exc
         emit(
             {
                 "url": service.url,

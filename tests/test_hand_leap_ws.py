@@ -131,6 +131,20 @@ def test_the_source_reconnects_when_the_service_restarts(wave):
     assert src.connections == 2
 
 
+def test_a_restarted_service_with_an_earlier_clock_is_followed(wave):
+    first = FakeLeapService(wave[50:70], profile="v2", port=0, speed=8)
+    with running(first) as svc:
+        port = svc.port
+        src = LeapWebSocketSource(svc.url, reconnect_s=0.05)
+        it = iter(src)
+        got = [next(it) for _ in range(20)]
+    with running(FakeLeapService(wave[:20], profile="v2", port=port, speed=8)):  # its clock is earlier
+        got += [next(it) for _ in range(20)]
+    src.close()
+    assert [f.frame_id for f in got] == [f["id"] for f in wave[50:70] + wave[:20]]
+    assert src.stats.dropped == 0
+
+
 def test_loop_keeps_time_running_forward(wave):
     frames, src, _ = _take(FakeLeapService(wave, profile="v2", port=0, loop=True, speed=16), 250)
     ts = [f.timestamp_us for f in frames]

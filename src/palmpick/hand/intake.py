@@ -47,6 +47,12 @@ class FrameIntake:
         self.version: int | None = None
         self.events: list[dict[str, Any]] = []
 
+    def restart(self) -> None:
+        """A new stream on the same source (the service restarted): its clock and hand ids start afresh,
+        so the order check and the finger typing start afresh too; the counts go on."""
+        self._last_ts = None
+        self.typer = FingerTyper()
+
     def drop(self, reason: str, message: str) -> None:
         self.stats.drop(reason, message)
         # debug, not warning: a bad stream drops many frames and the summary reports the count

@@ -107,6 +107,8 @@ class LeapWebSocketSource:
                     delay = self.reconnect_s
                     self.version, self.service_version = header["version"], header.get("serviceVersion")
                     self.intake.version = self.version
+                    if self.connections > 1:
+                        self.intake.restart()  # a restarted service's clock starts again
                     self._event(
                         {
                             "type": "connected",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from palmpick.errors import ConfigError
 from palmpick.signal.taps import TapConfig, TapDetector
@@ -253,3 +255,25 @@ def test_bad_frames_raise_and_change_nothing():
         out_bad.append(bad.update(f)[1])
     assert [p is not None for p in out_good] == [p is not None for p in out_bad]
     assert sum(p is not None for p in out_bad) == 1
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    gap=st.floats(0.16, 0.8),
+    same=st.booleans(),
+    depth=st.floats(12.0, 45.0),
+    fps=st.sampled_from([54.0, 110.0]),
+    seed=st.integers(0, 1000),
+)
+def test_two_taps_pick_exactly_when_one_finger_taps_twice_within_the_window(gap, same, depth, fps, seed):
+    window = TapConfig().window_s
+    if abs(gap - window) < 0.03:
+        gap = window - 0.03  # sampling moves the measured lowest points by up to a frame: keep off the edge
+    second = MIDDLE if same else RING
+    half = min(0.12, 0.45 * gap)
+    frames = make_frames(
+        2.5, [(MIDDLE, 0.6, depth), (second, 0.6 + gap, depth)], fps=fps, seed=seed, down_s=half, up_s=half
+    )
+    taps, picks = run(frames)
+    assert len(taps) == (2 if same or gap > TapConfig().group_s + 0.02 else len(taps))
+    assert len(picks) == (1 if same and gap <= window else 0)

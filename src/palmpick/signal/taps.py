@@ -8,7 +8,7 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   leaves d nearly unchanged; only a finger bending toward the palm changes it.
 - A tap is a quick dip and back (Leap's KeyTap: min down speed 50 mm/s over 0.1 s history, 3 mm min distance;
   palmpick asks more of the motion because its noise floor is ~1 mm): d rises by `min_depth_mm` ..
-  `max_depth_mm` within `max_down_s`, at least `min_down_speed_mm_s` from its 10 % to its 90 % level, peaks
+  `max_depth_mm` within `max_down_s`, at least `min_down_speed_mm_s` from its 20 % to its 80 % level, peaks
   (the tip's lowest point), and falls back by max(`min_return_mm`, `return_frac` x depth) within `max_up_s`. It is
   recognised at that return, which is what costs latency: ~20-90 ms after the lowest point.
 - The palm must stay slow during the tap (`max_palm_speed_mm_s` over onset..recognition): a sweeping,
@@ -195,7 +195,7 @@ class TapDetector:
         self._last_t = t
         new_taps: list[Tap] = []
         doubles: list[DoubleTap] = []
-        horizon = int((cfg.max_down_s + cfg.max_up_s + 0.1) * 1e6)
+        horizon = int((cfg.max_down_s + cfg.max_up_s + 0.3) * 1e6)
         seen_hands = set()
         for hand in frame.hands:
             hk = hand_key(hand)
@@ -256,7 +256,9 @@ class TapDetector:
         k = int(np.argmax(d))
         if k == len(d) - 1:
             return None  # still going down (or holding at its lowest)
-        win = ts >= ts[k] - int(cfg.max_down_s * 1e6)
+        # The baseline looks 0.2 s further back than a tap may take to go down, so that a slow curl that
+        # started long before is measured whole (and then fails max_down_s) instead of as its last 0.3 s.
+        win = ts >= ts[k] - int((cfg.max_down_s + 0.2) * 1e6)
         win[k + 1 :] = False
         j = int(np.flatnonzero(win)[np.argmin(d[win])])
         depth = d[k] - d[j]
@@ -269,15 +271,16 @@ class TapDetector:
             tr.d.popleft()
         if not (cfg.min_depth_mm <= depth <= cfg.max_depth_mm):
             return None
-        # Speed of the stroke from its 10 % to its 90 % level: the window's minimum alone would date the onset
-        # by whichever noisy sample happened to be lowest, and make a quick tap look slow.
-        i10 = j + int(np.flatnonzero(d[j : k + 1] <= d[j] + 0.1 * depth)[-1])
-        i90 = i10 + int(np.flatnonzero(d[i10 : k + 1] >= d[j] + 0.9 * depth)[0])
-        rise_s = max((ts[i90] - ts[i10]) * 1e-6, (ts[k] - ts[k - 1]) * 1e-6 if k > 0 else 1e-3)
-        j = i10
+        # Speed of the stroke from its 20 % to its 80 % level: the window's minimum alone would date the onset
+        # by whichever noisy sample happened to be lowest and make a quick tap look slow, and a 10 % level of
+        # a 12 mm tap lies inside the tip's ~0.5 mm noise.
+        lo = j + int(np.flatnonzero(d[j : k + 1] <= d[j] + 0.2 * depth)[-1])
+        hi = lo + int(np.flatnonzero(d[lo : k + 1] >= d[j] + 0.8 * depth)[0])
+        rise_s = max((ts[hi] - ts[lo]) * 1e-6, (ts[k] - ts[k - 1]) * 1e-6 if k > 0 else 1e-3)
+        j = lo
         down_s = (ts[k] - ts[j]) * 1e-6
         up_s = (t - ts[k]) * 1e-6
-        if down_s > cfg.max_down_s or 0.8 * depth / rise_s < cfg.min_down_speed_mm_s or up_s > cfg.max_up_s:
+        if down_s > cfg.max_down_s or 0.6 * depth / rise_s < cfg.min_down_speed_mm_s or up_s > cfg.max_up_s:
             return None
         if self.palm_speed(key[0], int(ts[j])) > cfg.max_palm_speed_mm_s:
             return None

@@ -60,6 +60,7 @@ def _get(port: int, path: str = "/", headers: dict | None = None) -> http.client
 def loopback_server():
     srv = open_viser(AccessPolicy(), 0)
     yield srv.get_port()
+    assert srv._share_tunnel is None  # noqa: SLF001 - no tunnel was ever opened
     srv.stop()
 
 
@@ -139,3 +140,30 @@ def test_serve_refuses_a_public_host_without_token() -> None:
     )
     assert r.returncode == 1
     assert "needs --token" in r.stderr and r.stdout == ""
+
+
+def test_no_public_share_tunnel(loopback_server: int, caplog) -> None:
+    """viser's share button asks the server for a tunnel through share.viser.studio; palmpick refuses it."""
+    import logging
+    import time
+
+    import msgspec
+
+    from palmpick.hmi import viser_gate
+
+    port = loopback_server
+
+    async def ask() -> None:
+        async with connect(
+            f"ws://127.0.0.1:{port}", origin=f"http://127.0.0.1:{port}", subprotocols=PROTO
+        ) as ws:
+            await ws.recv()
+            await ws.send(msgspec.msgpack.encode({"type": "ShareUrlRequest"}))  # what the share button sends
+            await asyncio.sleep(1.0)
+
+    with caplog.at_level(logging.WARNING, logger=viser_gate.__name__):
+        asyncio.run(ask())
+        end = time.monotonic() + 5
+        while time.monotonic() < end and "share URL" not in caplog.text:
+            time.sleep(0.05)
+    assert "refused a request for a public viser share URL" in caplog.text

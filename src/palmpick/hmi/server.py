@@ -134,7 +134,7 @@ class OperatorInterface:
     # -- the page ------------------------------------------------------------------------------------
     def _build(self) -> None:
         s, gui, scene = self.server, self.server.gui, self.server.scene
-        gui.configure_theme(control_width="large", dark_mode=False)
+        gui.configure_theme(control_width="large", dark_mode=False, show_share_button=False)
         scene.set_up_direction("+z")
         s.initial_camera.position = (0.15, -1.05, 0.75)
         s.initial_camera.look_at = (0.0, 0.1, 0.1)

@@ -88,15 +88,33 @@ def _install() -> None:
     _installed = True
 
 
-def open_viser(policy: AccessPolicy, port: int, label: str | None = None):
-    """A viser.ViserServer bound to policy.host:port with the policy enforced at every request."""
+def _guarded_class():
     import viser
 
+    class GuardedViserServer(viser.ViserServer):
+        """viser's server without its public share tunnel.
+
+        viser lets any connected page ask for a share URL (a ShareUrlRequest message, the share button
+        in the panel's header): the server then opens a tunnel through share.viser.studio and anyone with
+        the URL reaches the page, past the loopback bind and the token. A robot with a knife must not be
+        one click from the internet, so the request is refused here, whoever sends it.
+        """
+
+        def request_share_url(self, verbose: bool = True) -> str | None:
+            log.warning("refused a request for a public viser share URL (palmpick never tunnels the robot)")
+            return None
+
+    return GuardedViserServer
+
+
+def open_viser(policy: AccessPolicy, port: int, label: str | None = None):
+    """A viser server bound to policy.host:port with the policy enforced at every request and no share
+    tunnel."""
     global _pending
     with _lock:
         _install()
         _pending = policy
         try:
-            return viser.ViserServer(host=policy.host, port=port, label=label, verbose=False)
+            return _guarded_class()(host=policy.host, port=port, label=label, verbose=False)
         finally:
             _pending = None

@@ -150,3 +150,18 @@ def test_bad_arguments_are_refused():
         list(op.tap(finger="toe"))
     with pytest.raises(ValueError, match="noise"):
         SyntheticOperator(0, noise="loud")
+
+
+@pytest.mark.parametrize("gesture", ["pinch", "grab"])
+def test_pinch_and_grab_trigger_their_pick_once(gesture):
+    from palmpick.signal.trigger import PickTrigger, TriggerConfig
+
+    op = SyntheticOperator(4)
+    frames = list(op.dwell(0.3)) + list(getattr(op, gesture)(hold_s=0.5)) + list(op.dwell(0.5))
+    strength = [getattr(f.hands[0], f"{gesture}_strength") for f in frames]
+    assert max(strength) == pytest.approx(1.0) and strength[0] == 0.0 and strength[-1] == 0.0
+    trig = PickTrigger(TriggerConfig(gesture=gesture))
+    picks = [p for f in frames if (p := trig.update(f)[1])]
+    assert len(picks) == 1 and picks[0].gesture == gesture
+    other = "grab" if gesture == "pinch" else "pinch"
+    assert max(getattr(f.hands[0], f"{other}_strength") for f in frames) == 0.0

@@ -8,6 +8,8 @@
 - tap(n, interval_s): a finger dips 20-45 mm toward the surface and springs back in 0.14-0.18 s (the
   shared recordings' finger taps: dips of 21-56 mm, Leap's keyTap events 92-110 ms long); the neighbouring
   fingers follow at a quarter of the depth, as real fingers do.
+- grab(hold_s) / pinch(hold_s): grabStrength / pinchStrength rise smoothly to 1, hold, and fall back,
+  with the fingers curling accordingly (for the pinch and grab pick triggers).
 - lose(s): the hand leaves the view; it comes back with a new id (as the Leap service does).
 
 Frames come at `rate_hz` (110 Hz, the Leap's usual rate) with small timestamp jitter, in Leap mm. Every
@@ -36,7 +38,7 @@ class Truth:
     timestamp_us: int
     frame_id: int
     palm_mm: tuple[float, float, float] | None  # None while the hand is out of view
-    phase: str  # reach | dwell | tap | lost
+    phase: str  # reach | dwell | tap | grab | pinch | lost
     dips_mm: tuple[float, ...]  # each finger's true dip (thumb .. pinky)
 
 
@@ -90,6 +92,8 @@ class SyntheticOperator:
         self._last_measured: np.ndarray | None = None
         self._visible = True
         self._dip_rate = np.zeros(5)  # d(dip)/dt of each finger (mm/s) during a tap
+        self._grab = 0.0  # the true grab / pinch strengths (0..1) during grab() / pinch()
+        self._pinch = 0.0
 
     # -- frame making ---------------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -134,8 +138,8 @@ class SyntheticOperator:
             palm_velocity=_t(vel),
             palm_normal=_t(n),
             direction=_t(d),
-            grab_strength=0.0,
-            pinch_strength=0.0,
+            grab_strength=self._grab,
+            pinch_strength=self._pinch,
             fingers=tuple(fingers),
             stabilized_palm_position=None,
         )
@@ -247,6 +251,31 @@ class SyntheticOperator:
             self._dip_rate = coupling * rate
             yield self._frame(np.zeros(3), "tap", coupling * dip)
         self._dip_rate = np.zeros(5)
+
+    def grab(self, hold_s: float = 0.5, ramp_s: float = 0.15) -> Iterator[HandFrame]:
+        """Close the hand into a fist (grabStrength 0 -> 1 -> 0, the fingers curling) and open it again."""
+        yield from self._strength("grab", hold_s, ramp_s)
+
+    def pinch(self, hold_s: float = 0.5, ramp_s: float = 0.15) -> Iterator[HandFrame]:
+        """Pinch thumb and index together (pinchStrength 0 -> 1 -> 0) and release."""
+        yield from self._strength("pinch", hold_s, ramp_s)
+
+    def _strength(self, kind: str, hold_s: float, ramp_s: float) -> Iterator[HandFrame]:
+        if not (0 < ramp_s <= 2 and 0 <= hold_s <= 60):
+            raise ValueError("ramp_s must be in (0, 2] s and hold_s in [0, 60] s")
+        # a fist curls every finger toward the palm; a pinch brings index (and thumb) in a little
+        curl = np.array([25.0, 60.0, 65.0, 60.0, 50.0]) if kind == "grab" else np.array([15.0, 30.0, 0, 0, 0])
+        total = 2 * ramp_s + hold_s
+        for i in range(1, int(np.ceil(total / self.dt_s)) + 1):
+            t = i * self.dt_s
+            level = float(np.clip(min(t / ramp_s, (total - t) / ramp_s), 0.0, 1.0))
+            level = float(shape(level))  # a smooth closing and opening, not a linear ramp
+            if kind == "grab":
+                self._grab = level
+            else:
+                self._pinch = level
+            yield self._frame(np.zeros(3), kind, curl * level)
+        self._grab = self._pinch = 0.0
 
     def lose(self, seconds: float) -> Iterator[HandFrame]:
         """The hand leaves the view for `seconds`; it returns with a new id."""

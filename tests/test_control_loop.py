@@ -179,6 +179,24 @@ def test_double_tap_at_a_fruit_picks_it_into_the_basket(config):
     assert rig.loop.stats.limit_violations == 0 and rig.sim.violations == {"position": 0, "speed": 0}
 
 
+def test_fruit_dropping_button_runs_the_pick_under_the_same_refusals(config):
+    rig = Rig(config)
+    with pytest.raises(ValueError, match="picking ready"):
+        rig.loop.set_mode("drop")  # from zero mode: no
+    rig.ready()
+    palm = palm_for_target(rig.sim.fruit_positions()[0])
+    rig.loop.set_setting("moving_speed_deg_s", 10.0)
+    rig.hold_at(palm, 0.3)
+    with pytest.raises(ValueError, match="pick refused: far_from_target"):
+        rig.loop.set_mode("drop")
+    rig.loop.set_setting("moving_speed_deg_s", 60.0)
+    rig.hold_at(palm, 4.0)
+    rig.loop.set_mode("drop")
+    assert rig.loop.modes.mode == "drop" and rig.sim.pick.running
+    rig.hold_at(palm, 14.0)
+    assert rig.loop.modes.mode == "ready" and rig.sim.in_basket()[0]
+
+
 def test_no_pick_while_far_from_the_target(config):
     rig = Rig(config)
     rig.ready()

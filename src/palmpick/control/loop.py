@@ -175,6 +175,9 @@ class ControlLoop:
 
     # -- LoopControl ----------------------------------------------------------------------------------
     def set_mode(self, mode: str) -> None:
+        if mode == "drop" and self.modes.mode != "drop":
+            self.request_pick()  # the "Fruit dropping" button: the pick, under the gesture's refusals
+            return
         measured = self.robot.state().joints_deg
         if self.modes.mode == "stopped":
             self.safety.release_stop(measured)
@@ -416,9 +419,9 @@ class ControlLoop:
         rec = PickRecord(
             trigger_us=t_us,
             trigger_s=now,
-            onset_us=trig.onset_us,
+            onset_us=trig.onset_us if trig is not None else t_us,
             targeting_s=now - self._segment_start_s,
-            double_tap_ms=(t_us - trig.onset_us) / 1000.0,
+            double_tap_ms=(t_us - trig.onset_us) / 1000.0 if trig is not None else math.nan,
             response_ms=float(np.mean(resp) * 1000.0) if resp else None,
             accepted=refusal is None,
             refusal=refusal,
@@ -426,13 +429,30 @@ class ControlLoop:
         self.picks.append(rec)
         if refusal is not None:
             self._publish("safety", t_us, {"refused": "pick", "reason": refusal})
-            self._publish("pick", t_us, {"trigger": trig.as_event(), "accepted": False, "reason": refusal})
+            self._publish(
+                "pick", t_us, {"trigger": self._trigger_event(trig), "accepted": False, "reason": refusal}
+            )
             return
         self.robot.start_pick(return_deg=tuple(float(x) for x in self.ready_deg))
         self.modes.change("drop", "pick trigger")
         self.tracking = False
-        self._publish("pick", t_us, {"trigger": trig.as_event(), "accepted": True})
+        self._publish("pick", t_us, {"trigger": self._trigger_event(trig), "accepted": True})
         self._publish("mode", t_us, {"mode": "drop", "collaborative": self.modes.collaborative})
+
+    def request_pick(self) -> None:
+        """The operator asks for the pick sequence (fruit dropping mode) without the gesture; refused, with
+        the reason, exactly when a double tap would be."""
+        if self.modes.mode != "ready" or not self.tracking:
+            raise ValueError(
+                f"a pick starts from picking ready mode with the arm tracking (mode {self.modes.mode})"
+            )
+        state = self.robot.state()
+        now = self.clock.now_s()
+        before = len(self.picks)
+        self._on_trigger(None, state, 0, now)
+        rec = self.picks[before]
+        if not rec.accepted:
+            raise ValueError(f"pick refused: {rec.refusal}")
 
     def _watch_pick(self, state, t_us: int, now: float) -> None:
         if state.pick_phase in ("done", "aborted", "idle"):
@@ -455,6 +475,10 @@ class ControlLoop:
         self._publish(
             "joints/state", t_us, {"joints_deg": list(state.joints_deg), "pick_phase": state.pick_phase}
         )
+
+    @staticmethod
+    def _trigger_event(trig) -> dict[str, Any]:
+        return {"type": "pick", "source": "operator"} if trig is None else trig.as_event()
 
     _held_during_pick = False
     _reanchor = False

@@ -251,3 +251,11 @@ def test_a_server_that_is_not_a_leap_service_is_device_not_found():
         src = LeapWebSocketSource(f"ws://127.0.0.1:{port}", connect_timeout_s=0.5)
         with pytest.raises(DeviceNotFound, match="no Leap service"):
             next(iter(src))
+
+
+def test_a_full_leapjs_url_is_understood(wave):
+    with running(FakeLeapService(wave, profile="v2", port=0, speed=8)) as svc:
+        src = LeapWebSocketSource(f"{svc.url}/v5.json")
+        frames = list(itertools.islice(src, 3))
+        src.close()
+        assert svc.clients[-1].path == "/v5.json" and src.version == 5 and len(frames) == 3

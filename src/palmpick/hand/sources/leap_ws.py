@@ -18,6 +18,7 @@ import contextlib
 import json
 import logging
 import queue
+import re
 import threading
 from collections.abc import AsyncIterator, Callable, Iterator
 from typing import Any
@@ -54,9 +55,12 @@ class LeapWebSocketSource:
         on_event: EventCallback | None = None,
         on_message: MessageCallback | None = None,
     ) -> None:
+        m = re.search(r"/v(\d+)\.json$", url)
+        if m:  # a full leapjs URL: its version is where to start
+            url, version = url[: m.start()], min(int(m[1]), 6)
+        self.url = url.rstrip("/")
         if not 1 <= version <= 6:
             raise ValueError("version must be 1..6")
-        self.url = url
         self.start_version = version
         self.background = background
         self.gestures = gestures

@@ -151,12 +151,15 @@ class SessionRecorder:
         self(FRAME_TOPIC, frame.timestamp_us, frame_to_leap_json(frame))
 
     def _write(self, topic: str, timestamp_us: int, payload: dict[str, Any]) -> None:
-        try:
-            data = json.dumps(_jsonable(payload), allow_nan=False, separators=(",", ":")).encode()
-        except (TypeError, ValueError) as exc:
-            self.dropped += 1
-            log.warning("not recorded: %s payload is not JSON-able: %s", topic, exc)
-            return
+        try:  # the common case first: plain JSON, no NaN; only a payload that is not gets cleaned
+            data = json.dumps(payload, allow_nan=False, separators=(",", ":")).encode()
+        except (TypeError, ValueError):
+            try:
+                data = json.dumps(_jsonable(payload), allow_nan=False, separators=(",", ":")).encode()
+            except (TypeError, ValueError) as exc:
+                self.dropped += 1
+                log.warning("not recorded: %s payload is not JSON-able: %s", topic, exc)
+                return
         channel = self._channels.get(topic)
         if channel is None:
             schema = self._writer.register_schema(f"palmpick/{topic}", "jsonschema", schema_for(topic))

@@ -275,5 +275,9 @@ def test_two_taps_pick_exactly_when_one_finger_taps_twice_within_the_window(gap,
         2.5, [(MIDDLE, 0.6, depth), (second, 0.6 + gap, depth)], fps=fps, seed=seed, down_s=half, up_s=half
     )
     taps, picks = run(frames)
-    assert len(taps) == (2 if same or gap > TapConfig().group_s + 0.02 else len(taps))
+    group = TapConfig().group_s
+    if same or gap > group + 0.03:
+        assert len(taps) == 2
+    elif gap < group - 0.03:
+        assert len(taps) == 1 and taps[0].fingers == {"middle", "ring"}  # two fingers, one tap
     assert len(picks) == (1 if same and gap <= window else 0)

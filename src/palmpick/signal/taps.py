@@ -274,9 +274,22 @@ class TapDetector:
         # Speed of the stroke from its 20 % to its 80 % level: the window's minimum alone would date the onset
         # by whichever noisy sample happened to be lowest and make a quick tap look slow, and a 10 % level of
         # a 12 mm tap lies inside the tip's ~0.5 mm noise.
-        lo = j + int(np.flatnonzero(d[j : k + 1] <= d[j] + 0.2 * depth)[-1])
-        hi = lo + int(np.flatnonzero(d[lo : k + 1] >= d[j] + 0.8 * depth)[0])
-        rise_s = max((ts[hi] - ts[lo]) * 1e-6, (ts[k] - ts[k - 1]) * 1e-6 if k > 0 else 1e-3)
+        l20, l80 = d[j] + 0.2 * depth, d[j] + 0.8 * depth
+        lo = j + int(np.flatnonzero(d[j : k + 1] <= l20)[-1])
+        hi = lo + int(np.flatnonzero(d[lo : k + 1] >= l80)[0])
+        # crossing times interpolated between samples: at 54 fps whole frames would add up to 37 ms to a
+        # ~50 ms rise and make a quick shallow tap look slow
+        t20 = (
+            ts[lo] + (ts[lo + 1] - ts[lo]) * (l20 - d[lo]) / (d[lo + 1] - d[lo])
+            if d[lo + 1] > d[lo]
+            else ts[lo]
+        )
+        t80 = (
+            ts[hi - 1] + (ts[hi] - ts[hi - 1]) * (l80 - d[hi - 1]) / (d[hi] - d[hi - 1])
+            if hi > lo
+            else ts[hi]
+        )
+        rise_s = max((t80 - t20) * 1e-6, 1e-3)
         j = lo
         down_s = (ts[k] - ts[j]) * 1e-6
         up_s = (t - ts[k]) * 1e-6

@@ -61,8 +61,6 @@ def test_any_single_byte_corruption_of_a_reply_is_rejected(pos, value):
     if good[i] == value or value == ord("\n"):
         return
     bad = good[:i] + bytes([value]) + good[i + 1 :]
-    if i >= len(good) - 5 and chr(value).lower() == chr(good[i]).lower():
-        return  # the CRC's hex digits in another case are the same number
     with pytest.raises(BadLine):
         parse_reply(bad)
 

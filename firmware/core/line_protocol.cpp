@@ -5,10 +5,10 @@
 namespace pp {
 namespace {
 
+// Upper case only: a bit flip that changes a hex letter's case (0x20) must not leave an altered line valid.
 int hex_value(char c) {
   if (c >= '0' && c <= '9') return c - '0';
   if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
   return -1;
 }
 

@@ -1,6 +1,7 @@
 // Emulated Dynamixel Protocol 1.0 servos: a register memory per model (core/servo_models.cpp's control
-// tables), first-order motion toward Goal Position at Moving Speed, the Moving flag, Alarm Shutdown on
-// overload / overheating, and the wire time a real bus spends at its baud rate and Return Delay Time.
+// tables), motion toward Goal Position at a constant Moving Speed (joint mode has no acceleration profile in
+// Protocol 1.0 firmware; Moving Speed 0 = the no-load speed), the Moving flag, Alarm Shutdown on overload /
+// overheating, and the wire time a real bus spends at its baud rate and Return Delay Time.
 #pragma once
 
 #include <cstdint>

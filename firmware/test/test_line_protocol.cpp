@@ -68,8 +68,6 @@ TEST(LineProtocol, EverySingleByteCorruptionIsRejected) {
       std::string bad = good;
       bad[i] = static_cast<char>(v);
       const LineError e = parse(bad, &c, &seq);
-      // Case changes of the CRC's hex digits are the same number; everything else must fail.
-      if (i >= good.size() - 4 && std::tolower(v) == std::tolower(good[i])) continue;
       ASSERT_NE(e, LineError::kNone) << "byte " << i << " -> " << v;
     }
   }

@@ -118,7 +118,8 @@ def check_crc(line: bytes) -> str:
         value = int(crc, 16)
     except ValueError as exc:
         raise BadLine(f"bad CRC digits in {s!r}") from exc
-    if not all(ch in "0123456789ABCDEFabcdef" for ch in crc) or crc16_ccitt(body.encode()) != value:
+    # upper case only, as the board sends it: a flipped case bit must not leave an altered line valid
+    if not all(ch in "0123456789ABCDEF" for ch in crc) or crc16_ccitt(body.encode()) != value:
         raise BadLine(f"CRC mismatch in {s!r}")
     return body
 

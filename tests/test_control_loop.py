@@ -261,14 +261,14 @@ def test_zero_mode_and_park(config):
     rig.loop.set_mode("zero")
     cmds = rig.hold_at(CENTRE, 3.0)
     assert_speed_ok(rig, cmds)
-    zero = config.arm.zero_pose_deg
-    assert np.allclose(
-        rig.sim.joints_deg(), np.clip(zero, -180, -0.5 * (zero == 0) + 180 * (zero != 0)), atol=0.6
-    )
+    # every servo at its zero (the arm straight up), the elbow kept the 0.5 deg margin inside its limit at 0
+    zero = np.clip(config.arm.zero_pose_deg, rig.loop.safety.lo, rig.loop.safety.hi)
+    assert np.allclose(zero, [90.0, 90.0, -0.5, 0.0])
+    assert np.allclose(rig.sim.joints_deg(), zero, atol=0.35)
     rig.loop.set_mode("ready")
     rig.hold_at(CENTRE, 3.0)
     assert rig.loop.park()
-    assert np.allclose(rig.sim.joints_deg(), zero, atol=0.6)
+    assert np.allclose(rig.sim.joints_deg(), zero, atol=0.35)
 
 
 def test_collaborative_switch_off_holds(config):

@@ -206,3 +206,16 @@ def test_servos_move_on_the_equal_speed_path_the_keepout_check_assumes(config, s
         q = np.array(sim.joints_deg())
         worst = max(worst, float(np.min(np.max(np.abs(path - q), axis=1))))
     assert worst < 1.5  # within the servo's tracking lag of the modelled path
+
+
+def test_the_pick_never_moves_faster_than_the_moving_speed_sent(config, scene3):
+    sim = SimRobot(config, scene3, initial_deg=[20.0, 63.16, -115.36, 52.21])
+    sim.command_joints([20.0, 63.16, -115.36, 52.21], 20.0)  # the settings window's moving speed: 20 deg/s
+    sim.start_pick(return_deg=(20.0, 63.16, -115.36, 52.21))
+    vmax = 0.0
+    while sim.pick.phase not in ("done", "aborted"):
+        sim.advance_to(sim.clock.now_s() + 0.01)
+        if sim.pick.phase in ("carrying", "returning"):
+            vmax = max(vmax, float(np.max(np.abs(np.degrees(sim.data.qvel[sim._jv])))))
+    assert sim.pick.phase == "done"
+    assert 15.0 < vmax <= 20.0 * 1.05  # the servo set-point ramps at 20 deg/s; the joint tracks it

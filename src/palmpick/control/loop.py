@@ -159,7 +159,7 @@ class ControlLoop:
         """At exit: ramp to the zero pose (the arm straight up, 2.8.2) at the limited speed; True if arrived."""
         if self.modes.mode == "stopped":
             return False
-        goal = self.arm.zero_pose_deg
+        goal = np.clip(self.arm.zero_pose_deg, self.safety.lo, self.safety.hi)  # as the gate will send it
         t_end = self.clock.now_s() + timeout_s
         while self.clock.now_s() < t_end:
             state = self.robot.state()
@@ -168,7 +168,7 @@ class ControlLoop:
                 continue
             cmd = self._gate(goal, None)
             self._send(cmd, 0)
-            if np.max(np.abs(np.asarray(state.joints_deg) - goal)) < 0.5:
+            if np.max(np.abs(np.asarray(state.joints_deg) - goal)) < 0.3:
                 return True
             self._wait(period_s)
         return False

@@ -193,10 +193,7 @@ class Mission:
             self._pick_one(i, results[i])
         # not under the lock: the page's emergency stop must get through while the arm parks (the gate and
         # the robot both refuse to move once stopped)
-        self.loop.park()
-        report.parked = bool(
-            np.max(np.abs(np.asarray(self.sim.joints_deg()) - self.cfg.arm.zero_pose_deg)) < 0.6
-        )
+        report.parked = self.loop.park()
         inside = self.sim.in_basket()
         for i, r in results.items():
             r.in_basket = bool(inside[i])

@@ -93,6 +93,7 @@ class SimRobot:
         self._knife_on_held_s = 0.0
         self.knife_on = False
         self._pick_goal = None
+        self._moving_speed = float(np.max(self._top))  # until the host sends one: the servos' top speed
         self._knife_shown = False
         self.stopped = False
         self.violations = {"position": 0, "speed": 0}
@@ -108,6 +109,9 @@ class SimRobot:
     def command_joints(self, joints_deg, speed_deg_s: float) -> Ack:
         """Goal positions and moving speed to the four servos; the ack comes after the bus cycle's time."""
         self._seq += 1
+        if speed_deg_s is not None and math.isfinite(speed_deg_s) and speed_deg_s > 0:
+            self._moving_speed = float(speed_deg_s)
+            self.pick.speed_cap_deg_s = self._moving_speed
         if self.pick.running:
             bits = 1 << 6  # the pick owns the arm: the command is refused (instruction error)
         elif self.stopped:
@@ -197,6 +201,7 @@ class SimRobot:
             was = self.pick.phase
             out = self.pick.step(t, self.joints_deg())
             if out.joint_goal is not None and not self.stopped and out.joint_goal != self._pick_goal:
+                # the pick moves at its carry speed, never above the moving speed the host last sent
                 self.servos.set_goal(out.joint_goal, out.speed_deg_s)
                 self._pick_goal = out.joint_goal
             self.knife_on = out.knife_on

@@ -136,25 +136,38 @@ def test_paper_toml_has_the_mapping(config):
 
 
 def test_cli_map_json():
-    r = run_cli("map", str(-W / 2), str(200 + H / 2), str(-D / 2), "--json")
+    r = run_cli("map", str(-W / 2), str(200 + H / 2), str(-D / 2), "--json")  # the installed entry point
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert {"theta_deg", "r_m", "z_m", "target_m", "clamped"} <= set(out)
     assert out["theta_deg"] == pytest.approx(150.0)
     assert out["r_m"] == pytest.approx(0.44) and out["z_m"] == pytest.approx(0.27)
     assert out["clamped"] == [False, False, False]
-    r = run_cli("map", "0", "500", "0", "--json")
-    out = json.loads(r.stdout)
-    assert out["clamped"] == [False, True, False] and out["z_m"] == pytest.approx(0.27)
 
 
-def test_cli_map_unreachable():
+def cli(capsys, *args: str) -> tuple[int, str, str]:
+    """The CLI in this process (its imports are already loaded): exit code, stdout, stderr."""
+    from palmpick.cli import main
+
+    code = main(list(args))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_cli_map_clamps(capsys):
+    code, out, _ = cli(capsys, "map", "0", "500", "0", "--json")
+    obj = json.loads(out)
+    assert code == 0 and obj["clamped"] == [False, True, False] and obj["z_m"] == pytest.approx(0.27)
+
+
+def test_cli_map_unreachable(capsys):
     y = 200.0 - H / 2 + (0.05 + 0.09) / 0.36 * H
-    out = json.loads(run_cli("map", "0", str(y), str(D / 2), "--json").stdout)
-    assert out["joints_deg"] is None and out["reachable"] is False
-    assert out["reason"] in ("interference", "theta3_range")
+    code, out, _ = cli(capsys, "map", "0", str(y), str(D / 2), "--json")
+    obj = json.loads(out)
+    assert code == 0 and obj["joints_deg"] is None and obj["reachable"] is False
+    assert obj["reason"] in ("interference", "theta3_range")
 
 
-def test_cli_map_refuses_non_finite_input():
-    r = run_cli("map", "nan", "200", "0", "--json")
-    assert r.returncode != 0 and "finite" in r.stderr and r.stdout == ""
+def test_cli_map_refuses_non_finite_input(capsys):
+    code, out, err = cli(capsys, "map", "nan", "200", "0", "--json")
+    assert code != 0 and "finite" in err and out == ""

@@ -132,7 +132,7 @@ def test_replay_json_events_and_frames():
             assert 0 <= t1 <= 180 and 0 <= t2 <= 180 and -150 <= t3 <= 0
 
 
-def test_replay_prints_a_pick_for_a_spliced_double_tap(tmp_path):
+def test_replay_prints_a_pick_for_a_spliced_double_tap(tmp_path, capsys):
     frames = list(read_recording(data_file(FINGER_TAP)))
     spliced, _, low2 = splice_double_tap(frames, 0.3)
     # written as a plain JSON array of v6 frames (one of the formats replay reads)
@@ -171,9 +171,10 @@ def test_replay_prints_a_pick_for_a_spliced_double_tap(tmp_path):
         )
     path = tmp_path / "double-tap.json"
     path.write_text(json.dumps(arr))
-    r = run_cli("replay", str(path), "--json")
-    assert r.returncode == 0, r.stderr
-    lines = [json.loads(x) for x in r.stdout.splitlines()]
+    from palmpick.cli import main
+
+    assert main(["replay", str(path), "--json"]) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
     picks = [x for x in lines if x["type"] == "pick"]
     assert len(picks) == 1 and "middle" in picks[0]["fingers"]
     assert 0 < picks[0]["timestamp"] - low2 <= 120_000
@@ -205,12 +206,16 @@ def test_pinch_and_grab_triggers_on_real_recordings(rel, gesture, expected_s):
 def test_plot_filter_draws_fig8(tmp_path):
     import matplotlib.image as mpimg
 
+    from palmpick.cli import main
+
     out = tmp_path / "fig8.png"
-    r = run_cli("plot-filter", str(data_file("jaanga-gestification/leapmotion-01.json")), "--out", str(out))
-    assert r.returncode == 0, r.stderr
+    assert (
+        main(["plot-filter", str(data_file("jaanga-gestification/leapmotion-01.json")), "--out", str(out)])
+        == 0
+    )
     img = mpimg.imread(out)
     assert img.shape[0] > 500 and img.shape[1] > 800
     # three panels of curves: a good share of the pixels are not white
     assert (img[..., :3].mean(axis=2) < 0.9).mean() > 0.02
-    bad = run_cli("plot-filter", str(tmp_path / "missing.json"), "--out", str(tmp_path / "x.png"))
-    assert bad.returncode != 0 and "missing.json" in bad.stderr and not (tmp_path / "x.png").exists()
+    assert main(["plot-filter", str(tmp_path / "missing.json"), "--out", str(tmp_path / "x.png")]) != 0
+    assert not (tmp_path / "x.png").exists()

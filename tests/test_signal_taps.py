@@ -281,3 +281,20 @@ def test_two_taps_pick_exactly_when_one_finger_taps_twice_within_the_window(gap,
     elif gap < group - 0.03:
         assert len(taps) == 1 and taps[0].fingers == {"middle", "ring"}  # two fingers, one tap
     assert len(picks) == (1 if same and gap <= window else 0)
+
+
+def test_robot_toml_sets_the_gesture_and_names_a_bad_field(tmp_path):
+    from importlib import resources
+
+    from palmpick.config import load_config
+
+    text = resources.files("palmpick.configs").joinpath("paper.toml").read_text()
+    assert 'gesture = "double_tap"' in text
+    good = tmp_path / "pinch.toml"
+    good.write_text(text.replace('gesture = "double_tap"', 'gesture = "pinch"'))
+    assert load_config(good).trigger.gesture == "pinch"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("window_s = 0.40", "window_s = -1"))
+    with pytest.raises(ConfigError) as exc:
+        load_config(bad)
+    assert exc.value.field == "trigger.tap.window_s"

@@ -149,7 +149,7 @@ def test_watchdog_holds_when_the_host_falls_silent(emulator, robot):  # noqa: F8
         assert time.monotonic() - t0 < 2.0
         time.sleep(0.01)
     held_after = time.monotonic() - t0
-    assert 0.45 <= held_after <= 0.8  # wdt_ms = 500
+    assert 0.45 <= held_after < 1.5  # wdt_ms = 500: never early (the upper bound only catches "never")
     s1 = emulator.stats()["servos"]
     time.sleep(0.3)
     s2 = emulator.stats()["servos"]

@@ -50,7 +50,7 @@ def scan(
             else:
                 bus.set_baud(baud)
             for i in ids:
-                hit = bus.ping(i)
+                hit = bus.ping(i, retries=0)  # most ids are empty: one timeout each, not three
                 if hit is None:
                     continue
                 model, number = hit

@@ -79,15 +79,18 @@ class SdkBus:
             raise BusError(f"servo {dxl_id} {what}: {self.packet.getTxRxResult(result)}")
         return error
 
-    def ping(self, dxl_id: int) -> tuple[str | None, int] | None:
+    def ping(self, dxl_id: int, retries: int | None = None) -> tuple[str | None, int] | None:
         """(model name or None if unknown, model number), or None when nothing answers."""
-        try:
-            number, result, _error = self.packet.ping(self.port, dxl_id)
-        except IndexError:  # the SDK indexes a short model-number status (a byte error that passed)
-            return None
-        if result != self._sdk.COMM_SUCCESS:
-            return None
-        return model_by_number(number), number
+        # PING (and the READ of the model number the SDK does after it) changes nothing: asked again like a
+        # read. A scan of empty ids costs (1 + read_retries) timeouts each; scan() passes retries=0.
+        for _ in range(1 + (self.read_retries if retries is None else retries)):
+            try:
+                number, result, _error = self.packet.ping(self.port, dxl_id)
+            except IndexError:  # the SDK indexes a short model-number status (a byte error that passed)
+                continue
+            if result == self._sdk.COMM_SUCCESS:
+                return model_by_number(number), number
+        return None
 
     # A READ changes nothing in the servo, so a lost or corrupted status packet is simply asked for again;
     # writes are not retried here (an id or baud change that took effect would not answer the retry).

@@ -120,12 +120,9 @@ def test_carry_timeout_aborts(config):
         r.step(t, HOLD)  # the arm never moves
         t += 0.01
     assert r.phase == "aborted" and r.error == "carry_timeout"
-    # the allowance is the move's own travel time at the carry speed plus the configured slack
-    travel = r._move_time_s(
-        HOLD, [(HOLD[0], *seq.carry_via_deg), (seq.drop_pose_deg[0], *seq.carry_via_deg), seq.drop_pose_deg]
-    )
+    # the carrying phase (after close, cut and twist) gave up after move_timeout_ms, as the firmware does
     start = (seq.close_ms + seq.cut_ms + seq.twist_ms) / 1000
-    assert t == pytest.approx(start + travel, abs=0.03)
+    assert t == pytest.approx(start + seq.move_timeout_ms / 1000, abs=0.03)
 
 
 def test_carry_goes_through_the_via_pose(config):

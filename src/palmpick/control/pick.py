@@ -43,7 +43,6 @@ class PickRunner:
         self.gripper_us = seq.gripper_open_us
         self.twist_us = seq.twist_neutral_us
         self._path: list[Pose] = []  # the waypoints of the current move
-        self._deadline_s = 0.0
         self.speed_cap_deg_s = float("inf")  # the robot sets the moving speed the host sent
 
     def planned_path(self, hold_deg: Pose, return_deg: Pose) -> list[Pose]:
@@ -98,15 +97,6 @@ class PickRunner:
         """The carry speed, never above the moving speed the host last sent (speed_cap_deg_s)."""
         return min(self.seq.carry_speed_deg_s, self.speed_cap_deg_s)
 
-    def _move_time_s(self, start: Pose, path: list[Pose]) -> float:
-        """How long a move may take: its largest joint travel per leg at the speed, plus move_timeout_ms."""
-        t, a = 0.0, np.asarray(start)
-        for p in path:
-            b = np.asarray(p)
-            t += float(np.max(np.abs(b - a))) / self.speed_deg_s
-            a = b
-        return t + self.seq.move_timeout_ms / 1000.0
-
     def _enter(self, phase: str, t_s: float) -> None:
         log.debug("pick phase %s -> %s at %.3f s", self.phase, phase, t_s)
         self.phase = phase
@@ -114,10 +104,9 @@ class PickRunner:
         drop = self.seq.drop_pose_deg
         if phase == "carrying":  # back out of the tree, swing over, down to the basket
             self._path = [*self._via(self._hold[0]), *self._via(drop[0]), drop]
-            self._deadline_s = t_s + self._move_time_s(self._hold, self._path)
+
         elif phase == "returning":
             self._path = [*self._via(drop[0]), *self._via(self._return[0]), self._return]
-            self._deadline_s = t_s + self._move_time_s(drop, self._path)
 
     def _knife_off(self, t_s: float) -> None:
         if self._knife_since is not None:
@@ -160,7 +149,7 @@ class PickRunner:
             goal, arrived = self._move(measured_deg)
             if arrived:
                 self._enter("releasing", t_s)
-            elif t_s >= self._deadline_s:
+            elif (t_s - self._t0) * 1000.0 >= s.move_timeout_ms:  # the firmware's t_move_max, the same rule
                 self.stop(t_s, "carry_timeout")
         if self.phase == "releasing":
             goal = s.drop_pose_deg
@@ -172,7 +161,7 @@ class PickRunner:
             if arrived:
                 self.picks_done += 1
                 self._enter("done", t_s)
-            elif t_s >= self._deadline_s:
+            elif (t_s - self._t0) * 1000.0 >= s.move_timeout_ms:
                 self.stop(t_s, "return_timeout")
         knife = self._knife_since is not None
         return PickOutputs(self.phase, self.gripper_us, self.twist_us, knife, goal, speed)

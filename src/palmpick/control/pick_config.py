@@ -105,7 +105,7 @@ class PickSequence:
     knife_max_on_ms: int = 1000  # the knife never runs longer than this, whatever cut_ms says
     carry_speed_deg_s: float = 60.0  # capped by the moving speed the host last sent (settings window)
     arrive_tol_deg: float = 1.0  # carrying / returning ends when every joint is this close
-    move_timeout_ms: int = 3000  # carrying / returning that takes this much longer than its travel aborts
+    move_timeout_ms: int = 15000  # carrying (or returning) longer than this aborts the pick
     drop_pose_deg: tuple[float, float, float, float] = (10.0, 21.7, -120.0, 98.3)
     # carrying and returning pass through this tucked pose (theta2..4; the waist stays where it is) so the
     # gripper leaves the tree backwards and up instead of sweeping through it

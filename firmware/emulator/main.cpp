@@ -27,6 +27,7 @@ using namespace pp::emu;
 namespace {
 
 volatile sig_atomic_t g_stop = 0;
+uint64_t late_replies_dropped = 0;  // servos-only: replies the emulator was too late to send
 bool g_stdin_open = true;
 void on_signal(int) {
   g_stop = 1;
@@ -203,13 +204,15 @@ struct Emulator {
           "{\"executed\": %llu, \"corrupted_bytes\": %llu, \"dropped_lines\": %llu, \"bad_lines\": %u, "
           "\"watchdog_holds\": %u, \"holding\": %s, \"knife_on\": %s, \"knife_switch_ons\": %u, "
           "\"knife_max_on_ms\": %.1f, \"gripper_us_at_knife_on\": %u, \"plugged\": %s, "
+          "\"late_replies_dropped\": %llu, "
           "\"servos\": [%s]}\n",
           static_cast<unsigned long long>(exec.count), static_cast<unsigned long long>(pty.corrupted_bytes()),
           static_cast<unsigned long long>(pty.dropped_lines()), ctl ? ctl->bad_lines() : 0u,
           ctl ? ctl->watchdog_holds() : 0u, ctl && ctl->holding() ? "true" : "false",
           knife && knife->high ? "true" : "false", knife ? knife->switch_ons : 0u,
           knife ? knife->max_on_us / 1000.0 : 0.0, knife ? knife->gripper_at_on : 0u,
-          pty.plugged() ? "true" : "false", pos.c_str());
+          pty.plugged() ? "true" : "false", static_cast<unsigned long long>(late_replies_dropped),
+          pos.c_str());
       std::fflush(stdout);
     } else if (c == "quit") {
       return false;
@@ -266,6 +269,8 @@ int main(int argc, char** argv) {
 
   if (opt.servos_only) {
     dxl::Parser parser;
+    // Below dynamixel-sdk's smallest packet timeout (2 x 16 ms latency + 2 ms).
+    constexpr uint64_t kLateReplyUs = 25000;
     uint64_t first_byte_us = 0;
     bool in_packet = false;
     while (!g_stop) {
@@ -306,8 +311,15 @@ int main(int argc, char** argv) {
         }
         if (!out.empty()) {
           // The instruction's own wire time, then each reply's return delay and wire time.
-          sleep_until_us(first_byte_us + wire_us(inst_len, line_baud) + reply_us);
-          emu.pty.write(out.data(), out.size());
+          const uint64_t due = first_byte_us + wire_us(inst_len, line_baud) + reply_us;
+          if (now_us() > due + kLateReplyUs) {
+            // This process was held up (a loaded host): a real servo never answers this late, and the master
+            // has timed out; a reply now would be taken as the answer to its next request. Stay silent.
+            ++late_replies_dropped;
+          } else {
+            sleep_until_us(due);
+            emu.pty.write(out.data(), out.size());
+          }
         }
       }
       emu.servos.update(now_us());

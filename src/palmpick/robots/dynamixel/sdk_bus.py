@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 
 from palmpick.errors import DeviceNotFound, PalmpickError
 from palmpick.robots.dynamixel.control_table import ControlItem, control_table, model_by_number
@@ -90,7 +91,18 @@ class SdkBus:
                 continue
             if result == self._sdk.COMM_SUCCESS:
                 return model_by_number(number), number
+            self._drain()
         return None
+
+    def _drain(self, quiet_s: float = 0.005, max_s: float = 0.2) -> None:
+        """After a timeout or a corrupted status: a late status still on its way must not be taken as the
+        answer to the next request (Protocol 1.0 has no sequence numbers). Wait until the line is quiet."""
+        end = time.monotonic() + max_s
+        while time.monotonic() < end:
+            time.sleep(quiet_s)
+            if self.port.getBytesAvailable() == 0:
+                return
+            self.port.clearPort()
 
     # A READ changes nothing in the servo, so a lost or corrupted status packet is simply asked for again;
     # writes are not retried here (an id or baud change that took effect would not answer the retry).
@@ -108,6 +120,7 @@ class SdkBus:
             data, r, e = self.packet.readTxRx(self.port, dxl_id, address, length)
             if r == self._sdk.COMM_SUCCESS and len(data) == length:
                 return bytes(data), e
+            self._drain()
             if attempt < self.read_retries:
                 self.retries += 1
         if r == self._sdk.COMM_SUCCESS:

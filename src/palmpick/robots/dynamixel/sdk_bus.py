@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+import select
 import time
 
 from palmpick.errors import DeviceNotFound, PalmpickError
@@ -42,6 +43,14 @@ class SdkBus:
             def setPacketTimeout(self, packet_length):  # noqa: N802 (SDK's name)
                 self.packet_start_time = self.getCurrentTime()
                 self.packet_timeout = self.tx_time_per_byte * packet_length + latency * 2.0 + 2.0
+
+            def readPort(self, length):  # noqa: N802
+                # The SDK polls with a zero timeout, spinning a core until the status arrives; wait on the
+                # descriptor instead (returns as soon as a byte is there), so the host does not starve
+                # whatever else runs on its cores, the emulated bus included.
+                if self.ser.in_waiting == 0:
+                    select.select([self.ser.fileno()], [], [], 0.001)
+                return super().readPort(length)
 
             def writePort(self, packet):  # noqa: N802
                 if owner.on_send is not None:

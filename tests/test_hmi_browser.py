@@ -60,15 +60,31 @@ def in_browser(scenario, *args) -> None:
         raise failure[0]
 
 
-@pytest.fixture()
-def live(tmp_path: Path):
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
     from palmpick.config import load_config
     from palmpick.hmi.live import start_live
     from palmpick.hmi.server import ServeOptions
 
-    session = start_live(load_config(), "sim", "dragged", ServeOptions(port=0), tmp_path / "s.mcap", fruits=3)
+    session = start_live(
+        load_config(),
+        "sim",
+        "dragged",
+        ServeOptions(port=0),
+        tmp_path_factory.mktemp("hmi") / "s.mcap",
+        fruits=3,
+    )
     yield session
     session.close(park=False)
+
+
+def press(locator) -> None:
+    """Click like a user, but without Playwright's wait for two equal animation frames: swiftshader on a
+    loaded 2-core host renders the 3D view so slowly that "stable" can take longer than the test. The
+    element must still be visible and enabled, and the click is a real DOM click the page handles."""
+    locator.wait_for(state="visible", timeout=30_000)
+    assert locator.is_enabled()
+    locator.dispatch_event("click")
 
 
 def _text(page) -> str:
@@ -96,7 +112,7 @@ def test_modes_readouts_tap_and_stop(live) -> None:
 
 def _modes_readouts_tap_and_stop(browser, live) -> None:
     ARTIFACTS.mkdir(exist_ok=True)
-    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    page = browser.new_page(viewport={"width": 1200, "height": 860})
     page.goto(live.interface.url)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=30_000)
     assert _until(lambda: "Mode: zero" in _text(page))
@@ -104,11 +120,11 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     assert zero == pytest.approx((90.0, 90.0, 0.0, 0.0), abs=0.5)  # zero mode: the arm straight up (2.8.2)
 
     # a mode the mode machine forbids from zero is refused on the page and changes nothing
-    page.get_by_role("button", name="Fruit dropping").click()
+    press(page.get_by_role("button", name="Fruit dropping"))
     assert _until(lambda: "refused: mode Fruit dropping" in _text(page))
     assert live.loop.modes.mode == "zero"
 
-    page.get_by_role("button", name="Picking ready").click()
+    press(page.get_by_role("button", name="Picking ready"))
     assert _until(lambda: "Mode: ready · collaborative on" in _text(page))
     ready = live.loop.ready_deg
     # the arm moves at the limited speed toward the ready pose, and the readouts follow it
@@ -124,17 +140,37 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     assert _until(lambda: live.loop.tracking, 10)
     page.screenshot(path=str(ARTIFACTS / "hmi-ready.png"))
 
+    # the self-check window: every unit answers
+    press(page.get_by_text("Self-check", exact=True))
+    press(page.get_by_role("button", name="Run self-check"))
+    for unit in ("communication", "Leap data", "operating range", "manipulator motion"):
+        assert _until(lambda u=unit: f"✅ {u}:" in _text(page), 10), _text(page)
+    # the settings window: the steering hand goes to the loop
+    press(page.get_by_text("Settings", exact=True))
+    page.get_by_label("Steering hand").first.click()
+    page.get_by_role("option", name="left").click()
+    assert _until(lambda: live.loop.hand_side == "left") and "✔ steering hand = left" in _text(page)
+    page.get_by_label("Steering hand").first.click()
+    page.get_by_role("option", name="right").click()
+    assert _until(lambda: live.loop.hand_side == "right")
+
     # the hand monitor shows the dragged hand
     assert _until(lambda: "Palm centre (mm): (0.0, 200.0, 0.0)" in _text(page))
     assert "Hand: right, confidence 1.00" in _text(page) and "Fingers: 5 extended of 5" in _text(page)
 
-    # the dragged hand's double tap is recognised by the loop's own detector and starts the pick
-    page.get_by_role("button", name="Double tap (pick)").click()
-    assert _until(lambda: "Mode: drop" in _text(page), 10), "the double tap did not start a pick"
+    # the dragged hand's double tap is recognised by the loop's own detector and starts the pick. The hand
+    # streams on the wall clock: on a starved host a stall can swallow a 0.14 s dip, so (like an operator,
+    # and like the demo's operator) the test taps again, at most three times; test_hmi_readouts.py checks
+    # the detection itself frame by frame.
+    for _ in range(3):
+        press(page.get_by_role("button", name="Double tap (pick)"))
+        if _until(lambda: "Mode: drop" in _text(page), 6):
+            break
+    assert "Mode: drop" in _text(page), "three double taps did not start a pick"
     assert len(live.loop.picks) == 1 and live.loop.picks[0].accepted
     page.screenshot(path=str(ARTIFACTS / "hmi-picking.png"))
 
-    page.get_by_role("button", name="EMERGENCY STOP").click()
+    press(page.get_by_role("button", name="EMERGENCY STOP"))
     assert _until(lambda: "Mode: stopped" in _text(page))
     assert live.robot.stopped and not live.robot.knife_on
     q1 = _measured(page)
@@ -171,6 +207,7 @@ def test_a_foreign_page_in_the_same_browser_cannot_open_the_socket(live) -> None
 
 
 def _foreign_page(browser, live) -> None:
+    before = (live.loop.modes.mode, len(live.loop.picks))
     _Foreign.target = f"ws://127.0.0.1:{live.interface.port}"
     evil = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _Foreign)
     threading.Thread(target=evil.serve_forever, daemon=True).start()
@@ -183,12 +220,12 @@ def _foreign_page(browser, live) -> None:
         own = browser.new_page()
         own.goto(live.interface.url)
         own.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=30_000)
-        assert "Mode: zero" in _until(lambda: _text(own) if "Mode:" in _text(own) else "")
+        assert f"Mode: {before[0]}" in _until(lambda: _text(own) if "Mode:" in _text(own) else "")
         own.close()
         page.close()
     finally:
         evil.shutdown()
-    assert live.loop.modes.mode == "zero"
+    assert (live.loop.modes.mode, len(live.loop.picks)) == before  # the foreign page changed nothing
 
 
 TOKEN = "browser-token-0123456789abcdef"
@@ -230,7 +267,7 @@ def _token_page(browser, ui, loop) -> None:
     page.goto(ui.url)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=30_000)
     assert _until(lambda: "Mode: zero" in _text(page))
-    page.get_by_role("button", name="EMERGENCY STOP").click()
+    press(page.get_by_role("button", name="EMERGENCY STOP"))
     assert _until(lambda: loop.modes.mode == "stopped")
     page.close()
     # a new browser context has no cookie: no page, no socket

@@ -185,3 +185,23 @@ def test_sim_camera_renders_the_scene(config) -> None:
     img = out["img"]
     assert img is not None and img.shape == (240, 320, 3) and img.dtype == np.uint8
     assert img.std() > 5.0  # a picture, not a blank
+
+
+def test_dragged_hand_stream_keeps_its_pace_through_a_stall() -> None:
+    """A consumer that stalls 0.2 s gets the frames it missed, sampled at their own instants, so a double
+    tap during the stall is still one double tap."""
+    now = [0.0]
+    hand = DraggedHand(rate_hz=60, clock=lambda: now[0], sleep=lambda dt: now.__setitem__(0, now[0] + dt))
+    det = TapDetector()
+    stamps, doubles = [], []
+    for i, frame in enumerate(hand):
+        stamps.append(frame.timestamp_us)
+        if i == 60:
+            hand.double_tap()
+            now[0] += 0.2  # the consumer stalls in the middle of the first dip
+        doubles += det.update(frame)[1]
+        if i == 200:
+            break
+    steps = {round(b - a, -2) for a, b in zip(stamps, stamps[1:], strict=False)}
+    assert steps == {16700.0}  # every frame 1/60 s after the last, stall or not
+    assert len(doubles) == 1

@@ -30,6 +30,7 @@ TAP_DEPTH_MM = 30.0
 TAP_DOWN_S = 0.14
 TAP_UP_S = 0.12
 TAP_GAP_S = 0.32
+MAX_BACKLOG_S = 0.5
 
 # Fingertips relative to the palm centre of a flat right hand, palm down (Leap mm): thumb .. pinky.
 _TIPS = ((-55.0, 5.0, -25.0), (-25.0, 0.0, -85.0), (0.0, 0.0, -92.0), (22.0, 0.0, -85.0), (42.0, 0.0, -65.0))
@@ -149,6 +150,9 @@ class DraggedHand:
         return HandFrame(timestamp_us=ts_us, frame_id=self._frame_id, hands=(hand,), interaction_box=BOX)
 
     def __iter__(self) -> Iterator[HandFrame]:
+        """Frames at the sensor's pace, each sampled at its own scheduled instant: a consumer that stalls
+        gets the frames it missed (as a Leap service queues them), so a tap is never cut out of the
+        stream; after a stall longer than MAX_BACKLOG_S the old frames are dropped instead."""
         period = 1.0 / self.rate_hz
         next_t = self._clock()
         while not self._closed:
@@ -156,8 +160,10 @@ class DraggedHand:
             if now < next_t:
                 self._sleep(next_t - now)
                 continue
-            next_t += period
-            yield self.frame_at(now)
+            if now - next_t > MAX_BACKLOG_S:
+                next_t = now
+            t, next_t = next_t, next_t + period
+            yield self.frame_at(t)
 
     def close(self) -> None:
         self._closed = True

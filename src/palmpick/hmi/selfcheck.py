@@ -38,7 +38,8 @@ def self_check(view: View, arm: ArmModel, now: float) -> list[CheckItem]:
             + (f", response {resp:.1f} ms" if isinstance(resp, int | float) else ""),
         )
     )
-    hage = view.age_s("hand/raw", now)
+    hages = [a for a in (view.age_s("hand/frame", now), view.age_s("hand/raw", now)) if a is not None]
+    hage = min(hages) if hages else None
     items.append(
         CheckItem(
             "Leap data",

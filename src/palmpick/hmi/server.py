@@ -362,15 +362,16 @@ class OperatorInterface:
 
     def _render(self, view) -> None:
         mode = view.payload("mode")
-        self.status_md.content = readouts.status_line(
-            mode, view.payload("safety"), self.extras.robot_name, self.extras.hand_name
+        _show(
+            self.status_md,
+            readouts.status_line(mode, view.payload("safety"), self.extras.robot_name, self.extras.hand_name),
         )
         state, command, target = (
             view.payload("joints/state"),
             view.payload("joints/command"),
             view.payload("target"),
         )
-        self.arm_md.content = readouts.arm_monitor(command, state, target)
+        _show(self.arm_md, readouts.arm_monitor(command, state, target))
         # the raw frame (fingers, stance) when the source publishes it; else the loop's steering palm
         raw = readouts.hand_from_leap_frame(view.payload("hand/frame"), self.steering_side) or view.payload(
             "hand/raw"
@@ -378,9 +379,9 @@ class OperatorInterface:
         if view.age_s("hand/frame", time.monotonic()) is not None and view.payload("hand/frame") is not None:
             if not view.payload("hand/frame").get("hands"):
                 raw = None  # the newest frame has no hand: say so, not the last hand seen
-        self.hand_md.content = readouts.hand_monitor(raw, view.last_gesture)
-        self.tx_md.content = readouts.serial_log(view.tx)
-        self.rx_md.content = readouts.serial_log(view.rx)
+        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture))
+        _show(self.tx_md, readouts.serial_log(view.tx))
+        _show(self.rx_md, readouts.serial_log(view.rx))
         if mode is not None and "collaborative" in mode and bool(mode["collaborative"]) != self.collab.value:
             self.collab.value = bool(mode["collaborative"])
         for payload, node in ((state, self.arm_line), (command, self.arm_ghost)):
@@ -419,6 +420,12 @@ class OperatorInterface:
         self._thread.join(timeout=2.0)
         with contextlib.redirect_stdout(sys.stderr):
             self.server.stop()
+
+
+def _show(handle, text: str) -> None:
+    """Send a readout only when it changed: every send re-renders the panel in every browser."""
+    if handle.content != text:
+        handle.content = text
 
 
 def _fmt(v) -> str:

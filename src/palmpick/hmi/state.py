@@ -24,7 +24,7 @@ class View:
     tx: list[tuple[int, str]] = field(default_factory=list)
     rx: list[tuple[int, str]] = field(default_factory=list)
     last_gesture: str | None = None
-    hand_rate_hz: float = 0.0
+    hand_rate_hz: float = 0.0  # hand frames per second over the last second (raw frames, else the palm)
     counts: dict[str, int] = field(default_factory=dict)
     version: int = 0
 
@@ -46,7 +46,8 @@ class InterfaceState:
         self._v = View()
         self._tx: deque[tuple[int, str]] = deque(maxlen=log_lines)
         self._rx: deque[tuple[int, str]] = deque(maxlen=log_lines)
-        self._hand_times: deque[float] = deque(maxlen=240)
+        self._hand_times: deque[float] = deque(maxlen=240)  # the loop's steering palm (only while tracking)
+        self._frame_times: deque[float] = deque(maxlen=240)  # the source's raw frames, when published
 
     def __call__(self, topic: str, timestamp_us: int, payload: dict[str, Any]) -> None:
         now = self._clock()
@@ -62,6 +63,8 @@ class InterfaceState:
                 self._tx.append((timestamp_us, serial_line(payload)))
             elif topic == "serial/rx":
                 self._rx.append((timestamp_us, serial_line(payload)))
+            elif topic == "hand/frame":
+                self._frame_times.append(now)
             elif topic == "hand/raw":
                 self._hand_times.append(now)
             elif topic == "tap":
@@ -77,6 +80,7 @@ class InterfaceState:
             v.received_at = dict(self._v.received_at)
             v.counts = dict(self._v.counts)
             v.tx, v.rx = list(self._tx), list(self._rx)
-            recent = [t for t in self._hand_times if now - t <= 1.0]
+            times = self._frame_times if self._frame_times else self._hand_times
+            recent = [t for t in times if now - t <= 1.0]
         v.hand_rate_hz = float(len(recent)) if recent else 0.0
         return v

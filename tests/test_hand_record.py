@@ -117,3 +117,13 @@ def test_fake_leap_on_a_busy_port_is_a_clear_error(capsys):
 def test_fake_leap_of_a_missing_file_is_a_clear_error(capsys, tmp_path):
     assert main(["fake-leap", str(tmp_path / "missing.jsonl"), "--port", "0"]) == 1
     assert "no such recording" in capsys.readouterr().err
+
+
+def test_record_duration_ends_even_when_no_frame_comes(tmp_path, capsys):
+    # a v2 service whose recording is empty: the version message and a device event, then silence
+    with running(FakeLeapService([], profile="v2", port=0)) as svc:
+        out = tmp_path / "quiet.jsonl"
+        assert main(["record", "--url", svc.url, "--out", str(out), "--duration", "0.5"]) == 0
+    summary = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert summary["frames"] == 0 and summary["messages"] == 2 and summary["version"] == 6
+    assert len(out.read_text().splitlines()) == 2

@@ -185,7 +185,8 @@ class _Foreign(http.server.BaseHTTPRequestHandler):
     target = ""
 
     def do_GET(self):  # noqa: N802 - http.server's name
-        body = f"""<html><body><script>
+        page_url = self.target.replace("ws://", "http://") + "/"
+        body = f"""<html><body><iframe id="robot" src="{page_url}" width="600" height="400"></iframe><script>
         window.result = "pending";
         const ws = new WebSocket("{self.target}", ["viser-v{__import__("viser").__version__}"]);
         ws.onopen = () => {{ window.result = "open"; }};
@@ -216,6 +217,12 @@ def _foreign_page(browser, live) -> None:
         page.goto(f"http://127.0.0.1:{evil.server_address[1]}/")
         page.wait_for_function("window.result !== 'pending'", timeout=15_000)
         assert page.evaluate("window.result") == "refused"
+        # nor can it frame the interface to catch the user's clicks: the browser refuses to show it
+        time.sleep(1.0)
+        framed = [f for f in page.frames if f != page.main_frame]
+        assert framed and all(
+            "EMERGENCY STOP" not in (f.content() if not f.is_detached() else "") for f in framed
+        )
         # the same socket from the interface's own page opens: the refusal is the origin, not the socket
         own = browser.new_page()
         own.goto(live.interface.url)

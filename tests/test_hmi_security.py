@@ -102,6 +102,13 @@ def test_own_origin_opens_foreign_origin_is_refused(loopback_server: int) -> Non
     assert _ws(port, origin=None) == 101  # not a browser (browsers always send Origin on WebSocket)
 
 
+def test_the_page_may_not_be_framed(loopback_server: int) -> None:
+    resp = _get(loopback_server)
+    assert resp.status == 200
+    assert resp.getheader("X-Frame-Options") == "DENY"
+    assert resp.getheader("Content-Security-Policy") == "frame-ancestors 'none'"
+
+
 def test_dns_rebinding_host_is_refused(loopback_server: int) -> None:
     port = loopback_server
     # evil.example resolved to 127.0.0.1: Origin and Host agree, but the Host is not loopback.

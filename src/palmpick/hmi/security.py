@@ -8,7 +8,9 @@ the browser does not stop it: the server has to. The rules (issue 7):
 2. A WebSocket upgrade whose Origin is not this server's own page is refused with 403 before the
    handshake completes, so a foreign page never gets a socket. A page served by a DNS-rebinding
    attacker has a foreign Host header too, which is refused on a loopback bind.
-3. With a token, every request needs it: `?token=` on the first page load (the server answers with an
+3. No page may frame the interface (X-Frame-Options DENY, CSP frame-ancestors 'none'): a transparent
+   iframe under a foreign page's buttons would otherwise click the robot's (clickjacking).
+4. With a token, every request needs it: `?token=` on the first page load (the server answers with an
    HttpOnly, SameSite=Strict cookie the browser then sends on the WebSocket upgrade), the cookie, or an
    `Authorization: Bearer` header for scripts. Compared in constant time.
 """

@@ -43,6 +43,12 @@ def _guard(policy: AccessPolicy, inner):
             )
             return connection.respond(refusal.status, f"palmpick: {refusal.reason}\n")
         response = inner(connection, request) if inner is not None else None
+        if response is not None:
+            # No framing by other pages: an invisible iframe of the interface under a foreign page's
+            # buttons would turn the user's clicks into the robot's (clickjacking).
+            response.headers["X-Frame-Options"] = "DENY"
+            response.headers["Content-Security-Policy"] = "frame-ancestors 'none'"
+            response.headers["Referrer-Policy"] = "no-referrer"  # the ?token= URL stays on this host
         if response is not None and policy.token is not None and policy.token_in_query(request.path):
             response.headers["Set-Cookie"] = (
                 f"{policy.cookie_name(port)}={policy.token}; HttpOnly; SameSite=Strict; Path=/"

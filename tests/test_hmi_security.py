@@ -174,3 +174,28 @@ def test_no_public_share_tunnel(loopback_server: int, caplog) -> None:
         while time.monotonic() < end and "share URL" not in caplog.text:
             time.sleep(0.05)
     assert "refused a request for a public viser share URL" in caplog.text
+
+
+def test_serve_loop_on_the_real_loop() -> None:
+    """The hook `palmpick demo` (or any program) calls: palmpick.hmi.serve_loop(loop, host, port, token)."""
+    import threading
+
+    from palmpick.config import load_config
+    from palmpick.control.loop import ControlLoop
+    from palmpick.hmi import serve_loop
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.sim.scene import make_scene
+
+    cfg = load_config()
+    sim = SimRobot(cfg, make_scene(cfg, 1, 1))
+    loop = ControlLoop(cfg, sim, sim.clock)
+    loop.start()
+    with pytest.raises(ConfigError, match="needs --token"):
+        serve_loop(loop, "0.0.0.0", 0)
+    ui = serve_loop(loop, "127.0.0.1", 0, lock=threading.RLock())
+    try:
+        assert _get(ui.port).status == 200
+        ui.control.set_mode("ready")  # through the lock, to the loop
+        assert loop.modes.mode == "ready" and loop.modes.collaborative
+    finally:
+        ui.close()

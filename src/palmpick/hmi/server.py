@@ -33,7 +33,7 @@ from palmpick.control.events import EventBus, LoopControl
 from palmpick.errors import ConfigError
 from palmpick.hmi import readouts, scene3d
 from palmpick.hmi.drag_hand import BOX, DraggedHand
-from palmpick.hmi.security import AccessPolicy, is_loopback
+from palmpick.hmi.security import AccessPolicy
 from palmpick.hmi.selfcheck import format_check, self_check
 from palmpick.hmi.state import InterfaceState
 from palmpick.hmi.viser_gate import open_viser
@@ -440,11 +440,18 @@ def serve_loop(
     *,
     config: RobotConfig | None = None,
     extras: Extras | None = None,
+    lock: Any = None,
 ) -> OperatorInterface:
-    """Open the interface on a running loop (it must offer `.bus` and the LoopControl methods)."""
-    if not is_loopback(host) and not token:
-        raise ConfigError("hmi.token", f"--host {host} needs --token")
-    cfg = config or getattr(loop, "config", None)
+    """Open the interface on a running loop (control/loop.py's ControlLoop: `.bus`, `.cfg` and the
+    LoopControl methods). Pass the lock the loop's runner holds per frame, so that the page's requests
+    never land in the middle of one."""
+    ServeOptions(host=host, port=port, token=token).policy()  # a public host without a token fails here
+    cfg = config or getattr(loop, "cfg", None) or getattr(loop, "config", None)
     if cfg is None:
-        raise ConfigError("config", "serve_loop needs the robot config (loop.config or config=)")
-    return OperatorInterface(loop, loop.bus, cfg, ServeOptions(host=host, port=port, token=token), extras)
+        raise ConfigError("config", "serve_loop needs the robot config (loop.cfg or config=)")
+    control = loop
+    if lock is not None:
+        from palmpick.hmi.live import LockedControl
+
+        control = LockedControl(loop, lock)
+    return OperatorInterface(control, loop.bus, cfg, ServeOptions(host=host, port=port, token=token), extras)

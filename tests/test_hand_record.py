@@ -127,3 +127,16 @@ def test_record_duration_ends_even_when_no_frame_comes(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out.splitlines()[-1])
     assert summary["frames"] == 0 and summary["messages"] == 2 and summary["version"] == 6
     assert len(out.read_text().splitlines()) == 2
+
+
+def test_record_takes_the_leap_url_from_the_config(tmp_path, capsys):
+    import importlib.resources
+
+    frames = json.loads(data_file("leapjs-playback/decoded/wave.json").read_text())["frames"][:20]
+    with running(FakeLeapService(frames, profile="v2", port=0, speed=8)) as svc:
+        body = importlib.resources.files("palmpick.configs").joinpath("paper.toml").read_text()
+        cfg = tmp_path / "robot.toml"
+        cfg.write_text(body + f'\n[hand]\nleap_url = "{svc.url}"\n')
+        out = tmp_path / "c.jsonl"
+        assert main(["record", "--config", str(cfg), "--out", str(out), "--frames", "10"]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[-1])["frames"] >= 10

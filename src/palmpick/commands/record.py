@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import threading
 
-from palmpick.commands._common import emit
+from palmpick.commands._common import add_config_option, emit
+from palmpick.config import load_config
 from palmpick.hand.recording import JsonlRecorder
 from palmpick.hand.sources.leap_ws import LeapWebSocketSource
 from palmpick.hand.sources.leapc import LeapCSource
@@ -22,7 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", required=True, metavar="FILE.jsonl")
     p.add_argument(
-        "--url", default="ws://127.0.0.1:6437", help="the Leap service (default ws://127.0.0.1:6437)"
+        "--url",
+        default=None,
+        help="the Leap service (default: the config's hand.leap_url, ws://127.0.0.1:6437)",
     )
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
     p.add_argument("--frames", type=int, default=None, metavar="N", help="stop after N good frames")
@@ -30,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--connect-timeout", type=float, default=3.0, metavar="S", help="give up if no service answers in S s"
     )
+    add_config_option(p)
     p.set_defaults(func=run)
 
 
@@ -41,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
             src = LeapCSource(on_message=rec.write, on_event=events.append)
         else:
             src = LeapWebSocketSource(
-                args.url,
+                args.url or load_config(args.config).hand.leap_url,
                 gestures=args.gestures,
                 connect_timeout_s=args.connect_timeout,
                 on_message=rec.write,

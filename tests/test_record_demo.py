@@ -71,6 +71,8 @@ def test_report_matches_the_demos_own_figures(demo) -> None:
         assert row.double_tap_ms == pytest.approx(fig["double_tap_ms"], abs=0.1)
         # targeting from the events' device timestamps vs the loop's clock: equal within one frame
         assert row.targeting_s == pytest.approx(fig["targeting_s"], abs=0.02)
+        # the robot's acks (the simulated bus cycle): the same mean as the demo's
+        assert row.response_ms == pytest.approx(fig["response_ms"], abs=0.01) and row.acks > 10
 
 
 def test_report_command_and_replay_of_the_demo_session(demo, tmp_path: Path) -> None:

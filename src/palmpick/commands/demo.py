@@ -93,6 +93,9 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
             args.record, cfg, extra_metadata={"command": "demo", "seed": str(args.seed)}
         )
         recorder.attach(mission.loop.bus)
+        from palmpick.record.acks import tap_acks
+
+        tap_acks(mission.loop, mission.sim)  # each ack's response time, for the report's Table 4
     if ui is not None or recorder is not None:
         # the operator's raw frames on the bus ("hand/frame"): the page's hand monitor and the recording
         from palmpick.record.leap_json import FRAME_TOPIC, frame_to_leap_json

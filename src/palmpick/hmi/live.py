@@ -251,6 +251,9 @@ def start_live(
     stamp = FrameStamp()
     if hasattr(robot, "link"):  # the lower computer: show and record the line protocol's traffic
         tap_serial(robot.link, loop.bus.publish, stamp)
+    from palmpick.record.acks import tap_acks
+
+    tap_acks(loop, robot)  # each command's acknowledgement time ("joints/ack"), for Table 4
     loop.start()
     camera = _sim_camera(robot, lock) if robot_spec == "sim" else None
     extras = Extras(

@@ -5,8 +5,8 @@ Definitions (DESIGN.md, `demo --json` per_fruit, paper section 3):
 - response_ms: command sent -> acknowledgement received (the paper's "response time of manipulator":
   host receive, process, send, lower computer's processing), averaged over the acks of that fruit's
   targeting window: a "c" line on serial/tx to its "A <seq>" reply on serial/rx (host clock, the
-  recorder's log time), or a response_ms / response_s a backend puts in joints/command or joints/state.
-  The simulator has no link and control/loop.py publishes no ack times, so a sim session has none.
+  recorder's log time), or the robot's own Ack.response_s on joints/ack (record/acks.py), or a
+  response_ms / response_s in joints/command or joints/state.
 - double_tap_ms: the first tap's onset -> the pick trigger ("response time of double-click command"), as
   the trigger event reports it (tap events carry no onset).
 - targeting_s: ready reached (or the previous pick's end) -> the pick trigger ("time consumption of
@@ -142,7 +142,7 @@ def table4(session: Session) -> Table4:
                 window_start, tap_onsets, acks = ev.timestamp_us, [], []
         elif ev.topic == "tap":
             tap_onsets.append(int(ev.payload.get("onset_us", ev.timestamp_us)))
-        elif ev.topic in ("joints/command", "joints/state"):
+        elif ev.topic in ("joints/ack", "joints/command", "joints/state"):
             r = _response_ms(ev.payload)
             if r is not None and pending is None:
                 acks.append(r)

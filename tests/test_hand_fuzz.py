@@ -153,3 +153,32 @@ def test_garbage_jsonl_files_replay_to_counts(tmp_path_factory, lines):
     for f in read_recording(p, stats):
         _check_good(f)
     assert stats.dropped == sum(stats.reasons.values())
+
+
+@pytest.mark.skipif(not REAL, reason=f"shared Leap recordings not found at {LEAP_DATA}")
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.lists(
+        st.one_of(
+            st.text(max_size=40), json_value.map(json.dumps), json_value, st.sampled_from(REAL or [{}])
+        ),
+        max_size=8,
+    ),
+    st.sampled_from(["v1", "v2", "v3", "v4", "ultraleap"]),
+)
+def test_garbage_over_the_real_wire_never_crashes_service_or_source(items, profile):
+    from palmpick.hand.fake_leap import FakeLeapService, running
+
+    sentinel = dict(REAL[0], id=-7, timestamp=2**64)  # after anything: ends the run
+    served = [x for x in items if isinstance(x, str | dict)] + [sentinel]
+    seen: list[str] = []
+    with running(FakeLeapService(served, profile=profile, port=0, speed=1000)) as svc:
+        src = LeapWebSocketSource(svc.url, on_message=seen.append, connect_timeout_s=5)
+        for frame in src:
+            _check_good(frame)
+            if frame.frame_id == -7:
+                break
+        src.close()
+    s = src.stats
+    assert s.frames + s.dropped + s.other == len(seen)  # every message accounted for
+    assert s.dropped == sum(s.reasons.values())

@@ -14,6 +14,7 @@ import asyncio
 import contextlib
 import json
 import logging
+import math
 import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -36,6 +37,10 @@ from palmpick.hand.wire import (
 )
 
 log = logging.getLogger(__name__)
+
+# A recording's clock may jump (a corrupt timestamp, a paused service): never wait longer than this for
+# one frame, and pace on from the jump.
+MAX_WAIT_S = 5.0
 
 
 def load_frames(path: str | Path) -> list[dict[str, Any]]:
@@ -169,13 +174,14 @@ class FakeLeapService:
                     await ws.send(item)
                     continue
                 ts = item.get("timestamp")
-                ts = ts if isinstance(ts, int | float) and not isinstance(ts, bool) else None
+                good = isinstance(ts, int | float) and not isinstance(ts, bool) and math.isfinite(ts)
+                ts = ts if good else None
                 if not state.streaming.is_set():
                     await state.streaming.wait()
                     t0 = None  # the pace restarts when streaming (re)starts
                 if ts is not None:
-                    if t0 is None:
-                        t0, ts0 = loop.time(), ts
+                    if t0 is None or ts < last_ts or (ts - last_ts) / 1e6 > MAX_WAIT_S:
+                        t0, ts0 = loop.time(), ts  # start, or a clock that jumps: pace from here
                     wait = t0 + (ts - ts0) / 1e6 / self.speed - loop.time()
                     if wait > 0:
                         await asyncio.sleep(wait)

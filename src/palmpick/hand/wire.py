@@ -93,6 +93,11 @@ def device_event(streaming: bool = True) -> dict[str, Any]:
     return {"event": {"type": "deviceEvent", "state": state}}
 
 
+def _objects(value: Any) -> list[dict[str, Any]]:
+    # a recording may hold broken frames (the fake serves them to test clients): strip what is there
+    return [x for x in value if isinstance(x, dict)] if isinstance(value, list) else []
+
+
 def frame_for(frame: dict[str, Any], profile: Profile, version: int, gestures_on: bool) -> dict[str, Any]:
     """A recorded frame as this server would send it at this protocol version."""
     out = copy.deepcopy(frame)
@@ -103,17 +108,17 @@ def frame_for(frame: dict[str, Any], profile: Profile, version: int, gestures_on
     if profile.bridge:
         for k in BRIDGE_FRAME_DROP:
             out.pop(k, None)
-        for h in out.get("hands", []):
+        for h in _objects(out.get("hands")):
             for k in BRIDGE_HAND_DROP:
                 h.pop(k, None)
-        for p in out.get("pointables", []):
+        for p in _objects(out.get("pointables")):
             for k in BRIDGE_POINTABLE_DROP:
                 p.pop(k, None)
     if version < 6:
-        for h in out.get("hands", []):
+        for h in _objects(out.get("hands")):
             for k in V6_HAND_FIELDS:
                 h.pop(k, None)
-        for p in out.get("pointables", []):
+        for p in _objects(out.get("pointables")):
             for k in V6_POINTABLE_FIELDS:
                 p.pop(k, None)
     return out

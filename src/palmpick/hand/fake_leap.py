@@ -84,6 +84,7 @@ class FakeLeapService:
         speed: float = 1.0,
         host: str = "127.0.0.1",
         port: int = 6437,
+        max_wait_s: float = MAX_WAIT_S,
     ) -> None:
         if profile not in PROFILES:
             raise ValueError(f"profile must be one of {sorted(PROFILES)}, got {profile!r}")
@@ -95,6 +96,7 @@ class FakeLeapService:
         self.speed = speed
         self.host = host
         self.port = port
+        self.max_wait_s = max_wait_s
         self.clients: list[ClientState] = []
         self._server: Server | None = None
 
@@ -180,7 +182,7 @@ class FakeLeapService:
                     await state.streaming.wait()
                     t0 = None  # the pace restarts when streaming (re)starts
                 if ts is not None:
-                    if t0 is None or ts < last_ts or (ts - last_ts) / 1e6 > MAX_WAIT_S:
+                    if t0 is None or ts < last_ts or (ts - last_ts) / 1e6 > self.max_wait_s:
                         t0, ts0 = loop.time(), ts  # start, or a clock that jumps: pace from here
                     wait = t0 + (ts - ts0) / 1e6 / self.speed - loop.time()
                     if wait > 0:

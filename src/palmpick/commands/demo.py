@@ -137,7 +137,7 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
 def _open_interface(args: argparse.Namespace, cfg, mission, lock):
     """The browser interface on the mission's loop, or say plainly why there is none."""
     try:
-        from palmpick.hmi.live import LockedControl, _keepout, _sim_camera
+        from palmpick.hmi.live import LockedControl, _keepout, _locked, _sim_camera
         from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
     except ImportError as exc:
         print(
@@ -157,6 +157,7 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
         keepout=_keepout(cfg),
         camera=camera[0] if isinstance(camera, tuple) else camera,
         camera_close=camera[1] if isinstance(camera, tuple) else None,
+        fruit_positions=_locked(mission.sim.fruit_positions, lock),  # picked fruit move in the 3D view
     )
     ui = OperatorInterface(
         LockedControl(mission.loop, lock), mission.loop.bus, cfg, ServeOptions(port=args.port), extras

@@ -265,9 +265,18 @@ def start_live(
         camera=camera[0] if camera else None,
         camera_close=camera[1] if camera else None,
         dragged_hand=source if isinstance(source, DraggedHand) else None,
+        fruit_positions=_locked(robot.fruit_positions, lock) if hasattr(robot, "fruit_positions") else None,
     )
     ui = OperatorInterface(LockedControl(loop, lock), loop.bus, cfg, options, extras)
     return LiveSession(cfg, robot, loop, source_for_loop, ui, recorder, lock, stamp)
+
+
+def _locked(fn, lock: threading.RLock):
+    def call():
+        with lock:
+            return fn()
+
+    return call
 
 
 def _wall_clock():

@@ -84,6 +84,9 @@ class Extras:
     # called in the thread that called camera(), when the page closes: a GL context is bound to its thread
     camera_close: Callable[[], None] | None = None
     dragged_hand: DraggedHand | None = None
+    fruit_positions: Callable[[], np.ndarray] | None = (
+        None  # (N, 3) m, live: a picked fruit moves with the arm
+    )
     connect: Callable[[str, int], str] | None = None  # (port, baud) -> status text; None: fixed at start
 
 
@@ -347,6 +350,8 @@ class OperatorInterface:
                     seen = view.version
                     self._render(view)
                 now = time.monotonic()
+                if self.extras.fruit_positions is not None and now >= next_cam:
+                    self._move_fruit(self.extras.fruit_positions())
                 if self.extras.camera is not None and now >= next_cam:
                     next_cam = now + cam_period
                     img = self.extras.camera()
@@ -413,6 +418,11 @@ class OperatorInterface:
         fruit = pick.get("fruit")
         if pick.get("result") == "done" and fruit in self.fruit_nodes:
             self.fruit_nodes[fruit].color = GREEN
+
+    def _move_fruit(self, positions: np.ndarray) -> None:
+        for node, p in zip(self.fruit_nodes.values(), np.asarray(positions).reshape(-1, 3), strict=False):
+            if np.all(np.isfinite(p)) and np.max(np.abs(np.asarray(node.position) - p)) > 1e-3:
+                node.position = tuple(float(x) for x in p)
 
     def close(self) -> None:
         self._stop.set()

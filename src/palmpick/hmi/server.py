@@ -200,6 +200,12 @@ class OperatorInterface:
             self.sensitivity.on_update(lambda _: self._setting("sensitivity", float(self.sensitivity.value)))
             self.trigger = gui.add_dropdown("Harvest gesture", TRIGGERS, initial_value=TRIGGERS[0])
             self.trigger.on_update(lambda _: self._setting("trigger_gesture", self.trigger.value))
+            # the paper's stop-and-wait timer (Fig. 11) or streaming at the sensor's rate; absolute mapping
+            # (eq. 28) or a clutch that re-anchors the hand
+            self.loop_mode = gui.add_dropdown("Loop", ("stream", "stop_and_wait"), initial_value="stream")
+            self.loop_mode.on_update(lambda _: self._setting("loop_mode", self.loop_mode.value))
+            self.mapping = gui.add_dropdown("Mapping", ("absolute", "clutch"), initial_value="absolute")
+            self.mapping.on_update(lambda _: self._setting("mapping", self.mapping.value))
             boxes = "\n".join(f"- {n}: {_fmt(lo)} → {_fmt(hi)} m" for n, lo, hi in self.extras.keepout)
             gui.add_markdown("**Keep-out boxes** (robot config [safety])\n\n" + (boxes or "none"))
             self.keepout_show = gui.add_checkbox("Show keep-out boxes", True)

@@ -99,6 +99,10 @@ def test_the_board_refuses_out_of_range_even_if_the_host_did_not_check(emulator,
 
 
 def test_pick_runs_every_phase_and_the_knife_only_with_the_gripper_closed(emulator, robot, quick_cfg):  # noqa: F811
+    # phases long enough (300 ms) for a status poll to see each one on a loaded machine
+    longer = {"t_close": 300, "t_twist": 300, "t_release": 300}
+    robot.link.request("p", pairs=longer)
+    robot.params.update(longer)
     ready = tuple(np.array(robot.state().joints_deg) + np.array([5.0, 0, -5.0, 0]))
     robot.command_joints(ready, 90.0)
     time.sleep(0.3)

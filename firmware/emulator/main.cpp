@@ -269,8 +269,8 @@ int main(int argc, char** argv) {
 
   if (opt.servos_only) {
     dxl::Parser parser;
-    // Below dynamixel-sdk's smallest packet timeout (2 x 16 ms latency + 2 ms).
-    constexpr uint64_t kLateReplyUs = 25000;
+    // Beyond any packet timeout the host uses (dynamixel-sdk: 2 x latency + 2 ms; the hosts drain late bytes).
+    constexpr uint64_t kLateReplyUs = 250000;
     uint64_t first_byte_us = 0;
     bool in_packet = false;
     while (!g_stop) {

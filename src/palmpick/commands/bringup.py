@@ -39,6 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--us", type=int, default=0, help="return delay in us (even, 0..508)")
     p.add_argument("--ids", default="0-253", help="ids to scan, e.g. 1-4 or 1,2,3")
     p.add_argument("--max-torque", type=int, default=1023)
+    p.add_argument("--retries", type=int, default=1, help="scan: pings per id beyond the first")
     p.add_argument(
         "--latency-ms", type=float, default=16.0, help="USB latency of the adapter (U2D2: 16 or 1)"
     )
@@ -67,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config)
     baud = args.baud or cfg.bus.baud
     if args.action == "scan":
-        for f in bu.scan(args.port, ids=_ids(args.ids), latency_ms=args.latency_ms):
+        for f in bu.scan(args.port, ids=_ids(args.ids), latency_ms=args.latency_ms, retries=args.retries):
             emit(
                 {
                     "id": f.id,

@@ -37,9 +37,14 @@ class Found:
 
 
 def scan(
-    port: str, bauds: Iterable[int] = SCAN_BAUDS, ids: Iterable[int] = range(254), latency_ms: float = 16.0
+    port: str,
+    bauds: Iterable[int] = SCAN_BAUDS,
+    ids: Iterable[int] = range(254),
+    latency_ms: float = 16.0,
+    retries: int = 1,
 ) -> list[Found]:
-    """Pings every id at every baud (Protocol 1.0 has no broadcast ping that answers)."""
+    """Pings every id at every baud (Protocol 1.0 has no broadcast ping that answers), 1 + retries times
+    before calling an id empty: a full scan costs 254 x bauds x (1 + retries) packet timeouts."""
     found: list[Found] = []
     ids = list(ids)
     bus = None
@@ -50,7 +55,7 @@ def scan(
             else:
                 bus.set_baud(baud)
             for i in ids:
-                hit = bus.ping(i, retries=0)  # most ids are empty: one timeout each, not three
+                hit = bus.ping(i, retries=retries)
                 if hit is None:
                     continue
                 model, number = hit
@@ -125,7 +130,7 @@ def bring_up_arm(port: str, config: RobotConfig, latency_ms: float = 16.0, max_t
     to the config's baud; finally checked all together at that baud."""
     target = config.bus.baud
     ids = [j.id for j in config.arm.joints]
-    found = {f.id: f for f in scan(port, ids=ids, latency_ms=latency_ms)}
+    found = {f.id: f for f in scan(port, ids=ids, latency_ms=latency_ms, retries=2)}
     missing = [i for i in ids if i not in found]
     if missing:
         raise BusError(f"servos {missing} not found at any of {SCAN_BAUDS} bps on {port}")
@@ -140,7 +145,7 @@ def bring_up_arm(port: str, config: RobotConfig, latency_ms: float = 16.0, max_t
         limits = write_limits(bus, config, max_torque)
     finally:
         bus.close()
-    after = scan(port, bauds=[target], ids=ids, latency_ms=latency_ms)
+    after = scan(port, bauds=[target], ids=ids, latency_ms=latency_ms, retries=2)
     if sorted(f.id for f in after) != sorted(ids):
         raise BusError(f"after bring-up only {[f.id for f in after]} answer at {target} bps")
     return {

@@ -124,7 +124,7 @@ class OperatorInterface:
                 self.state(topic, 0, item)
         self._thread = threading.Thread(target=self._refresh_loop, name="hmi-refresh", daemon=True)
         self._thread.start()
-        log.info("operator interface at %s", self.url)
+        log.info("operator interface at %s", self.url.split("?")[0])  # never log the token
 
     @property
     def url(self) -> str:

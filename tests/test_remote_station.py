@@ -194,6 +194,10 @@ def test_a_crashed_operator_loses_the_lease_and_the_robot_holds(rig):
     a.has_lease = False
     assert wait_for(lambda: st.lease.holder is None, 3.0)
     assert st.hold_reason in ("operator_gone", "operator_silent", "lease_expired")
-    assert st.stats.last_hold["since_last_frame_ms"] <= 150.0 or st.stats.holds_on_silence == 1
+    # this hold stopped the stream within 150 ms, or the stream had already been held for silence
+    last = st.stats.last_hold
+    assert last.get("since_last_frame_ms", 0.0) <= 150.0 and (
+        "since_last_frame_ms" in last or last["already_held"]
+    )
     b = operator("op-b")
     assert b.acquire()["granted"]

@@ -16,6 +16,7 @@ of this host as it is: on a 2-core machine shared with other work the tail is th
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import os
 import socket
@@ -125,12 +126,27 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
         op.control.set_mode("ready")
         op.control.set_collaborative(True)
         frames = _frames(warmup + n_frames, rate_hz)
+        tail = _frames(50, rate_hz)
+        gc.freeze()  # as OperatorStation.run does once its source is open
         period = 1.0 / rate_hz
+        reengaged = 0
         t_next = time.monotonic()
         for i, f in enumerate(frames):
             if i == warmup:
+                # the arm has reached the hand; should the warm-up have held (a start-up stall on a busy host),
+                # engage again, so the measured frames are the ones that drive the arm
+                op.control.set_collaborative(True)
                 op.control._ask({"action": "reset_latency"})
+                holds0 = op.request("control", {"action": "stats"})["holds_on_silence"]
             op.feed(f)
+            if (
+                i > warmup
+                and i % 25 == 0
+                and (op.latest.get("joints/state") or {}).get("hold") == "operator_silent"
+            ):
+                # a stall on this shared host held the arm (as it must); engage again and go on measuring
+                op.control.set_collaborative(True)
+                reengaged += 1
             t_next += period
             time.sleep(max(0.0, t_next - time.monotonic()))
         time.sleep(0.05)
@@ -138,7 +154,7 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
         # fall silent: when does the robot hold? (re-engaged first, in case the run itself held: a stream
         # starved on a busy host is silence too, and stays held until re-engaged)
         op.control.set_collaborative(True)
-        for f in _frames(50, rate_hz)[:50]:
+        for f in tail:
             op.feed(
                 dataclasses.replace(f, timestamp_us=f.timestamp_us + int(1e6 * (n_frames + warmup) / rate_hz))
             )
@@ -169,7 +185,8 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
         "unauthorised_refused": refused and after["hand_received"] == before["hand_received"],
         "frames": n_frames,
         "frames_applied": lat["n"],  # the rest were lost on the way (Zenoh drops, never queues, hand data)
-        "holds_during_run": stats["holds_on_silence"],
+        "holds_during_run": stats["holds_on_silence"] - holds0,  # each re-engaged by the bench
+        "reengaged": reengaged,
         "warmup_frames": warmup,
         "rate_hz": rate_hz,
         "dropped": stats["dropped"],

@@ -11,6 +11,7 @@ operator at a time.
 
 from __future__ import annotations
 
+import gc
 import logging
 import threading
 import time
@@ -103,6 +104,7 @@ class OperatorStation:
         self.session = open_session(self.zopts)
         self._zenoh = zenoh
         self._attach(self.robot_id)
+        gc.freeze()
 
     def _attach(self, robot_id: str) -> None:
         z, s = self._zenoh, self.session
@@ -293,6 +295,10 @@ class OperatorStation:
         for frame in frames:
             if (stop is not None and stop.is_set()) or self._stop.is_set():
                 break
+            if n == 0:
+                # the source is open (a replay has parsed its file): freeze what exists, so the collector's
+                # full passes over it do not delay frames (see RobotStation.start)
+                gc.freeze()
             self.feed(frame)
             n += 1
         return n

@@ -444,6 +444,7 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
       executed();
       break;
     case Cmd::kVersion:
+      read_positions(false);  // every acknowledgement carries present positions and error bytes
       ack_begin(w, c.seq);
       w.add_kv_str("fw", kFirmwareVersion);
       w.add_kv("proto", kProtocolVersion);
@@ -516,6 +517,8 @@ bool Controller::exec_params(const Command& c) {
   if (servos_changed) {
     init_servos();
     hold_here();
+  } else {
+    read_positions(false);
   }
   LineWriter w;
   ack_begin(w, c.seq);

@@ -134,9 +134,17 @@ class SerialLink:
                 self._buf.clear()
                 self.stats.bad_lines += 1
             remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return None
             try:
+                if remaining <= 0:
+                    # A last look before calling it a timeout: bytes that arrived while this process was
+                    # held up (a loaded host) are an answer, not a loss.
+                    waiting = self._ser.in_waiting
+                    if not waiting:
+                        return None
+                    self._buf.extend(self._ser.read(waiting))
+                    if b"\n" not in self._buf:
+                        return None
+                    continue
                 self._ser.timeout = remaining
                 chunk = self._ser.read(max(1, self._ser.in_waiting))
             except (serial.SerialException, OSError, TypeError, AttributeError) as exc:

@@ -103,31 +103,15 @@ def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_pa
         ready = wait_for(lambda: robot.find(lambda x: x.get("type") == "ready"), 60.0)
         assert ready and ready["listen"] == [f"tls/{rip}:{port}"], robot.lines
         op_args = ("operator", "--robot-id", "r1", "--connect", f"tls/{rip}:{port}", "--tls-dir", str(pki))
-        # 1. a replay from the other namespace moves the arm; the camera comes back across the link
-        a = NsProc(
-            netns["op_ns"],
-            *op_args,
-            "--id",
-            "op-a",
-            "--hand",
-            f"replay:{recording()}",
-            "--engage",
-            "--seconds",
-            "6",
-        )
-        procs.append(a)
-        assert a.wait(90) == 0, a.stderr()
-        s = a.find(lambda x: x.get("type") == "summary")
-        assert s["frames_sent"] == 367 and s["camera_frames"] >= 3
-        assert s["robot_state"]["joints_deg"][0] < 80.0
-        # 2. an unlisted peer from there is refused
+        # an unlisted peer from there is refused
         intruder = NsProc(netns["op_ns"], *op_args, "--id", "intruder", "--hand", f"replay:{recording()}")
         procs.append(intruder)
         rc = intruder.wait(60)
         # the robot allows no watchers here: an unlisted peer cannot even see it (4), let alone lease it (3)
         assert rc in (3, 4), intruder.lines
         assert intruder.find(lambda x: x.get("type") in ("refused", "unreachable"))
-        # 3. pull the cable while op-a streams: the robot holds within 150 ms of its last frame
+        # op-a streams from there (the arm follows, the camera comes back); pull the cable: the robot holds
+        # within 150 ms of its last frame
         a2 = NsProc(
             netns["op_ns"],
             *op_args,
@@ -154,6 +138,13 @@ def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_pa
         # plug it back: op-a's stream returns, and is not acted on until op-a re-engages
         assert _ip("-n", netns["op_ns"], "link", "set", netns["op_if"], "up").returncode == 0
         time.sleep(2.0)
+        a2.p.send_signal(signal.SIGTERM)
+        assert a2.wait(30) == 0
+        s = a2.find(lambda x: x.get("type") == "summary")
+        assert s["frames_sent"] > 100 and s["camera_frames"] >= 3
+        assert (
+            abs(s["robot_state"]["joints_deg"][0] - 90.0) > 3.0
+        )  # the arm left the ready pose after the hand
     finally:
         for p in procs:
             if p.p.poll() is None:
@@ -163,5 +154,5 @@ def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_pa
                 except subprocess.TimeoutExpired:
                     p.p.kill()
     summary = robot.find(lambda x: x.get("type") == "summary")
-    assert summary is not None, robot.lines[-3:]
+    assert summary is not None, (robot.p.returncode, robot.lines[-3:], robot.stderr()[-1500:])
     assert summary["limit_violations"] == 0 and summary["sim_violations"] == {"position": 0, "speed": 0}

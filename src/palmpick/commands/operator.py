@@ -133,7 +133,9 @@ def run(args: argparse.Namespace) -> int:
         done = threading.Event()
         signal.signal(signal.SIGTERM, lambda *_: done.set())
         if args.seconds:
-            threading.Timer(args.seconds, done.set).start()
+            timer = threading.Timer(args.seconds, done.set)
+            timer.daemon = True  # a stop before the time is up must not wait for it
+            timer.start()
         try:
             if args.hand and not args.watch:
                 station.run(make_hand(args.hand, args.speed, args.loop), done)

@@ -122,6 +122,9 @@ class LowerRobot:
 
     # -- Robot protocol ---------------------------------------------------------------------------------
     def command_joints(self, joints_deg, speed_deg_s: float) -> Ack:
+        """Targets outside the arm's limits or a non-positive speed raise ValueError and send nothing; a
+        speed above the board's vmax (the faster of [safety] moving_speed and [pick] carry_speed, capped by
+        the servos) is sent as vmax, which the board would otherwise refuse."""
         q = [float(x) for x in joints_deg]
         if len(q) != 4 or not all(math.isfinite(x) for x in q):
             raise ValueError(f"joint targets must be 4 finite D-H angles, got {joints_deg!r}")

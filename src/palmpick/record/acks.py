@@ -27,7 +27,12 @@ def tap_acks(loop: Any, robot: Any) -> None:
         loop.bus.publish(
             ACK_TOPIC,
             stamp["us"],
-            {"seq": ack.seq, "response_ms": 1000.0 * ack.response_s, "error_bits": list(ack.error_bits)},
+            {
+                "seq": ack.seq,
+                "response_ms": 1000.0 * ack.response_s,
+                "joints_deg": [float(x) for x in ack.joints_deg],  # measured when acknowledged
+                "error_bits": list(ack.error_bits),
+            },
         )
         return ack
 

@@ -10,15 +10,32 @@ import numpy as np
 from palmpick.record.mcap_reader import Session
 from palmpick.record.table4 import PAPER_AVERAGES, Table4
 
+GAP_S = 0.5  # a topic silent this long (the loop publishes no palm during a pick): the line breaks
+
 
 def _series(session: Session, topic: str, key: str, width: int) -> tuple[np.ndarray, np.ndarray]:
-    t, v = [], []
+    """(t_us, values) of one topic's vector field; NaN rows where it went silent, so no line is drawn
+    across a gap. Events stamped 0 (operator requests, bound to no frame) are left out."""
+    t: list[float] = []
+    v: list[list[float]] = []
     for ev in session.topic(topic):
         value = ev.payload.get(key)
+        if ev.timestamp_us <= 0:
+            continue
         if isinstance(value, list | tuple) and len(value) == width and all(x is not None for x in value):
-            t.append(ev.timestamp_us)
+            if t and ev.timestamp_us - t[-1] > GAP_S * 1e6:
+                t.append(t[-1] + 1.0)
+                v.append([float("nan")] * width)
+            t.append(float(ev.timestamp_us))
             v.append([float(x) for x in value])
-    return np.asarray(t, dtype=np.int64), np.asarray(v, dtype=float).reshape(-1, width)
+    return np.asarray(t, dtype=float), np.asarray(v, dtype=float).reshape(-1, width)
+
+
+def _merged(*series: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    t = np.concatenate([a for a, _ in series])
+    v = np.concatenate([b for _, b in series])
+    order = np.argsort(t, kind="stable")
+    return t[order], v[order]
 
 
 def _t0(session: Session) -> int:
@@ -56,7 +73,10 @@ def plot_session(session: Session, table: Table4, out_dir: str | Path) -> list[P
 
     fig, ax = plt.subplots(figsize=(9, 4.5))
     tc, cmd = _series(session, "joints/command", "joints_deg", 4)
-    ts, st = _series(session, "joints/state", "joints_deg", 4)
+    # measured: the robot's state reports and the joints each acknowledgement carries, in time order
+    ts, st = _merged(
+        _series(session, "joints/state", "joints_deg", 4), _series(session, "joints/ack", "joints_deg", 4)
+    )
     for j in range(4):
         if len(cmd):
             ax.plot((tc - t0) / 1e6, cmd[:, j], "--", lw=0.9, color=f"C{j}", label=f"theta{j + 1} command")

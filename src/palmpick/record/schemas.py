@@ -27,7 +27,7 @@ _FIELDS: dict[str, dict[str, Any]] = {
     "target": {"target_m": _VEC3, "clamped": {"type": "array"}, "reachable": {"type": "boolean"}},
     "joints/command": {"joints_deg": _JOINTS, "speed_deg_s": {"type": "number"}},
     "joints/state": {"joints_deg": _JOINTS, "pick_phase": {"type": "string"}},
-    "joints/ack": {"seq": {"type": "integer"}, "response_ms": {"type": "number"}},
+    "joints/ack": {"seq": {"type": "integer"}, "response_ms": {"type": "number"}, "joints_deg": _JOINTS},
     "serial/tx": {"line": {"type": "string"}},
     "serial/rx": {"line": {"type": "string"}},
     "tap": {"fingers": {"type": "array"}},

@@ -74,6 +74,8 @@ def site(tmp_path_factory):
         "--watchers",
         "--fruits",
         "2",
+        "--record",
+        str(pki / "session.mcap"),
         *PRIORITY,
     )
     ready = wait_for(lambda: robot.find(lambda x: x.get("type") == "ready"), 60.0)
@@ -148,3 +150,8 @@ def test_lease_refusals_kill_hold_and_estop(site):
     summary = robot.find(lambda x: x.get("type") == "summary")
     assert summary["limit_violations"] == 0 and summary["sim_violations"] == {"position": 0, "speed": 0}
     assert summary["estops"] == 1 and summary["hand_applied"] > 300
+    # the robot station recorded the session next to the arm (record/): the commands it applied
+    from palmpick.record.mcap_reader import read_session
+
+    session = read_session(pki / "session.mcap")
+    assert len(session.topic("joints/command")) > 300 and session.topic("safety")

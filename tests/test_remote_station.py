@@ -201,3 +201,40 @@ def test_a_crashed_operator_loses_the_lease_and_the_robot_holds(rig):
     )
     b = operator("op-b")
     assert b.acquire()["granted"]
+
+
+def test_one_operator_switches_between_two_robots(config):
+    from palmpick.control.loop import ControlLoop
+    from palmpick.remote.operator_station import discover_robots
+    from palmpick.remote.robot_station import RobotStation
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.sim.scene import make_scene
+
+    stations, ports = [], []
+    for rid in ("r1", "r2"):
+        port = free_port()
+        robot = SimRobot(config, make_scene(config, 1, 1))
+        st = RobotStation(
+            rid, ControlLoop(config, robot, robot.clock), ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",))
+        )
+        st.start()
+        stations.append(st)
+        ports.append(port)
+    op = OperatorStation(
+        "op-a", "r1", ZenohOptions(connect=tuple(f"tcp/127.0.0.1:{p}" for p in ports)), config
+    )
+    try:
+        op.open()
+        assert wait_for(lambda: discover_robots(op.session, 0.5) == ["r1", "r2"], 10.0)
+        op.acquire()
+        assert stations[0].lease.holder == "op-a" and stations[1].lease.holder is None
+        op.switch("r2")  # r1 is released (and holds); r2 is now this operator's
+        assert stations[0].lease.holder is None and stations[0].hold_reason == "operator_released"
+        assert stations[1].lease.holder == "op-a"
+        op.control.set_collaborative(True)
+        assert wait_for(lambda: stations[1].engaged and stations[1].loop.modes.mode == "ready", 5.0)
+        assert stations[0].loop.modes.mode == "zero"  # the other robot was not touched
+    finally:
+        op.close()
+        for st in stations:
+            st.close()

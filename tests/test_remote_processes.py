@@ -155,3 +155,55 @@ def test_lease_refusals_kill_hold_and_estop(site):
 
     session = read_session(pki / "session.mcap")
     assert len(session.topic("joints/command")) > 300 and session.topic("safety")
+
+
+def test_the_robot_station_drives_the_lower_computer_over_a_pty():
+    """The same remote chain on `--robot serial:PORT`: palmpick's firmware emulator on a real pty."""
+    emu = Proc("emulate")
+    procs = [emu]
+    try:
+        first = wait_for(lambda: emu.lines[:1], 30.0)
+        if not first or "port" not in first[0]:
+            pytest.skip(f"the firmware emulator did not start (build it with make): {emu.lines[:2]}")
+        port = free_port()
+        robot = Proc(
+            "robot-station",
+            "--id",
+            "r1",
+            "--robot",
+            f"serial:{first[0]['port']}",
+            "--listen",
+            f"tcp/127.0.0.1:{port}",
+            *PRIORITY,
+        )
+        procs.append(robot)
+        ready = wait_for(lambda: robot.find(lambda x: x.get("type") == "ready"), 60.0)
+        assert ready and ready["backend"].startswith("lower computer"), robot.lines
+        op = Proc(
+            "operator",
+            "--id",
+            "op-a",
+            "--robot-id",
+            "r1",
+            "--connect",
+            f"tcp/127.0.0.1:{port}",
+            "--hand",
+            f"replay:{recording()}",
+            "--engage",
+        )
+        procs.append(op)
+        assert op.wait(90) == 0
+        assert op.find(lambda x: x.get("type") == "summary")["frames_sent"] == 367
+        robot.p.send_signal(signal.SIGTERM)
+        assert robot.wait(30) == 0
+        s = robot.find(lambda x: x.get("type") == "summary")
+        assert s["hand_applied"] >= 360 and s["limit_violations"] == 0
+        assert s["joints_deg"][0] < 80.0  # the emulated servos followed the hand to the right
+    finally:
+        for p in procs:
+            if p.p.poll() is None:
+                p.p.send_signal(signal.SIGTERM)
+                try:
+                    p.wait(20)
+                except subprocess.TimeoutExpired:
+                    p.p.kill()

@@ -21,7 +21,9 @@ from palmpick.errors import ConfigError
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("robot-station", help="remote operation: the robot's station (Zenoh)")
     p.add_argument("--id", default="r1", help="this robot's id, its key in palmpick/robot/<id> (default r1)")
-    p.add_argument("--robot", default="sim", help="sim (default: the MuJoCo arm)")
+    p.add_argument(
+        "--robot", default="sim", help="sim (default: the MuJoCo arm) or serial:PORT (the lower computer)"
+    )
     p.add_argument(
         "--operator",
         action="append",
@@ -48,16 +50,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def make_robot(spec: str, cfg, fruits: int, seed: int):
-    from palmpick.errors import ConfigError
+    """sim or serial:PORT (the lower computer), named and opened as every palmpick command does (hmi/live.py)."""
+    from palmpick.hmi.live import open_robot
 
-    if spec == "sim":
-        from palmpick.robots.sim.robot import SimRobot
-        from palmpick.robots.sim.scene import make_scene
-
-        return SimRobot(cfg, make_scene(cfg, fruits, seed))
-    raise ConfigError(
-        "--robot", f"{spec!r}: the robot station drives sim so far (the serial backend is issue 6)"
-    )
+    robot, _extras = open_robot(spec, cfg, fruits, seed)
+    return robot
 
 
 def run(args: argparse.Namespace) -> int:
@@ -71,7 +68,10 @@ def run(args: argparse.Namespace) -> int:
     rcfg = cfg.remote
     zopts = zenoh_options(args, args.id, operators=tuple(args.operator), watchers=args.watchers)
     robot = make_robot(args.robot, cfg, args.fruits, args.seed)
-    loop = ControlLoop(cfg, robot, robot.clock)
+    from palmpick.control.clock import WallClock
+
+    # the simulator brings its own clock (the station runs it in real time); a real arm runs on the wall
+    loop = ControlLoop(cfg, robot, getattr(robot, "clock", None) or WallClock())
     recorder = None
     if args.record:
         from palmpick.record.mcap_writer import SessionRecorder

@@ -67,6 +67,7 @@ def _scenario(browser, url, robot) -> None:
     moved = _until(lambda: (q := _measured(page)) and abs(q[0] - 90.0) > 5.0 and q, 40)
     assert moved, _text(page)
     assert "Mode: ready" in _text(page)
+    assert "Hand: right" in _text(page)  # the operator's own hand, in the hand monitor
     press(page.get_by_role("button", name="EMERGENCY STOP"))
     assert _until(lambda: "Mode: stopped" in _text(page), 20), _text(page)
     q1 = _measured(page)

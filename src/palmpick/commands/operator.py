@@ -138,7 +138,13 @@ def run(args: argparse.Namespace) -> int:
             timer.start()
         try:
             if args.hand and not args.watch:
-                station.run(make_hand(args.hand, args.speed, args.loop), done)
+                frames = make_hand(args.hand, args.speed, args.loop)
+                if ui is not None:
+                    from palmpick.record.leap_json import RecordedSource
+
+                    # the page's hand monitor shows this operator's own raw hand (fingers, stance), locally
+                    frames = RecordedSource(frames, station.bus.publish)
+                station.run(frames, done)
                 if args.serve or args.seconds:
                     done.wait(None if not args.seconds else args.seconds)
             else:

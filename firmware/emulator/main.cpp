@@ -269,7 +269,8 @@ int main(int argc, char** argv) {
 
   if (opt.servos_only) {
     dxl::Parser parser;
-    // Beyond any packet timeout the host uses (dynamixel-sdk: 2 x latency + 2 ms; the hosts drain late bytes).
+    // Beyond any packet timeout the host uses (dynamixel-sdk: 2 x latency + 2 ms; the hosts drain late
+    // bytes).
     constexpr uint64_t kLateReplyUs = 250000;
     uint64_t first_byte_us = 0;
     bool in_packet = false;

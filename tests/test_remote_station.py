@@ -238,3 +238,26 @@ def test_one_operator_switches_between_two_robots(config):
         op.close()
         for st in stations:
             st.close()
+
+
+def test_a_failing_backend_holds_says_why_and_the_watchdog_lives_on(rig):
+    st, robot, operator = rig
+    op = operator()
+    _engage(op, st)
+    errors = []
+    op.bus.subscribe(lambda topic, t, p: errors.append(p) if p.get("hold") == "robot_error" else None)
+    real = robot.command_joints
+
+    def broken(*a, **k):
+        raise OSError("serial port vanished")
+
+    robot.command_joints = broken
+    _stream(op, _frames()[:20])
+    assert wait_for(lambda: errors, 2.0) and errors[0]["error"] == "serial port vanished"
+    assert st.hold_reason == "robot_error" and not st.engaged
+    robot.command_joints = real
+    op.control.set_collaborative(True)  # the operator re-engages once the arm is back
+    applied = st.stats.hand_applied
+    _stream(op, _frames()[20:60])
+    assert st.stats.hand_applied >= applied + 35
+    assert wait_for(lambda: st.hold_reason == "operator_silent", 2.0)  # the ticker (watchdog) still runs

@@ -234,7 +234,13 @@ class RobotStation:
             if not self.engaged or not self.watchdog.feed(now):
                 self.stats.drop("not_engaged")
                 return
-            self.loop.on_frame(frame)
+            try:
+                self.loop.on_frame(frame)
+            except Exception as exc:  # noqa: BLE001 - the backend failed (a pulled serial cable...): hold, say so
+                log.exception("the loop failed on a remote frame")
+                self.stats.drop("robot_error")
+                self._hold("robot_error", error=str(exc))
+                return
             self._last_applied_s = now
             self._idle_t_us = frame.timestamp_us
             self.stats.hand_applied += 1
@@ -472,47 +478,63 @@ class RobotStation:
         advance = getattr(robot, "advance_to", None)
         t0_wall, t0_sim = self.clock(), self.loop.clock.now_s()
         while not self._stop.is_set():
-            now = self.clock()
-            with self.lock:
-                if advance is not None:
-                    # the simulator runs in real time on the robot station; on an overloaded host it may
-                    # fall behind, but never holds the lock for more than two ticks of physics at once
-                    sim_now = self.loop.clock.now_s()
-                    advance(min(t0_sim + (now - t0_wall), sim_now + 2 * tick))
-                silent = self.watchdog.check(now) if self.engaged else None
-                lost = self.lease.tick(now)
-                idle = (not self.engaged or not self.watchdog.armed) and now - self._last_applied_s > 2 * tick
-                if idle:
-                    # nobody steers: the loop still runs (ramps to zero/ready, watches a pick) on frames
-                    # without a hand, so the gate holds wherever following the hand would be needed
-                    self._idle_t_us += int(tick * 1e6)
+            try:
+                next_state = self._tick(tick, state_every, next_state, robot, advance, t0_wall, t0_sim)
+            except Exception:  # noqa: BLE001 - the watchdog must outlive any one failure
+                log.exception("station tick failed; the next one runs")
+                self._stop.wait(tick)
+
+    def _tick(self, tick, state_every, next_state, robot, advance, t0_wall, t0_sim) -> float:
+        now = self.clock()
+        with self.lock:
+            if advance is not None:
+                # the simulator runs in real time on the robot station; on an overloaded host it may
+                # fall behind, but never holds the lock for more than two ticks of physics at once
+                sim_now = self.loop.clock.now_s()
+                advance(min(t0_sim + (now - t0_wall), sim_now + 2 * tick))
+            silent = self.watchdog.check(now) if self.engaged else None
+            lost = self.lease.tick(now)
+            idle = (not self.engaged or not self.watchdog.armed) and now - self._last_applied_s > 2 * tick
+            if idle:
+                # nobody steers: the loop still runs (ramps to zero/ready, watches a pick) on frames
+                # without a hand, so the gate holds wherever following the hand would be needed
+                self._idle_t_us += int(tick * 1e6)
+                try:
                     self.loop.on_frame(HandFrame(self._idle_t_us, -1, ()))
-            if silent is not None:
-                self.stats.holds_on_silence += 1
-                self._hold("operator_silent", silent_ms=round(silent * 1000.0, 1))
-            if lost is not None:
-                with self.lock:
-                    if self.lease.holder is None:  # (not if another operator took it meanwhile)
-                        self.hand_gate.reset(None)
-                        self.event_gate.reset(None)
-                self._hold("lease_expired", operator=lost)
-                self._put("lease", {"holder": None, "by": lost, "op": "expired"})
-            if now >= next_state:
-                next_state = now + state_every
-                with self.lock:
-                    st = robot.state()
-                self._put(
-                    "joints/state",
-                    _json_state(st)
-                    | {
-                        "mode": self.loop.modes.mode,
-                        "engaged": self.engaged,
-                        "tracking": self.loop.tracking,
-                        "hold": self.hold_reason,
-                        "holder": self.lease.holder,
-                    },
-                )
-            self._stop.wait(max(0.0, tick - (self.clock() - now)))
+                except Exception as exc:  # noqa: BLE001 - the backend failed: say so, keep watching
+                    if self.hold_reason != "robot_error":
+                        log.exception("the loop failed on an idle frame")
+                        self.hold_reason = "robot_error"
+                        self.loop.bus.publish(
+                            "safety", self._idle_t_us, {"hold": "robot_error", "error": str(exc)}
+                        )
+        if silent is not None:
+            self.stats.holds_on_silence += 1
+            self._hold("operator_silent", silent_ms=round(silent * 1000.0, 1))
+        if lost is not None:
+            with self.lock:
+                if self.lease.holder is None:  # (not if another operator took it meanwhile)
+                    self.hand_gate.reset(None)
+                    self.event_gate.reset(None)
+            self._hold("lease_expired", operator=lost)
+            self._put("lease", {"holder": None, "by": lost, "op": "expired"})
+        if now >= next_state:
+            next_state = now + state_every
+            with self.lock:
+                st = robot.state()
+            self._put(
+                "joints/state",
+                _json_state(st)
+                | {
+                    "mode": self.loop.modes.mode,
+                    "engaged": self.engaged,
+                    "tracking": self.loop.tracking,
+                    "hold": self.hold_reason,
+                    "holder": self.lease.holder,
+                },
+            )
+        self._stop.wait(max(0.0, tick - (self.clock() - now)))
+        return next_state
 
     def _camera_loop(self) -> None:
         period = 1.0 / self.cfg.camera_hz

@@ -139,11 +139,7 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
                 op.control._ask({"action": "reset_latency"})
                 holds0 = op.request("control", {"action": "stats"})["holds_on_silence"]
             op.feed(f)
-            if (
-                i > warmup
-                and i % 25 == 0
-                and (op.latest.get("joints/state") or {}).get("hold") == "operator_silent"
-            ):
+            if i > warmup and i % 25 == 0 and not (op.latest.get("joints/state") or {}).get("engaged", True):
                 # a stall on this shared host held the arm (as it must); engage again and go on measuring
                 op.control.set_collaborative(True)
                 reengaged += 1
@@ -160,15 +156,14 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
             )
             time.sleep(period)
         last_sent = op.last_hand_t_ns
+
+        def silent() -> list[int]:
+            return [t for t, p in list(op.station_holds) if p["hold"] == "operator_silent" and t > last_sent]
+
         t_end = time.monotonic() + 2.0
-        while time.monotonic() < t_end:
-            hold = op.latest.get("safety", {})
-            if hold.get("hold") == "operator_silent" and op.latest_t_ns.get("safety", 0) > last_sent:
-                break
+        while time.monotonic() < t_end and not silent():
             time.sleep(0.005)
-        hold_ms = None
-        if op.latest.get("safety", {}).get("hold") == "operator_silent":
-            hold_ms = (op.latest_t_ns["safety"] - last_sent) / 1e6
+        hold_ms = (silent()[0] - last_sent) / 1e6 if silent() else None
         before = op.request("control", {"action": "stats"})
         refused = _intruder(cfg, tls_dir, port, op, frames[:50])
         after = op.request("control", {"action": "stats"})

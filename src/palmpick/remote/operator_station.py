@@ -15,6 +15,7 @@ import gc
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -35,6 +36,10 @@ from palmpick.signal.chain import FilterChain
 from palmpick.signal.trigger import PickTrigger
 
 log = logging.getLogger(__name__)
+
+
+# the holds the robot station itself decides (the loop's own holds, hand_lost etc., repeat every frame)
+STATION_HOLDS = ("operator_silent", "operator_gone", "operator_released", "lease_expired", "robot_error")
 
 
 class RemoteError(PalmpickError):
@@ -86,6 +91,7 @@ class OperatorStation:
         self.latest: dict[str, dict[str, Any]] = {}
         self.latest_t_ns: dict[str, int] = {}  # the robot's send time of each topic's latest message
         self.last_hand_t_ns: int | None = None
+        self.station_holds: deque[tuple[int, dict[str, Any]]] = deque(maxlen=100)  # (robot's t_ns, payload)
         self.camera_image: np.ndarray | None = None
         self.camera_frames = 0
         self.frames_sent = 0
@@ -317,6 +323,8 @@ class OperatorStation:
         with self._lock:
             self.latest[topic] = payload
             self.latest_t_ns[topic] = env.t_ns
+            if topic == "safety" and payload.get("hold") in STATION_HOLDS:
+                self.station_holds.append((env.t_ns, payload))
         self.bus.publish(topic, t_us, payload)
         if topic in ("safety", "pick", "lease", "mode", "station"):
             self.on_event(topic, payload)

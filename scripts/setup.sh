@@ -19,6 +19,7 @@ declare -A WHY=(
   [clang-format]="checks the firmware's C++ formatting in make test"
   [chromium]="the real browser that the interface tests drive through Playwright"
   [iproute2]="network namespaces for the remote-operation tests"
+  [openssl]="makes the throwaway CA and certificates of the remote-operation (Zenoh TLS) tests"
 )
 missing=()
 for pkg in "${!WHY[@]}"; do

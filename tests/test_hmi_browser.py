@@ -173,10 +173,15 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     press(page.get_by_role("button", name="EMERGENCY STOP"))
     assert _until(lambda: "Mode: stopped" in _text(page))
     assert live.robot.stopped and not live.robot.knife_on
+    # the arm holds where it was: in the simulator, and in the readouts once they caught up (the page
+    # refreshes at 10 Hz from states published at 20 Hz, so the first reading may predate the stop)
+    r1 = live.robot.joints_deg()
+    time.sleep(0.6)
     q1 = _measured(page)
     time.sleep(1.0)
-    q2 = _measured(page)
-    assert q1 == pytest.approx(q2, abs=0.2), "the arm moved after the emergency stop"
+    q2, r2 = _measured(page), live.robot.joints_deg()
+    assert r1 == pytest.approx(r2, abs=0.2), "the simulated arm moved after the emergency stop"
+    assert q1 == pytest.approx(q2, abs=0.2) and q2 == pytest.approx(r2, abs=0.2), "the readouts kept moving"
     page.screenshot(path=str(ARTIFACTS / "hmi-stopped.png"))
     page.close()
 

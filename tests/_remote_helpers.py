@@ -15,8 +15,9 @@ PADDLE = LEAP / "leapjs-playback/decoded/test-paddle-rightwards.json"
 
 
 # The robot station's hold bound is a scheduling bound: on this shared 2-core machine other work can starve
-# it, so where we may (root), the station runs as a deployment should, ahead of other processes.
-PRIORITY = ("--priority", "high") if os.geteuid() == 0 else ()
+# it, so where we may (root), the station runs as a deployment should, ahead of other processes (SCHED_RR:
+# at nice -10 a load of 8 on 2 cores still delayed the watchdog past 150 ms once in a few runs).
+PRIORITY = ("--priority", "realtime") if os.geteuid() == 0 else ()
 
 
 def recording() -> Path:

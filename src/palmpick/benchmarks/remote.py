@@ -9,7 +9,8 @@ Measures, over mutual TLS with the generated access control (as a deployment run
 - unauthorised_refused: an operator whose certificate is CA-signed but not listed gets no lease, no control
   and moves nothing (the robot received none of its frames).
 Also reported: the transport part (published -> the robot's callback) and the wait for the loop's lock, so a
-slow figure says where the time went. Where allowed (root) both processes run at nice -10. The figures are
+slow figure says where the time went. Where allowed (root) the robot station runs SCHED_RR (--priority
+realtime) and the operator (this process) at nice -10. The figures are
 of this host as it is: on a 2-core machine shared with other work the tail is the scheduler's.
 """
 
@@ -76,7 +77,7 @@ def start_robot_station(tls_dir: Path, port: int, extra: list[str] | None = None
         "--operator",
         OPERATOR,
         "--no-camera",
-        *(["--priority", "high"] if os.geteuid() == 0 else []),
+        *(["--priority", "realtime"] if os.geteuid() == 0 else []),
         *(extra or []),
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)

@@ -21,8 +21,9 @@ log = logging.getLogger(__name__)
 
 def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
-    try:
-        os.nice(10)  # the arm's control comes first
+    try:  # the arm's control comes first: never inherit the station's real-time or raised priority
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        os.setpriority(os.PRIO_PROCESS, 0, 10)
     except OSError:
         pass
     import mujoco

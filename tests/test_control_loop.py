@@ -338,3 +338,31 @@ def test_stop_and_wait_takes_a_frame_only_after_the_ack(config):
     # 92 bytes at 57600 baud = 16 ms per acknowledgement > the 9.1 ms frame period: every other frame waits
     assert rig.stats.dropped_waiting == pytest.approx(rig.stats.frames / 2, abs=3)
     assert rig.loop.stats.limit_violations == 0
+
+
+def test_sensitivity_is_a_gain_about_the_box_centre(config):
+    from palmpick.arm.kinematics import fk
+    from palmpick.mapping import Mapper
+
+    rig = Rig(config)
+    rig.ready()
+    palm = CENTRE + np.array([20.0, 10.0, -15.0])
+    rig.loop.set_setting("sensitivity", 2.0)
+    cmds = rig.hold_at(palm, 4.0)
+    # with gain 2 the arm goes where a hand twice as far from the centre would send it at gain 1
+    expected = Mapper(config.mapping).map(CENTRE + 2.0 * (palm - CENTRE)).target_m
+    assert np.linalg.norm(fk(config.arm, rig.sim.joints_deg()) - expected) < 0.01
+    assert_speed_ok(rig, cmds)  # the new gain moved the arm at limited speed, no jump
+    for bad in (float("nan"), 0.0, 5.0, "fast"):
+        with pytest.raises(ValueError):
+            rig.loop.set_setting("sensitivity", bad)
+    assert rig.loop.sensitivity == 2.0  # a refused value changes nothing
+
+
+def test_harvest_gesture_setting_changes_the_trigger(config):
+    rig = Rig(config)
+    rig.loop.set_setting("trigger_gesture", "pinch")
+    assert rig.loop.trigger.cfg.gesture == "pinch"
+    with pytest.raises(ValueError):
+        rig.loop.set_setting("trigger_gesture", "wave")
+    assert rig.loop.trigger.cfg.gesture == "pinch"

@@ -53,7 +53,9 @@ def test_serial_traffic_is_shown_and_recorded(emulator, quick_cfg, tmp_path: Pat
     tx, rx = s.topic("serial/tx"), s.topic("serial/rx")
     assert len(tx) >= 5 and len(rx) >= 5
     # the session holds the whole conversation from the host's first line, each reply after its request
-    assert tx[0].payload["line"].split()[0] == "v" and tx[0].log_time_ns <= rx[0].log_time_ns
+    # (the board may announce itself with a boot line "B 0 ..." before the host says anything)
+    assert tx[0].payload["line"].split()[0] == "v"
+    assert all(e.payload["line"].startswith("B ") for e in rx if e.log_time_ns < tx[0].log_time_ns)
     replies = {_seq(e.payload["line"]): e.log_time_ns for e in rx if e.payload["line"].startswith("A ")}
     requests = {_seq(e.payload["line"]): e.log_time_ns for e in tx}
     assert replies and all(seq in requests and requests[seq] <= t for seq, t in replies.items())

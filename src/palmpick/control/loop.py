@@ -13,7 +13,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -31,7 +31,7 @@ from palmpick.pipeline import steering_hand
 from palmpick.robots.base import Robot
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain
-from palmpick.signal.trigger import PickTrigger
+from palmpick.signal.trigger import GESTURES, PickTrigger
 
 try:  # the compiled single-target path of the lead's kinematics, when present
     from palmpick.arm.selection import solve_fast as _solve_fast
@@ -43,6 +43,7 @@ log = logging.getLogger(__name__)
 LOOP_MODES = ("stream", "stop_and_wait")
 CLUTCH_ON, CLUTCH_OFF = 0.8, 0.5  # grabStrength hysteresis of the clutch gesture
 MAPPINGS = ("absolute", "clutch")
+SENSITIVITY = (0.25, 2.0)  # the settings window's range of the hand -> arm gain
 
 
 def ik(arm, target_m, prev_deg) -> tuple[np.ndarray | None, str | None]:
@@ -105,6 +106,7 @@ class ControlLoop:
         self.loop_mode = loop_mode
         self.mapping = mapping
         self.hand_side = hand_side
+        self.sensitivity = 1.0  # hand motion -> arm motion gain about the box centre (1 = eq. 28 as printed)
         self._wait = wait or time.sleep
         self.safety = SafetyGate(cfg.arm, cfg.safety)
         self.filter = FilterChain(cfg.filter)
@@ -221,6 +223,16 @@ class ControlLoop:
             if value not in LOOP_MODES:
                 raise ValueError(f"loop_mode must be one of {LOOP_MODES}, got {value!r}")
             self.loop_mode = value
+        elif key == "sensitivity":
+            gain = float(value)
+            if not math.isfinite(gain) or not SENSITIVITY[0] <= gain <= SENSITIVITY[1]:
+                raise ValueError(f"sensitivity must be in {SENSITIVITY}, got {value!r}")
+            self.sensitivity = gain  # the safety gate still bounds every step: a new gain never jumps
+        elif key == "trigger_gesture":
+            if value not in GESTURES:
+                raise ValueError(f"trigger_gesture must be one of {GESTURES}, got {value!r}")
+            # the operator chooses the harvest gesture (paper 2.8.3, the settings window)
+            self.trigger = PickTrigger(replace(self.trigger.cfg, gesture=value))
         elif key == "mapping":
             if value not in MAPPINGS:
                 raise ValueError(f"mapping must be one of {MAPPINGS}, got {value!r}")
@@ -237,7 +249,7 @@ class ControlLoop:
         """The clutch gesture: a fist (grabStrength >= 0.8, released below 0.5) holds the arm while the
         hand re-centres; off when the pick trigger itself is the grab gesture."""
         g = hand.grab_strength
-        if self.cfg.trigger.gesture == "grab" or g is None or not math.isfinite(g):
+        if self.trigger.cfg.gesture == "grab" or g is None or not math.isfinite(g):
             return False
         was = self._fist
         self._fist = g >= CLUTCH_ON if not was else g >= CLUTCH_OFF
@@ -320,6 +332,10 @@ class ControlLoop:
             log.debug("frame refused by the filter: %s", exc)
             return None, "bad_frame"
         self._publish("hand/filtered", t_us, {"palm": palm.tolist()})
+        if self.sensitivity != 1.0:
+            # a gain about the box centre: more sensitive = the same arm motion for a smaller hand motion
+            centre = np.asarray(self.mapper.box_for(frame.interaction_box).center, dtype=float)
+            palm = centre + self.sensitivity * (palm - centre)
         try:
             m = self.mapper.map(palm, frame.interaction_box)
         except ValueError:

@@ -366,3 +366,37 @@ def test_harvest_gesture_setting_changes_the_trigger(config):
     with pytest.raises(ValueError):
         rig.loop.set_setting("trigger_gesture", "wave")
     assert rig.loop.trigger.cfg.gesture == "pinch"
+
+
+def test_a_keepout_box_added_at_run_time_holds_the_arm_out_of_it(config):
+    from palmpick.arm.kinematics import fk
+
+    rig = Rig(config)
+    rig.ready()
+    fruit = np.asarray(rig.sim.fruit_positions()[0])
+    # a box around the fruit: the hand points into it, the arm must stop short and say why
+    lo, hi = (fruit - 0.04).tolist(), (fruit + 0.04).tolist()
+    rig.loop.set_setting("keepout_add", {"name": "nest", "min_m": lo, "max_m": hi})
+    rig.hold_at(palm_for_target(fruit), 3.0)
+    holds = [p["hold"] for topic, _, p in rig.events if topic == "safety"]
+    assert "keepout:nest" in holds
+    assert rig.loop.safety.keepout.violation(rig.sim.joints_deg()) is None
+    assert np.linalg.norm(fk(config.arm, rig.sim.joints_deg()) - fruit) > 0.04
+    # a box around where the arm stands is refused: it could never move out
+    tip = fk(config.arm, rig.sim.joints_deg())
+    with pytest.raises(ValueError, match="inside"):
+        rig.loop.set_setting(
+            "keepout_add", {"name": "here", "min_m": (tip - 0.05).tolist(), "max_m": (tip + 0.05).tolist()}
+        )
+    with pytest.raises(ValueError, match="keepout_add"):
+        rig.loop.set_setting("keepout_add", {"name": "bad", "min_m": [0, 0], "max_m": [1, 1, 1]})
+    with pytest.raises(ValueError, match="already"):
+        rig.loop.set_setting("keepout_add", {"name": "nest", "min_m": [0, 0, 1], "max_m": [1, 1, 2]})
+    assert [b.name for b in rig.loop.safety.cfg.keepout] == [*(b.name for b in config.safety.keepout), "nest"]
+    # the robot config's boxes cannot be removed from the page; the run-time one can
+    with pytest.raises(ValueError, match="config"):
+        rig.loop.set_setting("keepout_remove", "basket")
+    rig.loop.set_setting("keepout_remove", "nest")
+    assert [b.name for b in rig.loop.safety.cfg.keepout] == [b.name for b in config.safety.keepout]
+    rig.hold_at(palm_for_target(fruit), 4.0)
+    assert np.linalg.norm(fk(config.arm, rig.sim.joints_deg()) - fruit) < 0.01  # free to reach it again

@@ -25,6 +25,7 @@ from palmpick.control.events import EventBus
 from palmpick.control.modes import ModeMachine
 from palmpick.control.pick import PickRunner
 from palmpick.control.safety import Command, SafetyGate
+from palmpick.control.safety_config import KeepOutBox
 from palmpick.hand.frame import HandFrame
 from palmpick.mapping import Mapper
 from palmpick.pipeline import steering_hand
@@ -233,6 +234,12 @@ class ControlLoop:
                 raise ValueError(f"trigger_gesture must be one of {GESTURES}, got {value!r}")
             # the operator chooses the harvest gesture (paper 2.8.3, the settings window)
             self.trigger = PickTrigger(replace(self.trigger.cfg, gesture=value))
+        elif key == "keepout_add":
+            # a box {name, min_m, max_m} in frame {0}, checked as the robot config's are
+            box = KeepOutBox.from_dict(value, "keepout_add")
+            self.safety.add_keepout(box, self.robot.state().joints_deg)
+        elif key == "keepout_remove":
+            self.safety.remove_keepout(str(value))
         elif key == "mapping":
             if value not in MAPPINGS:
                 raise ValueError(f"mapping must be one of {MAPPINGS}, got {value!r}")

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from palmpick.arm.model import ArmModel
 from palmpick.control.keepout import KeepOut
-from palmpick.control.safety_config import SafetyConfig
+from palmpick.control.safety_config import KeepOutBox, SafetyConfig
 from palmpick.hand.frame import Hand, InteractionBox
 
 log = logging.getLogger(__name__)
@@ -49,6 +49,28 @@ class SafetyGate:
         self.moving_speed = cfg.moving_speed_deg_s
         self._last: np.ndarray | None = None
         self.stopped = False
+        self.runtime_boxes: list[str] = []  # names of the keep-out boxes the operator added
+
+    def add_keepout(self, box: KeepOutBox, measured_deg) -> None:
+        """A user's keep-out box, added at run time (the settings window). Refused, changing nothing, when
+        its name is taken or the arm already stands in it (it could then never move out)."""
+        if any(b.name == box.name for b in self.cfg.keepout):
+            raise ValueError(f"a keep-out box is already called {box.name!r}")
+        cfg = replace(self.cfg, keepout=(*self.cfg.keepout, box))
+        keepout = KeepOut(self.arm, cfg)
+        hit = keepout.violation(np.asarray(measured_deg, dtype=float))
+        if hit == box.name:
+            raise ValueError(f"the arm is inside the new box {box.name!r}: move it out first")
+        self.cfg, self.keepout = cfg, keepout
+        self.runtime_boxes.append(box.name)
+
+    def remove_keepout(self, name: str) -> None:
+        """Only boxes added at run time can go; the robot config's (pedestal, basket, ...) stay."""
+        if name not in self.runtime_boxes:
+            raise ValueError(f"no keep-out box {name!r} was added at run time (the config's boxes stay)")
+        self.runtime_boxes.remove(name)
+        self.cfg = replace(self.cfg, keepout=tuple(b for b in self.cfg.keepout if b.name != name))
+        self.keepout = KeepOut(self.arm, self.cfg)
 
     # -- state ------------------------------------------------------------------------------------------
     def reset(self, measured_deg) -> None:

@@ -210,6 +210,12 @@ class OperatorInterface:
             gui.add_markdown("**Keep-out boxes** (robot config [safety])\n\n" + (boxes or "none"))
             self.keepout_show = gui.add_checkbox("Show keep-out boxes", True)
             self.keepout_show.on_update(lambda _: self._show_keepout(bool(self.keepout_show.value)))
+            # a box of the user's own, in frame {0}: the loop's safety gate checks it from then on
+            self.box_name = gui.add_text("New box: name", "my-box")
+            self.box_min = gui.add_text("New box: min x y z (m)", "0.30 0.30 0.30")
+            self.box_max = gui.add_text("New box: max x y z (m)", "0.40 0.40 0.40")
+            gui.add_button("Add keep-out box").on_click(lambda _: self._add_keepout())
+            gui.add_button("Remove the last box added").on_click(lambda _: self._remove_keepout())
         with gui.add_folder("Communication", order=80, expand_by_default=False):
             self.port_text = gui.add_text("Port", self.extras.robot_name)
             self.baud = gui.add_dropdown(
@@ -245,6 +251,7 @@ class OperatorInterface:
         if self.extras.basket is not None:
             c, size = self.extras.basket
             scene.add_line_segments("/basket", scene3d.box_segments(c, size), (120, 80, 40), thickness=0.004)
+        self.added_boxes: list[tuple[str, Any]] = []  # keep-out boxes the operator added on this page
         self.keepout_nodes = [
             scene.add_line_segments(
                 f"/keepout/{n}",
@@ -339,6 +346,42 @@ class OperatorInterface:
     def _self_check(self) -> None:
         items = self_check(self.state.view(), self.config.arm, time.monotonic())
         self.check_md.content = format_check(items)
+
+    def _add_keepout(self) -> None:
+        name = self.box_name.value.strip()
+        try:
+            lo = [float(v) for v in self.box_min.value.replace(",", " ").split()]
+            hi = [float(v) for v in self.box_max.value.replace(",", " ").split()]
+        except ValueError:
+            self.action_md.content = (
+                "⚠️ refused: a keep-out box needs numbers: min and max as 'x y z' in metres"
+            )
+            return
+        if self._call(
+            f"keep-out box {name}",
+            self.control.set_setting,
+            "keepout_add",
+            {"name": name, "min_m": lo, "max_m": hi},
+        ):
+            node = self.server.scene.add_line_segments(
+                f"/keepout/{name}",
+                scene3d.box_segments(np.add(lo, hi) / 2, np.subtract(hi, lo)),
+                RED,
+                thickness=0.002,
+                visible=bool(self.keepout_show.value),
+            )
+            self.keepout_nodes.append(node)
+            self.added_boxes.append((name, node))
+
+    def _remove_keepout(self) -> None:
+        if not self.added_boxes:
+            self.action_md.content = "⚠️ refused: no keep-out box was added here (the config's boxes stay)"
+            return
+        name, node = self.added_boxes[-1]
+        if self._call(f"removed keep-out box {name}", self.control.set_setting, "keepout_remove", name):
+            self.added_boxes.pop()
+            self.keepout_nodes = [n for n in self.keepout_nodes if n is not node]  # handles compare by value
+            node.remove()
 
     def _show_keepout(self, on: bool) -> None:
         for node in self.keepout_nodes:

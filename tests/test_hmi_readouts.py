@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from palmpick.arm.kinematics import fk
+from palmpick.arm.kinematics import fk, frame_origins
 from palmpick.hand.sources.replay import read_recording
 from palmpick.hmi import readouts, scene3d
 from palmpick.hmi.drag_hand import BOX, DraggedHand, DraggedHandError
@@ -144,7 +144,7 @@ def test_dragged_double_tap_is_one_double_tap_for_the_real_detector(rate: float)
 
 def test_arm_drawing_follows_eq1(config) -> None:
     q = [60.0, 40.0, -70.0, 30.0]
-    pts = scene3d.chain_points(config.arm, q)
+    pts = frame_origins(config.arm, q)
     assert pts.shape == (5, 3)
     np.testing.assert_allclose(pts[-1], fk(config.arm, q), atol=1e-12)
     np.testing.assert_allclose(pts[1], [0, 0, config.arm.d1], atol=1e-12)

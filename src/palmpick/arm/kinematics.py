@@ -49,6 +49,18 @@ def fk_matrix(arm: ArmModel, joints_deg) -> np.ndarray:
     return T
 
 
+def frame_origins(arm: ArmModel, joints_deg) -> np.ndarray:
+    """(5, 3) origins of frames {0}..{4} (T01, T01 T12, ...): the polyline a posture draws."""
+    T = np.eye(4)
+    pts = [T[:3, 3].copy()]
+    for row, q in zip(arm.dh, joints_deg, strict=True):
+        T = T @ dh_transform(
+            math.radians(q + row.theta_offset_deg), row.d, row.a, math.radians(row.alpha_deg)
+        )
+        pts.append(T[:3, 3].copy())
+    return np.asarray(pts)
+
+
 def fk(arm: ArmModel, joints_deg) -> np.ndarray:
     """Origin of frame {4} in frame {0} (metres) by eq. (1)'s closed form; works on (..., 4) arrays."""
     q = np.radians(np.asarray(joints_deg, dtype=float))

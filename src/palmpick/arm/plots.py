@@ -2,28 +2,14 @@
 
 from __future__ import annotations
 
-import math
-
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from palmpick.arm.kinematics import dh_transform  # noqa: E402
+from palmpick.arm.kinematics import frame_origins  # noqa: E402
 from palmpick.arm.model import ArmModel  # noqa: E402
-
-
-def joint_points(arm: ArmModel, joints_deg) -> np.ndarray:
-    """Origins of frames {0}..{4}: the polyline a posture draws."""
-    T = np.eye(4)
-    pts = [T[:3, 3].copy()]
-    for row, q in zip(arm.dh, joints_deg, strict=True):
-        T = T @ dh_transform(
-            math.radians(q + row.theta_offset_deg), row.d, row.a, math.radians(row.alpha_deg)
-        )
-        pts.append(T[:3, 3].copy())
-    return np.array(pts)
 
 
 def plot_table2(arm: ArmModel, rows, path: str) -> None:
@@ -39,7 +25,7 @@ def plot_table2(arm: ArmModel, rows, path: str) -> None:
             q = pick(r)
             if q is None:
                 continue
-            pts = joint_points(arm, q)
+            pts = frame_origins(arm, q)
             ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "-o", ms=3, lw=2, label=r.point)
             ax.text(*r.target_m, r.point)
         ax.set_xlabel("x0 (m)")

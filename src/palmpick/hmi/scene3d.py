@@ -13,9 +13,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from palmpick.arm.kinematics import dh_transform
-from palmpick.arm.model import ArmModel
-
 # Where the operator's box sits in the scene: its centre, in frame {0} metres.
 OPERATOR_BOX_CENTRE_M = np.array([0.0, -0.42, 0.10])
 LEAP_BOX_CENTRE_MM = np.array([0.0, 200.0, 0.0])
@@ -34,18 +31,6 @@ def scene_to_leap(p_m: Sequence[float]) -> tuple[float, float, float]:
     d = (np.asarray(p_m, dtype=float) - OPERATOR_BOX_CENTRE_M) * 1000.0
     c = LEAP_BOX_CENTRE_MM
     return (float(d[0] + c[0]), float(d[2] + c[1]), float(-d[1] + c[2]))
-
-
-def chain_points(arm: ArmModel, joints_deg: Sequence[float]) -> np.ndarray:
-    """(5, 3) origins of frames {0}..{4} (eq. 1: T01 T12 T23 T34)."""
-    T = np.eye(4)
-    pts = [T[:3, 3].copy()]
-    for row, q in zip(arm.dh, joints_deg, strict=True):
-        T = T @ dh_transform(
-            math.radians(q + row.theta_offset_deg), row.d, row.a, math.radians(row.alpha_deg)
-        )
-        pts.append(T[:3, 3].copy())
-    return np.asarray(pts)
 
 
 def segments(points: np.ndarray) -> np.ndarray:

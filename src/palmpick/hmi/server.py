@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from palmpick.arm.kinematics import frame_origins
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus, LoopControl
 from palmpick.errors import ConfigError
@@ -441,7 +442,7 @@ class OperatorInterface:
         for payload, node in ((state, self.arm_line), (command, self.arm_ghost)):
             q = (payload or {}).get("joints_deg")
             if isinstance(q, list) and len(q) == 4 and all(isinstance(x, int | float) for x in q):
-                pts = scene3d.chain_points(self.config.arm, q)
+                pts = frame_origins(self.config.arm, q)
                 node.points = scene3d.segments(pts)
                 if node is self.arm_line:
                     self.tool.position = pts[-1]

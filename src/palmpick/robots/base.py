@@ -6,8 +6,12 @@ config's calibration. Backends never fall back to another backend: a missing dev
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+if TYPE_CHECKING:
+    from palmpick.arm.model import ArmModel
 
 PICK_PHASES = (
     "idle",
@@ -87,3 +91,16 @@ class Robot(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+def checked_command(arm: ArmModel, joints_deg, speed_deg_s: float) -> list[float]:
+    """What every real backend checks before it sends anything: 4 finite D-H angles inside the arm's limits
+    and a positive speed. The safety gate upstream already keeps commands inside; this is the last line."""
+    q = [float(x) for x in joints_deg]
+    if len(q) != 4 or not all(math.isfinite(x) for x in q):
+        raise ValueError(f"joint targets must be 4 finite D-H angles, got {joints_deg!r}")
+    if not arm.within_limits(q):
+        raise ValueError(f"joint targets {q} are outside the arm's limits {arm.limits_deg.tolist()}")
+    if not math.isfinite(speed_deg_s) or speed_deg_s <= 0:
+        raise ValueError(f"speed must be a positive number of deg/s, got {speed_deg_s!r}")
+    return q

@@ -9,12 +9,11 @@ watchdog exists only on the lower-computer path.
 from __future__ import annotations
 
 import logging
-import math
 import time
 
 from palmpick.config import RobotConfig
 from palmpick.errors import PalmpickError
-from palmpick.robots.base import Ack, Capabilities, RobotState, ServoState
+from palmpick.robots.base import Ack, Capabilities, RobotState, ServoState, checked_command
 from palmpick.robots.dynamixel.protocol1 import le16, u16
 from palmpick.robots.dynamixel.sdk_bus import BusError, SdkBus
 
@@ -64,15 +63,7 @@ class DynamixelRobot:
         return q, tuple(errors)
 
     def command_joints(self, joints_deg, speed_deg_s: float) -> Ack:
-        q = [float(x) for x in joints_deg]
-        if len(q) != 4 or not all(math.isfinite(x) for x in q):
-            raise ValueError(f"joint targets must be 4 finite D-H angles, got {joints_deg!r}")
-        if not self.config.arm.within_limits(q):
-            raise ValueError(
-                f"joint targets {q} are outside the arm's limits {self.config.arm.limits_deg.tolist()}"
-            )
-        if not math.isfinite(speed_deg_s) or speed_deg_s <= 0:
-            raise ValueError(f"speed must be a positive number of deg/s, got {speed_deg_s!r}")
+        q = checked_command(self.config.arm, joints_deg, speed_deg_s)
         t0 = time.perf_counter()
         # Joints share the speed bound and arrive together: each one's Moving Speed is its share of the
         # largest move (never 0, which means "no speed control" = full speed).

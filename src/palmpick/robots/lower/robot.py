@@ -17,7 +17,7 @@ from palmpick.errors import PalmpickError
 from palmpick.link.codec import FLAG_BUS, FLAG_FAULT, FLAG_HOLD, FLAG_KNIFE, FLAG_PARAMS, Refused, Reply
 from palmpick.link.params import board_params, dh_deg, param_lines, params_hash, servo_cdeg
 from palmpick.link.transport import LinkLost, SerialLink
-from palmpick.robots.base import Ack, Capabilities, RobotState, ServoState
+from palmpick.robots.base import Ack, Capabilities, RobotState, ServoState, checked_command
 
 log = logging.getLogger(__name__)
 
@@ -125,15 +125,7 @@ class LowerRobot:
         """Targets outside the arm's limits or a non-positive speed raise ValueError and send nothing; a
         speed above the board's vmax (the faster of [safety] moving_speed and [pick] carry_speed, capped by
         the servos) is sent as vmax, which the board would otherwise refuse."""
-        q = [float(x) for x in joints_deg]
-        if len(q) != 4 or not all(math.isfinite(x) for x in q):
-            raise ValueError(f"joint targets must be 4 finite D-H angles, got {joints_deg!r}")
-        if not self.config.arm.within_limits(q):
-            raise ValueError(
-                f"joint targets {q} are outside the arm's limits {self.config.arm.limits_deg.tolist()}"
-            )
-        if not math.isfinite(speed_deg_s) or speed_deg_s <= 0:
-            raise ValueError(f"speed must be a positive number of deg/s, got {speed_deg_s!r}")
+        q = checked_command(self.config.arm, joints_deg, speed_deg_s)
         speed = min(round(speed_deg_s * 100), self.params["vmax"])
         targets = servo_cdeg(self.config, q)
         with self._lock:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from palmpick.errors import ConfigError
+from palmpick.signal.fields import is_finite_vector
 
 PWM_MIN_US, PWM_MAX_US = 500, 2500  # paper 2.1: 0.5-2.5 ms pulses
 READY_RULES = ("box_centre", "pose")
@@ -66,11 +67,7 @@ def _pose(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float, f
     v = raw.get(key)
     if v is None:
         return None
-    if (
-        not isinstance(v, list | tuple)
-        or len(v) != 4
-        or not all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)
-    ):
+    if not is_finite_vector(v, 4):
         raise ConfigError(f"{field}.{key}", f"must be 4 D-H angles in degrees, got {v!r}")
     return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
 
@@ -81,11 +78,7 @@ def _via(raw: Mapping[str, Any], key: str, field: str, default):
     v = raw[key]
     if v == []:
         return None  # an empty list: carry straight to the drop pose
-    if (
-        not isinstance(v, list | tuple)
-        or len(v) != 3
-        or not all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)
-    ):
+    if not is_finite_vector(v, 3):
         raise ConfigError(f"{field}.{key}", f"must be [theta2, theta3, theta4] in degrees or [], got {v!r}")
     return (float(v[0]), float(v[1]), float(v[2]))
 

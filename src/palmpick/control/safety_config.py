@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from palmpick.errors import ConfigError
+from palmpick.signal.fields import is_finite_vector
 
 _KEYS = {
     "moving_speed_deg_s",
@@ -36,11 +37,7 @@ def _num(raw: Mapping[str, Any], key: str, field: str, default: float, lo: float
 
 def _vec3(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float, float]:
     v = raw.get(key)
-    if (
-        not isinstance(v, list | tuple)
-        or len(v) != 3
-        or not all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)
-    ):
+    if not is_finite_vector(v, 3):
         raise ConfigError(f"{field}.{key}", f"must be [x, y, z] in metres, got {v!r}")
     return (float(v[0]), float(v[1]), float(v[2]))
 

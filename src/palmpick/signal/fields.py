@@ -9,6 +9,15 @@ from typing import Any
 from palmpick.errors import ConfigError
 
 
+def is_finite_vector(value: Any, n: int) -> bool:
+    """A list or tuple of exactly n finite numbers (booleans are not numbers here)."""
+    return (
+        isinstance(value, list | tuple)
+        and len(value) == n
+        and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in value)
+    )
+
+
 def table(raw: Any, field: str) -> Mapping[str, Any]:
     if raw is None:
         return {}

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from palmpick.errors import ConfigError
-from palmpick.signal.taps import TapConfig, TapDetector
+from palmpick.signal.taps import TapConfig, TapDetector, motion_start
 from palmpick.signal.trigger import PickTrigger, TriggerConfig
 
 try:
@@ -298,3 +298,82 @@ def test_robot_toml_sets_the_gesture_and_names_a_bad_field(tmp_path):
     with pytest.raises(ConfigError) as exc:
         load_config(bad)
     assert exc.value.field == "trigger.tap.window_s"
+
+
+# -- the onset: where the finger left its rest (the start of Table 4's double-tap duration) ------------
+
+
+def onset_errors_frames(frames, dips, fps, down_s):
+    """Each detected tap's onset minus the true start of its downward stroke, in frames."""
+    det = TapDetector()
+    taps = [tap for f in frames for tap in det.update(f)[0]]
+    assert len(taps) == len(dips)
+    t0 = frames[0].timestamp_us
+    return [
+        (tap.t_onset_us - t0 - (t_low - down_s) * 1e6) * fps / 1e6
+        for tap, (_, t_low, _) in zip(taps, dips, strict=True)
+    ]
+
+
+US = 1e-3  # frames: timestamps are whole microseconds
+
+
+@pytest.mark.parametrize("fps", [30.0, 54.0, 110.0])
+@pytest.mark.parametrize("down_s", [0.06, 0.12, 0.25])
+def test_a_perfectly_still_fingers_onset_is_its_last_unmoved_frame(fps, down_s):
+    # a flat stretch of 0.6 s before the stroke: the baseline window's first sample is 0.2-0.4 s early
+    dips = [(MIDDLE, 0.6 + down_s, 25.0)]
+    frames = make_frames(1.8, dips, fps=fps, noise_mm=0.0, down_s=down_s)
+    for err in onset_errors_frames(frames, dips, fps, down_s):
+        assert -1.0 - US <= err <= US, f"onset {err:+.2f} frames from the start of the stroke"
+
+
+@pytest.mark.parametrize("fps", [54.0, 110.0])
+@pytest.mark.parametrize("seed", range(6))
+def test_a_noisy_fingers_onset_is_within_two_frames_of_the_stroke_start(fps, seed):
+    # 0.3 mm per axis on palm and tip: ~0.4 mm on the dip, as the recordings' resting fingers
+    dips = [(MIDDLE, 0.7 + 0.011 * seed, 25.0), (INDEX, 1.6, 18.0)]
+    frames = make_frames(2.2, dips, fps=fps, noise_mm=0.3, seed=seed, down_s=0.1)
+    for err in onset_errors_frames(frames, dips, fps, 0.1):
+        assert abs(err) <= 2.0 + US, f"onset {err:+.2f} frames from the start of the stroke"
+
+
+@pytest.mark.parametrize("noise_mm", [0.0, 0.3])
+def test_the_second_taps_onset_is_where_the_finger_turned_back_down(noise_mm):
+    # lowest points 0.25 s apart with 0.12 s strokes: the finger rests ~10 ms between the taps; a baseline
+    # search that ran back over the first tap's return would date the second onset up to ~0.1 s early
+    fps = 110.0
+    dips = [(MIDDLE, 0.6, 25.0), (MIDDLE, 0.85, 25.0)]
+    frames = make_frames(1.6, dips, fps=fps, noise_mm=noise_mm, seed=3)
+    taps, picks = run(frames)
+    assert len(taps) == 2 and len(picks) == 1
+    t0 = frames[0].timestamp_us
+    second_start = t0 + (0.85 - 0.12) * 1e6
+    assert abs(taps[1].t_onset_us - second_start) * fps / 1e6 <= 2.0
+    # the pick's gesture time runs from the first stroke's start
+    assert abs(picks[0].onset_us - (t0 + (0.6 - 0.12) * 1e6)) * fps / 1e6 <= 2.0
+
+
+def test_the_synthetic_operators_tap_onsets_are_found_to_a_frame():
+    from palmpick.hand.sources.synthetic.operator import SyntheticOperator
+
+    op = SyntheticOperator(seed=4, noise="recorded")
+    frames = [
+        *op.dwell(1.0),
+        *op.tap(2, 0.3),
+        *op.dwell(0.4),
+        *op.tap(2, 0.35, finger="middle"),
+        *op.dwell(0.5),
+    ]
+    taps, picks = run(frames)
+    assert len(taps) == len(op.taps) == 4 and len(picks) == 1
+    for tap, truth in zip(taps, op.taps, strict=True):
+        assert abs(tap.t_onset_us - truth.onset_us) <= 1e6 / op.rate_hz
+
+
+def test_motion_start_refuses_indices_outside_the_samples():
+    d = np.zeros(10)
+    with pytest.raises(ValueError, match="lo 12"):
+        motion_start(d, 12, 1.0)
+    with pytest.raises(ValueError, match="first 5"):
+        motion_start(d, 3, 1.0, first=5)

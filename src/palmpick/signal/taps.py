@@ -11,6 +11,10 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   `max_depth_mm` within `max_down_s`, at least `min_down_speed_mm_s` from its 20 % to its 80 % level, peaks
   (the tip's lowest point), and falls back by max(`min_return_mm`, `return_frac` x depth) within `max_up_s`. It is
   recognised at that return, which is what costs latency: ~20-90 ms after the lowest point.
+- A tap's onset is where its finger left its rest (`motion_start`): the last sample within two noise sigmas
+  of the rest level, so a still finger's last unmoved frame and a noisy one's within ~2 frames at 110 fps.
+  It starts the double-tap duration of Table 4 and the palm gate's window; the 20 % level it replaced
+  dated every onset 1-9 frames late (later for slower strokes).
 - The palm must stay slow during the tap (`max_palm_speed_mm_s` over onset..recognition): a sweeping,
   waving or clapping hand produces dips but not taps.
 - Dips of several fingers of one hand are one tap (fingers merged) when each bottoms out within `group_s` of
@@ -139,6 +143,31 @@ def finger_key(ftype: int, fid: int) -> str:
 
 def hand_key(hand: Hand) -> str:
     return hand.side if hand.side is not None else f"id{hand.id}"
+
+
+def motion_start(d: np.ndarray, lo: int, level: float, first: int = 0) -> int:
+    """Index of the last sample at rest before the stroke whose last sample at or below `level` is d[lo].
+
+    The rest is the run of samples d[first..lo] since d was last above `level` (a tap before this one, if
+    any). Its level is the run's median and its noise the robust spread (MAD) of its second differences,
+    which noise inflates and a smooth motion (a finger still coming back from the tap before) hardly does.
+    The onset is the last sample within two noise sigmas of that level: for a perfectly still finger (zero
+    noise) its last unmoved sample, for a noisy one the last before the stroke rises out of the noise. The
+    run's minimum alone would date a still finger's onset to the first sample of its flat stretch (up to
+    the whole baseline window early) and a noisy one's to whichever sample happened to be lowest.
+    """
+    if not 0 <= first <= lo < len(d):
+        raise ValueError(f"need 0 <= first {first} <= lo {lo} < {len(d)}")
+    above = np.flatnonzero(d[first:lo] > level)
+    start = first + (int(above[-1]) + 1 if len(above) else 0)
+    rest = d[start : lo + 1]
+    base = float(np.median(rest))
+    sigma = 0.0
+    if len(rest) >= 5:
+        dd = np.diff(rest, 2)
+        # MAD -> sigma of a Gaussian; a second difference of white noise has sqrt(6) times its sigma
+        sigma = 1.4826 * float(np.median(np.abs(dd - np.median(dd)))) / math.sqrt(6.0)
+    return start + int(np.flatnonzero(rest <= base + 2.0 * sigma)[-1])
 
 
 class TapDetector:
@@ -290,17 +319,19 @@ class TapDetector:
             else ts[hi]
         )
         rise_s = max((t80 - t20) * 1e-6, 1e-3)
-        j = lo
-        down_s = (ts[k] - ts[j]) * 1e-6
+        # max_down_s is judged from the 20 % level, as the recordings' taps were tuned against; the onset
+        # reported (and the palm gate's start) is where the finger left its rest, found by motion_start.
+        down_s = (ts[k] - ts[lo]) * 1e-6
         up_s = (t - ts[k]) * 1e-6
         if down_s > cfg.max_down_s or 0.6 * depth / rise_s < cfg.min_down_speed_mm_s or up_s > cfg.max_up_s:
             return None
-        if self.palm_speed(key[0], int(ts[j])) > cfg.max_palm_speed_mm_s:
+        onset = motion_start(d, lo, l20, first=int(np.flatnonzero(win)[0]))
+        if self.palm_speed(key[0], int(ts[onset])) > cfg.max_palm_speed_mm_s:
             return None
         return Tap(
             hand=key[0],
             lows_us={key[1]: int(ts[k])},
-            t_onset_us=int(ts[j]),
+            t_onset_us=int(ts[onset]),
             t_detect_us=int(t),
             depth_mm=float(depth),
         )

@@ -39,7 +39,8 @@ class Frame:
 @dataclass(frozen=True)
 class CameraStatus:
     # connecting: opened, no frame yet | streaming | stalled: open, but no frame for stale_s |
-    # disconnected: lost, being opened again with backoff | ended: a file that does not loop | closed
+    # disconnected: lost, being opened again with backoff | ended: a file that does not loop | closed |
+    # failed: the grabber itself raised (a bug; logged with its traceback), no more frames
     state: str
     age_s: float | None  # since the newest frame; None before the first
     frames: int  # frames kept since the camera was opened
@@ -247,7 +248,7 @@ class UsbCamera:
                     self._stop.wait(max(0.0, next_due - time.monotonic()))
         except Exception as exc:  # noqa: BLE001 - the page's camera must never take the process down
             log.exception("camera %s: grabber failed", self.name)
-            self._set(state="disconnected", error=f"grabber failed: {exc}")
+            self._set(state="failed", error=f"grabber failed: {exc}")  # a bug, not a lost camera: no retry
         finally:
             if cap is not None:
                 cap.release()

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 
 from palmpick.errors import ConfigError
+from palmpick.fields import boolean, number, reject_unknown, table, vector
 from palmpick.hand.frame import InteractionBox
-from palmpick.signal.fields import number, reject_unknown, table, vector
 
 # The Leap service's interactionBox in every v6 recording (../shared/data/leap/README.md): x, y, z widths.
 DEVICE_BOX_CENTER_MM = (0.0, 200.0, 0.0)
@@ -53,8 +53,7 @@ class MappingConfig:
     def __post_init__(self) -> None:
         vector(self.box_center_mm, "mapping.box_center_mm")
         vector(self.box_size_mm, "mapping.box_size_mm", positive=True)
-        if not isinstance(self.use_device_box, bool):
-            raise ConfigError("mapping.use_device_box", f"must be true or false, got {self.use_device_box!r}")
+        boolean(self.use_device_box, "mapping.use_device_box")
         for name in ("theta_start_deg", "theta_end_deg"):
             number(getattr(self, name), f"mapping.{name}", lo=0.0, hi=180.0)
         if self.theta_start_deg == self.theta_end_deg:

@@ -7,7 +7,6 @@ tick) follows from calibration data, GELLO-style: servo_deg = sign * (theta_dh -
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -16,28 +15,29 @@ import numpy as np
 
 from palmpick.arm.servos import ServoModel, servo_model
 from palmpick.errors import ConfigError
+from palmpick.fields import (
+    boolean,
+    choice,
+    integer,
+    is_finite_vector,
+    number,
+    reject_unknown,
+    required,
+    table,
+)
 
 N_JOINTS = 4
 
 
-def _num(raw: Mapping[str, Any], key: str, field: str, default: float | None = None) -> float:
-    if key not in raw:
-        if default is None:
-            raise ConfigError(f"{field}.{key}", "missing")
-        return default
-    value = raw[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ConfigError(f"{field}.{key}", f"must be a finite number, got {value!r}")
-    return float(value)
+def _num(raw: Mapping[str, Any], key: str, field: str, default: float | None = None, **bounds: Any) -> float:
+    """raw[key] as a finite number (within `bounds`, palmpick.fields.number's); no default: required."""
+    value = required(raw, key, field) if default is None else raw.get(key, default)
+    return number(value, f"{field}.{key}", **bounds)
 
 
 def _pair(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float]:
     value = raw.get(key)
-    if (
-        not isinstance(value, list | tuple)
-        or len(value) != 2
-        or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
-    ):
+    if not is_finite_vector(value, 2):
         raise ConfigError(f"{field}.{key}", f"must be [low, high] in degrees, got {value!r}")
     lo, hi = float(value[0]), float(value[1])
     if lo >= hi:
@@ -56,11 +56,8 @@ class DHRow:
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any], field: str) -> DHRow:
-        if not isinstance(raw, Mapping):
-            raise ConfigError(field, f"must be a table {{d, a, alpha_deg}}, got {raw!r}")
-        unknown = set(raw) - {"d", "a", "alpha_deg", "theta_offset_deg"}
-        if unknown:
-            raise ConfigError(field, f"unknown keys {sorted(unknown)}")
+        raw = table(raw, field)
+        reject_unknown(raw, {"d", "a", "alpha_deg", "theta_offset_deg"}, field)
         return cls(
             d=_num(raw, "d", field),
             a=_num(raw, "a", field),
@@ -80,8 +77,7 @@ class JointSpec:
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any], field: str) -> JointSpec:
-        if not isinstance(raw, Mapping):
-            raise ConfigError(field, "must be a table")
+        raw = table(raw, field)
         name = raw.get("name")
         if not isinstance(name, str) or not name:
             raise ConfigError(f"{field}.name", f"must be a non-empty string, got {name!r}")
@@ -89,13 +85,9 @@ class JointSpec:
         if not isinstance(servo_name, str):
             raise ConfigError(f"{field}.servo", f"must be a servo model name, got {servo_name!r}")
         servo = servo_model(servo_name, f"{field}.servo")
-        dxl_id = raw.get("id")
         # Protocol 1.0: ids 0-253, 254 (0xFE) is broadcast
-        if isinstance(dxl_id, bool) or not isinstance(dxl_id, int) or not 0 <= dxl_id <= 253:
-            raise ConfigError(f"{field}.id", f"must be a Dynamixel id 0-253, got {dxl_id!r}")
-        sign = raw.get("sign", 1)
-        if sign not in (1, -1) or isinstance(sign, bool):
-            raise ConfigError(f"{field}.sign", f"must be 1 or -1, got {sign!r}")
+        dxl_id = integer(raw.get("id"), f"{field}.id", lo=0, hi=253, unit="(a Dynamixel id)")
+        sign = choice(raw.get("sign", 1), f"{field}.sign", (1, -1))
         spec = cls(
             name=name,
             limits_deg=_pair(raw, "limits_deg", field),
@@ -156,15 +148,9 @@ class ArmModel:
         ids = [j.id for j in joints]
         if len(set(ids)) != len(ids):
             raise ConfigError(f"{field}.joints", f"servo ids must differ, got {ids}")
-        theta3_max = _num(raw, "theta3_max_deg", field, 150.0)
-        if not 0 < theta3_max <= 180:
-            raise ConfigError(f"{field}.theta3_max_deg", f"must be in (0, 180], got {theta3_max}")
-        t_pi = _num(raw, "t_pi", field, 100.0)
-        if t_pi <= 0:
-            raise ConfigError(f"{field}.t_pi", f"must be positive, got {t_pi}")
-        snap = raw.get("snap_theta1", False)
-        if not isinstance(snap, bool):
-            raise ConfigError(f"{field}.snap_theta1", f"must be true or false, got {snap!r}")
+        theta3_max = _num(raw, "theta3_max_deg", field, 150.0, lo=0.0, lo_open=True, hi=180.0)
+        t_pi = _num(raw, "t_pi", field, 100.0, lo=0.0, lo_open=True)
+        snap = boolean(raw.get("snap_theta1", False), f"{field}.snap_theta1")
         waist = _pair(raw, "waist_range_deg", field) if "waist_range_deg" in raw else (0.0, 180.0)
         # The solver's closed form assumes eq. (1)'s structure: a twist at joint 1 only, planar 2-4.
         if abs(abs(dh[0].alpha_deg) - 90.0) > 1e-9 or any(abs(r.alpha_deg) > 1e-9 for r in dh[1:]):

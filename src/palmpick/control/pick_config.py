@@ -11,13 +11,12 @@ GA12-N20 motor switched by a MOSFET, so it only has an on-time.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from palmpick.errors import ConfigError
-from palmpick.signal.fields import is_finite_vector
+from palmpick.fields import choice, integer, is_finite_vector, number, reject_unknown, table
 
 PWM_MIN_US, PWM_MAX_US = 500, 2500  # paper 2.1: 0.5-2.5 ms pulses
 READY_RULES = ("box_centre", "pose")
@@ -43,24 +42,15 @@ _KEYS = {
 
 
 def _pulse(raw: Mapping[str, Any], key: str, field: str, default: int) -> int:
-    v = raw.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int) or not PWM_MIN_US <= v <= PWM_MAX_US:
-        raise ConfigError(f"{field}.{key}", f"must be a pulse width {PWM_MIN_US}..{PWM_MAX_US} us, got {v!r}")
-    return v
+    return integer(raw.get(key, default), f"{field}.{key}", lo=PWM_MIN_US, hi=PWM_MAX_US, unit="us")
 
 
 def _ms(raw: Mapping[str, Any], key: str, field: str, default: int, lo: int = 1, hi: int = 60_000) -> int:
-    v = raw.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-        raise ConfigError(f"{field}.{key}", f"must be an integer {lo}..{hi} ms, got {v!r}")
-    return v
+    return integer(raw.get(key, default), f"{field}.{key}", lo=lo, hi=hi, unit="ms")
 
 
 def _pos(raw: Mapping[str, Any], key: str, field: str, default: float) -> float:
-    v = raw.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-        raise ConfigError(f"{field}.{key}", f"must be a positive number, got {v!r}")
-    return float(v)
+    return number(raw.get(key, default), f"{field}.{key}", lo=0.0, lo_open=True)
 
 
 def _pose(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float, float, float] | None:
@@ -108,16 +98,10 @@ class PickSequence:
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any] | None, field: str = "pick") -> PickSequence:
-        raw = {} if raw is None else raw
-        if not isinstance(raw, Mapping):
-            raise ConfigError(field, "must be a table")
-        unknown = set(raw) - _KEYS
-        if unknown:
-            raise ConfigError(field, f"unknown keys {sorted(unknown)}")
+        raw = table(raw, field)
+        reject_unknown(raw, _KEYS, field)
         d = cls()
-        rule = raw.get("ready_rule", d.ready_rule)
-        if rule not in READY_RULES:
-            raise ConfigError(f"{field}.ready_rule", f"must be one of {READY_RULES}, got {rule!r}")
+        rule = choice(raw.get("ready_rule", d.ready_rule), f"{field}.ready_rule", READY_RULES)
         ready = _pose(raw, "ready_pose_deg", field)
         if rule == "pose" and ready is None:
             raise ConfigError(f"{field}.ready_pose_deg", 'is required when ready_rule = "pose"')

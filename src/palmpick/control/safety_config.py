@@ -7,13 +7,12 @@ along every motion.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from palmpick.errors import ConfigError
-from palmpick.signal.fields import is_finite_vector
+from palmpick.fields import is_finite_vector, number, reject_unknown, table
 
 _KEYS = {
     "moving_speed_deg_s",
@@ -29,10 +28,7 @@ _KEYS = {
 
 
 def _num(raw: Mapping[str, Any], key: str, field: str, default: float, lo: float, hi: float) -> float:
-    v = raw.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo <= v <= hi:
-        raise ConfigError(f"{field}.{key}", f"must be a number in [{lo}, {hi}], got {v!r}")
-    return float(v)
+    return number(raw.get(key, default), f"{field}.{key}", lo=lo, hi=hi)
 
 
 def _vec3(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float, float]:
@@ -50,11 +46,8 @@ class KeepOutBox:
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any], field: str) -> KeepOutBox:
-        if not isinstance(raw, Mapping):
-            raise ConfigError(field, "must be a table {name, min_m, max_m}")
-        unknown = set(raw) - {"name", "min_m", "max_m"}
-        if unknown:
-            raise ConfigError(field, f"unknown keys {sorted(unknown)}")
+        raw = table(raw, field)
+        reject_unknown(raw, {"name", "min_m", "max_m"}, field)
         name = raw.get("name")
         if not isinstance(name, str) or not name:
             raise ConfigError(f"{field}.name", f"must be a non-empty string, got {name!r}")
@@ -78,12 +71,8 @@ class SafetyConfig:
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any] | None, field: str = "safety") -> SafetyConfig:
-        raw = {} if raw is None else raw
-        if not isinstance(raw, Mapping):
-            raise ConfigError(field, "must be a table")
-        unknown = set(raw) - _KEYS
-        if unknown:
-            raise ConfigError(field, f"unknown keys {sorted(unknown)}")
+        raw = table(raw, field)
+        reject_unknown(raw, _KEYS, field)
         d = cls()
         boxes_raw = raw.get("keepout", [])
         if not isinstance(boxes_raw, list):

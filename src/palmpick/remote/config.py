@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from palmpick.errors import ConfigError
-from palmpick.signal.fields import integer, number, reject_unknown, table
+from palmpick.fields import boolean, integer, number, reject_unknown, table
 
 
 @dataclass(frozen=True)
@@ -33,8 +33,7 @@ class RemoteConfig:
             )
         number(self.lease_ttl_s, "remote.lease_ttl_s", lo=0.2, hi=600.0)
         number(self.max_age_ms, "remote.max_age_ms", lo=1.0, hi=10_000.0)
-        if not isinstance(self.synced_clocks, bool):
-            raise ConfigError("remote.synced_clocks", f"must be true or false, got {self.synced_clocks!r}")
+        boolean(self.synced_clocks, "remote.synced_clocks")
         number(self.state_hz, "remote.state_hz", lo=1.0, hi=500.0)
         number(self.camera_hz, "remote.camera_hz", lo=0.0, hi=30.0)
         if not isinstance(self.camera_size, tuple | list) or len(self.camera_size) != 2:

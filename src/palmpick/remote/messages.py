@@ -13,7 +13,6 @@ or loopback carries, and a researcher can read it with `z_sub`. The camera is th
 from __future__ import annotations
 
 import json
-import math
 import os
 import threading
 import time
@@ -21,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from palmpick.errors import PalmpickError
+from palmpick.fields import is_finite_number, is_finite_vector, is_integer
 from palmpick.hand.frame import Hand, HandFrame, InteractionBox
 
 VERSION = 1
@@ -84,10 +84,10 @@ def encode(env: Envelope) -> bytes:
         raise MessageError(f"{env.kind}: {exc}") from exc
 
 
-def _int(doc: dict, key: str, lo: int = 0) -> int:
-    v = doc.get(key)
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise MessageError(f"{key} must be an integer >= {lo}, got {v!r}")
+def _int(doc: dict, key: str, lo: int | None = None, default: Any = None) -> int:
+    v = doc.get(key, default)
+    if not is_integer(v) or (lo is not None and v < lo):
+        raise MessageError(f"{key} must be an integer{'' if lo is None else f' >= {lo}'}, got {v!r}")
     return v
 
 
@@ -119,7 +119,9 @@ def decode(data: bytes | bytearray | memoryview, kind: str | None = None) -> Env
     body = doc.get("body")
     if not isinstance(body, dict):
         raise MessageError("body must be an object")
-    return Envelope(k, _str(doc, "src"), _str(doc, "session"), _int(doc, "seq", 1), _int(doc, "t_ns"), body)
+    return Envelope(
+        k, _str(doc, "src"), _str(doc, "session"), _int(doc, "seq", 1), _int(doc, "t_ns", 0), body
+    )
 
 
 def _no_constant(name: str) -> float:
@@ -127,14 +129,9 @@ def _no_constant(name: str) -> float:
 
 
 def _vec3(v: Any, what: str) -> tuple[float, float, float]:
-    if not isinstance(v, list | tuple) or len(v) != 3:
-        raise MessageError(f"{what} must be 3 numbers, got {v!r}")
-    out = []
-    for c in v:
-        if isinstance(c, bool) or not isinstance(c, int | float) or not math.isfinite(c):
-            raise MessageError(f"{what} must be 3 finite numbers, got {v!r}")
-        out.append(float(c))
-    return (out[0], out[1], out[2])
+    if not is_finite_vector(v, 3):
+        raise MessageError(f"{what} must be 3 finite numbers, got {v!r}")
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 # -- the hand message: the operator's filtered steering hand ----------------------------------------------
@@ -160,12 +157,8 @@ def hand_body(frame: HandFrame, hand: Hand | None, palm_filtered_mm) -> dict[str
 
 def frame_from_hand_body(body: dict[str, Any]) -> HandFrame:
     """The robot's view of a hand message: a HandFrame whose one hand sits at the operator's filtered palm."""
-    t = body.get("t_dev_us")
-    if isinstance(t, bool) or not isinstance(t, int):
-        raise MessageError(f"t_dev_us must be an integer, got {t!r}")
-    fid = body.get("frame_id", 0)
-    if isinstance(fid, bool) or not isinstance(fid, int):
-        raise MessageError(f"frame_id must be an integer, got {fid!r}")
+    t = _int(body, "t_dev_us")
+    fid = _int(body, "frame_id", default=0)
     box = None
     if body.get("box") is not None:
         b = body["box"]
@@ -184,13 +177,9 @@ def frame_from_hand_body(body: dict[str, Any]) -> HandFrame:
     if side not in ("left", "right", None):
         raise MessageError(f"side must be left, right or null, got {side!r}")
     conf = body.get("confidence")
-    if conf is not None and (
-        isinstance(conf, bool) or not isinstance(conf, int | float) or not math.isfinite(conf)
-    ):
+    if conf is not None and not is_finite_number(conf):
         raise MessageError(f"confidence must be a finite number or null, got {conf!r}")
-    hid = body.get("hand_id", 0)
-    if isinstance(hid, bool) or not isinstance(hid, int):
-        raise MessageError(f"hand_id must be an integer, got {hid!r}")
+    hid = _int(body, "hand_id", default=0)
     palm = _vec3(body.get("palm_mm"), "palm_mm")
     hand = Hand(
         id=hid,

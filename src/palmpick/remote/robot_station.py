@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from palmpick.control.loop import ControlLoop
+from palmpick.fields import is_integer
 from palmpick.hand.frame import HandFrame
 from palmpick.remote import keys
 from palmpick.remote.config import RemoteConfig
@@ -253,7 +254,7 @@ class RobotStation:
             env = decode(sample.payload.to_bytes(), "event")
             op = self._operator_of(str(sample.key_expr), env.src)
             t = env.body.get("timestamp")
-            if isinstance(t, bool) or not isinstance(t, int):
+            if not is_integer(t):
                 raise MessageError(f"event timestamp must be an integer, got {t!r}")
         except (MessageError, ValueError) as exc:
             self.stats.drop("malformed_event")

@@ -8,5 +8,5 @@
   and PickTrigger (double tap, pinch or grab; one pick each, then a refractory time).
 - paths.py, metrics.py, series.py, splice.py: labelled palm paths, the filter figures, a recording's palm as
   arrays, and a real double tap spliced from two real taps; used by the tests and `palmpick bench signal`.
-- fields.py: validated reading of TOML values; every error names its field.
+- config values are read with palmpick.fields (shared by every section): every error names its field.
 """

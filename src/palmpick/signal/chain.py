@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 
 from palmpick.errors import ConfigError
+from palmpick.fields import boolean, choice, integer, number, reject_unknown, table, vector
 from palmpick.signal.base import Stage, check_sample
 from palmpick.signal.deadzone import PAPER_WIDTHS_MM, DeadZone
-from palmpick.signal.fields import choice, integer, number, reject_unknown, table, vector
 from palmpick.signal.lwlr import LWLR
 from palmpick.signal.one_euro import OneEuro
 from palmpick.signal.outliers import SpikeRejector
@@ -73,8 +73,7 @@ class LWLRConfig:
     def __post_init__(self) -> None:
         integer(self.window, "filter.lwlr.window", lo=3, hi=1001)
         number(self.tau_s, "filter.lwlr.tau_s", lo=0.0, lo_open=True)
-        if not isinstance(self.centred, bool):
-            raise ConfigError("filter.lwlr.centred", f"must be true or false, got {self.centred!r}")
+        boolean(self.centred, "filter.lwlr.centred")
         if self.centred and self.window % 2 == 0:
             raise ConfigError("filter.lwlr.window", f"a centred window must be odd, got {self.window}")
 

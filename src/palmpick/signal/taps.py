@@ -39,9 +39,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from palmpick.errors import ConfigError
+from palmpick.fields import number, reject_unknown, table
 from palmpick.hand.frame import Hand, HandFrame
 from palmpick.signal.base import SignalError
-from palmpick.signal.fields import number, reject_unknown, table
 
 
 @dataclass(frozen=True)

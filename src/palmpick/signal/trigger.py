@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from palmpick.errors import ConfigError
+from palmpick.fields import choice, number, reject_unknown, table
 from palmpick.hand.frame import HandFrame
-from palmpick.signal.fields import choice, number, reject_unknown, table
 from palmpick.signal.taps import Tap, TapConfig, TapDetector, hand_key
 
 GESTURES = ("double_tap", "pinch", "grab")

@@ -167,7 +167,7 @@ def test_arm_drawing_follows_eq1(config) -> None:
 def test_sim_camera_renders_the_scene(config) -> None:
     import threading
 
-    from palmpick.hmi.live import _sim_camera
+    from palmpick.hmi.robot_view import sim_camera
     from palmpick.robots.sim.robot import SimRobot
     from palmpick.robots.sim.scene import make_scene
 
@@ -175,7 +175,7 @@ def test_sim_camera_renders_the_scene(config) -> None:
     out: dict = {}
 
     def in_thread() -> None:  # the GL context lives and dies in one thread, as in the page's refresher
-        render, close = _sim_camera(sim, threading.RLock())
+        render, close = sim_camera(sim, threading.RLock())
         out["img"] = render()
         close()
 

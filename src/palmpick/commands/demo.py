@@ -137,7 +137,8 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
 def _open_interface(args: argparse.Namespace, cfg, mission, lock):
     """The browser interface on the mission's loop, or say plainly why there is none."""
     try:
-        from palmpick.hmi.live import LockedControl, _keepout, _locked, _sim_camera
+        from palmpick.hmi.live import LockedControl
+        from palmpick.hmi.robot_view import keepout_of, locked, sim_camera
         from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
     except ImportError as exc:
         print(
@@ -145,7 +146,7 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
         )
         return None
     b = mission.scene.basket
-    camera = _sim_camera(mission.sim, lock)  # (render, close)
+    camera = sim_camera(mission.sim, lock)  # (render, close)
     extras = Extras(
         robot_name=mission.sim.capabilities.name,
         hand_name="synthetic",
@@ -154,10 +155,10 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
             (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
             (b.inner_m, b.inner_m, b.height_m),
         ),
-        keepout=_keepout(cfg),
+        keepout=keepout_of(cfg),
         camera=camera[0] if isinstance(camera, tuple) else camera,
         camera_close=camera[1] if isinstance(camera, tuple) else None,
-        fruit_positions=_locked(mission.sim.fruit_positions, lock),  # picked fruit move in the 3D view
+        fruit_positions=locked(mission.sim.fruit_positions, lock),  # picked fruit move in the 3D view
     )
     ui = OperatorInterface(
         LockedControl(mission.loop, lock), mission.loop.bus, cfg, ServeOptions(port=args.port), extras

@@ -50,11 +50,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def make_robot(spec: str, cfg, fruits: int, seed: int):
-    """sim or serial:PORT (the lower computer), named and opened as every palmpick command does (hmi/live.py)."""
-    from palmpick.hmi.live import open_robot
+    """sim, serial:PORT (the lower computer) or dynamixel:PORT, named and opened as every palmpick command
+    does (robots/spec.py)."""
+    from palmpick.robots.spec import open_robot
 
-    robot, _extras = open_robot(spec, cfg, fruits, seed)
-    return robot
+    return open_robot(spec, cfg, fruits, seed).robot
 
 
 def run(args: argparse.Namespace) -> int:

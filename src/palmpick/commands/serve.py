@@ -18,7 +18,12 @@ from palmpick.commands._common import add_config_option, emit
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("serve", help="the operator interface (browser) on a live robot and hand")
-    p.add_argument("--robot", default="sim", help="sim (default) or serial:PORT")
+    p.add_argument(
+        "--robot",
+        default="sim",
+        help="sim (default), serial:PORT[@BAUD] (the lower computer) or dynamixel:PORT[@BAUD] (a U2D2 "
+        "bus, motion only); the page's Communication panel can switch it while serving",
+    )
     p.add_argument(
         "--hand", default="dragged", help="dragged (default: a hand moved in the page), leap, replay:FILE"
     )
@@ -32,6 +37,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fruits", type=int, default=6, help="fruit on the simulated tree (default 6)")
     p.add_argument("--seed", type=int, default=1, help="the simulated tree's seed (default 1)")
     p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument(
+        "--camera",
+        default="auto",
+        help="the robot's camera: auto (default: the simulator's on the simulated arm, the first "
+        "/dev/video* capture device on a real one), none, /dev/videoN, N, a video file or a stream URL",
+    )
     p.add_argument("--open", action="store_true", help="open the page in the default browser")
     add_config_option(p)
     p.set_defaults(func=run)
@@ -48,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
     record = None
     if not args.no_record:
         record = args.record or f"palmpick-session-{datetime.now(UTC):%Y%m%d-%H%M%S}.mcap"
-    live = start_live(cfg, args.robot, args.hand, options, record, args.fruits, args.seed)
+    live = start_live(
+        cfg, args.robot, args.hand, options, record, args.fruits, args.seed, camera_spec=args.camera
+    )
     emit({"url": live.interface.url, "robot": args.robot, "hand": args.hand, "record": record})
     if args.open:
         import webbrowser

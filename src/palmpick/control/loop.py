@@ -158,6 +158,50 @@ class ControlLoop:
             {"mode": self.modes.mode, "collaborative": False, "robot": self.robot.capabilities.name},
         )
 
+    def attach(
+        self,
+        robot: Robot,
+        state,
+        clock: Clock | None = None,
+        wait: Callable[[float], None] | None = None,
+    ) -> None:
+        """Drive another, already connected robot from the next frame on (the interface's Connect).
+
+        The caller stopped the old robot and holds the runner's lock. The gate restarts from the new arm's
+        measured pose (its first motion ramps from there, as after start()) and the loop stays stopped until
+        the operator chooses a mode: an arm that was just plugged in never moves by itself.
+        """
+        self.robot = robot
+        if clock is not None:
+            self.clock = clock
+        self._wait = wait or time.sleep
+        self.measured = state.joints_deg
+        self.safety.reset(state.joints_deg)
+        self.safety.emergency_stop(state.joints_deg)  # latched hold, released by set_mode()
+        self._last_cmd = tuple(float(x) for x in state.joints_deg)
+        self._last_t = self.clock.now_s()
+        self.busy_until_s = -math.inf
+        self.tracking = False
+        self._acks_since_pick = []
+        self.filter.reset()
+        self.trigger.reset()
+        if self.modes.mode != "stopped":
+            self.modes.change("stopped", "robot switched")
+        self._publish("safety", 0, {"hold": "robot_switched"})
+        self._publish(
+            "mode", 0, {"mode": "stopped", "collaborative": False, "robot": robot.capabilities.name}
+        )
+
+    def detach(self, why: str = "disconnected") -> None:
+        """No robot from now on (the interface's Disconnect, or a robot lost): stopped until attach()."""
+        self.robot = None  # type: ignore[assignment] - the session runs no frame through a detached loop
+        self.safety.emergency_stop()
+        self.tracking = False
+        if self.modes.mode != "stopped":
+            self.modes.change("stopped", why)
+        self._publish("safety", 0, {"hold": why})
+        self._publish("mode", 0, {"mode": "stopped", "collaborative": False, "robot": None})
+
     def park(self, period_s: float = 0.01, timeout_s: float = 20.0) -> bool:
         """At exit: ramp to the zero pose (the arm straight up, 2.8.2) at the limited speed; True if arrived."""
         if self.modes.mode == "stopped":

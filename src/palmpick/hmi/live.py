@@ -7,9 +7,15 @@ Every LoopControl request from the page takes the same lock, so a mode change or
 the middle of a frame. The runner also publishes the measured joints ("joints/state") at `state_hz`, so
 the page and the recording see the arm between picks too.
 
-Robots and hands are named as DESIGN.md's CLI says (`--robot sim | serial:PORT`, `--hand dragged |
-synthetic | leap | replay:FILE`); an unknown name or a missing device is an error that names it, never a
-silent switch to something else.
+Robots and hands are named as DESIGN.md's CLI says (`--robot sim | serial:PORT | dynamixel:PORT`, `--hand
+dragged | synthetic | leap | replay:FILE`); an unknown name or a missing device is an error that names it,
+never a silent switch to something else.
+
+The robot can change while the session runs (the Communication panel's Connect and Disconnect, paper
+2.8.3): the new robot is opened and connected outside the lock (the old one keeps running, the emergency
+stop stays in reach), then, under the lock, the old one is stopped (knife off, hold) and the loop attaches
+the new one stopped, its gate restarted from the new arm's measured pose. A robot that fails mid-session
+(a board unplugged) is detached the same way and the page says so; the session and its recording go on.
 """
 
 from __future__ import annotations
@@ -17,45 +23,61 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 from palmpick.config import RobotConfig
-from palmpick.errors import DeviceNotFound, PalmpickError
+from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
 from palmpick.hmi.drag_hand import DraggedHand
+from palmpick.hmi.robot_view import RobotView, keepout_of, view_of
 from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
+from palmpick.link.codec import LinkError
+from palmpick.record.acks import Stamp, tap_acks, tap_robot_acks
 from palmpick.record.leap_json import RecordedSource
 from palmpick.record.mcap_writer import SessionRecorder
+from palmpick.robots.spec import ROBOTS, OpenedRobot, RobotSpec, open_robot, parse_robot_spec
 
 log = logging.getLogger(__name__)
 
 HANDS = ("dragged", "synthetic", "leap", "replay:FILE")
-ROBOTS = ("sim", "serial:PORT")
+__all__ = ["ROBOTS", "LiveSession", "LockedControl", "open_hand", "start_live"]
 
 
 class LockedControl:
-    """LoopControl of `loop`, each call under `lock` (the runner holds it while a frame runs)."""
+    """LoopControl of `loop`, each call under `lock` (the runner holds it while a frame runs).
 
-    def __init__(self, loop: Any, lock: threading.RLock) -> None:
+    `connected` (when given) says whether a robot is attached: with none, a request that would move an arm
+    is refused with the reason, and the emergency stop has nothing to stop."""
+
+    def __init__(self, loop: Any, lock: threading.RLock, connected: Callable[[], bool] | None = None) -> None:
         self._loop, self._lock = loop, lock
+        self._connected = connected or (lambda: True)
+
+    def _needs_robot(self, what: str) -> None:
+        if not self._connected():
+            raise PalmpickError(f"{what}: no robot is connected (Communication: Connect)")
 
     def set_mode(self, mode: str) -> None:
         with self._lock:
+            self._needs_robot(f"mode {mode}")
             self._loop.set_mode(mode)
 
     def set_collaborative(self, on: bool) -> None:
         with self._lock:
+            self._needs_robot("collaborative control")
             self._loop.set_collaborative(on)
 
     def emergency_stop(self) -> None:
         with self._lock:
-            self._loop.emergency_stop()
+            if self._connected():
+                self._loop.emergency_stop()
 
     def set_setting(self, key: str, value: Any) -> None:
         with self._lock:
+            if key == "keepout_add":  # the gate checks a new box against where the arm is
+                self._needs_robot("a keep-out box")
             self._loop.set_setting(key, value)
 
     def snapshot(self) -> dict[str, Any]:
@@ -83,43 +105,7 @@ def open_hand(spec: str) -> Any:
     raise PalmpickError(f"unknown --hand {spec!r} (known: {', '.join(HANDS)})")
 
 
-def open_robot(spec: str, cfg: RobotConfig, fruits: int, seed: int) -> tuple[Any, Extras]:
-    if spec == "sim":
-        from palmpick.control.clock import SimClock
-        from palmpick.robots.sim.robot import SimRobot
-        from palmpick.robots.sim.scene import make_scene
-
-        scene = make_scene(cfg, fruits, seed)
-        robot = SimRobot(cfg, scene, SimClock())
-        b = scene.basket
-        extras = Extras(
-            robot_name="sim (MuJoCo)",
-            fruits=tuple((f.name, tuple(f.position_m), f.radius_m) for f in scene.fruits),
-            basket=(
-                (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
-                (b.inner_m, b.inner_m, b.height_m),
-            ),
-        )
-        return robot, extras
-    if spec.startswith("serial:"):
-        port = spec.split(":", 1)[1]
-        if not Path(port).exists():
-            raise DeviceNotFound(f"--robot {spec}: no serial port {port}")
-        try:
-            from palmpick.robots.lower.robot import LowerRobot
-        except ImportError as exc:
-            raise DeviceNotFound(f"--robot {spec}: the lower-computer backend is not in this build") from exc
-        return LowerRobot(port, cfg), Extras(robot_name=f"lower computer on {port}")
-    raise PalmpickError(f"unknown --robot {spec!r} (known: {', '.join(ROBOTS)})")
-
-
-class FrameStamp:
-    """The device timestamp of the frame being run: serial lines belong to it (DESIGN.md event times)."""
-
-    us = 0
-
-
-def tap_serial(link: Any, publish: Any, stamp: FrameStamp) -> None:
+def tap_serial(link: Any, publish: Any, stamp: Stamp) -> None:
     """Publish every line the host writes to the lower computer ("serial/tx") and reads back ("serial/rx"),
     for the page's sent/received areas (paper 2.8.3) and the session. It wraps the two byte-level methods
     of palmpick.link.transport.SerialLink on this one object; the link itself is not changed."""
@@ -138,64 +124,220 @@ def tap_serial(link: Any, publish: Any, stamp: FrameStamp) -> None:
     link._write, link._readline = _write, _readline  # noqa: SLF001
 
 
-def _keepout(cfg: RobotConfig) -> tuple:
-    safety = getattr(cfg, "safety", None)
-    return tuple((b.name, tuple(b.min_m), tuple(b.max_m)) for b in getattr(safety, "keepout", ()))
+# what a robot raises when its device fails under it (a board unplugged, a bus gone): the session detaches
+# it and goes on; anything else is a bug, and stops the runner
+try:
+    from palmpick.robots.dynamixel.sdk_bus import BusError as _BusError
+except ImportError:  # pragma: no cover - a build without dynamixel-sdk
+
+    class _BusError(PalmpickError):  # type: ignore[no-redef]
+        pass
 
 
-@dataclass
+ROBOT_FAILURES = (LinkError, _BusError, OSError)
+
+
 class LiveSession:
-    config: RobotConfig
-    robot: Any
-    loop: Any
-    source: Iterable[HandFrame]
-    interface: OperatorInterface
-    recorder: SessionRecorder | None
-    lock: threading.RLock
-    stamp: FrameStamp
-    state_hz: float = 20.0
+    """The runner thread, the robot it drives now, and the switch between robots."""
 
-    def __post_init__(self) -> None:
-        self._stop = threading.Event()
+    def __init__(
+        self,
+        config: RobotConfig,
+        loop: Any,
+        source: Iterable[HandFrame],
+        recorder: SessionRecorder | None,
+        opened: OpenedRobot,
+        *,
+        fruits: int = 6,
+        seed: int = 1,
+        camera_spec: str = "auto",
+        state_hz: float = 20.0,
+    ) -> None:
+        self.config, self.loop, self.source, self.recorder = config, loop, source, recorder
+        self.fruits, self.seed, self.camera_spec, self.state_hz = fruits, seed, camera_spec, state_hz
+        self.lock = threading.RLock()
+        self.stamp = Stamp()
+        self.interface: OperatorInterface | None = None
         self.error: BaseException | None = None
+        self._switching = threading.Lock()  # one Connect / Disconnect at a time
+        self._stop = threading.Event()
+        self._opened: OpenedRobot | None = None
+        self._sim_sync: tuple[float, float] | None = None
+        self._install(opened)
+        tap_acks(loop, opened.robot, self.stamp)  # each command's ack time ("joints/ack"), for Table 4
         self._thread = threading.Thread(target=self._run, name="palmpick-runner", daemon=True)
+
+    # -- the robot ---------------------------------------------------------------------------------------
+    @property
+    def robot(self) -> Any:
+        return None if self._opened is None else self._opened.robot
+
+    @property
+    def spec(self) -> RobotSpec | None:
+        return None if self._opened is None else self._opened.spec
+
+    def connected(self) -> bool:
+        return self._opened is not None
+
+    def _install(self, opened: OpenedRobot) -> None:
+        """Make `opened` the session's robot (the caller holds the lock or the runner has not started)."""
+        robot = opened.robot
+        if hasattr(robot, "link"):  # the lower computer: show and record the line protocol's traffic
+            tap_serial(robot.link, self.loop.bus.publish, self.stamp)
+        self._opened = opened
+        # the simulator runs on its own clock, kept level with the wall clock frame by frame
+        self._sim_sync = (time.monotonic(), robot.clock.now_s()) if hasattr(robot, "advance_to") else None
+
+    def view(self) -> RobotView:
+        if self._opened is None:
+            return RobotView()
+        return view_of(self._opened, self.lock, self.camera_spec)
+
+    def connect(self, text: str, baud: int | None = None) -> str:
+        """Drive the robot `text` names (`sim`, a port, `serial:PORT`, `dynamixel:PORT`) from now on.
+
+        Refused, changing nothing, while a pick runs, while another switch is under way, or when the new
+        robot cannot be opened or does not answer; the old robot then keeps running."""
+        spec = parse_robot_spec(text, baud)
+        if not self._switching.acquire(blocking=False):
+            raise PalmpickError("a connection change is already under way")
+        try:
+            self._refuse_during_pick("connect")
+            if self._opened is not None and str(self._opened.spec) == str(spec):
+                return f"connected: {self._opened.robot.capabilities.name} (already)"
+            if self._opened is not None and spec.port and self._opened.spec.port == spec.port:
+                self._release("disconnected")  # a port is opened once: let go of it first
+            new = open_robot(spec, self.config, self.fruits, self.seed)
+            try:
+                state = new.robot.connect()
+                view = view_of(new, self.lock, self.camera_spec)
+            except BaseException:
+                new.robot.close()
+                raise
+            tap_robot_acks(self.loop, new.robot, self.stamp)
+            with self.lock:
+                try:
+                    self._refuse_during_pick("connect")
+                except PalmpickError:
+                    new.robot.close()
+                    raise
+                old = self._opened
+                if old is not None:
+                    _stop_quietly(old.robot)
+                self._install(new)
+                self.loop.attach(new.robot, state, *self._clock_for(new.robot))
+                self._event("connected", new)
+            if old is not None:
+                _close_quietly(old.robot)
+            self._show(view)
+            return f"connected: {new.robot.capabilities.name}"
+        finally:
+            self._switching.release()
+
+    def disconnect(self) -> str:
+        """Stop the robot (knife off, hold), let go of its port; the page and the recording go on."""
+        if not self._switching.acquire(blocking=False):
+            raise PalmpickError("a connection change is already under way")
+        try:
+            if self._opened is None:
+                return "not connected"
+            self._refuse_during_pick("disconnect")
+            return self._release("disconnected")
+        finally:
+            self._switching.release()
+
+    def _release(self, why: str, detail: str = "", only: Any = None) -> str:
+        with self.lock:
+            old = self._opened
+            if old is None or (only is not None and old.robot is not only):
+                return "not connected"  # (a robot lost after the operator switched away from it)
+            if why != "lost":  # a board that is gone cannot hear a stop: its own watchdog holds its arm
+                _stop_quietly(old.robot)
+            self._opened, self._sim_sync = None, None
+            self.loop.detach(why)
+            self._event(why, old, detail)
+        _close_quietly(old.robot)
+        self._show(RobotView(name=f"not connected ({why}{': ' + detail if detail else ''})"))
+        return f"{why}: {old.robot.capabilities.name}"
+
+    def _refuse_during_pick(self, what: str) -> None:
+        if self._opened is not None and self.loop.modes.mode == "drop":
+            raise PalmpickError(f"{what}: a pick is running: wait for it to end, or press the emergency stop")
+
+    def _clock_for(self, robot: Any) -> tuple[Any, Callable[[float], None] | None]:
+        if hasattr(robot, "advance_to"):  # waiting = letting the physics run (park, stop-and-wait)
+            return robot.clock, lambda dt: robot.advance_to(robot.clock.now_s() + dt)
+        return _wall_clock(), None
+
+    def _event(self, event: str, opened: OpenedRobot, detail: str = "") -> None:
+        payload = {
+            "event": event,
+            "robot": str(opened.spec),
+            "name": opened.robot.capabilities.name,
+        }
+        if detail:
+            payload["detail"] = detail
+        self.loop.bus.publish("connection", self.stamp.us, payload)
+
+    def _show(self, view: RobotView) -> None:
+        if self.interface is not None:
+            self.interface.robot_changed(view)
+
+    # -- the runner ----------------------------------------------------------------------------------
+    def start(self, interface: OperatorInterface) -> LiveSession:
+        self.interface = interface
         self._thread.start()
+        return self
 
     def _run(self) -> None:
-        sim = hasattr(self.robot, "advance_to")
-        t0, sim0 = time.monotonic(), self.loop.clock.now_s()
         next_state = 0.0
         try:
             for frame in self.source:
                 if self._stop.is_set():
                     break
                 self.stamp.us = frame.timestamp_us
+                lost: BaseException | None = None
                 with self.lock:
-                    if sim:
-                        self.robot.advance_to(sim0 + time.monotonic() - t0)
-                    self.loop.on_frame(frame)
-                    now = time.monotonic()
-                    if now >= next_state:
-                        next_state = now + 1.0 / self.state_hz
-                        st = self.robot.state()
-                        self.loop.bus.publish(
-                            "joints/state",
-                            frame.timestamp_us,
-                            {
-                                "joints_deg": list(st.joints_deg),
-                                "pick_phase": st.pick_phase,
-                                "picks_done": st.picks_done,
-                                "fruit_held": st.fruit_held,
-                                "knife_on": st.knife_on,
-                            },
-                        )
+                    robot = self.robot
+                    if robot is None:
+                        continue  # the frame is on the bus already ("hand/frame"): the page still shows it
+                    try:
+                        if self._sim_sync is not None:
+                            t0, sim0 = self._sim_sync
+                            robot.advance_to(sim0 + time.monotonic() - t0)
+                        self.loop.on_frame(frame)
+                        now = time.monotonic()
+                        if now >= next_state:
+                            next_state = now + 1.0 / self.state_hz
+                            self._publish_state(robot, frame.timestamp_us)
+                    except ROBOT_FAILURES as exc:
+                        lost = exc
+                if lost is not None:
+                    log.error("the robot failed: %s; it is detached (Connect to go on)", lost)
+                    self._release("lost", str(lost), only=robot)
         except BaseException as exc:  # noqa: BLE001 - reported by wait()/close(), the arm is stopped
             self.error = exc
             log.exception("the runner stopped")
             try:
-                self.loop.emergency_stop()
+                with self.lock:
+                    if self.robot is not None:
+                        self.loop.emergency_stop()
             except Exception:  # noqa: BLE001
                 log.exception("emergency stop after a runner failure failed too")
+
+    def _publish_state(self, robot: Any, t_us: int) -> None:
+        st = robot.state()
+        self.loop.bus.publish(
+            "joints/state",
+            t_us,
+            {
+                "joints_deg": list(st.joints_deg),
+                "pick_phase": st.pick_phase,
+                "picks_done": st.picks_done,
+                "fruit_held": st.fruit_held,
+                "knife_on": st.knife_on,
+            },
+        )
 
     def alive(self) -> bool:
         return self._thread.is_alive()
@@ -206,13 +348,30 @@ class LiveSession:
         if close_src is not None:
             close_src()
         self._thread.join(timeout=5.0)
-        self.interface.close()
-        if park and self.error is None and hasattr(self.robot, "advance_to"):
+        if self.interface is not None:
+            self.interface.close()
+        robot = self.robot
+        if park and self.error is None and robot is not None and hasattr(robot, "advance_to"):
             with self.lock:
                 self.loop.park(timeout_s=5.0)
         if self.recorder is not None:
             self.recorder.close()
-        self.robot.close()
+        if robot is not None:
+            robot.close()
+
+
+def _stop_quietly(robot: Any) -> None:
+    try:
+        robot.stop()  # knife off first, then hold (every backend's stop)
+    except Exception as exc:  # noqa: BLE001 - a robot that cannot be stopped is let go all the same
+        log.warning("stopping %s failed: %s", robot.capabilities.name, exc)
+
+
+def _close_quietly(robot: Any) -> None:
+    try:
+        robot.close()
+    except Exception:  # noqa: BLE001
+        log.exception("closing %s failed", robot.capabilities.name)
 
 
 def start_live(
@@ -223,16 +382,16 @@ def start_live(
     record: str | Path | None = None,
     fruits: int = 6,
     seed: int = 1,
+    camera_spec: str = "auto",
 ) -> LiveSession:
     from palmpick.control.loop import ControlLoop
 
     options = options or ServeOptions()
     options.policy()  # a public host without a token fails here, before any device is opened
-    robot, extras = open_robot(robot_spec, cfg, fruits, seed)
+    opened = open_robot(robot_spec, cfg, fruits, seed)
     source = open_hand(hand_spec)
-    if hasattr(
-        robot, "advance_to"
-    ):  # the simulator: waiting means letting the physics run (park, stop-and-wait)
+    robot = opened.robot
+    if hasattr(robot, "advance_to"):
         loop = ControlLoop(
             cfg, robot, robot.clock, wait=lambda dt: robot.advance_to(robot.clock.now_s() + dt)
         )
@@ -247,69 +406,31 @@ def start_live(
         loop.bus.subscribe(recorder)
     # every raw frame goes on the bus as "hand/frame": the page's hand monitor and the recording use it
     source_for_loop: Iterable[HandFrame] = RecordedSource(source, loop.bus.publish)
-    lock = threading.RLock()
-    stamp = FrameStamp()
-    if hasattr(robot, "link"):  # the lower computer: show and record the line protocol's traffic
-        tap_serial(robot.link, loop.bus.publish, stamp)
-    from palmpick.record.acks import tap_acks
-
-    tap_acks(loop, robot)  # each command's acknowledgement time ("joints/ack"), for Table 4
-    loop.start()
-    camera = _sim_camera(robot, lock) if robot_spec == "sim" else None
-    extras = Extras(
-        robot_name=extras.robot_name,
-        hand_name=getattr(source, "name", hand_spec),
-        fruits=extras.fruits,
-        basket=extras.basket,
-        keepout=_keepout(cfg),
-        camera=camera[0] if camera else None,
-        camera_close=camera[1] if camera else None,
-        dragged_hand=source if isinstance(source, DraggedHand) else None,
-        fruit_positions=_locked(robot.fruit_positions, lock) if hasattr(robot, "fruit_positions") else None,
+    live = LiveSession(
+        cfg, loop, source_for_loop, recorder, opened, fruits=fruits, seed=seed, camera_spec=camera_spec
     )
-    ui = OperatorInterface(LockedControl(loop, lock), loop.bus, cfg, options, extras)
-    return LiveSession(cfg, robot, loop, source_for_loop, ui, recorder, lock, stamp)
-
-
-def _locked(fn, lock: threading.RLock):
-    def call():
-        with lock:
-            return fn()
-
-    return call
+    loop.start()
+    live._event("connected", opened)  # noqa: SLF001 - the session's first robot, in the recording too
+    view = live.view()
+    extras = Extras(
+        robot_name=view.name,
+        hand_name=getattr(source, "name", hand_spec),
+        fruits=view.fruits,
+        basket=view.basket,
+        keepout=keepout_of(cfg),
+        camera=view.camera,
+        camera_close=view.camera_close,
+        dragged_hand=source if isinstance(source, DraggedHand) else None,
+        fruit_positions=view.fruit_positions,
+        connect=live.connect,
+        disconnect=live.disconnect,
+        port=view.spec,
+    )
+    ui = OperatorInterface(LockedControl(loop, live.lock, live.connected), loop.bus, cfg, options, extras)
+    return live.start(ui)
 
 
 def _wall_clock():
     from palmpick.control.clock import WallClock
 
     return WallClock()
-
-
-def _sim_camera(robot: Any, lock: threading.RLock):
-    """The simulator's gripper camera, rendered in the page's refresh thread (the GL context's thread)."""
-    holder: dict[str, Any] = {}
-
-    def render():
-        if "error" in holder:
-            return None
-        try:
-            if "cam" not in holder:
-                from palmpick.robots.sim.camera import SimCamera
-
-                holder["cam"] = SimCamera(robot.model)
-            import copy
-
-            with lock:  # copy the state under the lock, render the copy outside it: the arm never waits
-                data = copy.copy(robot.data)
-            return holder["cam"].render(data, "gripper_cam")
-        except RuntimeError as exc:
-            holder["error"] = exc
-            log.warning("no camera view: %s", exc)
-            return None
-
-    def close() -> None:
-        cam = holder.pop("cam", None)
-        if cam is not None:
-            cam.close()
-
-    return render, close

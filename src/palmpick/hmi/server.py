@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -33,7 +33,9 @@ from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus, LoopControl
 from palmpick.errors import ConfigError
 from palmpick.hmi import readouts, scene3d
+from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
+from palmpick.hmi.robot_view import RobotView
 from palmpick.hmi.security import AccessPolicy
 from palmpick.hmi.selfcheck import format_check, self_check
 from palmpick.hmi.state import InterfaceState
@@ -43,7 +45,6 @@ from palmpick.signal.trigger import GESTURES
 log = logging.getLogger(__name__)
 
 MODE_BUTTONS = {"Zero": "zero", "Picking ready": "ready", "Fruit dropping": "drop"}
-BAUD_RATES = ("1000000", "500000", "400000", "250000", "200000", "115200", "57600", "9600")
 TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal/trigger.py's gestures
 
 ORANGE, GREY, BLUE, RED, GREEN = (240, 140, 20), (120, 120, 120), (40, 110, 220), (220, 30, 30), (40, 170, 60)
@@ -89,6 +90,9 @@ class Extras:
         None  # (N, 3) m, live: a picked fruit moves with the arm
     )
     connect: Callable[[str, int], str] | None = None  # (port, baud) -> status text; None: fixed at start
+    disconnect: Callable[[], str] | None = None  # -> status text
+    port: str = ""  # the port field's first value: the robot's spec ("sim", "serial:/dev/ttyACM0")
+    camera_note: str = ""  # why there is no camera, when there is none
 
 
 class OperatorInterface:
@@ -170,9 +174,12 @@ class OperatorInterface:
                 )
                 self.tap_button = gui.add_button("Double tap (pick)", color="orange", icon="hand-finger")
                 self.tap_button.on_click(lambda _: self._tap())
-        if self.extras.camera is not None:
+        # the folder is there whenever a camera may come (a robot connected later may bring one)
+        self.camera_image = self.camera_md = None
+        if self.extras.camera is not None or self.extras.connect is not None:
             with gui.add_folder("Robot camera", order=40):
                 self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
+                self.camera_md = gui.add_markdown(self.extras.camera_note)
         with gui.add_folder("Data sent / received", order=50, expand_by_default=False):
             gui.add_markdown("**Sent**")
             self.tx_md = gui.add_markdown("(nothing yet)")
@@ -218,21 +225,14 @@ class OperatorInterface:
             gui.add_button("Add keep-out box").on_click(lambda _: self._add_keepout())
             gui.add_button("Remove the last box added").on_click(lambda _: self._remove_keepout())
         with gui.add_folder("Communication", order=80, expand_by_default=False):
-            self.port_text = gui.add_text("Port", self.extras.robot_name)
-            self.baud = gui.add_dropdown(
-                "Baud rate",
-                BAUD_RATES,
-                initial_value=str(self.config.bus.baud)
-                if str(self.config.bus.baud) in BAUD_RATES
-                else BAUD_RATES[0],
+            self.comm = CommunicationPanel(
+                gui,
+                self.extras.port or self.extras.robot_name,
+                self.config.bus.baud,
+                self.extras.connect,
+                self.extras.disconnect,
+                self.extras.robot_name,
             )
-            self.connect_button = gui.add_button(
-                "Connect",
-                disabled=self.extras.connect is None,
-                hint=None if self.extras.connect else "the robot is chosen when palmpick starts (--robot)",
-            )
-            self.connect_md = gui.add_markdown(f"connected: {self.extras.robot_name}")
-            self.connect_button.on_click(lambda _: self._connect())
 
         # 3D: ground, sector ring, arm, target, fruit, basket, keep-outs, operator's box, hand.
         scene.add_grid("/ground", width=1.6, height=1.6, cell_size=0.1, position=(0.0, 0.2, -0.09))
@@ -245,13 +245,9 @@ class OperatorInterface:
         )
         self.tool = scene.add_icosphere("/arm/tool", radius=0.015, color=GREY)
         self.target = scene.add_icosphere("/target", radius=0.012, color=BLUE, visible=False)
-        self.fruit_nodes = {
-            name: scene.add_icosphere(f"/tree/{name}", radius=r, color=ORANGE, position=c)
-            for name, c, r in self.extras.fruits
-        }
-        if self.extras.basket is not None:
-            c, size = self.extras.basket
-            scene.add_line_segments("/basket", scene3d.box_segments(c, size), (120, 80, 40), thickness=0.004)
+        self.fruit_nodes: dict[str, Any] = {}
+        self.basket_node = None
+        self._add_tree(self.extras)
         self.added_boxes: list[tuple[str, Any]] = []  # keep-out boxes the operator added on this page
         self.keepout_nodes = [
             scene.add_line_segments(
@@ -335,14 +331,54 @@ class OperatorInterface:
         palm = hand.set_palm(scene3d.scene_to_leap(self.gizmo.position))
         self.action_md.content = f"✔ hand at {readouts._fmt3(palm)} mm"
 
-    def _connect(self) -> None:
-        if self.extras.connect is None:
-            return
-        try:
-            baud = int(self.baud.value)
-            self.connect_md.content = self.extras.connect(self.port_text.value, baud)
-        except Exception as exc:  # noqa: BLE001 - shown on the page
-            self.connect_md.content = f"⚠️ not connected: {exc}"
+    # -- the robot changes (Communication: Connect / Disconnect) ---------------------------------------
+    def robot_changed(self, view: RobotView) -> None:
+        """Show another robot; applied by the refresh thread, which owns the camera (its GL context)."""
+        self._pending_view = view
+
+    _pending_view: RobotView | None = None
+
+    def _apply_view(self, view: RobotView) -> None:
+        if self.extras.camera_close is not None:
+            try:
+                self.extras.camera_close()
+            except Exception:  # noqa: BLE001 - an old camera that fails to close must not keep the new one out
+                log.exception("closing the camera failed")
+        self.extras = replace(
+            self.extras,
+            robot_name=view.name,
+            fruits=view.fruits,
+            basket=view.basket,
+            camera=view.camera,
+            camera_close=view.camera_close,
+            camera_note=view.camera_note,
+            fruit_positions=view.fruit_positions,
+        )
+        for node in self.fruit_nodes.values():
+            node.remove()
+        if self.basket_node is not None:
+            self.basket_node.remove()
+        self._add_tree(self.extras)
+        if self.camera_image is not None:
+            if view.camera is None:
+                self.camera_image.image = np.zeros((120, 160, 3), dtype=np.uint8)
+            self.camera_md.content = view.camera_note
+        if view.spec:
+            self.comm.port_text.value = view.spec
+        self.state.forget_arm()  # the old arm's readouts are not the new one's
+
+    def _add_tree(self, extras: Extras) -> None:
+        scene = self.server.scene
+        self.fruit_nodes = {
+            name: scene.add_icosphere(f"/tree/{name}", radius=r, color=ORANGE, position=c)
+            for name, c, r in extras.fruits
+        }
+        self.basket_node = None
+        if extras.basket is not None:
+            c, size = extras.basket
+            self.basket_node = scene.add_line_segments(
+                "/basket", scene3d.box_segments(c, size), (120, 80, 40), thickness=0.004
+            )
 
     def _self_check(self) -> None:
         items = self_check(self.state.view(), self.config.arm, time.monotonic())
@@ -395,6 +431,10 @@ class OperatorInterface:
         seen, next_cam = -1, 0.0
         while not self._stop.wait(period):
             try:
+                pending, self._pending_view = self._pending_view, None
+                if pending is not None:
+                    self._apply_view(pending)
+                    seen = -1
                 view = self.state.view()
                 if view.version != seen:
                     seen = view.version
@@ -402,7 +442,7 @@ class OperatorInterface:
                 now = time.monotonic()
                 if self.extras.fruit_positions is not None and now >= next_cam:
                     self._move_fruit(self.extras.fruit_positions())
-                if self.extras.camera is not None and now >= next_cam:
+                if self.extras.camera is not None and self.camera_image is not None and now >= next_cam:
                     next_cam = now + cam_period
                     img = self.extras.camera()
                     if img is not None:

@@ -84,3 +84,13 @@ class InterfaceState:
             recent = [t for t in times if now - t <= 1.0]
         v.hand_rate_hz = float(len(recent)) if recent else 0.0
         return v
+
+    ARM_TOPICS = ("joints/state", "joints/command", "joints/ack", "target")
+
+    def forget_arm(self) -> None:
+        """Drop what the previous robot reported: after a switch the readouts wait for the new arm."""
+        with self._lock:
+            for topic in self.ARM_TOPICS:
+                self._v.latest.pop(topic, None)
+                self._v.received_at.pop(topic, None)
+            self._v.version += 1

@@ -14,19 +14,35 @@ from typing import Any
 ACK_TOPIC = "joints/ack"
 
 
-def tap_acks(loop: Any, robot: Any) -> None:
-    stamp = {"us": 0}
-    on_frame, command = loop.on_frame, robot.command_joints
+class Stamp:
+    """The device timestamp of the frame being run (DESIGN.md event times)."""
+
+    us = 0
+
+
+def tap_acks(loop: Any, robot: Any, stamp: Any = None) -> Any:
+    """Stamp each frame the loop runs and publish each of `robot`'s acks; returns the stamp, so a robot
+    attached later (the interface's Connect) is tapped with `tap_robot_acks(loop, new_robot, stamp)`."""
+    stamp = stamp if stamp is not None else Stamp()
+    on_frame = loop.on_frame
 
     def on_frame_stamped(frame):
-        stamp["us"] = frame.timestamp_us
+        stamp.us = frame.timestamp_us
         return on_frame(frame)
+
+    loop.on_frame = on_frame_stamped
+    tap_robot_acks(loop, robot, stamp)
+    return stamp
+
+
+def tap_robot_acks(loop: Any, robot: Any, stamp: Any) -> None:
+    command = robot.command_joints
 
     def command_published(joints_deg, speed_deg_s):
         ack = command(joints_deg, speed_deg_s)
         loop.bus.publish(
             ACK_TOPIC,
-            stamp["us"],
+            stamp.us,
             {
                 "seq": ack.seq,
                 "response_ms": 1000.0 * ack.response_s,
@@ -36,5 +52,4 @@ def tap_acks(loop: Any, robot: Any) -> None:
         )
         return ack
 
-    loop.on_frame = on_frame_stamped
     robot.command_joints = command_published

@@ -34,6 +34,11 @@ _FIELDS: dict[str, dict[str, Any]] = {
     "pick": {},
     "mode": {"mode": {"type": "string"}, "collaborative": {"type": "boolean"}},
     "safety": {"reason": {"type": "string"}},
+    "connection": {
+        "event": {"enum": ["connected", "disconnected", "lost"]},
+        "robot": {"type": ["string", "null"]},
+        "name": {"type": ["string", "null"]},
+    },
 }
 
 

@@ -38,13 +38,16 @@ class LowerRobot:
         retries: int = 3,
         reconnect_s: float = 3.0,
         watchdog_ms: int = 500,
+        link_baud: int = 1_000_000,
     ) -> None:
         self.config = config
         self.port = port
         # A reply needs the bus round trips at its baud: scale the timeout with it (57,600 bps is ~20x slower).
         if timeout_s is None:
             timeout_s = max(0.05, 0.03 * 1_000_000 / config.bus.baud)
-        self.link = SerialLink(port, 1_000_000, timeout_s=timeout_s, retries=retries, reconnect_s=reconnect_s)
+        # the host link's baud (the paper's "baud rate" field): USB CDC on the OpenCM ignores it, a UART
+        # adapter between host and board does not
+        self.link = SerialLink(port, link_baud, timeout_s=timeout_s, retries=retries, reconnect_s=reconnect_s)
         self.params = board_params(config, watchdog_ms)
         self.expected_hash = params_hash(self.params)
         self.capabilities = Capabilities(

@@ -1,0 +1,115 @@
+"""What the connected robot adds to the page: its name, the simulated tree and basket, its camera.
+
+The page shows one RobotView at a time; the Communication panel's Connect swaps it (hmi/live.py). The
+camera is the simulator's gripper camera on the simulated arm, and the robot's USB camera (palmpick.camera)
+on a real one when one is present (`--camera auto`, the default), or the one `--camera SPEC` names.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from palmpick.config import RobotConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RobotView:
+    name: str = "not connected"
+    spec: str = ""  # as the port field shows it: "sim", "serial:/dev/ttyACM0@1000000", ...
+    fruits: tuple[tuple[str, tuple[float, float, float], float], ...] = ()  # name, centre (m), radius (m)
+    basket: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None  # centre, size (m)
+    camera: Callable[[], np.ndarray | None] | None = None
+    # called in the thread that called camera(), when the view goes: a GL context is bound to its thread
+    camera_close: Callable[[], None] | None = None
+    camera_note: str = ""  # why there is no camera, when there is none
+    fruit_positions: Callable[[], np.ndarray] | None = None  # (N, 3) m, live: a picked fruit moves
+
+
+def locked(fn: Callable[[], Any], lock: threading.RLock) -> Callable[[], Any]:
+    def call():
+        with lock:
+            return fn()
+
+    return call
+
+
+def keepout_of(cfg: RobotConfig) -> tuple:
+    safety = getattr(cfg, "safety", None)
+    return tuple((b.name, tuple(b.min_m), tuple(b.max_m)) for b in getattr(safety, "keepout", ()))
+
+
+def sim_camera(robot: Any, lock: threading.RLock):
+    """The simulator's gripper camera, rendered in the page's refresh thread (the GL context's thread)."""
+    holder: dict[str, Any] = {}
+
+    def render():
+        if "error" in holder:
+            return None
+        try:
+            if "cam" not in holder:
+                from palmpick.robots.sim.camera import SimCamera
+
+                holder["cam"] = SimCamera(robot.model)
+            with lock:  # copy the state under the lock, render the copy outside it: the arm never waits
+                data = copy.copy(robot.data)
+            return holder["cam"].render(data, "gripper_cam")
+        except RuntimeError as exc:
+            holder["error"] = exc
+            log.warning("no camera view: %s", exc)
+            return None
+
+    def close() -> None:
+        cam = holder.pop("cam", None)
+        if cam is not None:
+            cam.close()
+
+    return render, close
+
+
+def usb_camera(spec: str) -> tuple[Callable | None, Callable | None, str]:
+    """(render, close, note) of the camera `spec` names; `auto` finds one or says why there is none."""
+    if spec == "none":
+        return None, None, "no camera (--camera none)"
+    from palmpick.camera import camera_feed, open_camera
+
+    cam = open_camera(spec)  # a named device that is missing raises DeviceNotFound: never a silent swap
+    if cam is None:
+        return None, None, "no camera found (no /dev/video* capture device)"
+    render, close = camera_feed(cam)
+    return render, close, ""
+
+
+def view_of(opened: Any, lock: threading.RLock, camera_spec: str = "auto") -> RobotView:
+    """The page's view of an opened robot (palmpick.robots.spec.OpenedRobot)."""
+    robot, scene = opened.robot, opened.scene
+    name = robot.capabilities.name
+    if scene is None:  # a real arm: its camera is a USB camera, if there is one
+        render, close, note = usb_camera(camera_spec)
+        return RobotView(name, str(opened.spec), camera=render, camera_close=close, camera_note=note)
+    b = scene.basket
+    if camera_spec in ("auto", "sim"):
+        render, close, note = *sim_camera(robot, lock), ""
+    else:
+        render, close, note = usb_camera(camera_spec)
+    return RobotView(
+        name,
+        str(opened.spec),
+        fruits=tuple((f.name, tuple(f.position_m), f.radius_m) for f in scene.fruits),
+        basket=(
+            (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
+            (b.inner_m, b.inner_m, b.height_m),
+        ),
+        camera=render,
+        camera_close=close,
+        camera_note=note,
+        fruit_positions=locked(robot.fruit_positions, lock),
+    )

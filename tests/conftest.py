@@ -29,3 +29,24 @@ def run_cli(*args: str, stdin: str | None = None, timeout: float = 120) -> subpr
     return subprocess.run(
         [str(exe), *args], input=stdin, capture_output=True, text=True, timeout=timeout, cwd=REPO
     )
+
+
+@pytest.fixture(scope="module")
+def live_sim_dragged(tmp_path_factory):
+    """A live session as `palmpick serve --hand dragged` runs it: the real loop on the MuJoCo arm, the
+    page on a free port, recorded to a temporary MCAP. One per test module: the tests of a module share
+    it in the order they are written, and no module sees another's modes, picks or hand."""
+    from palmpick.config import load_config
+    from palmpick.hmi.live import start_live
+    from palmpick.hmi.server import ServeOptions
+
+    session = start_live(
+        load_config(),
+        "sim",
+        "dragged",
+        ServeOptions(port=0),
+        tmp_path_factory.mktemp("hmi") / "s.mcap",
+        fruits=3,
+    )
+    yield session
+    session.close(park=False)

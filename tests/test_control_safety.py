@@ -159,6 +159,16 @@ def test_hand_rules(config):
     assert g.hand_hold_reason(hand(), BOX) is None
 
 
+def test_the_hand_margin_is_the_one_hold_margin_outside_the_box(config):
+    # the palm 45 mm beyond the box's right face (half-width 117.6 mm): held at the paper's 30 mm margin,
+    # steering at a 60 mm one; a diagonal 25 mm out on two axes (35 mm away) still steers, per axis
+    out = hand(palm=(117.6 + 45.0, 200.0, 0.0))
+    assert gate(config).hand_hold_reason(out, BOX) == "out_of_box"
+    assert gate(config, hand_margin_mm=60.0).hand_hold_reason(out, BOX) is None
+    diagonal = hand(palm=(117.6 + 25.0, 200.0 + 117.6 + 25.0, 0.0))
+    assert gate(config).hand_hold_reason(diagonal, BOX) is None
+
+
 def test_pick_refusals(config):
     g = gate(config)
     assert g.pick_refusal(True, True, READY) == "pick_running"

@@ -60,10 +60,9 @@ def test_outside_is_clamped_to_the_face_and_flagged_never_extrapolated():
     assert far.clamped == (True, False, True)
     assert (far.theta_deg, far.r_m, far.z_m) == pytest.approx((face.theta_deg, face.r_m, face.z_m))
     assert far.outside_mm == pytest.approx(math.hypot(400 - W / 2, 300 - D / 2))
-    assert far.beyond_margin
     near = mp.map((0.0, 200.0 + H / 2 + 10.0, 0.0))
     assert near.clamped == (False, True, False) and near.z_m == pytest.approx(0.27)
-    assert near.outside_mm == pytest.approx(10.0) and not near.beyond_margin  # within the 30 mm margin
+    assert near.outside_mm == pytest.approx(10.0)
 
 
 def test_the_devices_box_wins_and_eq28_is_used_in_normalised_form():
@@ -120,7 +119,6 @@ def test_the_unreachable_sliver_is_reported_not_forced(arm):
         ({"z_top_m": -0.1}, "mapping.z_top_m"),
         ({"theta_start_deg": 200}, "mapping.theta_start_deg"),
         ({"theta_end_deg": 150}, "mapping.theta_end_deg"),
-        ({"clamp_margin_mm": -1}, "mapping.clamp_margin_mm"),
         ({"use_device_box": "yes"}, "mapping.use_device_box"),
         ({"box": 1}, "mapping"),
     ],
@@ -129,6 +127,22 @@ def test_mapping_config_errors_name_the_field(raw, field):
     with pytest.raises(ConfigError) as exc:
         MappingConfig.from_dict(raw)
     assert exc.value.field == field
+
+
+def test_the_hold_margin_lives_in_safety_only_and_the_old_mapping_key_says_where_it_went(config, tmp_path):
+    from importlib import resources
+
+    from palmpick.config import load_config
+
+    assert "clamp_margin_mm" not in config.raw["mapping"]
+    assert not hasattr(MappingConfig(), "clamp_margin_mm")
+    text = resources.files("palmpick.configs").joinpath("paper.toml").read_text()
+    old = tmp_path / "old.toml"
+    old.write_text(text.replace("z_top_m = 0.27\n", "z_top_m = 0.27\nclamp_margin_mm = 80.0\n"))
+    with pytest.raises(ConfigError) as exc:
+        load_config(old)
+    assert exc.value.field == "mapping.clamp_margin_mm"
+    assert "[safety] hand_margin_mm" in str(exc.value)
 
 
 def test_paper_toml_has_the_mapping(config):

@@ -14,7 +14,8 @@ normalises each coordinate over the box and scales it into the working region of
 The printed eq. (28) has (z_lend + z_l) where (z_l - z_lstart) belongs; the two agree only for a box centred at
 z = 0, so the normalised form is used. The box comes from the device's `interactionBox` when the frame has one,
 else from the config. A palm outside the box is clamped to its face per axis and flagged, never extrapolated;
-how far outside it is (`outside_mm`) is reported so the control loop can decide to hold.
+how far outside it is (`outside_mm`) is reported. Whether that holds the arm is the safety layer's call, by
+one margin, `[safety] hand_margin_mm` (control/safety.py): the mapping has none of its own.
 
 Target: frame {0} has y0 away from the operator at theta = 90 deg and x0 to the operator's right, so
 target_m = (r cos theta, r sin theta, z_a): the box's left maps to the operator's left.
@@ -48,7 +49,6 @@ class MappingConfig:
     r_near_m: float = 0.24  # toward the operator
     z_bottom_m: float = -0.09
     z_top_m: float = 0.27
-    clamp_margin_mm: float = 30.0  # beyond this outside the box the loop holds the arm (control/safety)
 
     def __post_init__(self) -> None:
         vector(self.box_center_mm, "mapping.box_center_mm")
@@ -68,11 +68,18 @@ class MappingConfig:
             raise ConfigError(
                 "mapping.z_top_m", f"must exceed z_bottom_m {self.z_bottom_m}, got {self.z_top_m}"
             )
-        number(self.clamp_margin_mm, "mapping.clamp_margin_mm", lo=0.0)
 
     @classmethod
     def from_dict(cls, raw: Any, field_name: str = "mapping") -> MappingConfig:
         raw = dict(table(raw, field_name))
+        if "clamp_margin_mm" in raw:
+            # It once set a flag nothing acted on, beside the margin the safety layer does hold by: two
+            # numbers for one quantity, free to disagree. A config that still names it is told where it went.
+            raise ConfigError(
+                f"{field_name}.clamp_margin_mm",
+                "the hold margin outside the interaction box is [safety] hand_margin_mm (the safety layer holds"
+                " the arm, the mapping only clamps): set it there and remove this key",
+            )
         reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
         for key in ("box_center_mm", "box_size_mm"):
             if key in raw:
@@ -92,7 +99,6 @@ class MapResult:
     target_m: tuple[float, float, float]
     clamped: tuple[bool, bool, bool]  # per Leap axis x, y, z: the palm was outside and was clamped
     outside_mm: float  # distance from the palm to the box (0 inside)
-    beyond_margin: bool  # outside by more than clamp_margin_mm: the loop should hold
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -133,9 +139,7 @@ class Mapper:
         z = cfg.z_top_m - (1.0 - u[1]) * (cfg.z_top_m - cfg.z_bottom_m)
         th = math.radians(theta)
         target = (float(r * math.cos(th)), float(r * math.sin(th)), float(z))
-        return MapResult(
-            float(theta), float(r), float(z), target, clamped, outside, outside > cfg.clamp_margin_mm
-        )
+        return MapResult(float(theta), float(r), float(z), target, clamped, outside)
 
     def centre_target(self, device_box: InteractionBox | None = None) -> tuple[float, float, float]:
         """The picking-ready point: where the centre of the box maps (paper 2.8.2)."""

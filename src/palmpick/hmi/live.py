@@ -420,6 +420,8 @@ def start_live(
         keepout=keepout_of(cfg),
         camera=view.camera,
         camera_close=view.camera_close,
+        camera_note=view.camera_note,
+        camera_status=view.camera_status,
         dragged_hand=source if isinstance(source, DraggedHand) else None,
         fruit_positions=view.fruit_positions,
         connect=live.connect,

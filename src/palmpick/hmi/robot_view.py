@@ -31,6 +31,7 @@ class RobotView:
     # called in the thread that called camera(), when the view goes: a GL context is bound to its thread
     camera_close: Callable[[], None] | None = None
     camera_note: str = ""  # why there is no camera, when there is none
+    camera_status: Callable[[], str] | None = None  # a USB camera's state line ("streaming (...)")
     fruit_positions: Callable[[], np.ndarray] | None = None  # (N, 3) m, live: a picked fruit moves
 
 
@@ -75,17 +76,24 @@ def sim_camera(robot: Any, lock: threading.RLock):
     return render, close
 
 
-def usb_camera(spec: str) -> tuple[Callable | None, Callable | None, str]:
-    """(render, close, note) of the camera `spec` names; `auto` finds one or says why there is none."""
-    if spec == "none":
-        return None, None, "no camera (--camera none)"
-    from palmpick.camera import camera_feed, open_camera
+def usb_camera(spec: str) -> dict[str, Any]:
+    """The RobotView camera fields of the camera `spec` names; `auto` finds one or says why there is none."""
+    if spec in ("none", "off"):
+        return {"camera_note": "no camera (--camera none)"}
+    from palmpick.camera import auto_camera, camera_feed, open_camera
 
-    cam = open_camera(spec)  # a named device that is missing raises DeviceNotFound: never a silent swap
-    if cam is None:
-        return None, None, "no camera found (no /dev/video* capture device)"
+    if spec == "auto":
+        cam, reason = auto_camera()
+        if cam is None:
+            return {"camera_note": f"no camera: {reason}"}
+    else:
+        cam = open_camera(spec)  # a named device that is missing raises DeviceNotFound: never a silent swap
     render, close = camera_feed(cam)
-    return render, close, ""
+    return {
+        "camera": render,
+        "camera_close": close,
+        "camera_status": lambda: f"{cam.name}: {cam.status()}",
+    }
 
 
 def view_of(opened: Any, lock: threading.RLock, camera_spec: str = "auto") -> RobotView:
@@ -93,13 +101,13 @@ def view_of(opened: Any, lock: threading.RLock, camera_spec: str = "auto") -> Ro
     robot, scene = opened.robot, opened.scene
     name = robot.capabilities.name
     if scene is None:  # a real arm: its camera is a USB camera, if there is one
-        render, close, note = usb_camera(camera_spec)
-        return RobotView(name, str(opened.spec), camera=render, camera_close=close, camera_note=note)
+        return RobotView(name, str(opened.spec), **usb_camera(camera_spec))
     b = scene.basket
     if camera_spec in ("auto", "sim"):
-        render, close, note = *sim_camera(robot, lock), ""
+        render, close = sim_camera(robot, lock)
+        cam = {"camera": render, "camera_close": close, "camera_note": "the simulator's gripper camera"}
     else:
-        render, close, note = usb_camera(camera_spec)
+        cam = usb_camera(camera_spec)
     return RobotView(
         name,
         str(opened.spec),
@@ -108,8 +116,6 @@ def view_of(opened: Any, lock: threading.RLock, camera_spec: str = "auto") -> Ro
             (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
             (b.inner_m, b.inner_m, b.height_m),
         ),
-        camera=render,
-        camera_close=close,
-        camera_note=note,
+        **cam,
         fruit_positions=locked(robot.fruit_positions, lock),
     )

@@ -93,6 +93,7 @@ class Extras:
     disconnect: Callable[[], str] | None = None  # -> status text
     port: str = ""  # the port field's first value: the robot's spec ("sim", "serial:/dev/ttyACM0")
     camera_note: str = ""  # why there is no camera, when there is none
+    camera_status: Callable[[], str] | None = None  # a USB camera's state line, refreshed with its image
 
 
 class OperatorInterface:
@@ -352,6 +353,7 @@ class OperatorInterface:
             camera=view.camera,
             camera_close=view.camera_close,
             camera_note=view.camera_note,
+            camera_status=view.camera_status,
             fruit_positions=view.fruit_positions,
         )
         for node in self.fruit_nodes.values():
@@ -447,6 +449,8 @@ class OperatorInterface:
                     img = self.extras.camera()
                     if img is not None:
                         self.camera_image.image = img
+                    if self.extras.camera_status is not None:
+                        _show(self.camera_md, self.extras.camera_status())
             except Exception:  # noqa: BLE001 - the page must keep refreshing whatever one event holds
                 log.exception("page refresh failed")
         if self.extras.camera_close is not None:

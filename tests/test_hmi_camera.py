@@ -1,0 +1,82 @@
+"""The robot's camera on the page: the simulator's on the simulated arm, a USB / IP camera (palmpick.camera)
+when `--camera` names one, and a line saying why there is none. The camera here is a real video file read
+by OpenCV (this machine has no /dev/video*): the same capture path a webcam takes after it opens."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import cv2  # the camera extra (opencv-python-headless), part of .[all]: a missing one fails, never skips
+import numpy as np
+import pytest
+
+from palmpick.config import load_config
+from palmpick.errors import DeviceNotFound
+from palmpick.hmi.live import start_live
+from palmpick.hmi.server import ServeOptions
+
+
+def _until(pred, timeout: float = 15.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        v = pred()
+        if v:
+            return v
+        time.sleep(0.05)
+    return pred()
+
+
+def _red_clip(path: Path, frames: int = 30) -> Path:
+    out = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 15.0, (320, 240))
+    assert out.isOpened()
+    for i in range(frames):
+        img = np.zeros((240, 320, 3), np.uint8)
+        img[:, :, 2] = 230  # red in OpenCV's BGR
+        img[:20, : 10 * (i + 1)] = 255  # a growing white bar: the frames differ
+        out.write(img)
+    out.release()
+    return path
+
+
+def test_a_named_camera_feeds_the_page_and_says_its_state(tmp_path: Path) -> None:
+    clip = _red_clip(tmp_path / "cam.avi")
+    live = start_live(
+        load_config(), "sim", "dragged", ServeOptions(port=0), None, fruits=1, camera_spec=str(clip)
+    )
+    try:
+        ui = live.interface
+
+        def red_shown():
+            img = ui.camera_image.image
+            low = img[img.shape[0] // 2 :]  # below the white bar
+            return low[:, :, 0].mean() > 150 and low[:, :, 2].mean() < 60
+
+        assert _until(red_shown), "the camera's red frames never reached the page (or came BGR)"
+        assert _until(lambda: "streaming" in ui.camera_md.content), ui.camera_md.content
+        # and after a switch to another simulated arm the named camera is still the robot's camera
+        assert live.connect("sim").startswith("connected")
+        assert _until(lambda: "streaming" in ui.camera_md.content), ui.camera_md.content
+    finally:
+        live.close(park=False)
+
+
+def test_a_missing_camera_is_named_and_nothing_opens(tmp_path: Path) -> None:
+    with pytest.raises(DeviceNotFound, match="/dev/video9"):
+        start_live(
+            load_config(), "sim", "dragged", ServeOptions(port=0), None, fruits=1, camera_spec="/dev/video9"
+        )
+
+
+def test_the_simulated_arm_shows_its_own_camera_and_auto_on_a_real_arm_says_why_none(tmp_path: Path) -> None:
+    from palmpick.hmi.robot_view import usb_camera
+
+    live = start_live(load_config(), "sim", "dragged", ServeOptions(port=0), None, fruits=1)
+    try:
+        assert live.interface.camera_md.content == "the simulator's gripper camera"
+    finally:
+        live.close(park=False)
+    # this machine has no capture device: auto says so, and no camera is opened
+    fields = usb_camera("auto")
+    assert "camera" not in fields and "no V4L2 capture device" in fields["camera_note"]
+    assert usb_camera("none") == {"camera_note": "no camera (--camera none)"}

@@ -254,3 +254,25 @@ def _connect_on_the_page(browser, live, port, artifacts, text, press) -> None:
     assert live.robot is None
     page.screenshot(path=str(artifacts / "hmi-disconnected.png"))
     page.close()
+
+
+def test_a_direct_dynamixel_bus_connects_moves_and_refuses_to_pick(quick_cfg) -> None:  # noqa: F811
+    """A U2D2 straight on the servos (the emulated bus, Protocol 1.0 bytes on a pty): motion only."""
+    from palmpick.robots.lower.emulator import start_emulator
+
+    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0), None, fruits=1)
+    try:
+        with start_emulator(quick_cfg, servos_only=True) as emu:
+            status = live.connect(f"dynamixel:{emu.port}", quick_cfg.bus.baud)
+            assert status == f"connected: Dynamixel bus on {emu.port}"
+            assert live.interface.control is not None and live.loop.modes.mode == "stopped"
+            live.interface.control.set_mode("ready")
+            ready = tuple(float(x) for x in live.loop.ready_deg)
+            assert _until(lambda: _near(_measured(live), ready, 1.0), timeout=30.0)
+            assert _until(lambda: live.loop.tracking)
+            with pytest.raises(ValueError, match="pick refused"):
+                live.interface.control.set_mode("drop")  # no knife nor gripper on this bus
+            assert live.disconnect().startswith("disconnected: Dynamixel bus")
+        assert live.alive() and live.error is None
+    finally:
+        live.close(park=False)

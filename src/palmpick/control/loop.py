@@ -282,8 +282,21 @@ class ControlLoop:
             # a box {name, min_m, max_m} in frame {0}, checked as the robot config's are
             box = KeepOutBox.from_dict(value, "keepout_add")
             self.safety.add_keepout(box, self.robot.state().joints_deg)
+        elif key == "keepout_replace":
+            # {name, min_m, max_m, config_boxes?}: move or resize a box; the config's only when unlocked
+            if not isinstance(value, dict):
+                raise ValueError(f"keepout_replace needs {{name, min_m, max_m}}, got {value!r}")
+            box = KeepOutBox.from_dict(
+                {k: v for k, v in value.items() if k != "config_boxes"}, "keepout_replace"
+            )
+            unlocked = value.get("config_boxes") is True
+            self.safety.replace_keepout(box, self.robot.state().joints_deg, config_boxes=unlocked)
         elif key == "keepout_remove":
-            self.safety.remove_keepout(str(value))
+            # a name (a box added at run time), or {name, config_boxes: true} for a robot config's box
+            if isinstance(value, dict):
+                self.safety.remove_keepout(str(value.get("name")), config_boxes=value.get("config_boxes") is True)
+            else:
+                self.safety.remove_keepout(str(value))
         elif key == "mapping":
             if value not in MAPPINGS:
                 raise ValueError(f"mapping must be one of {MAPPINGS}, got {value!r}")

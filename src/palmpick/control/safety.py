@@ -56,21 +56,41 @@ class SafetyGate:
         its name is taken or the arm already stands in it (it could then never move out)."""
         if any(b.name == box.name for b in self.cfg.keepout):
             raise ValueError(f"a keep-out box is already called {box.name!r}")
-        cfg = replace(self.cfg, keepout=(*self.cfg.keepout, box))
-        keepout = KeepOut(self.arm, cfg)
-        hit = keepout.violation(np.asarray(measured_deg, dtype=float))
-        if hit == box.name:
-            raise ValueError(f"the arm is inside the new box {box.name!r}: move it out first")
-        self.cfg, self.keepout = cfg, keepout
+        self._set_boxes((*self.cfg.keepout, box), box, measured_deg)
         self.runtime_boxes.append(box.name)
 
-    def remove_keepout(self, name: str) -> None:
-        """Only boxes added at run time can go; the robot config's (pedestal, basket, ...) stay."""
-        if name not in self.runtime_boxes:
-            raise ValueError(f"no keep-out box {name!r} was added at run time (the config's boxes stay)")
-        self.runtime_boxes.remove(name)
+    def replace_keepout(self, box: KeepOutBox, measured_deg, config_boxes: bool = False) -> None:
+        """Move or resize the box of that name. The robot config's boxes (pedestal, basket, ...) change only
+        with `config_boxes` (the page's explicit unlock), for this session: the config file stays as it is.
+        Refused, changing nothing, when the arm stands in the new box."""
+        self._check_changeable(box.name, config_boxes)
+        boxes = tuple(box if b.name == box.name else b for b in self.cfg.keepout)
+        self._set_boxes(boxes, box, measured_deg)
+
+    def remove_keepout(self, name: str, config_boxes: bool = False) -> None:
+        """A box added at run time goes; a robot config's box only with `config_boxes`, for this session."""
+        self._check_changeable(name, config_boxes)
+        if name in self.runtime_boxes:
+            self.runtime_boxes.remove(name)
         self.cfg = replace(self.cfg, keepout=tuple(b for b in self.cfg.keepout if b.name != name))
         self.keepout = KeepOut(self.arm, self.cfg)
+
+    def _check_changeable(self, name: str, config_boxes: bool) -> None:
+        if not any(b.name == name for b in self.cfg.keepout):
+            raise ValueError(f"there is no keep-out box {name!r}")
+        if name not in self.runtime_boxes and not config_boxes:
+            raise ValueError(
+                f"{name!r} is one of the robot config's keep-out boxes: unlock them first (they change for "
+                "this session only)"
+            )
+
+    def _set_boxes(self, boxes: tuple[KeepOutBox, ...], new: KeepOutBox, measured_deg) -> None:
+        cfg = replace(self.cfg, keepout=boxes)
+        keepout = KeepOut(self.arm, cfg)
+        hit = keepout.violation(np.asarray(measured_deg, dtype=float))
+        if hit == new.name:
+            raise ValueError(f"the arm is inside the box {new.name!r}: move it out first")
+        self.cfg, self.keepout = cfg, keepout
 
     # -- state ------------------------------------------------------------------------------------------
     def reset(self, measured_deg) -> None:

@@ -76,7 +76,7 @@ class LockedControl:
 
     def set_setting(self, key: str, value: Any) -> None:
         with self._lock:
-            if key == "keepout_add":  # the gate checks a new box against where the arm is
+            if key in ("keepout_add", "keepout_replace"):  # the gate checks a box against where the arm is
                 self._needs_robot("a keep-out box")
             self._loop.set_setting(key, value)
 

@@ -35,6 +35,7 @@ from palmpick.errors import ConfigError
 from palmpick.hmi import readouts, scene3d
 from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
+from palmpick.hmi.keepout_panel import KeepOutPanel
 from palmpick.hmi.robot_view import RobotView
 from palmpick.hmi.security import AccessPolicy
 from palmpick.hmi.selfcheck import format_check, self_check
@@ -215,16 +216,14 @@ class OperatorInterface:
             self.loop_mode.on_update(lambda _: self._setting("loop_mode", self.loop_mode.value))
             self.mapping = gui.add_dropdown("Mapping", ("absolute", "clutch"), initial_value="absolute")
             self.mapping.on_update(lambda _: self._setting("mapping", self.mapping.value))
-            boxes = "\n".join(f"- {n}: {_fmt(lo)} → {_fmt(hi)} m" for n, lo, hi in self.extras.keepout)
-            gui.add_markdown("**Keep-out boxes** (robot config [safety])\n\n" + (boxes or "none"))
-            self.keepout_show = gui.add_checkbox("Show keep-out boxes", True)
-            self.keepout_show.on_update(lambda _: self._show_keepout(bool(self.keepout_show.value)))
-            # a box of the user's own, in frame {0}: the loop's safety gate checks it from then on
-            self.box_name = gui.add_text("New box: name", "my-box")
-            self.box_min = gui.add_text("New box: min x y z (m)", "0.30 0.30 0.30")
-            self.box_max = gui.add_text("New box: max x y z (m)", "0.40 0.40 0.40")
-            gui.add_button("Add keep-out box").on_click(lambda _: self._add_keepout())
-            gui.add_button("Remove the last box added").on_click(lambda _: self._remove_keepout())
+            self.keepout = KeepOutPanel(
+                gui,
+                scene,
+                self.extras.keepout,
+                self._call,
+                self.control.set_setting,
+                self._say,
+            )
         with gui.add_folder("Communication", order=80, expand_by_default=False):
             self.comm = CommunicationPanel(
                 gui,
@@ -249,16 +248,6 @@ class OperatorInterface:
         self.fruit_nodes: dict[str, Any] = {}
         self.basket_node = None
         self._add_tree(self.extras)
-        self.added_boxes: list[tuple[str, Any]] = []  # keep-out boxes the operator added on this page
-        self.keepout_nodes = [
-            scene.add_line_segments(
-                f"/keepout/{n}",
-                scene3d.box_segments((np.add(lo, hi) / 2), np.subtract(hi, lo)),
-                RED,
-                thickness=0.002,
-            )
-            for n, lo, hi in self.extras.keepout
-        ]
         scene.add_line_segments(
             "/operator/box",
             scene3d.box_segments(
@@ -386,45 +375,8 @@ class OperatorInterface:
         items = self_check(self.state.view(), self.config.arm, time.monotonic())
         self.check_md.content = format_check(items)
 
-    def _add_keepout(self) -> None:
-        name = self.box_name.value.strip()
-        try:
-            lo = [float(v) for v in self.box_min.value.replace(",", " ").split()]
-            hi = [float(v) for v in self.box_max.value.replace(",", " ").split()]
-        except ValueError:
-            self.action_md.content = (
-                "⚠️ refused: a keep-out box needs numbers: min and max as 'x y z' in metres"
-            )
-            return
-        if self._call(
-            f"keep-out box {name}",
-            self.control.set_setting,
-            "keepout_add",
-            {"name": name, "min_m": lo, "max_m": hi},
-        ):
-            node = self.server.scene.add_line_segments(
-                f"/keepout/{name}",
-                scene3d.box_segments(np.add(lo, hi) / 2, np.subtract(hi, lo)),
-                RED,
-                thickness=0.002,
-                visible=bool(self.keepout_show.value),
-            )
-            self.keepout_nodes.append(node)
-            self.added_boxes.append((name, node))
-
-    def _remove_keepout(self) -> None:
-        if not self.added_boxes:
-            self.action_md.content = "⚠️ refused: no keep-out box was added here (the config's boxes stay)"
-            return
-        name, node = self.added_boxes[-1]
-        if self._call(f"removed keep-out box {name}", self.control.set_setting, "keepout_remove", name):
-            self.added_boxes.pop()
-            self.keepout_nodes = [n for n in self.keepout_nodes if n is not node]  # handles compare by value
-            node.remove()
-
-    def _show_keepout(self, on: bool) -> None:
-        for node in self.keepout_nodes:
-            node.visible = on
+    def _say(self, text: str) -> None:
+        self.action_md.content = text
 
     # -- refresh ---------------------------------------------------------------------------------------
     def _refresh_loop(self) -> None:
@@ -530,10 +482,6 @@ def _show(handle, text: str) -> None:
     """Send a readout only when it changed: every send re-renders the panel in every browser."""
     if handle.content != text:
         handle.content = text
-
-
-def _fmt(v) -> str:
-    return "(" + ", ".join(f"{float(x):.3f}" for x in v) + ")"
 
 
 def serve_loop(

@@ -204,7 +204,8 @@ def test_the_page_connects_the_board_and_lets_it_go(emulator, quick_cfg) -> None
     """In Debian's chromium: type the board's port, press Connect, choose Zero, see the board's arm in the
     readouts and its lines in the sent/received areas; Disconnect; a port that is not there is refused on
     the page and changes nothing."""
-    from tests.test_hmi_browser import ARTIFACTS, _text, in_browser, press
+    from tests._browser import ARTIFACTS, in_browser, press
+    from tests._browser import text as _text
 
     live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0), None, fruits=2)
     try:

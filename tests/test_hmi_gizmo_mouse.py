@@ -12,14 +12,18 @@ the drag's length in metres follows from the same camera. Screenshots go to test
 
 from __future__ import annotations
 
+import colorsys
 import io
 import re
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from PIL import Image
 
-from tests._browser import ARTIFACTS, in_browser, press, text, until
+from palmpick.hmi import scene3d
+from tests._browser import ARTIFACTS, in_browser, text, until
 
 pytestmark = pytest.mark.browser
 
@@ -36,12 +40,11 @@ HOVER_RGB = (255, 255, 64)
 HUE_TOL = 12.0
 PALM = re.compile(r"Palm centre \(mm\): \((-?[\d.]+), (-?[\d.]+), (-?[\d.]+)\)")
 TARGET = re.compile(r"Target \(m\): \((-?[\d.]+), (-?[\d.]+), (-?[\d.]+)\)")
-# scene axis -> (Leap axis, sign): scene3d.leap_to_scene's x0 = Leap x, y0 = -Leap z, z0 = Leap y
-SCENE_TO_LEAP_AXIS = {0: (0, 1.0), 1: (2, -1.0), 2: (1, 1.0)}
 
 
 @pytest.fixture(scope="module")
 def live(live_sim_dragged):
+    """One session for the module (conftest.py): the second test starts where the first left the hand."""
     return live_sim_dragged
 
 
@@ -117,31 +120,36 @@ def _settled_camera(live) -> tuple[object, Camera]:
     last = until(reading, 30)
     assert last, "the page never reported its camera to the server"
 
-    def steady():
-        nonlocal last
+    since = time.monotonic()
+
+    def steady() -> bool:  # the same reading for 0.5 s
+        nonlocal last, since
         now = reading()
-        ok = now is not None and now[1].same(last[1]) and now[1].width > 0
-        last = now or last
-        return ok
+        if now is None or not now[1].same(last[1]) or now[1].width == 0:
+            last, since = now or last, time.monotonic()
+            return False
+        return time.monotonic() - since >= 0.5
 
     assert until(steady, 20), "the browser's camera never settled"
     return last
 
 
 def _canvas(page, cam: Camera) -> dict:
-    """The bounding box of the 3D view's canvas: the one the size of the camera's image."""
-    boxes = [page.locator("canvas").nth(i).bounding_box() for i in range(page.locator("canvas").count())]
-    boxes = [b for b in boxes if b and abs(b["width"] / b["height"] - cam.width / cam.height) < 0.01]
-    assert boxes, "no canvas of the camera's aspect on the page"
-    return max(boxes, key=lambda b: b["width"] * b["height"])
+    """The bounding box (CSS pixels) of the 3D view's canvas: the one whose drawing buffer is the size the
+    camera reported. One round trip: swiftshader keeps the page's main thread busy, each call waits."""
+    rects = page.evaluate(
+        """() => [...document.querySelectorAll("canvas")].map((c) => {
+            const r = c.getBoundingClientRect();
+            return {x: r.x, y: r.y, width: r.width, height: r.height, w: c.width, h: c.height};
+        })"""
+    )
+    match = [r for r in rects if (r["w"], r["h"]) == (cam.width, cam.height) and r["width"] > 0]
+    assert match, f"no canvas of the camera's size {cam.width}x{cam.height} on the page: {rects}"
+    return max(match, key=lambda r: r["width"] * r["height"])
 
 
 def _pixels_like(page, px, rgb, radius: int = 10) -> int:
     """How many page pixels within `radius` of px have the hue of rgb (and are clearly coloured)."""
-    import colorsys
-
-    from PIL import Image
-
     clip = {"x": float(px[0]) - radius, "y": float(px[1]) - radius, "width": 2 * radius, "height": 2 * radius}
     hsv = np.asarray(
         Image.open(io.BytesIO(page.screenshot(clip=clip))).convert("RGB").convert("HSV"), dtype=float
@@ -165,8 +173,17 @@ def _target_on_page(page) -> tuple[float, ...] | None:
 @dataclass(frozen=True)
 class Drag:
     expected_m: float  # how far drei should have moved the gizmo along the axis
+    expected_mm: np.ndarray  # that move in Leap mm (scene3d.scene_to_leap: x0 = x, y0 = -z, z0 = y)
     palm_before: tuple[float, float, float]
     palm_after: tuple[float, float, float]
+
+    def assert_along_the_axis(self) -> None:
+        """The palm moved as far as the drag along the dragged axis, and not along the other two."""
+        moved = np.subtract(self.palm_after, self.palm_before)
+        on = int(np.argmax(np.abs(self.expected_mm)))
+        assert moved[on] == pytest.approx(self.expected_mm[on], rel=0.15, abs=3.0), (moved, self.expected_mm)
+        off = np.delete(moved, on)
+        assert np.all(np.abs(off) < 1.0), f"the palm moved off the dragged axis: {moved}"
 
 
 def _drag_arrow(page, live, axis_index: int, metres: float, shot: str) -> Drag:
@@ -179,7 +196,7 @@ def _drag_arrow(page, live, axis_index: int, metres: float, shot: str) -> Drag:
     axis = np.eye(3)[axis_index]
     origin = np.asarray(gizmo.position, dtype=float)
     palm_before = hand.palm
-    assert np.allclose(origin, _leap_to_scene(palm_before), atol=1e-6), "the gizmo is not on the hand"
+    assert np.allclose(origin, scene3d.leap_to_scene(palm_before), atol=1e-6), "the gizmo is not on the hand"
 
     # press 60 % along the arrow: on its hit cylinder, clear of the palm's sphere and the plane sliders
     grab = origin + 0.6 * gizmo.scale * axis
@@ -196,7 +213,7 @@ def _drag_arrow(page, live, axis_index: int, metres: float, shot: str) -> Drag:
         "the arrow never showed the hover colour"
     )
     page.mouse.down()
-    page.mouse.move(*to, steps=15)
+    page.mouse.move(*to, steps=8)  # drei places the gizmo from each ray anew: 8 are plenty
     page.mouse.up()
     expected = cam.along(to, canvas, origin, axis) - cam.along(at, canvas, origin, axis)
 
@@ -213,13 +230,8 @@ def _drag_arrow(page, live, axis_index: int, metres: float, shot: str) -> Drag:
     # the press went to the gizmo, not to the camera's orbit controls (drei disables them while dragging)
     assert Camera.of(client).same(cam), "the camera moved: the press missed the gizmo"
     page.screenshot(path=str(ARTIFACTS / f"{shot}-after.png"))
-    return Drag(expected, palm_before, hand.palm)
-
-
-def _leap_to_scene(palm):
-    from palmpick.hmi.scene3d import leap_to_scene
-
-    return leap_to_scene(palm)
+    leap = np.subtract(scene3d.scene_to_leap(origin + expected * axis), scene3d.scene_to_leap(origin))
+    return Drag(expected, leap, palm_before, hand.palm)
 
 
 def _open(browser, live):
@@ -240,8 +252,10 @@ def _drag_x(browser, live) -> None:
     from palmpick.mapping import Mapper
 
     mapper = Mapper(load_config().mapping)  # eq. 28 as the robot's config sets it, computed here
+    # picking ready (which turns collaborative control on) before the page opens: the arm travels to the
+    # ready pose while chromium loads, and the page's mode buttons have their own test (test_hmi_browser)
+    live.interface.control.set_mode("ready")
     page = _open(browser, live)
-    press(page.get_by_role("button", name="Picking ready"))
     assert until(lambda: "Mode: ready · collaborative on" in text(page))
     assert until(lambda: live.loop.tracking, 30), "the loop never started tracking the hand"
     centre = mapper.map(BOX.center, BOX).target_m
@@ -250,26 +264,30 @@ def _drag_x(browser, live) -> None:
 
     # 50 mm to the operator's right along the red (x) arrow: scene x0 is Leap x
     d = _drag_arrow(page, live, 0, 0.05, "hmi-gizmo")
-    moved = np.subtract(d.palm_after, d.palm_before)
-    assert d.expected_m == pytest.approx(0.05, abs=0.005)  # the camera maths agrees with itself
-    assert moved[0] == pytest.approx(1000 * d.expected_m, rel=0.15, abs=3.0), (moved, d.expected_m)
-    assert abs(moved[1]) < 1.0 and abs(moved[2]) < 1.0, f"the palm moved off the dragged axis: {moved}"
+    assert d.expected_m == pytest.approx(0.05, abs=0.005)  # the ray maths agrees with the projection
+    assert d.expected_mm[0] > 40  # scene +x0 is the operator's right, Leap +x
+    d.assert_along_the_axis()
 
     # the page's hand readout shows the new palm (1 decimal)
     assert until(lambda: (p := _palm_on_page(page)) and p == pytest.approx(d.palm_after, abs=0.06)), (
         _palm_on_page(page),
         d.palm_after,
     )
-    # the loop's target follows: eq. 28 of the new palm (hand right -> waist toward 30 deg -> +x0), on the
-    # bus and on the page; radius and height unchanged, as the hand neither moved in depth nor height
+    # the loop's target follows: eq. 28 of the new palm (hand right -> waist toward 30 deg -> +x0). Within
+    # 7 mm: the loop's filter ends in the paper's dead zone (2 mm wide in x), which may hold the filtered
+    # palm up to that much short of the hand, and 2 mm of palm is 6 mm of target at this radius.
     want = np.array(mapper.map(d.palm_after, BOX).target_m)
-    assert until(lambda: np.allclose(live.loop.latest["target"]["target_m"], want, atol=0.003), 15), (
+    assert until(lambda: np.allclose(live.loop.latest["target"]["target_m"], want, atol=0.007), 15), (
         live.loop.latest["target"],
         want,
     )
-    assert until(lambda: (t := _target_on_page(page)) and t == pytest.approx(want, abs=0.002)), (
-        _target_on_page(page)
-    )
+    # the page shows the loop's target (3 decimals), once the filter has come to rest
+    assert until(
+        lambda: (
+            (t := _target_on_page(page))
+            and t == pytest.approx(live.loop.latest["target"]["target_m"], abs=0.0015)
+        )
+    ), (_target_on_page(page), live.loop.latest["target"])
     after = np.array(live.loop.latest["target"]["target_m"])
     assert after[0] - target_before[0] > 0.05, (target_before, after)
     assert np.hypot(*after[:2]) == pytest.approx(np.hypot(*target_before[:2]), abs=0.003)
@@ -298,14 +316,11 @@ def _drag_y(browser, live) -> None:
     page = _open(browser, live)
     # 50 mm away from the operator along the green (y0) arrow (foreshortened: ~20 px): Leap z -50 mm
     d = _drag_arrow(page, live, 1, 0.05, "hmi-gizmo-depth")
-    moved = np.subtract(d.palm_after, d.palm_before)
-    leap_axis, sign = SCENE_TO_LEAP_AXIS[1]
+    assert d.expected_mm[2] < -40  # scene +y0 is away from the operator, Leap -z
+    moved_z = d.palm_after[2] - d.palm_before[2]
     front, back = BOX.center[2] + BOX.size[2] / 2, BOX.center[2] - BOX.size[2] / 2
-    if (
-        abs(moved[leap_axis] - sign * 1000 * d.expected_m) > 10
-        and min(abs(d.palm_after[2] - front), abs(d.palm_after[2] - back)) < 0.01
-    ):
+    on_a_face = min(abs(d.palm_after[2] - front), abs(d.palm_after[2] - back)) < 0.01
+    if abs(moved_z - d.expected_mm[2]) > 10 and on_a_face:
         raise JumpedToTheBoxFace(f"a {d.expected_m * 1000:.0f} mm drag put the palm at {d.palm_after}")
-    assert moved[leap_axis] == pytest.approx(sign * 1000 * d.expected_m, rel=0.15, abs=3.0), moved
-    assert abs(moved[0]) < 1.0 and abs(moved[1]) < 1.0, f"the palm moved off the dragged axis: {moved}"
+    d.assert_along_the_axis()
     page.close()

@@ -295,17 +295,10 @@ def _drag_x(browser, live) -> None:
     page.close()
 
 
-class JumpedToTheBoxFace(Exception):  # noqa: N818 - reads as what happened
-    pass
+class JumpedToTheBoxFace(AssertionError):  # noqa: N818 - reads as what happened
+    """The bug this test found: translation_limits given as box corners made a depth drag jump to a face."""
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=JumpedToTheBoxFace,
-    reason="server.py passes the operator box's absolute corners as translation_limits, but drei's "
-    "PivotControls limits the offset from the pose the gizmo was mounted at: only x (box centre 0) "
-    "is right; a drag along y0 jumps to the box's front face (limits -0.494..-0.346 for an offset from 0)",
-)
 def test_dragging_the_depth_arrow_moves_the_hand_by_the_drag(live) -> None:
     in_browser(_drag_y, live)
 

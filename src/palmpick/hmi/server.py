@@ -268,16 +268,18 @@ class OperatorInterface:
             "/operator/tips", np.zeros((1, 3)), colors=(200, 120, 200), point_size=0.008, visible=False
         )
         if self.extras.dragged_hand is not None:
-            half = np.array([BOX.size[0], BOX.size[2], BOX.size[1]]) / 2000
-            lo, hi = scene3d.OPERATOR_BOX_CENTRE_M - half, scene3d.OPERATOR_BOX_CENTRE_M + half
+            # No translation_limits: drei counts them from where the page first drew the gizmo, not in the
+            # scene's frame, so absolute box corners made a depth drag jump to the box's face. The hand
+            # clamps itself to the operator's box (DraggedHand.set_palm); at the end of a drag the gizmo
+            # snaps back onto the clamped palm.
             self.gizmo = scene.add_transform_controls(
                 "/operator/drag",
                 scale=0.12,
                 disable_rotations=True,
-                translation_limits=tuple((float(a), float(b)) for a, b in zip(lo, hi, strict=True)),
                 position=scene3d.leap_to_scene(self.extras.dragged_hand.palm),
             )
             self.gizmo.on_update(lambda _: self._drag())
+            self.gizmo.on_drag_end(lambda _: self._drag_end())
 
     # -- actions -------------------------------------------------------------------------------------
     def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> bool:
@@ -313,6 +315,14 @@ class OperatorInterface:
             self.action_md.content = (
                 "✔ double tap" if hand.double_tap() else "⚠️ a double tap is still under way"
             )
+
+    def _drag_end(self) -> None:
+        hand = self.extras.dragged_hand
+        if hand is None:
+            return
+        at = scene3d.leap_to_scene(hand.palm)
+        if np.max(np.abs(np.asarray(self.gizmo.position) - at)) > 1e-3:
+            self.gizmo.position = tuple(float(x) for x in at)  # dragged past the box: back onto the palm
 
     def _drag(self) -> None:
         hand = self.extras.dragged_hand

@@ -54,11 +54,16 @@ def test_a_named_camera_feeds_the_page_and_says_its_state(tmp_path: Path) -> Non
 
         assert _until(red_shown), "the camera's red frames never reached the page (or came BGR)"
         assert _until(lambda: "streaming" in ui.camera_md.content), ui.camera_md.content
-        # and after a switch to another simulated arm the named camera is still the robot's camera
+        # after a switch to another arm it is the same camera, still streaming: opened once per session
+        cam = live.camera._cam  # noqa: SLF001
         assert live.connect("sim").startswith("connected")
         assert _until(lambda: "streaming" in ui.camera_md.content), ui.camera_md.content
+        assert live.camera._cam is cam and cam.status().reconnects == 0  # noqa: SLF001
+        frames = cam.status().frames
+        assert _until(lambda: cam.status().frames > frames + 3)
     finally:
         live.close(park=False)
+    assert cam.status().state == "closed"  # the session closed it
 
 
 def test_a_missing_camera_is_named_and_nothing_opens(tmp_path: Path) -> None:
@@ -69,7 +74,7 @@ def test_a_missing_camera_is_named_and_nothing_opens(tmp_path: Path) -> None:
 
 
 def test_the_simulated_arm_shows_its_own_camera_and_auto_on_a_real_arm_says_why_none(tmp_path: Path) -> None:
-    from palmpick.hmi.robot_view import usb_camera
+    from palmpick.hmi.robot_view import SharedCamera
 
     live = start_live(load_config(), "sim", "dragged", ServeOptions(port=0), None, fruits=1)
     try:
@@ -77,6 +82,6 @@ def test_the_simulated_arm_shows_its_own_camera_and_auto_on_a_real_arm_says_why_
     finally:
         live.close(park=False)
     # this machine has no capture device: auto says so, and no camera is opened
-    fields = usb_camera("auto")
+    fields = SharedCamera("auto").fields()
     assert "camera" not in fields and "no V4L2 capture device" in fields["camera_note"]
-    assert usb_camera("none") == {"camera_note": "no camera (--camera none)"}
+    assert SharedCamera("none").fields() == {"camera_note": "no camera (--camera none)"}

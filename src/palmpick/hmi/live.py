@@ -31,7 +31,7 @@ from palmpick.config import RobotConfig
 from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
 from palmpick.hmi.drag_hand import DraggedHand
-from palmpick.hmi.robot_view import RobotView, keepout_of, view_of
+from palmpick.hmi.robot_view import RobotView, SharedCamera, keepout_of, view_of
 from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
 from palmpick.link.codec import LinkError
 from palmpick.record.acks import Stamp, tap_acks, tap_robot_acks
@@ -154,7 +154,8 @@ class LiveSession:
         state_hz: float = 20.0,
     ) -> None:
         self.config, self.loop, self.source, self.recorder = config, loop, source, recorder
-        self.fruits, self.seed, self.camera_spec, self.state_hz = fruits, seed, camera_spec, state_hz
+        self.fruits, self.seed, self.state_hz = fruits, seed, state_hz
+        self.camera = SharedCamera(camera_spec)
         self.lock = threading.RLock()
         self.stamp = Stamp()
         self.interface: OperatorInterface | None = None
@@ -191,7 +192,7 @@ class LiveSession:
     def view(self) -> RobotView:
         if self._opened is None:
             return RobotView()
-        return view_of(self._opened, self.lock, self.camera_spec)
+        return view_of(self._opened, self.lock, self.camera)
 
     def connect(self, text: str, baud: int | None = None) -> str:
         """Drive the robot `text` names (`sim`, a port, `serial:PORT`, `dynamixel:PORT`) from now on.
@@ -205,14 +206,22 @@ class LiveSession:
             self._refuse_during_pick("connect")
             if self._opened is not None and str(self._opened.spec) == str(spec):
                 return f"connected: {self._opened.robot.capabilities.name} (already)"
-            if self._opened is not None and spec.port and self._opened.spec.port == spec.port:
+            reopen = self._opened is not None and spec.port and self._opened.spec.port == spec.port
+            if reopen:
                 self._release("disconnected")  # a port is opened once: let go of it first
-            new = open_robot(spec, self.config, self.fruits, self.seed)
+            try:
+                new = open_robot(spec, self.config, self.fruits, self.seed)
+            except PalmpickError as exc:
+                if reopen:
+                    raise _after_reopen(exc, spec) from exc
+                raise
             try:
                 state = new.robot.connect()
-                view = view_of(new, self.lock, self.camera_spec)
-            except BaseException:
+                view = view_of(new, self.lock, self.camera)
+            except BaseException as exc:
                 new.robot.close()
+                if reopen and isinstance(exc, PalmpickError):
+                    raise _after_reopen(exc, spec) from exc
                 raise
             tap_robot_acks(self.loop, new.robot, self.stamp)
             with self.lock:
@@ -358,6 +367,11 @@ class LiveSession:
             self.recorder.close()
         if robot is not None:
             robot.close()
+        self.camera.close()
+
+
+def _after_reopen(exc: PalmpickError, spec: RobotSpec) -> PalmpickError:
+    return PalmpickError(f"{exc} (the connection to {spec.port} was closed to reopen it: not connected now)")
 
 
 def _stop_quietly(robot: Any) -> None:

@@ -76,38 +76,56 @@ def sim_camera(robot: Any, lock: threading.RLock):
     return render, close
 
 
-def usb_camera(spec: str) -> dict[str, Any]:
-    """The RobotView camera fields of the camera `spec` names; `auto` finds one or says why there is none."""
-    if spec in ("none", "off"):
-        return {"camera_note": "no camera (--camera none)"}
-    from palmpick.camera import auto_camera, camera_feed, open_camera
+class SharedCamera:
+    """The robot's USB / IP camera (palmpick.camera), opened once for the session and shown by every robot
+    view: a V4L2 device opens once, and switching robots must neither lose it nor open it twice.
 
-    if spec == "auto":
-        cam, reason = auto_camera()
-        if cam is None:
-            return {"camera_note": f"no camera: {reason}"}
-    else:
-        cam = open_camera(spec)  # a named device that is missing raises DeviceNotFound: never a silent swap
-    render, close = camera_feed(cam)
-    return {
-        "camera": render,
-        "camera_close": close,
-        "camera_status": lambda: f"{cam.name}: {cam.status()}",
-    }
+    `auto` looks again at each robot that connects while none was found (a camera plugged in later)."""
+
+    def __init__(self, spec: str = "auto") -> None:
+        self.spec = spec
+        self._cam: Any = None
+        self._render: Callable | None = None
+        self._lock = threading.Lock()
+
+    def fields(self) -> dict[str, Any]:
+        """The RobotView camera fields; a named camera that is missing raises DeviceNotFound."""
+        if self.spec in ("none", "off"):
+            return {"camera_note": "no camera (--camera none)"}
+        with self._lock:
+            if self._cam is None:
+                from palmpick.camera import auto_camera, camera_feed, open_camera
+
+                if self.spec == "auto":
+                    cam, reason = auto_camera()
+                    if cam is None:
+                        return {"camera_note": f"no camera: {reason}"}
+                else:
+                    cam = open_camera(self.spec)  # a named one that is missing: DeviceNotFound, never a swap
+                self._cam = cam
+                self._render, _close = camera_feed(cam)  # closed with the session, not with a view
+            cam = self._cam
+        return {"camera": self._render, "camera_status": lambda: f"{cam.name}: {cam.status()}"}
+
+    def close(self) -> None:
+        with self._lock:
+            cam, self._cam = self._cam, None
+        if cam is not None:
+            cam.close()
 
 
-def view_of(opened: Any, lock: threading.RLock, camera_spec: str = "auto") -> RobotView:
+def view_of(opened: Any, lock: threading.RLock, camera: SharedCamera) -> RobotView:
     """The page's view of an opened robot (palmpick.robots.spec.OpenedRobot)."""
     robot, scene = opened.robot, opened.scene
     name = robot.capabilities.name
     if scene is None:  # a real arm: its camera is a USB camera, if there is one
-        return RobotView(name, str(opened.spec), **usb_camera(camera_spec))
+        return RobotView(name, str(opened.spec), **camera.fields())
     b = scene.basket
-    if camera_spec in ("auto", "sim"):
+    if camera.spec in ("auto", "sim"):
         render, close = sim_camera(robot, lock)
         cam = {"camera": render, "camera_close": close, "camera_note": "the simulator's gripper camera"}
     else:
-        cam = usb_camera(camera_spec)
+        cam = camera.fields()
     return RobotView(
         name,
         str(opened.spec),

@@ -5,8 +5,9 @@ ControlLoop's (control/loop.py), unchanged. What this adds:
 - the loop's filter is empty (the operator filtered) and its trigger is the operator's (remote_trigger.py);
 - hand messages reach the loop only if the sender holds the lease, is engaged, and the message is fresh
   and in order (freshness.py); whatever arrives, the loop's SafetyGate still enforces every limit;
-- a watchdog holds the arm within silence_timeout_ms + tick_ms of the operator falling silent, says why,
-  and stays held until the operator re-engages (watchdog.py);
+- a watchdog holds the arm within silence_timeout_ms + tick_ms of the operator falling silent (plus however
+  late the OS ran the ticker: `tick_late_ms` in the hold), says why, and stays held until the operator
+  re-engages (watchdog.py);
 - the emergency stop from any authorised operator, with or without the lease, always goes through and is
   acknowledged;
 - the loop's EventBus topics, the robot's state and its camera are published for the operators.
@@ -52,6 +53,8 @@ class StationStats:
     latency_ms: deque = field(default_factory=lambda: deque(maxlen=20_000))  # published -> applied
     transport_ms: deque = field(default_factory=lambda: deque(maxlen=20_000))  # published -> received
     wait_ms: deque = field(default_factory=lambda: deque(maxlen=20_000))  # received -> loop free
+    # how late each tick ran after it was due: the OS's share of the hold bound, which no code here controls
+    tick_late_ms: deque = field(default_factory=lambda: deque(maxlen=20_000))
 
     def drop(self, why: str) -> None:
         self.dropped[why] = self.dropped.get(why, 0) + 1
@@ -94,6 +97,7 @@ class RobotStation:
         self._estops_seen: deque[tuple[str, int]] = deque(maxlen=256)
         self._last_applied_s = -1e9
         self._idle_t_us = 0
+        self._tick_due_s: float | None = None  # when the ticker should run next
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self.session = None
@@ -487,6 +491,8 @@ class RobotStation:
 
     def _tick(self, tick, state_every, next_state, robot, advance, t0_wall, t0_sim) -> float:
         now = self.clock()
+        late = 0.0 if self._tick_due_s is None else max(0.0, now - self._tick_due_s)
+        self.stats.tick_late_ms.append(late * 1000.0)
         with self.lock:
             if advance is not None:
                 # the simulator runs in real time on the robot station; on an overloaded host it may
@@ -511,7 +517,10 @@ class RobotStation:
                         )
         if silent is not None:
             self.stats.holds_on_silence += 1
-            self._hold("operator_silent", silent_ms=round(silent * 1000.0, 1))
+            # silent_ms <= silence_timeout + tick + tick_late: the hold bound, and what the OS added to it
+            self._hold(
+                "operator_silent", silent_ms=round(silent * 1000.0, 1), tick_late_ms=round(late * 1000.0, 1)
+            )
         if lost is not None:
             with self.lock:
                 if self.lease.holder is None:  # (not if another operator took it meanwhile)
@@ -534,6 +543,7 @@ class RobotStation:
                     "holder": self.lease.holder,
                 },
             )
+        self._tick_due_s = now + tick
         self._stop.wait(max(0.0, tick - (self.clock() - now)))
         return next_state
 

@@ -3,7 +3,8 @@
 If no fresh hand message arrives for `timeout_s`, the robot holds and says why; it stays held (latched)
 until the operator re-engages explicitly, so a link that flickers back cannot restart motion on its own.
 The robot station checks it every `tick_s`, so the arm holds at most timeout_s + tick_s after the last
-message (default 100 + 10 ms, inside the issue's 150 ms).
+message (default 100 + 10 ms, inside the issue's 150 ms), plus however late the OS runs that tick (the
+station reports it with the hold as `tick_late_ms`).
 """
 
 from __future__ import annotations

@@ -62,7 +62,8 @@ class SafetyConfig:
     moving_speed_deg_s: float = 60.0  # per joint; the servo's own top speed caps it too
     limit_margin_deg: float = 0.5  # commands stay this far inside the joint limits
     max_step_dt_s: float = 0.05  # after a gap (lost frames), a step is bounded as if this much time passed
-    hand_margin_mm: float = 30.0  # a palm this far outside the interaction box holds the arm
+    # a palm this far outside the interaction box (on any axis) holds the arm: the one such margin
+    hand_margin_mm: float = 30.0
     min_confidence: float = 0.2  # below it the hand counts as lost (Leap v2+ "confidence")
     pick_max_error_deg: float = 3.0  # no pick while any joint is further than this from its target
     link_radius_m: float = 0.025  # the arm's links as capsules of this radius for the keep-out check

@@ -222,8 +222,10 @@ def _connect_on_the_page(browser, live, port, artifacts, text, press) -> None:
     assert _until(lambda: "connected: sim (MuJoCo)" in text(page) or "Mode:" in text(page), 30)
     press(page.get_by_text("Communication", exact=True))
     # viser's text inputs carry no accessible name: the input that follows the "Port" label
-    field = page.locator("label", has_text="Port").filter(has_not_text="Baud").first.locator(
-        "xpath=following::input[1]"
+    field = (
+        page.locator("label", has_text="Port")
+        .filter(has_not_text="Baud")
+        .first.locator("xpath=following::input[1]")
     )
     field.wait_for(timeout=30_000)
     assert field.input_value() == "sim"

@@ -294,7 +294,9 @@ class ControlLoop:
         elif key == "keepout_remove":
             # a name (a box added at run time), or {name, config_boxes: true} for a robot config's box
             if isinstance(value, dict):
-                self.safety.remove_keepout(str(value.get("name")), config_boxes=value.get("config_boxes") is True)
+                self.safety.remove_keepout(
+                    str(value.get("name")), config_boxes=value.get("config_boxes") is True
+                )
             else:
                 self.safety.remove_keepout(str(value))
         elif key == "mapping":

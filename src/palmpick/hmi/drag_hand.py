@@ -10,9 +10,10 @@ which points down for a palm-down hand) by `TAP_DEPTH_MM` in `TAP_DOWN_S` and co
 twice, lowest points `TAP_GAP_S` apart, slow enough to be sampled on a busy host (a 30 Hz source still
 sees four frames of each dip). That is inside signal/taps.py's defaults (8-70 mm deep, >= 80 mm/s
 down, back within 0.25 s, lowest points 0.08-0.40 s apart), so palmpick's own detector recognises it.
-The depth is 30 mm, not less: a perfectly still finger gives the detector a flat stretch before the dip,
-and it measures the down speed from the first point of that stretch within `max_down_s` (0.3 s), so
-the dip must be >= 80 mm/s x 0.3 s = 24 mm deep to pass even then.
+The depth is 30 mm: the detector judges the down speed between the dip's 20 % and 80 % levels, which a
+30 mm dip in `TAP_DOWN_S` passes with a wide margin on a 30 Hz source, and it dates the tap's onset to the
+finger's last still sample (signal/taps.py `motion_start`), so the double-tap duration the report prints
+is the dip's own.
 """
 
 from __future__ import annotations

@@ -69,16 +69,44 @@ def _engage(op, st):
     assert wait_for(lambda: st.loop.tracking, 15.0), "the arm did not reach the ready pose"
 
 
+def _stream_gaps(op, frames, rate_hz=100.0) -> float:
+    """Stream as _stream does; returns the longest gap (s) between two feeds, as this process saw it."""
+    t = last = time.monotonic()
+    longest = 0.0
+    for f in frames:
+        op.feed(f)
+        now = time.monotonic()
+        longest, last = max(longest, now - last), now
+        t += 1.0 / rate_hz
+        time.sleep(max(0.0, t - time.monotonic()))
+    return longest
+
+
 def test_replayed_hand_moves_the_arm_within_limits(rig):
+    """Every frame of the recording is applied and the arm follows within its limits. A host that starves
+    this test's own operator thread past the silence timeout makes the station hold, rightly (that is
+    test_silence_holds_...'s subject): such a run is told apart by the operator's own feed gaps and run
+    again, at most three times; a hold while the operator did stream in time still fails."""
     st, robot, operator = rig
     op = operator()
-    _engage(op, st)
-    start = np.array(robot.joints_deg())
-    _stream(op, _frames())
-    end = np.array(robot.joints_deg())
-    # the recording's hand moves to the operator's right: the waist turns from 90 deg toward 30 (Fig. 10)
-    assert end[0] < start[0] - 10.0
-    assert st.stats.hand_applied >= 360 and st.loop.stats.limit_violations == 0
+    timeout_s = st.cfg.silence_timeout_ms / 1000.0
+    runs = []
+    for _ in range(3):
+        _engage(op, st)
+        applied, holds = st.stats.hand_applied, st.stats.holds_on_silence
+        gap = _stream_gaps(op, _frames())
+        end = np.array(robot.joints_deg())
+        runs.append((gap, st.stats.hand_applied - applied, st.stats.holds_on_silence - holds))
+        if gap < 0.8 * timeout_s:  # the operator streamed in time: this run counts
+            break
+        op.control.set_collaborative(False)  # starved: disengage, and stream again from the start
+    gap, applied, holds = runs[-1]
+    assert gap < 0.8 * timeout_s, f"the host starved the operator on every run: {runs}"
+    assert holds == 0 and applied >= 360, runs
+    # the recording's hand moves to the operator's right: the waist turns from the ready pose's 90 deg
+    # toward 30 (Fig. 10)
+    assert end[0] < float(st.loop.ready_deg[0]) - 10.0
+    assert st.loop.stats.limit_violations == 0
     assert st.loop.stats.max_step_ratio <= 1.0 + 1e-6
     assert robot.violations == {"position": 0, "speed": 0}
 

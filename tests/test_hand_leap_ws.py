@@ -115,7 +115,8 @@ def test_no_service_is_a_clear_error_naming_the_url():
 
 def test_the_source_reconnects_when_the_service_restarts(wave):
     events: list[dict] = []
-    first = FakeLeapService(wave[:30], profile="v2", port=0, speed=8)
+    # silent after its frames, so the source has read exactly those when the service goes away
+    first = FakeLeapService(wave[:30], profile="v2", port=0, speed=8, after_end="silent")
     with running(first) as svc:
         port = svc.port
         src = LeapWebSocketSource(svc.url, on_event=events.append, reconnect_s=0.05)
@@ -132,7 +133,7 @@ def test_the_source_reconnects_when_the_service_restarts(wave):
 
 
 def test_a_restarted_service_with_an_earlier_clock_is_followed(wave):
-    first = FakeLeapService(wave[50:70], profile="v2", port=0, speed=8)
+    first = FakeLeapService(wave[50:70], profile="v2", port=0, speed=8, after_end="silent")
     with running(first) as svc:
         port = svc.port
         src = LeapWebSocketSource(svc.url, reconnect_s=0.05)
@@ -268,3 +269,31 @@ def test_a_clock_jump_in_a_recording_does_not_stall_the_service(wave):
     frames, _, _ = _take(FakeLeapService(jumpy, profile="v2", port=0, max_wait_s=0.2), 3)
     assert [f.frame_id for f in frames] == [w["id"] for w in wave[:3]]
     assert time.monotonic() - t0 < 30  # not 11.6 days: the wait is bounded and the pace restarts
+
+
+def test_after_the_recording_the_service_sends_frames_without_hands(wave):
+    """A real service keeps streaming when the hand leaves: empty frames, ids and timestamps going on, at
+    the device's rate; "silent" keeps the old behaviour (the connection open, nothing sent)."""
+    n = len(wave)
+    frames, _, _ = _take(FakeLeapService(wave[-40:], profile="v2", port=0, speed=4), 40 + 30)
+    played, after = frames[:40], frames[40:]
+    assert all(f.hands for f in played) and not any(f.hands for f in after)
+    ids = [f.frame_id for f in frames]
+    ts = [f.timestamp_us for f in frames]
+    assert ids == sorted(set(ids)) and ts == sorted(ts) and ids[40] == ids[39] + 1
+    # the no-hand frames come at the recording's own rate (device time)
+    rec = (wave[-1]["timestamp"] - wave[-40]["timestamp"]) / 39
+    step = (ts[-1] - ts[40]) / (len(after) - 1)
+    assert step == pytest.approx(rec, rel=0.1), (step, rec, n)
+    assert all(f.interaction_box is not None for f in after)  # the service still describes its box
+
+    svc = FakeLeapService(wave[-10:], profile="v2", port=0, speed=8, after_end="silent")
+    with running(svc) as s:
+        src = LeapWebSocketSource(s.url)
+        got = list(itertools.islice(src, 10))
+        time.sleep(0.5)
+        assert svc.clients[-1].sent_frames == 10  # nothing after the recording
+        src.close()
+    assert len(got) == 10
+    with pytest.raises(ValueError, match="after_end"):
+        FakeLeapService(wave, after_end="loop")

@@ -32,13 +32,26 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="which server to imitate: Leap service v1-v4 or the UltraleapTrackingWebSocket bridge",
     )
     p.add_argument("--speed", type=float, default=1.0, help="pace relative to the recording (default 1)")
+    p.add_argument(
+        "--after-end",
+        choices=("empty", "silent"),
+        default="empty",
+        help="after the recording (without --loop): frames with no hands, as a real service sends when "
+        "the hand has left (default), or silence",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     frames = load_frames(args.file)
     service = FakeLeapService(
-        frames, profile=args.profile, loop=args.loop, speed=args.speed, host=args.host, port=args.port
+        frames,
+        profile=args.profile,
+        loop=args.loop,
+        speed=args.speed,
+        host=args.host,
+        port=args.port,
+        after_end=args.after_end,
     )
 
     async def main() -> None:

@@ -4,8 +4,10 @@ It speaks the real WebSocket protocol (palmpick.hand.wire): `/vN.json`, a close 
 its profile does not serve (so leapjs and palmpick fall back), the version message first, a device event,
 then the recording's frames at their recorded pace (device timestamps), for every client from the start.
 Frames flow only once the client says `background` or `focused` (the Leap service's rule; the Ultraleap
-bridge streams regardless); gestures only after `enableGestures`. At the end the connection stays open
-(or, with loop, the recording starts again with timestamps and ids that keep increasing).
+bridge streams regardless); gestures only after `enableGestures`. At the end of the recording the
+service goes on as a real one does when the hand has left: frames with no hands at the recording's rate,
+ids and timestamps going on (`after_end="empty"`, the default), or it falls silent with the connection
+open (`"silent"`); with loop, the recording starts again with timestamps and ids that keep increasing.
 """
 
 from __future__ import annotations
@@ -37,6 +39,9 @@ from palmpick.hand.wire import (
 )
 
 log = logging.getLogger(__name__)
+
+AFTER_END = ("empty", "silent")
+EMPTY_RATE_HZ = (10.0, 200.0)  # the rate of the no-hand frames: the recording's, within what a Leap does
 
 # A recording's clock may jump (a corrupt timestamp, a paused service): never wait longer than this for
 # one frame, and pace on from the jump.
@@ -85,7 +90,10 @@ class FakeLeapService:
         host: str = "127.0.0.1",
         port: int = 6437,
         max_wait_s: float = MAX_WAIT_S,
+        after_end: str = "empty",
     ) -> None:
+        if after_end not in AFTER_END:
+            raise ValueError(f"after_end must be one of {AFTER_END}, got {after_end!r}")
         if profile not in PROFILES:
             raise ValueError(f"profile must be one of {sorted(PROFILES)}, got {profile!r}")
         if speed <= 0:
@@ -97,6 +105,7 @@ class FakeLeapService:
         self.host = host
         self.port = port
         self.max_wait_s = max_wait_s
+        self.after_end = after_end
         self.clients: list[ClientState] = []
         self._server: Server | None = None
 
@@ -197,13 +206,51 @@ class FakeLeapService:
                     last_id = item["id"]
                 await ws.send(json.dumps(msg))
                 state.sent_frames += 1
-            if not self.loop or not self.frames:
+            if not self.frames:
+                return
+            if not self.loop:
+                if self.after_end == "empty":
+                    await self._play_empty(ws, state, version)
                 return
             first = next((f for f in self.frames if isinstance(f, dict)), {})
             span_ts = last_ts - first.get("timestamp", 0) if isinstance(first.get("timestamp"), int) else 0
             span_id = last_id - first.get("id", 0) if isinstance(first.get("id"), int) else 0
             lap_ts += span_ts + 9000  # one ~110 Hz frame interval between laps
             lap_id += span_id + 1
+
+    async def _play_empty(self, ws: ServerConnection, state: ClientState, version: int) -> None:
+        """The hand has left: frames with no hands, ids and timestamps going on, until the client leaves."""
+        dicts = [f for f in self.frames if isinstance(f, dict)]
+        if not dicts:
+            return
+        last = dicts[-1]
+        ts = last.get("timestamp")
+        fid = last.get("id")
+        rate = _recorded_rate(dicts)
+        ts = int(ts) if isinstance(ts, int | float) and not isinstance(ts, bool) and math.isfinite(ts) else 0
+        fid = fid if isinstance(fid, int) and not isinstance(fid, bool) else 0
+        template = {k: v for k, v in last.items() if k in ("interactionBox", "currentFrameRate", "devices")}
+        loop = asyncio.get_running_loop()
+        t_next = loop.time()
+        while True:
+            if not state.streaming.is_set():
+                await state.streaming.wait()
+                t_next = loop.time()
+            t_next += 1.0 / (rate * self.speed)
+            await asyncio.sleep(max(0.0, t_next - loop.time()))
+            ts += int(1e6 / rate)
+            fid += 1
+            item = {**template, "id": fid, "timestamp": ts, "hands": [], "pointables": [], "gestures": []}
+            await ws.send(json.dumps(frame_for(item, self.profile, version, False)))
+            state.sent_frames += 1
+
+
+def _recorded_rate(frames: list[dict[str, Any]]) -> float:
+    """Frames per second of the recording from its device timestamps (60 when it cannot tell)."""
+    ts = [f["timestamp"] for f in frames if isinstance(f.get("timestamp"), int | float)]
+    span = (ts[-1] - ts[0]) / 1e6 if len(ts) > 1 else 0.0
+    rate = (len(ts) - 1) / span if span > 0 else 60.0
+    return min(max(rate, EMPTY_RATE_HZ[0]), EMPTY_RATE_HZ[1])
 
 
 @contextlib.contextmanager

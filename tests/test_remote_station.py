@@ -297,12 +297,34 @@ def test_one_operator_switches_between_two_robots(config):
         assert wait_for(lambda: discover_robots(op.session, 0.5) == ["r1", "r2"], 10.0)
         op.acquire()
         assert stations[0].lease.holder == "op-a" and stations[1].lease.holder is None
-        op.switch("r2")  # r1 is released (and holds); r2 is now this operator's
-        assert stations[0].lease.holder is None and stations[0].hold_reason == "operator_released"
-        assert stations[1].lease.holder == "op-a"
-        op.control.set_collaborative(True)
-        assert wait_for(lambda: stations[1].engaged and stations[1].loop.modes.mode == "ready", 5.0)
-        assert stations[0].loop.modes.mode == "zero"  # the other robot was not touched
+        # the operator's page: the Communication panel is the robot switch (its field: the robot id)
+        from palmpick.hmi.server import OperatorInterface, ServeOptions
+        from palmpick.remote.operator_page import RobotSwitch, operator_extras
+
+        switch = RobotSwitch(op)
+        ui = OperatorInterface(
+            op.control, op.bus, config, ServeOptions(port=0), operator_extras(op, "none", switch)
+        )
+        switch.interface = ui
+        try:
+            assert ui.comm.port_text.value == "r1" and "`r1`, `r2`" in ui.comm.ports_md.content
+            with pytest.raises(ValueError, match="no robot 'r9' answers"):
+                ui.extras.connect("r9", 0)
+            with pytest.raises(ValueError, match="robot id"):
+                ui.extras.connect("r1/../x", 0)
+            assert stations[0].lease.holder == "op-a"  # refused: nothing changed
+            # r1 is released (and holds); r2 is now this operator's
+            assert ui.extras.connect("r2", 0) == "connected: remote r2"
+            assert stations[0].lease.holder is None and stations[0].hold_reason == "operator_released"
+            assert stations[1].lease.holder == "op-a" and op.robot_id == "r2"
+            assert wait_for(lambda: ui.extras.robot_name == "remote r2", 5.0)
+            op.control.set_collaborative(True)
+            assert wait_for(lambda: stations[1].engaged and stations[1].loop.modes.mode == "ready", 5.0)
+            assert stations[0].loop.modes.mode == "zero"  # the other robot was not touched
+            assert ui.extras.disconnect() == "released remote r2 (it holds)"
+            assert wait_for(lambda: stations[1].lease.holder is None, 5.0)
+        finally:
+            ui.close()
     finally:
         op.close()
         for st in stations:

@@ -172,11 +172,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _serve(station, cfg, args):
-    from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
+    from palmpick.hmi.server import OperatorInterface, ServeOptions
+    from palmpick.remote.operator_page import RobotSwitch, operator_extras
 
-    extras = Extras(
-        robot_name=f"remote {station.robot_id}",
-        hand_name=args.hand or "none",
-        camera=lambda: station.camera_image,
-    )
-    return OperatorInterface(station.control, station.bus, cfg, ServeOptions(port=args.port), extras)
+    switch = RobotSwitch(station)
+    extras = operator_extras(station, args.hand or "none", switch)
+    ui = OperatorInterface(station.control, station.bus, cfg, ServeOptions(port=args.port), extras)
+    switch.interface = ui
+    return ui

@@ -40,13 +40,14 @@ class CommunicationPanel:
         connect: Callable[[str, int], str] | None,
         disconnect: Callable[[], str] | None,
         connected_name: str,
+        label: str = "Port",
+        hint: str = "sim, a serial port (the lower computer), or dynamixel:PORT (a U2D2 bus)",
+        found: Callable[[], list[str]] = serial_ports,
     ) -> None:
         self._connect_fn, self._disconnect_fn = connect, disconnect
         self._busy = threading.Lock()
         fixed = "the robot is chosen when palmpick starts (--robot)" if connect is None else None
-        self.port_text = gui.add_text(
-            "Port", port, hint="sim, a serial port (the lower computer), or dynamixel:PORT (a U2D2 bus)"
-        )
+        self.port_text = gui.add_text(label, port, hint=hint)
         bauds = tuple(str(b) for b in BAUD_RATES)
         self.baud = gui.add_dropdown(
             "Baud rate", bauds, initial_value=str(baud) if str(baud) in bauds else bauds[0]
@@ -54,9 +55,9 @@ class CommunicationPanel:
         self.connect_button = gui.add_button("Connect", disabled=connect is None, hint=fixed)
         self.disconnect_button = gui.add_button("Disconnect", disabled=disconnect is None, hint=fixed)
         self.status_md = gui.add_markdown(f"connected: {connected_name}")
-        found = serial_ports()
+        seen = found()
         self.ports_md = gui.add_markdown(
-            "ports found: " + (", ".join(f"`{p}`" for p in found) if found else "none")
+            f"{label.lower()}s found: " + (", ".join(f"`{p}`" for p in seen) if seen else "none")
         )
         self.connect_button.on_click(lambda _: self._start(self._connect))
         self.disconnect_button.on_click(lambda _: self._start(self._disconnect))

@@ -93,6 +93,9 @@ class Extras:
     connect: Callable[[str, int], str] | None = None  # (port, baud) -> status text; None: fixed at start
     disconnect: Callable[[], str] | None = None  # -> status text
     port: str = ""  # the port field's first value: the robot's spec ("sim", "serial:/dev/ttyACM0")
+    port_label: str = "Port"  # "Robot id" at a remote operator's station
+    port_hint: str = "sim, a serial port (the lower computer), or dynamixel:PORT (a U2D2 bus)"
+    ports_found: Callable[[], list[str]] | None = None  # None: the serial ports the OS lists
     camera_note: str = ""  # why there is no camera, when there is none
     camera_status: Callable[[], str] | None = None  # a USB camera's state line, refreshed with its image
 
@@ -232,6 +235,9 @@ class OperatorInterface:
                 self.extras.connect,
                 self.extras.disconnect,
                 self.extras.robot_name,
+                label=self.extras.port_label,
+                hint=self.extras.port_hint,
+                **({"found": self.extras.ports_found} if self.extras.ports_found else {}),
             )
 
         # 3D: ground, sector ring, arm, target, fruit, basket, keep-outs, operator's box, hand.

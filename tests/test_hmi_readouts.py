@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -174,9 +175,12 @@ def test_sim_camera_renders_the_scene(config) -> None:
     sim = SimRobot(config, make_scene(config, 3, 1))
     out: dict = {}
 
-    def in_thread() -> None:  # the GL context lives and dies in one thread, as in the page's refresher
+    def in_thread() -> None:  # polled as the page's refresher does, until the render process is up
         render, close = sim_camera(sim, threading.RLock())
-        out["img"] = render()
+        end = time.monotonic() + 60
+        while (img := render()) is None and time.monotonic() < end:
+            time.sleep(0.1)
+        out["img"] = img
         close()
 
     t = threading.Thread(target=in_thread)

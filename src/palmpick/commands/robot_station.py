@@ -81,9 +81,9 @@ def run(args: argparse.Namespace) -> int:
     station = RobotStation(args.id, loop, zopts, rcfg, on_event=_printer())
     camera = None
     if not args.no_camera and rcfg.camera_hz > 0 and args.robot == "sim":
-        from palmpick.remote.camera import SimCamera
+        from palmpick.robots.sim.camera_process import CameraProcess
 
-        camera = station.camera = SimCamera(robot, station.lock, rcfg.camera_size)
+        camera = station.camera = CameraProcess(robot, station.lock, rcfg.camera_size)
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     station.start()

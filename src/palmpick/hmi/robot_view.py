@@ -7,7 +7,6 @@ on a real one when one is present (`--camera auto`, the default), or the one `--
 
 from __future__ import annotations
 
-import copy
 import logging
 import threading
 from collections.abc import Callable
@@ -48,8 +47,10 @@ def keepout_of(cfg: RobotConfig) -> tuple:
     return tuple((b.name, tuple(b.min_m), tuple(b.max_m)) for b in getattr(safety, "keepout", ()))
 
 
-def sim_camera(robot: Any, lock: threading.RLock):
-    """The simulator's gripper camera, rendered in the page's refresh thread (the GL context's thread)."""
+def sim_camera(robot: Any, lock: threading.RLock, size: tuple[int, int] = (240, 320)):
+    """(render, close) of the simulator's gripper camera, rendered in a process of its own
+    (robots/sim/camera_process.py): the runner and the page never wait for a software render, and this
+    process never makes a second MuJoCo GL context. render() is None while that process starts."""
     holder: dict[str, Any] = {}
 
     def render():
@@ -57,12 +58,10 @@ def sim_camera(robot: Any, lock: threading.RLock):
             return None
         try:
             if "cam" not in holder:
-                from palmpick.robots.sim.camera import SimCamera
+                from palmpick.robots.sim.camera_process import CameraProcess
 
-                holder["cam"] = SimCamera(robot.model)
-            with lock:  # copy the state under the lock, render the copy outside it: the arm never waits
-                data = copy.copy(robot.data)
-            return holder["cam"].render(data, "gripper_cam")
+                holder["cam"] = CameraProcess(robot, lock, size, name="gripper_cam")
+            return holder["cam"]()
         except RuntimeError as exc:
             holder["error"] = exc
             log.warning("no camera view: %s", exc)

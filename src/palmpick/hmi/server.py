@@ -284,8 +284,7 @@ class OperatorInterface:
                 disable_rotations=True,
                 position=scene3d.leap_to_scene(self.extras.dragged_hand.palm),
             )
-            self.gizmo.on_update(lambda _: self._drag())
-            self.gizmo.on_drag_end(lambda _: self._drag_end())
+            self.gizmo.on_update(self._gizmo_event)
 
     # -- actions -------------------------------------------------------------------------------------
     def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> bool:
@@ -321,6 +320,11 @@ class OperatorInterface:
             self.action_md.content = (
                 "✔ double tap" if hand.double_tap() else "⚠️ a double tap is still under way"
             )
+
+    def _gizmo_event(self, event: Any) -> None:
+        self._drag()
+        if getattr(event, "phase", None) == "end":  # viser 1.x: "start", "update", "end"
+            self._drag_end()
 
     def _drag_end(self) -> None:
         hand = self.extras.dragged_hand

@@ -1,10 +1,13 @@
-"""The robot's camera for the operator: a MuJoCo render of the simulated arm's "operator" camera.
+"""A simulated arm's camera rendered in a process of its own: the page's gripper camera (hmi/robot_view.py)
+and the remote operator's view (commands/robot_station.py).
 
-A real arm would give a USB camera here (any callable returning HxWx3 uint8). MuJoCo needs an OpenGL
-context: headless hosts use EGL (MUJOCO_GL=egl). Software rendering takes 60-100 ms a frame on a laptop
-without a GPU and holds the interpreter meanwhile, which would delay the hand stream and trip the
-hold-on-silence watchdog; so the render runs in its own process, at a lower priority, on a copy of the
-arm's joint positions taken under the station's lock.
+A real arm gives a USB camera instead (palmpick.camera). MuJoCo needs an OpenGL context: headless hosts use
+EGL (MUJOCO_GL=egl). Software rendering takes 60-100 ms a frame on a laptop without a GPU and holds the
+interpreter meanwhile, which would delay the hand stream (and trip the remote hold-on-silence watchdog);
+and a second mujoco.Renderer in one process can hang in mjr_makeContext's static-init guard once another
+extension's C++ runtime is loaded (seen with zenoh and OpenCV imported: libmujoco's own libc++abi guard
+never released). So the render runs in its own process, one renderer for its life, at a lower priority,
+on a copy of the arm's joint positions taken under the caller's lock.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
     renderer.close()
 
 
-class SimCamera:
+class CameraProcess:
     def __init__(
         self,
         robot,

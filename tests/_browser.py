@@ -4,10 +4,11 @@ does not wait for the 3D view to settle, and polling a condition instead of slee
 from __future__ import annotations
 
 import threading
-import time
 from pathlib import Path
 
 import pytest
+
+from tests._wait import until as _until
 
 CHROMIUM = Path("/usr/bin/chromium")
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
@@ -68,10 +69,4 @@ def text(page) -> str:
 
 def until(pred, timeout: float = 20.0):
     """pred()'s first truthy value within timeout seconds (polled every 0.1 s), else its last value."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.1)
-    return pred()
+    return _until(pred, timeout, 0.1)

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import os
 import socket
-import time
 from pathlib import Path
 
 import pytest
+
+from tests._wait import until
 
 LEAP = Path(os.environ.get("PALMPICK_LEAP_DATA", Path(__file__).resolve().parents[1] / "../shared/data/leap"))
 # 367 frames at 100 Hz of one right hand moving to the operator's right (leapjs-playback, Apache-2.0)
@@ -33,10 +34,4 @@ def free_port() -> int:
 
 
 def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.01):
-    t_end = time.monotonic() + timeout_s
-    while time.monotonic() < t_end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(period_s)
-    return pred()
+    return until(pred, timeout_s, period_s)

@@ -4,7 +4,6 @@ by OpenCV (this machine has no /dev/video*): the same capture path a webcam take
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import cv2  # the camera extra (opencv-python-headless), part of .[all]: a missing one fails, never skips
@@ -15,16 +14,7 @@ from palmpick.config import load_config
 from palmpick.errors import DeviceNotFound
 from palmpick.hmi.live import start_live
 from palmpick.hmi.server import ServeOptions
-
-
-def _until(pred, timeout: float = 15.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.05)
-    return pred()
+from tests._wait import until as _until
 
 
 def _red_clip(path: Path, frames: int = 30) -> Path:

@@ -15,19 +15,10 @@ from palmpick.errors import PalmpickError
 from palmpick.hmi.live import start_live
 from palmpick.hmi.server import ServeOptions
 from palmpick.record.mcap_reader import read_session
+from tests._wait import until as _until
 from tests.lower_fixtures import emulator, quick_cfg  # noqa: F401
 
 ZERO = (90.0, 90.0, 0.0, 0.0)  # the zero pose: the arm straight up (2.8.2)
-
-
-def _until(pred, timeout: float = 15.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.05)
-    return pred()
 
 
 class MotionLines:

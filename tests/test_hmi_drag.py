@@ -4,7 +4,6 @@ WebSocket) moves the dragged hand, and the real loop steers the simulated arm to
 from __future__ import annotations
 
 import asyncio
-import time
 
 import msgspec
 import numpy as np
@@ -16,13 +15,7 @@ from palmpick.config import load_config
 from palmpick.hmi import scene3d
 from palmpick.hmi.live import start_live
 from palmpick.hmi.server import ServeOptions
-
-
-def _until(pred, timeout: float = 20.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not pred():
-        time.sleep(0.05)
-    return pred()
+from tests._wait import until as _until
 
 
 def test_dragging_the_gizmo_steers_the_arm() -> None:

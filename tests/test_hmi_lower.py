@@ -3,12 +3,12 @@ shows in the page's sent/received areas (paper 2.8.3) and lands in the session."
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 from palmpick.hmi.live import start_live
 from palmpick.hmi.server import ServeOptions
 from palmpick.record.mcap_reader import read_session
+from tests._wait import until as _until
 from tests.lower_fixtures import emulator, quick_cfg  # noqa: F401
 
 
@@ -20,13 +20,6 @@ def _seq(line: str) -> str:
 
 def _is_motion(tx, seq: str) -> bool:
     return any(_seq(e.payload["line"]) == seq and e.payload["line"].startswith("c ") for e in tx)
-
-
-def _until(pred, timeout: float = 15.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not pred():
-        time.sleep(0.05)
-    return pred()
 
 
 def test_serial_traffic_is_shown_and_recorded(emulator, quick_cfg, tmp_path: Path) -> None:  # noqa: F811

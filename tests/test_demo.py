@@ -62,7 +62,8 @@ def test_same_seed_same_tree_and_operator(config):
     [
         (["--fruits", "99"], "--fruits must be 0..40"),
         (["--robot", "serial:/dev/nonexistent-palmpick"], "--hand synthetic needs the simulated tree"),
-        (["--robot", "usb"], "unknown --robot"),
+        (["--robot", "usb"], "unknown robot 'usb' (known: sim, serial:PORT[@BAUD], dynamixel:PORT[@BAUD])"),
+        (["--robot", "serial:/dev/ttyUSB0@12"], "baud 12 is not one of"),
         (["--hand", "glove"], "unknown --hand"),
     ],
 )

@@ -16,12 +16,17 @@ import threading
 import time
 
 from palmpick.commands._common import add_config_option, emit
-from palmpick.errors import DeviceNotFound, PalmpickError
+from palmpick.errors import PalmpickError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the mission: the synthetic operator picks a simulated tree (Table 4)")
-    p.add_argument("--robot", default="sim", help="sim (default) or serial:PORT (the lower computer)")
+    p.add_argument(
+        "--robot",
+        default="sim",
+        help="sim (default), serial:PORT[@BAUD] (the lower computer) or dynamixel:PORT[@BAUD] (a U2D2 "
+        "bus: motion only, it cannot pick)",
+    )
     p.add_argument("--hand", default="synthetic", help="synthetic (default), leap, leap:URL or replay:FILE")
     p.add_argument("--headless", action="store_true", help="no interface; as fast as the physics runs")
     p.add_argument("--fruits", type=int, default=12, help="fruit on the simulated tree (default 12)")
@@ -54,8 +59,9 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config)
     if not 0 <= args.fruits <= 40:
         raise PalmpickError(f"--fruits must be 0..40, got {args.fruits}")
-    if args.robot != "sim" and not args.robot.startswith("serial:"):
-        raise PalmpickError(f"unknown --robot {args.robot!r} (known: sim, serial:PORT)")
+    from palmpick.robots.spec import parse_robot_spec
+
+    parse_robot_spec(args.robot)  # an unknown robot is named before anything opens
     if args.hand == "synthetic":
         if args.robot != "sim":
             raise PalmpickError(
@@ -159,6 +165,7 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
         camera=camera[0] if isinstance(camera, tuple) else camera,
         camera_close=camera[1] if isinstance(camera, tuple) else None,
         fruit_positions=locked(mission.sim.fruit_positions, lock),  # picked fruit move in the 3D view
+        port="sim",  # the demo runs its own simulated mission: `palmpick serve` can switch robots
     )
     ui = OperatorInterface(
         LockedControl(mission.loop, lock), mission.loop.bus, cfg, ServeOptions(port=args.port), extras
@@ -192,7 +199,9 @@ def _other_hand(args: argparse.Namespace, cfg) -> int:
         sim = SimRobot(cfg, make_scene(cfg, args.fruits, args.seed))
         robot, clock = sim, sim.clock
     else:
-        robot, clock = _lower(args.robot, cfg), WallClock()
+        from palmpick.robots.spec import open_robot
+
+        robot, clock = open_robot(args.robot, cfg).robot, WallClock()
     loop = ControlLoop(
         cfg,
         robot,
@@ -247,12 +256,3 @@ def _other_hand(args: argparse.Namespace, cfg) -> int:
     emit(report) if args.json else print(report)
     robot.close()
     return 0
-
-
-def _lower(spec: str, cfg):
-    port = spec.split(":", 1)[1]
-    try:
-        from palmpick.robots.lower.robot import LowerRobot
-    except ImportError as exc:
-        raise DeviceNotFound(f"--robot {spec}: the lower-computer backend is not in this build") from exc
-    return LowerRobot(port, cfg)

@@ -10,6 +10,7 @@ anything opens it.
 from __future__ import annotations
 
 import os
+import re
 import stat
 from dataclasses import dataclass
 from typing import Any
@@ -42,7 +43,10 @@ def parse_robot_spec(text: str, baud: int | None = None) -> RobotSpec:
         raise PalmpickError(f"no robot given (known: {', '.join(ROBOTS)})")
     if s == "sim":
         return RobotSpec("sim")
-    kind, _, rest = s.partition(":") if ":" in s and not s.startswith("/") else ("serial", "", s)
+    if s.startswith("/") or re.fullmatch(r"COM\d+", s):  # a bare port: the lower computer's
+        kind, rest = "serial", s
+    else:
+        kind, _, rest = s.partition(":")
     if kind not in ("serial", "dynamixel") or not rest:
         raise PalmpickError(f"unknown robot {text!r} (known: {', '.join(ROBOTS)})")
     port, _, b = rest.partition("@")

@@ -93,7 +93,9 @@ def test_synthetic_session_served_recorded_and_replayed_gives_its_picks(tmp_path
     frames = load_frames("synthetic:3")  # 5 reaches, each followed by a double tap
     assert all(f["hands"] and f["hands"][0]["type"] == "right" for f in frames)
     out = tmp_path / "syn.jsonl"
-    with running(FakeLeapService(frames, profile="v2", port=0, speed=20)) as svc, JsonlRecorder(out) as rec:
+    # silent after the session: the recorder keeps every message, so no-hand frames would be counted too
+    served = FakeLeapService(frames, profile="v2", port=0, speed=20, after_end="silent")
+    with running(served) as svc, JsonlRecorder(out) as rec:
         src = LeapWebSocketSource(svc.url, on_message=rec.write)
         n = sum(1 for _, _f in zip(range(len(frames)), src, strict=False))
         src.close()

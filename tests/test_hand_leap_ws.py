@@ -100,7 +100,9 @@ def test_bad_messages_on_the_wire_are_dropped_and_counted(wave):
         wave[1],
         wave[4],
     ]
-    frames, src, _ = _take(FakeLeapService(msgs, profile="v2", port=0, speed=8), 4)
+    # silent after its messages: the counts below are of these nine (a served session would go on with
+    # frames that have no hands, and the source may count some before it is closed)
+    frames, src, _ = _take(FakeLeapService(msgs, profile="v2", port=0, speed=8, after_end="silent"), 4)
     assert [f.frame_id for f in frames] == [wave[i]["id"] for i in (0, 1, 2, 4)]
     s = src.stats
     assert s.reasons == {"json": 1, "non_finite": 1, "not_object": 1, "bad_type": 1, "out_of_order": 1}

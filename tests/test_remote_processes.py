@@ -102,13 +102,35 @@ def _operator(pki, port, who, *args):
     )
 
 
+SILENCE_MS = 100.0  # [remote] silence_timeout_ms, the default both stations run with here
+
+
+def _stream_in_time(start) -> tuple[Proc, dict]:
+    """Run the operator `start()` makes until one run streamed its recording without starving.
+
+    A host that pauses the operator's process past the robot's silence timeout makes the robot hold, rightly
+    (the silence tests' subject), and the rest of that recording is refused. Such a run is told apart by the
+    operator's own longest pause between two hand messages (`max_send_gap_ms`, from its summary) and run
+    again, at most three times. A run that streamed in time is returned whatever the robot did with it, so
+    a wrong hold on such a run fails the caller's assertions."""
+    runs = []
+    for _ in range(3):
+        op = start()
+        assert op.wait(90) == 0, op.stderr()
+        summary = op.find(lambda x: x.get("type") == "summary")
+        runs.append(summary["max_send_gap_ms"])
+        if summary["max_send_gap_ms"] < 0.8 * SILENCE_MS:
+            return op, summary
+    pytest.fail(f"the host starved the operator on every run (longest send gaps, ms): {runs}")
+
+
 def test_replay_at_the_operator_moves_the_arm_and_the_camera_comes_back(site):
     pki, port, robot = site
-    op = _operator(pki, port, "op-a", "--hand", f"replay:{recording()}", "--engage", "--seconds", "6")
-    assert op.wait(90) == 0, op.stderr()
+    op, summary = _stream_in_time(
+        lambda: _operator(pki, port, "op-a", "--hand", f"replay:{recording()}", "--engage", "--seconds", "6")
+    )
     lease = op.find(lambda x: x.get("type") == "lease")
     assert lease["granted"] and lease["holder"] == "op-a"
-    summary = op.find(lambda x: x.get("type") == "summary")
     assert summary["frames_sent"] == 367
     assert summary["camera_frames"] >= 3 and summary["camera_shape"] == [120, 160, 3]
     waist = summary["robot_state"]["joints_deg"][0]
@@ -179,26 +201,26 @@ def test_the_robot_station_drives_the_lower_computer_over_a_pty():
         procs.append(robot)
         ready = wait_for(lambda: robot.find(lambda x: x.get("type") == "ready"), 60.0)
         assert ready and ready["backend"].startswith("lower computer"), robot.lines
-        op = Proc(
-            "operator",
-            "--id",
-            "op-a",
-            "--robot-id",
-            "r1",
-            "--connect",
-            f"tcp/127.0.0.1:{port}",
-            "--hand",
-            f"replay:{recording()}",
-            "--engage",
-        )
-        procs.append(op)
-        assert op.wait(90) == 0
-        assert op.find(lambda x: x.get("type") == "summary")["frames_sent"] == 367
+
+        def operator() -> Proc:
+            op = Proc(
+                "operator",
+                *("--id", "op-a", "--robot-id", "r1", "--connect", f"tcp/127.0.0.1:{port}"),
+                *("--hand", f"replay:{recording()}", "--engage"),
+            )
+            procs.append(op)
+            return op
+
+        op, summary = _stream_in_time(operator)
+        assert summary["frames_sent"] == 367
+        n_runs = sum(1 for p in procs if p.p.args[1] == "operator")
         robot.p.send_signal(signal.SIGTERM)
         assert robot.wait(30) == 0
         s = robot.find(lambda x: x.get("type") == "summary")
-        # (a stall of this shared host can hold the stream early, as it must: then fewer frames are applied)
-        assert s["hand_applied"] >= 30 and s["limit_violations"] == 0, s
+        # the run that streamed in time was applied whole; each run ends in a hold on silence, as the
+        # operator exits without a goodbye (starved runs before it held mid-stream, as they must)
+        assert s["holds_on_silence"] <= n_runs and s["limit_violations"] == 0, s
+        assert s["hand_applied"] >= 360, s
         assert abs(s["joints_deg"][0] - 90.0) > 3.0, s  # the emulated servos followed the hand
     finally:
         for p in procs:

@@ -91,6 +91,9 @@ class OperatorStation:
         self.latest: dict[str, dict[str, Any]] = {}
         self.latest_t_ns: dict[str, int] = {}  # the robot's send time of each topic's latest message
         self.last_hand_t_ns: int | None = None
+        # the longest pause between two hand messages sent: a gap near the robot's silence timeout means this
+        # host starved the stream (the robot then holds, rightly), which the operator should be able to see
+        self.max_send_gap_ms = 0.0
         self.station_holds: deque[tuple[int, dict[str, Any]]] = deque(maxlen=100)  # (robot's t_ns, payload)
         self.camera_image: np.ndarray | None = None
         self.camera_frames = 0
@@ -280,6 +283,8 @@ class OperatorStation:
         body = hand_body(frame, hand, palm)
         env = self.sender.envelope("hand", body)
         self._hand_pub.put(encode(env))
+        if self.last_hand_t_ns is not None:
+            self.max_send_gap_ms = max(self.max_send_gap_ms, (env.t_ns - self.last_hand_t_ns) / 1e6)
         self.last_hand_t_ns = env.t_ns
         self.frames_sent += 1
         if hand is not None:

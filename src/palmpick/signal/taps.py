@@ -145,6 +145,16 @@ def hand_key(hand: Hand) -> str:
     return hand.side if hand.side is not None else f"id{hand.id}"
 
 
+def _median(a: np.ndarray) -> float:
+    """The median of a short 1-D array, by sorting.
+
+    np.median is avoided on purpose: its first call imports numpy's masked-array code (~0.1 s), which landed
+    on the first tap of a session, inside the operator's 100 ms silence budget (the robot held on it)."""
+    s = np.sort(a)
+    n = len(s)
+    return float(s[n // 2]) if n % 2 else 0.5 * float(s[n // 2 - 1] + s[n // 2])
+
+
 def motion_start(d: np.ndarray, lo: int, level: float, first: int = 0) -> int:
     """Index of the last sample at rest before the stroke whose last sample at or below `level` is d[lo].
 
@@ -161,12 +171,12 @@ def motion_start(d: np.ndarray, lo: int, level: float, first: int = 0) -> int:
     above = np.flatnonzero(d[first:lo] > level)
     start = first + (int(above[-1]) + 1 if len(above) else 0)
     rest = d[start : lo + 1]
-    base = float(np.median(rest))
+    base = _median(rest)
     sigma = 0.0
     if len(rest) >= 5:
         dd = np.diff(rest, 2)
         # MAD -> sigma of a Gaussian; a second difference of white noise has sqrt(6) times its sigma
-        sigma = 1.4826 * float(np.median(np.abs(dd - np.median(dd)))) / math.sqrt(6.0)
+        sigma = 1.4826 * _median(np.abs(dd - _median(dd))) / math.sqrt(6.0)
     return start + int(np.flatnonzero(rest <= base + 2.0 * sigma)[-1])
 
 

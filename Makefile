@@ -24,6 +24,7 @@ format: setup
 	$(BIN)/ruff check --fix src tests bench scripts
 
 test: lint firmware-format firmware firmware-arm
+	@$(BIN)/python -m compileall -q src  # palmpick's own bytecode, for the commands the tests start
 	$(BIN)/python -m pytest -q
 
 # The firmware core, its emulator and GoogleTest (incremental: cmake only rebuilds what changed).

@@ -40,6 +40,8 @@ stamp=.venv/.palmpick-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   [ -x .venv/bin/uv ] || .venv/bin/python -m pip install -q uv
   echo "setup: installing palmpick and its extras into .venv"
-  .venv/bin/uv pip install -q --python .venv/bin/python -e ".[all]"
+  # --compile-bytecode: where PYTHONDONTWRITEBYTECODE is set (this CI's machines) nothing would ever be
+  # cached, and every `palmpick` process would compile numba, numpy, mujoco... from source (2.6 s, not 1 s)
+  .venv/bin/uv pip install -q --compile-bytecode --python .venv/bin/python -e ".[all]"
   touch "$stamp"
 fi

@@ -57,7 +57,7 @@ def test_connect_switches_the_simulator_for_the_lower_computer_and_back(
     live.loop.bus.subscribe(motion)
     try:
         sim = live.robot
-        assert live.interface.extras.robot_name == "sim (MuJoCo)" and len(live.interface.fruit_nodes) == 2
+        assert live.interface.extras.robot.name == "sim (MuJoCo)" and len(live.interface.fruit_nodes) == 2
         control.set_mode("ready")
         assert _until(lambda: live.loop.tracking)  # the simulated arm follows the hand
 
@@ -71,7 +71,7 @@ def test_connect_switches_the_simulator_for_the_lower_computer_and_back(
         time.sleep(0.6)
         assert motion.n == before
         # the page shows the new robot: its name, no simulated tree, the port field holds its spec
-        assert _until(lambda: live.interface.extras.robot_name == f"lower computer on {emulator.port}")
+        assert _until(lambda: live.interface.extras.robot.name == f"lower computer on {emulator.port}")
         assert _until(lambda: not live.interface.fruit_nodes)
         assert live.interface.comm.port_text.value.startswith(f"serial:{emulator.port}")
 
@@ -88,7 +88,7 @@ def test_connect_switches_the_simulator_for_the_lower_computer_and_back(
         # the hand is still watched with no robot: the frames go on reaching the page and the recording
         frames = _count(live, "hand/frame")
         assert _until(lambda: _count(live, "hand/frame") > frames + 5)
-        assert _until(lambda: live.interface.extras.robot_name.startswith("not connected"))
+        assert _until(lambda: live.interface.extras.robot.name.startswith("not connected"))
 
         # the port was let go: the same board connects again, and then the simulator
         assert live.connect(f"serial:{emulator.port}", 1_000_000).startswith("connected: lower computer")
@@ -137,7 +137,7 @@ def test_a_connect_that_cannot_succeed_changes_nothing(quick_cfg, tmp_path: Path
             assert live.loop.modes.mode == "ready", text
         # the simulated arm kept following the hand all along
         assert live.loop.tracking and live.alive()
-        assert live.interface.extras.robot_name == "sim (MuJoCo)"
+        assert live.interface.extras.robot.name == "sim (MuJoCo)"
     finally:
         os.close(master)
         os.close(slave)
@@ -177,7 +177,7 @@ def test_a_board_lost_mid_session_is_let_go_and_the_session_goes_on(
         assert _until(lambda: live.robot is None, timeout=20.0)
         assert live.alive() and live.error is None  # the session, its page and its recording go on
         assert live.loop.modes.mode == "stopped"
-        assert _until(lambda: "lost" in live.interface.extras.robot_name)
+        assert _until(lambda: "lost" in live.interface.extras.robot.name)
         assert live.connect("sim").startswith("connected: sim")  # and another robot can take over
     finally:
         live.close(park=False)

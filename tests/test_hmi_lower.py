@@ -26,7 +26,7 @@ def test_serial_traffic_is_shown_and_recorded(emulator, quick_cfg, tmp_path: Pat
     session = tmp_path / "lower.mcap"
     live = start_live(quick_cfg, f"serial:{emulator.port}", "dragged", ServeOptions(port=0), session)
     try:
-        assert live.interface.extras.robot_name == f"lower computer on {emulator.port}"
+        assert live.interface.extras.robot.name == f"lower computer on {emulator.port}"
         assert _until(lambda: len(live.interface.state.view().rx) >= 5)
         view = live.interface.state.view()
         # what the host sent and what the board answered, in order, as lines of the link protocol

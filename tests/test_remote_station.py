@@ -317,7 +317,7 @@ def test_one_operator_switches_between_two_robots(config):
             assert ui.extras.connect("r2", 0) == "connected: remote r2"
             assert stations[0].lease.holder is None and stations[0].hold_reason == "operator_released"
             assert stations[1].lease.holder == "op-a" and op.robot_id == "r2"
-            assert wait_for(lambda: ui.extras.robot_name == "remote r2", 5.0)
+            assert wait_for(lambda: ui.extras.robot.name == "remote r2", 5.0)
             op.control.set_collaborative(True)
             assert wait_for(lambda: stations[1].engaged and stations[1].loop.modes.mode == "ready", 5.0)
             assert stations[0].loop.modes.mode == "zero"  # the other robot was not touched

@@ -2,7 +2,7 @@
 
     cam = open_camera("auto")            # or "none", "/dev/video0", "0", "clip.avi", "http://cam:8080/?action=stream"
     if cam is not None:
-        render, close = camera_feed(cam)  # Extras(camera=render, camera_close=close)
+        render, close = camera_feed(cam)  # RobotView(camera=render, camera_close=close)
 
 OpenCV (the `camera` extra) is imported only when a camera is opened. See docs/camera.md.
 """

@@ -144,7 +144,7 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
     """The browser interface on the mission's loop, or say plainly why there is none."""
     try:
         from palmpick.hmi.live import LockedControl
-        from palmpick.hmi.robot_view import keepout_of, locked, sim_camera
+        from palmpick.hmi.robot_view import RobotView, keepout_of, locked, sim_camera
         from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
     except ImportError as exc:
         print(
@@ -152,21 +152,20 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
         )
         return None
     b = mission.scene.basket
-    camera = sim_camera(mission.sim, lock)  # (render, close)
-    extras = Extras(
-        robot_name=mission.sim.capabilities.name,
-        hand_name="synthetic",
+    render, close = sim_camera(mission.sim, lock)
+    robot = RobotView(
+        name=mission.sim.capabilities.name,
+        spec="sim",  # the demo runs its own simulated mission: `palmpick serve` can switch robots
         fruits=tuple((f.name, tuple(f.position_m), f.radius_m) for f in mission.scene.fruits),
         basket=(
             (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
             (b.inner_m, b.inner_m, b.height_m),
         ),
-        keepout=keepout_of(cfg),
-        camera=camera[0] if isinstance(camera, tuple) else camera,
-        camera_close=camera[1] if isinstance(camera, tuple) else None,
+        camera=render,
+        camera_close=close,
         fruit_positions=locked(mission.sim.fruit_positions, lock),  # picked fruit move in the 3D view
-        port="sim",  # the demo runs its own simulated mission: `palmpick serve` can switch robots
     )
+    extras = Extras(robot=robot, hand_name="synthetic", keepout=keepout_of(cfg))
     ui = OperatorInterface(
         LockedControl(mission.loop, lock), mission.loop.bus, cfg, ServeOptions(port=args.port), extras
     )

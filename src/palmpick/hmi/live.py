@@ -425,22 +425,13 @@ def start_live(
     )
     loop.start()
     live._event("connected", opened)  # noqa: SLF001 - the session's first robot, in the recording too
-    view = live.view()
     extras = Extras(
-        robot_name=view.name,
+        robot=live.view(),
         hand_name=getattr(source, "name", hand_spec),
-        fruits=view.fruits,
-        basket=view.basket,
         keepout=keepout_of(cfg),
-        camera=view.camera,
-        camera_close=view.camera_close,
-        camera_note=view.camera_note,
-        camera_status=view.camera_status,
         dragged_hand=source if isinstance(source, DraggedHand) else None,
-        fruit_positions=view.fruit_positions,
         connect=live.connect,
         disconnect=live.disconnect,
-        port=view.spec,
     )
     ui = OperatorInterface(LockedControl(loop, live.lock, live.connected), loop.bus, cfg, options, extras)
     return live.start(ui)

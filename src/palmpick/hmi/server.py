@@ -76,28 +76,18 @@ class ServeOptions:
 class Extras:
     """What a particular robot and hand add to the page; all optional."""
 
-    robot_name: str = "?"
+    # the connected robot: its name, spec, simulated tree and basket, camera (Communication's Connect swaps it)
+    robot: RobotView = RobotView()
     hand_name: str = "?"
-    fruits: tuple[tuple[str, tuple[float, float, float], float], ...] = ()  # name, centre (m), radius (m)
-    basket: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None  # centre, size (m)
     keepout: tuple[
         tuple[str, tuple[float, float, float], tuple[float, float, float]], ...
     ] = ()  # name, min, max
-    camera: Callable[[], np.ndarray | None] | None = None  # the robot's camera (sim render or USB camera)
-    # called in the thread that called camera(), when the page closes: a GL context is bound to its thread
-    camera_close: Callable[[], None] | None = None
     dragged_hand: DraggedHand | None = None
-    fruit_positions: Callable[[], np.ndarray] | None = (
-        None  # (N, 3) m, live: a picked fruit moves with the arm
-    )
     connect: Callable[[str, int], str] | None = None  # (port, baud) -> status text; None: fixed at start
     disconnect: Callable[[], str] | None = None  # -> status text
-    port: str = ""  # the port field's first value: the robot's spec ("sim", "serial:/dev/ttyACM0")
     port_label: str = "Port"  # "Robot id" at a remote operator's station
     port_hint: str = "sim, a serial port (the lower computer), or dynamixel:PORT (a U2D2 bus)"
     ports_found: Callable[[], list[str]] | None = None  # None: the serial ports the OS lists
-    camera_note: str = ""  # why there is no camera, when there is none
-    camera_status: Callable[[], str] | None = None  # a USB camera's state line, refreshed with its image
 
 
 class OperatorInterface:
@@ -181,10 +171,10 @@ class OperatorInterface:
                 self.tap_button.on_click(lambda _: self._tap())
         # the folder is there whenever a camera may come (a robot connected later may bring one)
         self.camera_image = self.camera_md = None
-        if self.extras.camera is not None or self.extras.connect is not None:
+        if self.extras.robot.camera is not None or self.extras.connect is not None:
             with gui.add_folder("Robot camera", order=40):
                 self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
-                self.camera_md = gui.add_markdown(self.extras.camera_note)
+                self.camera_md = gui.add_markdown(self.extras.robot.camera_note)
         with gui.add_folder("Data sent / received", order=50, expand_by_default=False):
             gui.add_markdown("**Sent**")
             self.tx_md = gui.add_markdown("(nothing yet)")
@@ -230,11 +220,11 @@ class OperatorInterface:
         with gui.add_folder("Communication", order=80, expand_by_default=False):
             self.comm = CommunicationPanel(
                 gui,
-                self.extras.port or self.extras.robot_name,
+                self.extras.robot.spec or self.extras.robot.name,
                 self.config.bus.baud,
                 self.extras.connect,
                 self.extras.disconnect,
-                self.extras.robot_name,
+                self.extras.robot.name,
                 label=self.extras.port_label,
                 hint=self.extras.port_hint,
                 **({"found": self.extras.ports_found} if self.extras.ports_found else {}),
@@ -253,7 +243,7 @@ class OperatorInterface:
         self.target = scene.add_icosphere("/target", radius=0.012, color=BLUE, visible=False)
         self.fruit_nodes: dict[str, Any] = {}
         self.basket_node = None
-        self._add_tree(self.extras)
+        self._add_tree(self.extras.robot)
         scene.add_line_segments(
             "/operator/box",
             scene3d.box_segments(
@@ -349,27 +339,13 @@ class OperatorInterface:
     _pending_view: RobotView | None = None
 
     def _apply_view(self, view: RobotView) -> None:
-        if self.extras.camera_close is not None:
-            try:
-                self.extras.camera_close()
-            except Exception:  # noqa: BLE001 - an old camera that fails to close must not keep the new one out
-                log.exception("closing the camera failed")
-        self.extras = replace(
-            self.extras,
-            robot_name=view.name,
-            fruits=view.fruits,
-            basket=view.basket,
-            camera=view.camera,
-            camera_close=view.camera_close,
-            camera_note=view.camera_note,
-            camera_status=view.camera_status,
-            fruit_positions=view.fruit_positions,
-        )
+        self._close_camera()
+        self.extras = replace(self.extras, robot=view)
         for node in self.fruit_nodes.values():
             node.remove()
         if self.basket_node is not None:
             self.basket_node.remove()
-        self._add_tree(self.extras)
+        self._add_tree(view)
         if self.camera_image is not None:
             if view.camera is None:
                 self.camera_image.image = np.zeros((120, 160, 3), dtype=np.uint8)
@@ -378,15 +354,15 @@ class OperatorInterface:
             self.comm.port_text.value = view.spec
         self.state.forget_arm()  # the old arm's readouts are not the new one's
 
-    def _add_tree(self, extras: Extras) -> None:
+    def _add_tree(self, robot: RobotView) -> None:
         scene = self.server.scene
         self.fruit_nodes = {
             name: scene.add_icosphere(f"/tree/{name}", radius=r, color=ORANGE, position=c)
-            for name, c, r in extras.fruits
+            for name, c, r in robot.fruits
         }
         self.basket_node = None
-        if extras.basket is not None:
-            c, size = extras.basket
+        if robot.basket is not None:
+            c, size = robot.basket
             self.basket_node = scene.add_line_segments(
                 "/basket", scene3d.box_segments(c, size), (120, 80, 40), thickness=0.004
             )
@@ -414,28 +390,34 @@ class OperatorInterface:
                     seen = view.version
                     self._render(view)
                 now = time.monotonic()
-                if self.extras.fruit_positions is not None and now >= next_cam:
-                    self._move_fruit(self.extras.fruit_positions())
-                if self.extras.camera is not None and self.camera_image is not None and now >= next_cam:
+                robot = self.extras.robot
+                if robot.fruit_positions is not None and now >= next_cam:
+                    self._move_fruit(robot.fruit_positions())
+                if robot.camera is not None and self.camera_image is not None and now >= next_cam:
                     next_cam = now + cam_period
-                    img = self.extras.camera()
+                    img = robot.camera()
                     if img is not None:
                         self.camera_image.image = img
-                    if self.extras.camera_status is not None:
-                        _show(self.camera_md, self.extras.camera_status())
+                    if robot.camera_status is not None:
+                        _show(self.camera_md, robot.camera_status())
             except Exception:  # noqa: BLE001 - the page must keep refreshing whatever one event holds
                 log.exception("page refresh failed")
-        if self.extras.camera_close is not None:
+        self._close_camera()
+
+    def _close_camera(self) -> None:
+        """In the refresh thread, which called camera(): a GL context is bound to its thread."""
+        close = self.extras.robot.camera_close
+        if close is not None:
             try:
-                self.extras.camera_close()
-            except Exception:  # noqa: BLE001 - closing a camera must not hide the real exit
+                close()
+            except Exception:  # noqa: BLE001 - an old camera that fails to close must not keep the new one out
                 log.exception("closing the camera failed")
 
     def _render(self, view) -> None:
         mode = view.payload("mode")
         _show(
             self.status_md,
-            readouts.status_line(mode, view.payload("safety"), self.extras.robot_name, self.extras.hand_name),
+            readouts.status_line(mode, view.payload("safety"), self.extras.robot.name, self.extras.hand_name),
         )
         state, command, target = (
             view.payload("joints/state"),

@@ -46,15 +46,11 @@ class RobotSwitch:
 
 
 def operator_extras(station: OperatorStation, hand_name: str, switch: RobotSwitch) -> Extras:
-    view = switch.view()
     return Extras(
-        robot_name=view.name,
+        robot=switch.view(),
         hand_name=hand_name,
-        camera=view.camera,
-        camera_note=view.camera_note,
         connect=switch.connect,
         disconnect=switch.disconnect,
-        port=station.robot_id,
         port_label="Robot id",
         port_hint="the id of a robot station on the network (palmpick robot-station --id ...)",
         ports_found=switch.found,

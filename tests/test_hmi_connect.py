@@ -112,6 +112,40 @@ def test_connect_switches_the_simulator_for_the_lower_computer_and_back(
     assert s.topic("serial/tx") and s.topic("serial/rx")
 
 
+def test_serve_can_start_with_no_robot_and_connect_one_later(
+    emulator,  # noqa: F811
+    quick_cfg,  # noqa: F811
+    tmp_path: Path,
+) -> None:
+    """`palmpick serve --robot none`: the page and the recording run, nothing moves, mode requests are
+    refused; a board connected from the page then drives, ramped from where its arm is."""
+    session = tmp_path / "none.mcap"
+    live = start_live(quick_cfg, "none", "dragged", ServeOptions(port=0), session, fruits=2)
+    control = live.interface.control
+    try:
+        assert live.robot is None and live.loop.modes.mode == "stopped"
+        assert live.interface.extras.robot.name == "not connected" and not live.interface.fruit_nodes
+        assert live.interface.comm.port_text.value == ""
+        assert live.interface.comm.status_md.content == "not connected"
+        with pytest.raises(PalmpickError, match="no robot is connected"):
+            control.set_mode("ready")
+        frames = _count(live, "hand/frame")
+        assert _until(lambda: _count(live, "hand/frame") > frames + 5)  # the hand is watched all the same
+
+        assert live.connect(emulator.port, 1_000_000) == f"connected: lower computer on {emulator.port}"
+        assert live.loop.modes.mode == "stopped"  # it waits for the operator
+        control.set_mode("zero")
+        assert _until(lambda: _near(_measured(live), ZERO), timeout=20.0)
+        assert live.loop.stats.limit_violations == 0 and live.alive() and live.error is None
+    finally:
+        live.close(park=False)
+    s = read_session(session)
+    assert [(e.payload["event"], e.payload["robot"]) for e in s.topic("connection")] == [
+        ("connected", f"serial:{emulator.port}@1000000")
+    ]
+    assert s.topic("joints/ack")  # the board's acks, tapped when it was connected (Table 4's response)
+
+
 def test_a_connect_that_cannot_succeed_changes_nothing(quick_cfg, tmp_path: Path) -> None:  # noqa: F811
     live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0), None, fruits=2)
     control = live.interface.control

@@ -21,8 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--robot",
         default="sim",
-        help="sim (default), serial:PORT[@BAUD] (the lower computer) or dynamixel:PORT[@BAUD] (a U2D2 "
-        "bus, motion only); the page's Communication panel can switch it while serving",
+        help="sim (default), serial:PORT[@BAUD] (the lower computer), dynamixel:PORT[@BAUD] (a U2D2 "
+        "bus, motion only), or none (start with no robot: Connect one in the page's Communication "
+        "panel, which can switch it while serving)",
     )
     p.add_argument(
         "--hand", default="dragged", help="dragged (default: a hand moved in the page), leap, replay:FILE"

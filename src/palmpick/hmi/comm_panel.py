@@ -54,7 +54,7 @@ class CommunicationPanel:
         )
         self.connect_button = gui.add_button("Connect", disabled=connect is None, hint=fixed)
         self.disconnect_button = gui.add_button("Disconnect", disabled=disconnect is None, hint=fixed)
-        self.status_md = gui.add_markdown(f"connected: {connected_name}")
+        self.status_md = gui.add_markdown(f"connected: {connected_name}" if port else connected_name)
         seen = found()
         self.ports_md = gui.add_markdown(
             f"{label.lower()}s found: " + (", ".join(f"`{p}`" for p in seen) if seen else "none")

@@ -34,7 +34,7 @@ from palmpick.hmi.drag_hand import DraggedHand
 from palmpick.hmi.robot_view import RobotView, SharedCamera, keepout_of, view_of
 from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
 from palmpick.link.codec import LinkError
-from palmpick.record.acks import Stamp, tap_acks, tap_robot_acks
+from palmpick.record.acks import Stamp, tap_robot_acks
 from palmpick.record.leap_json import RecordedSource
 from palmpick.record.mcap_writer import SessionRecorder
 from palmpick.robots.spec import ROBOTS, OpenedRobot, RobotSpec, open_robot, parse_robot_spec
@@ -42,6 +42,7 @@ from palmpick.robots.spec import ROBOTS, OpenedRobot, RobotSpec, open_robot, par
 log = logging.getLogger(__name__)
 
 HANDS = ("dragged", "synthetic", "leap", "replay:FILE")
+NO_ROBOT = "none"  # `palmpick serve --robot none`: the page starts with nothing connected
 __all__ = ["ROBOTS", "LiveSession", "LockedControl", "open_hand", "start_live"]
 
 
@@ -146,7 +147,7 @@ class LiveSession:
         loop: Any,
         source: Iterable[HandFrame],
         recorder: SessionRecorder | None,
-        opened: OpenedRobot,
+        opened: OpenedRobot | None,
         *,
         fruits: int = 6,
         seed: int = 1,
@@ -164,8 +165,10 @@ class LiveSession:
         self._stop = threading.Event()
         self._opened: OpenedRobot | None = None
         self._sim_sync: tuple[float, float] | None = None
-        self._install(opened)
-        tap_acks(loop, opened.robot, self.stamp)  # each command's ack time ("joints/ack"), for Table 4
+        # (the runner stamps each frame it runs: the acks and serial lines are timed with it)
+        if opened is not None:  # (None: `--robot none`, the operator connects one from the page)
+            self._install(opened)
+            tap_robot_acks(loop, opened.robot, self.stamp)  # each command's ack ("joints/ack"), Table 4
         self._thread = threading.Thread(target=self._run, name="palmpick-runner", daemon=True)
 
     # -- the robot ---------------------------------------------------------------------------------------
@@ -402,9 +405,9 @@ def start_live(
 
     options = options or ServeOptions()
     options.policy()  # a public host without a token fails here, before any device is opened
-    opened = open_robot(robot_spec, cfg, fruits, seed)
+    opened = None if robot_spec == NO_ROBOT else open_robot(robot_spec, cfg, fruits, seed)
     source = open_hand(hand_spec)
-    robot = opened.robot
+    robot = None if opened is None else opened.robot
     if hasattr(robot, "advance_to"):
         loop = ControlLoop(
             cfg, robot, robot.clock, wait=lambda dt: robot.advance_to(robot.clock.now_s() + dt)
@@ -423,8 +426,11 @@ def start_live(
     live = LiveSession(
         cfg, loop, source_for_loop, recorder, opened, fruits=fruits, seed=seed, camera_spec=camera_spec
     )
-    loop.start()
-    live._event("connected", opened)  # noqa: SLF001 - the session's first robot, in the recording too
+    if opened is None:
+        loop.detach("not connected")  # stopped; mode requests are refused until a robot is connected
+    else:
+        loop.start()
+        live._event("connected", opened)  # noqa: SLF001 - the session's first robot, in the recording too
     extras = Extras(
         robot=live.view(),
         hand_name=getattr(source, "name", hand_spec),

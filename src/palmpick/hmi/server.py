@@ -220,7 +220,7 @@ class OperatorInterface:
         with gui.add_folder("Communication", order=80, expand_by_default=False):
             self.comm = CommunicationPanel(
                 gui,
-                self.extras.robot.spec or self.extras.robot.name,
+                self.extras.robot.spec,  # empty when nothing is connected: the hint says what to type
                 self.config.bus.baud,
                 self.extras.connect,
                 self.extras.disconnect,

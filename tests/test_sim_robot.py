@@ -71,7 +71,7 @@ def test_servos_keep_their_top_speed(config, scene3):
     vmax, t0 = 0.0, sim.clock.now_s()
     while sim.joints_deg()[0] < 149.5:
         sim.advance_to(sim.clock.now_s() + 0.002)
-        vmax = max(vmax, abs(math.degrees(sim.data.qvel[sim._jv[0]])))
+        vmax = max(vmax, abs(math.degrees(sim.data.qvel[sim._jv][0])))
     assert vmax <= top
     assert sim.clock.now_s() - t0 >= 60.0 / top
     assert sim.violations == {"position": 0, "speed": 0}

@@ -37,6 +37,15 @@ def bus_time_s(baud: int, return_delay_us: int, n_servos: int = 4) -> float:
     return nbytes * 10 / baud + n_servos * return_delay_us * 1e-6
 
 
+def _index(ids) -> slice | np.ndarray:
+    """A slice when the ids run consecutively (as the generated model lays the arm out): indexing with it
+    is a view, where an index array gathers a copy on each of the ~500 physics steps a second."""
+    a = np.asarray(ids, dtype=np.int64)
+    if a.size and np.all(np.diff(a) == 1):
+        return slice(int(a[0]), int(a[-1]) + 1)
+    return a
+
+
 class SimRobot:
     def __init__(
         self,
@@ -54,9 +63,9 @@ class SimRobot:
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dt = float(m.opt.timestep)
-        self._jq = np.array([m.jnt_qposadr[m.joint(j.name).id] for j in cfg.arm.joints])
-        self._jv = np.array([m.jnt_dofadr[m.joint(j.name).id] for j in cfg.arm.joints])
-        self._act = np.array([m.actuator(j.name).id for j in cfg.arm.joints])
+        self._jq = _index([m.jnt_qposadr[m.joint(j.name).id] for j in cfg.arm.joints])
+        self._jv = _index([m.jnt_dofadr[m.joint(j.name).id] for j in cfg.arm.joints])
+        self._act = _index([m.actuator(j.name).id for j in cfg.arm.joints])
         self._act_twist = m.actuator("twist").id
         self._act_jaws = np.array([m.actuator("jaw_left").id, m.actuator("jaw_right").id])
         self._jaw_geoms = {m.geom("jaw_left_geom").id, m.geom("jaw_right_geom").id}
@@ -83,6 +92,7 @@ class SimRobot:
         self.data.qpos[self._jq] = np.radians(q0)
         self.servos = ServoBank(cfg.arm, q0)
         self.pick = PickRunner(cfg.pick)
+        self._pwm_applied: tuple[int, int] | None = None
         self._apply_pwm()
         mujoco.mj_forward(self.model, self.data)
         self._t0 = self.clock.now_s()  # sim time at data.time == 0
@@ -188,11 +198,15 @@ class SimRobot:
     def _pwm_to_jaw_m(self, us: int) -> float:
         s = self.cfg.pick
         frac = (us - s.gripper_closed_us) / (s.gripper_open_us - s.gripper_closed_us)
-        return float(np.clip(frac, 0.0, 1.0) * self._open_m)
+        return min(max(frac, 0.0), 1.0) * self._open_m
 
     def _apply_pwm(self) -> None:
-        self.data.ctrl[self._act_twist] = self._pwm_to_twist_rad(self.pick.twist_us)
-        self.data.ctrl[self._act_jaws] = self._pwm_to_jaw_m(self.pick.gripper_us)
+        us = (self.pick.twist_us, self.pick.gripper_us)
+        if us == self._pwm_applied:  # the PWM servos' set-points stay in ctrl until the pulses change
+            return
+        self.data.ctrl[self._act_twist] = self._pwm_to_twist_rad(us[0])
+        self.data.ctrl[self._act_jaws] = self._pwm_to_jaw_m(us[1])
+        self._pwm_applied = us
 
     def _step(self) -> None:
         d = self.data

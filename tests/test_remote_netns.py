@@ -142,9 +142,9 @@ def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_pa
         assert a2.wait(30) == 0
         s = a2.find(lambda x: x.get("type") == "summary")
         assert s["frames_sent"] > 100 and s["camera_frames"] >= 3
-        assert (
-            abs(s["robot_state"]["joints_deg"][0] - 90.0) > 3.0
-        )  # the arm left the ready pose after the hand
+        # the arm left the ready pose after the hand (the summary says whether this host starved the
+        # operator's stream: max_send_gap_ms near the 100 ms silence timeout)
+        assert abs(s["robot_state"]["joints_deg"][0] - 90.0) > 3.0, s
     finally:
         for p in procs:
             if p.p.poll() is None:

@@ -43,6 +43,7 @@ log = logging.getLogger(__name__)
 
 HANDS = ("dragged", "synthetic", "leap", "replay:FILE")
 NO_ROBOT = "none"  # `palmpick serve --robot none`: the page starts with nothing connected
+NO_CAMERA = "no robot connected: no camera"
 __all__ = ["ROBOTS", "LiveSession", "LockedControl", "open_hand", "start_live"]
 
 
@@ -194,7 +195,7 @@ class LiveSession:
 
     def view(self) -> RobotView:
         if self._opened is None:
-            return RobotView()
+            return RobotView(camera_note=NO_CAMERA)
         return view_of(self._opened, self.lock, self.camera)
 
     def connect(self, text: str, baud: int | None = None) -> str:
@@ -269,7 +270,9 @@ class LiveSession:
             self.loop.detach(why)
             self._event(why, old, detail)
         _close_quietly(old.robot)
-        self._show(RobotView(name=f"not connected ({why}{': ' + detail if detail else ''})"))
+        self._show(
+            RobotView(name=f"not connected ({why}{': ' + detail if detail else ''})", camera_note=NO_CAMERA)
+        )
         return f"{why}: {old.robot.capabilities.name}"
 
     def _refuse_during_pick(self, what: str) -> None:

@@ -9,6 +9,7 @@ operator.
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
@@ -109,6 +110,21 @@ def test_replayed_hand_moves_the_arm_within_limits(rig):
     assert st.loop.stats.limit_violations == 0
     assert st.loop.stats.max_step_ratio <= 1.0 + 1e-6
     assert robot.violations == {"position": 0, "speed": 0}
+
+
+def test_the_operator_reports_its_own_pauses(rig, caplog):
+    """A pause in the operator's own stream near the robot's silence timeout is counted, put in the summary
+    (`max_send_gap_ms`, `long_send_gaps`) and logged: the operator can tell a busy host from a bad link."""
+    st, robot, operator = rig
+    op = operator()
+    frames = _frames()
+    with caplog.at_level(logging.WARNING, logger="palmpick.remote.operator_station"):
+        _stream(op, frames[:20])
+        n = op.long_gaps
+        time.sleep(0.15)  # past 80 % of the 100 ms timeout
+        op.feed(frames[20])
+    assert op.long_gaps == n + 1 and op.max_send_gap_ms >= 150.0
+    assert "this host paused the hand stream for" in caplog.text
 
 
 def test_stale_reordered_and_malformed_hand_data_is_never_acted_on(rig):

@@ -161,6 +161,7 @@ def run(args: argparse.Namespace) -> int:
                 "robot": station.robot_id,
                 "frames_sent": station.frames_sent,
                 "max_send_gap_ms": round(station.max_send_gap_ms, 1),
+                "long_send_gaps": station.long_gaps,
                 "picks_sent": station.picks_sent,
                 "camera_frames": station.camera_frames,
                 "camera_shape": None if station.camera_image is None else list(station.camera_image.shape),

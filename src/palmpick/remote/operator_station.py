@@ -94,6 +94,8 @@ class OperatorStation:
         # the longest pause between two hand messages sent: a gap near the robot's silence timeout means this
         # host starved the stream (the robot then holds, rightly), which the operator should be able to see
         self.max_send_gap_ms = 0.0
+        self.long_gaps = 0  # pauses past 80 % of the robot's silence timeout
+        self._gap_warned_ns = 0
         self.station_holds: deque[tuple[int, dict[str, Any]]] = deque(maxlen=100)  # (robot's t_ns, payload)
         self.camera_image: np.ndarray | None = None
         self.camera_frames = 0
@@ -284,7 +286,18 @@ class OperatorStation:
         env = self.sender.envelope("hand", body)
         self._hand_pub.put(encode(env))
         if self.last_hand_t_ns is not None:
-            self.max_send_gap_ms = max(self.max_send_gap_ms, (env.t_ns - self.last_hand_t_ns) / 1e6)
+            gap_ms = (env.t_ns - self.last_hand_t_ns) / 1e6
+            self.max_send_gap_ms = max(self.max_send_gap_ms, gap_ms)
+            if gap_ms > 0.8 * self.cfg.silence_timeout_ms:
+                self.long_gaps += 1
+                if env.t_ns - self._gap_warned_ns > 5e9:  # say so, at most every 5 s
+                    self._gap_warned_ns = env.t_ns
+                    log.warning(
+                        "this host paused the hand stream for %.0f ms (the robot holds after %.0f ms of "
+                        "silence): a busy machine, or a sensor that stalled",
+                        gap_ms,
+                        self.cfg.silence_timeout_ms,
+                    )
         self.last_hand_t_ns = env.t_ns
         self.frames_sent += 1
         if hand is not None:

@@ -319,7 +319,7 @@ def test_one_operator_switches_between_two_robots(config):
 
         switch = RobotSwitch(op)
         ui = OperatorInterface(
-            op.control, op.bus, config, ServeOptions(port=0), operator_extras(op, "none", switch)
+            op.control, op.bus, config, ServeOptions(port=0), operator_extras(switch, "none")
         )
         switch.interface = ui
         try:

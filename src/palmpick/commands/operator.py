@@ -178,7 +178,7 @@ def _serve(station, cfg, args):
     from palmpick.remote.operator_page import RobotSwitch, operator_extras
 
     switch = RobotSwitch(station)
-    extras = operator_extras(station, args.hand or "none", switch)
+    extras = operator_extras(switch, args.hand or "none")
     ui = OperatorInterface(station.control, station.bus, cfg, ServeOptions(port=args.port), extras)
     switch.interface = ui
     return ui

@@ -45,7 +45,7 @@ class RobotSwitch:
         )
 
 
-def operator_extras(station: OperatorStation, hand_name: str, switch: RobotSwitch) -> Extras:
+def operator_extras(switch: RobotSwitch, hand_name: str) -> Extras:
     return Extras(
         robot=switch.view(),
         hand_name=hand_name,

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from palmpick.arm import _kernel
 from palmpick.arm.kinematics import fk, ik_branches, wrap_deg
 from palmpick.arm.model import ArmModel
 
@@ -145,6 +145,26 @@ def solve(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0) -> IKR
     return IKResult(tgt, best.copy(), None, name, candidates, rejected)
 
 
+_kernel: Any = None
+
+
+def _compiled() -> Any:
+    """The numba kernel (arm/_kernel.py), imported at its first use: `palmpick ik`, `map`, `table2` and the
+    detailed solve() never pay numba's import (~0.4 s a process). A loop warms it when it is built
+    (`warm`), so no frame waits for it."""
+    global _kernel
+    if _kernel is None:
+        from palmpick.arm import _kernel as kernel
+
+        _kernel = kernel
+    return _kernel
+
+
+def warm(arm: ArmModel) -> None:
+    """Import the kernel and load its compiled code (numba's cache) now, not at the first frame."""
+    solve_fast(arm, (0.0, 0.3, 0.1), arm.zero_pose_deg)
+
+
 def solve_batch(arm: ArmModel, targets_m, prev_deg=None, pitch_deg: float = 0.0):
     """Fused kernel over N targets: (joints (N, 4) with NaN rows where none, reason codes (N,) int8).
 
@@ -161,24 +181,24 @@ def solve_batch(arm: ArmModel, targets_m, prev_deg=None, pitch_deg: float = 0.0)
         has_prev = True
     out = np.empty((n, 4))
     codes = np.empty(n, dtype=np.int8)
-    _kernel.solve_many(t, prev, has_prev, _kernel.params(arm, pitch_deg, FK_TOLERANCE_M), out, codes)
+    k = _compiled()
+    k.solve_many(t, prev, has_prev, k.params(arm, pitch_deg, FK_TOLERANCE_M), out, codes)
     return out, codes
 
 
 def solve_fast(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0, _cache={}):  # noqa: B006
     """One target per frame through the compiled kernel: (joints_deg (4,) or None, reason or None)."""
+    k = _kernel or _compiled()
     key = (id(arm), pitch_deg)
     p = _cache.get(key)
     if p is None:
-        p = _cache[key] = _kernel.params(arm, pitch_deg, FK_TOLERANCE_M)
+        p = _cache[key] = k.params(arm, pitch_deg, FK_TOLERANCE_M)
     out = np.empty(4)
     if prev_deg is None:
-        code = _kernel.solve_one(
-            float(target_m[0]), float(target_m[1]), float(target_m[2]), p[-4:], False, p, out
-        )
+        code = k.solve_one(float(target_m[0]), float(target_m[1]), float(target_m[2]), p[-4:], False, p, out)
     else:
         pv = np.asarray(prev_deg, dtype=np.float64)
-        code = _kernel.solve_one(float(target_m[0]), float(target_m[1]), float(target_m[2]), pv, True, p, out)
+        code = k.solve_one(float(target_m[0]), float(target_m[1]), float(target_m[2]), pv, True, p, out)
     if code:
         return None, REASONS[code]
     return out, None

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from palmpick.arm.kinematics import solve
+from palmpick.arm.selection import solve_fast, warm
 from palmpick.config import RobotConfig
 from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
@@ -34,11 +34,6 @@ from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain
 from palmpick.signal.trigger import GESTURES, PickTrigger
 
-try:  # the compiled single-target path of the lead's kinematics, when present
-    from palmpick.arm.selection import solve_fast as _solve_fast
-except ImportError:  # pragma: no cover - older kinematics
-    _solve_fast = None
-
 log = logging.getLogger(__name__)
 
 LOOP_MODES = ("stream", "stop_and_wait")
@@ -49,10 +44,7 @@ SENSITIVITY = (0.25, 2.0)  # the settings window's range of the hand -> arm gain
 
 def ik(arm, target_m, prev_deg) -> tuple[np.ndarray | None, str | None]:
     """IK with the four-step choice (eqs. 6-22): the nearest valid solution to prev, or why none."""
-    if _solve_fast is not None:
-        return _solve_fast(arm, target_m, prev_deg)
-    res = solve(arm, target_m, prev_deg)
-    return res.joints_deg, res.reason
+    return solve_fast(arm, target_m, prev_deg)
 
 
 @dataclass
@@ -118,6 +110,7 @@ class ControlLoop:
         self._pick_plan = PickRunner(cfg.pick)  # only for the path the robot's pick will take
         self.stats = LoopStats()
         self.picks: list[PickRecord] = []
+        warm(cfg.arm)  # the compiled IK is loaded here, not on the first frame
         self.ready_deg = self._ready_pose()
         self.tracking = False  # in ready: the arm reached the ready pose and follows the hand
         self.clutch = False

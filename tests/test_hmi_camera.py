@@ -75,3 +75,43 @@ def test_the_simulated_arm_shows_its_own_camera_and_auto_on_a_real_arm_says_why_
     fields = SharedCamera("auto").fields()
     assert "camera" not in fields and "no V4L2 capture device" in fields["camera_note"]
     assert SharedCamera("none").fields() == {"camera_note": "no camera (--camera none)"}
+
+
+@pytest.mark.parametrize("camera_hz", [0.0, 5.0])
+def test_camera_hz_zero_never_calls_the_camera(camera_hz: float) -> None:
+    """`camera_hz = 0` shows no camera and never starts one (a sim camera is a render process of its own);
+    at 5 Hz the same page calls it: the count below would see a call."""
+    import threading
+
+    from palmpick.control.loop import ControlLoop
+    from palmpick.hmi.live import LockedControl
+    from palmpick.hmi.robot_view import RobotView
+    from palmpick.hmi.server import Extras, OperatorInterface
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.sim.scene import make_scene
+
+    calls = []
+
+    def camera():
+        calls.append(1)
+        return np.zeros((120, 160, 3), np.uint8)
+
+    cfg = load_config()
+    sim = SimRobot(cfg, make_scene(cfg, 1, 3))
+    loop = ControlLoop(cfg, sim, sim.clock)
+    loop.start()
+    ui = OperatorInterface(
+        LockedControl(loop, threading.RLock()),
+        loop.bus,
+        cfg,
+        ServeOptions(port=0, camera_hz=camera_hz, refresh_hz=20.0),
+        Extras(robot=RobotView(name="sim", camera=camera)),
+    )
+    try:
+        renders = _until(lambda: ui._thread.is_alive() and len(calls) >= 2, 1.5)  # noqa: SLF001
+    finally:
+        ui.close()
+    if camera_hz > 0:
+        assert renders, calls
+    else:
+        assert calls == []  # not even once at the start

@@ -120,7 +120,7 @@ def test_serve_can_start_with_no_robot_and_connect_one_later(
     """`palmpick serve --robot none`: the page and the recording run, nothing moves, mode requests are
     refused; a board connected from the page then drives, ramped from where its arm is."""
     session = tmp_path / "none.mcap"
-    live = start_live(quick_cfg, "none", "dragged", ServeOptions(port=0), session, fruits=2)
+    live = start_live(quick_cfg, "none", "dragged", ServeOptions(port=0, camera_hz=0), session, fruits=2)
     control = live.interface.control
     try:
         assert live.robot is None and live.loop.modes.mode == "stopped"
@@ -148,7 +148,7 @@ def test_serve_can_start_with_no_robot_and_connect_one_later(
 
 
 def test_a_connect_that_cannot_succeed_changes_nothing(quick_cfg, tmp_path: Path) -> None:  # noqa: F811
-    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0), None, fruits=2)
+    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=0), None, fruits=2)
     control = live.interface.control
     plain = tmp_path / "not-a-port"
     plain.write_text("x")
@@ -180,7 +180,7 @@ def test_a_connect_that_cannot_succeed_changes_nothing(quick_cfg, tmp_path: Path
 
 
 def test_no_switch_while_a_pick_runs(quick_cfg) -> None:  # noqa: F811
-    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0), None, fruits=2)
+    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=0), None, fruits=2)
     control = live.interface.control
     try:
         control.set_mode("ready")
@@ -233,7 +233,7 @@ def test_the_page_connects_the_board_and_lets_it_go(emulator, quick_cfg) -> None
     from tests._browser import ARTIFACTS, in_browser, press
     from tests._browser import text as _text
 
-    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0), None, fruits=2)
+    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=0), None, fruits=2)
     try:
         in_browser(_connect_on_the_page, live, emulator.port, ARTIFACTS, _text, press)
     finally:
@@ -289,7 +289,7 @@ def test_a_direct_dynamixel_bus_connects_moves_and_refuses_to_pick(quick_cfg) ->
     """A U2D2 straight on the servos (the emulated bus, Protocol 1.0 bytes on a pty): motion only."""
     from palmpick.robots.lower.emulator import start_emulator
 
-    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0), None, fruits=1)
+    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=0), None, fruits=1)
     try:
         with start_emulator(quick_cfg, servos_only=True) as emu:
             status = live.connect(f"dynamixel:{emu.port}", quick_cfg.bus.baud)

@@ -19,7 +19,7 @@ from tests._wait import until as _until
 
 
 def test_dragging_the_gizmo_steers_the_arm() -> None:
-    live = start_live(load_config(), "sim", "dragged", ServeOptions(port=0), None, fruits=2)
+    live = start_live(load_config(), "sim", "dragged", ServeOptions(port=0, camera_hz=0), None, fruits=2)
     try:
         live.interface.control.set_mode("ready")
         assert _until(lambda: live.loop.tracking)

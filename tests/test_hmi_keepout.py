@@ -12,7 +12,7 @@ from palmpick.hmi.server import ServeOptions
 
 @pytest.fixture
 def live():
-    session = start_live(load_config(), "sim", "dragged", ServeOptions(port=0), None, fruits=1)
+    session = start_live(load_config(), "sim", "dragged", ServeOptions(port=0, camera_hz=0), None, fruits=1)
     yield session
     session.close(park=False)
 

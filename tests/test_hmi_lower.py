@@ -24,7 +24,9 @@ def _is_motion(tx, seq: str) -> bool:
 
 def test_serial_traffic_is_shown_and_recorded(emulator, quick_cfg, tmp_path: Path) -> None:  # noqa: F811
     session = tmp_path / "lower.mcap"
-    live = start_live(quick_cfg, f"serial:{emulator.port}", "dragged", ServeOptions(port=0), session)
+    live = start_live(
+        quick_cfg, f"serial:{emulator.port}", "dragged", ServeOptions(port=0, camera_hz=0), session
+    )
     try:
         assert live.interface.extras.robot.name == f"lower computer on {emulator.port}"
         assert _until(lambda: len(live.interface.state.view().rx) >= 5)

@@ -48,6 +48,7 @@ log = logging.getLogger(__name__)
 MODE_BUTTONS = {"Zero": "zero", "Picking ready": "ready", "Fruit dropping": "drop"}
 TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal/trigger.py's gestures
 
+FRUIT_PERIOD_S = 0.2  # a picked fruit's place in the 3D view, 5 times a second (it rides in the jaws)
 ORANGE, GREY, BLUE, RED, GREEN = (240, 140, 20), (120, 120, 120), (40, 110, 220), (220, 30, 30), (40, 170, 60)
 
 
@@ -58,7 +59,7 @@ class ServeOptions:
     token: str | None = None
     allowed_origins: tuple[str, ...] = ()
     refresh_hz: float = 10.0  # page updates per second (the loop may publish at 60+ Hz)
-    camera_hz: float = 5.0
+    camera_hz: float = 5.0  # the robot camera's refresh; 0: never shown (its renderer is never started)
 
     def __post_init__(self) -> None:
         if isinstance(self.port, bool) or not isinstance(self.port, int) or not 0 <= self.port <= 65535:
@@ -378,7 +379,8 @@ class OperatorInterface:
     def _refresh_loop(self) -> None:
         period = 1.0 / self.options.refresh_hz
         cam_period = 1.0 / self.options.camera_hz if self.options.camera_hz > 0 else math.inf
-        seen, next_cam = -1, 0.0
+        seen, next_fruit = -1, 0.0
+        next_cam = 0.0 if cam_period < math.inf else math.inf  # camera_hz 0: the camera is never called
         while not self._stop.wait(period):
             try:
                 pending, self._pending_view = self._pending_view, None
@@ -391,7 +393,8 @@ class OperatorInterface:
                     self._render(view)
                 now = time.monotonic()
                 robot = self.extras.robot
-                if robot.fruit_positions is not None and now >= next_cam:
+                if robot.fruit_positions is not None and now >= next_fruit:
+                    next_fruit = now + FRUIT_PERIOD_S
                     self._move_fruit(robot.fruit_positions())
                 if robot.camera is not None and self.camera_image is not None and now >= next_cam:
                     next_cam = now + cam_period

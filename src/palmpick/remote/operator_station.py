@@ -95,7 +95,8 @@ class OperatorStation:
         # host starved the stream (the robot then holds, rightly), which the operator should be able to see
         self.max_send_gap_ms = 0.0
         self.long_gaps = 0  # pauses past 80 % of the robot's silence timeout
-        self._gap_warned_ns = 0
+        self._last_send_ns: int | None = None  # monotonic: a wall-clock step is no pause
+        self._gap_warned_ns: int | None = None
         self.station_holds: deque[tuple[int, dict[str, Any]]] = deque(maxlen=100)  # (robot's t_ns, payload)
         self.camera_image: np.ndarray | None = None
         self.camera_frames = 0
@@ -272,6 +273,25 @@ class OperatorStation:
         return False
 
     # -- the hand ------------------------------------------------------------------------------------
+    def _note_send_gap(self, sent_ns: int) -> None:
+        """The pause since the last hand message sent; one near the robot's silence timeout is said."""
+        last, self._last_send_ns = self._last_send_ns, sent_ns
+        if last is None:
+            return
+        gap_ms = (sent_ns - last) / 1e6
+        self.max_send_gap_ms = max(self.max_send_gap_ms, gap_ms)
+        if gap_ms <= 0.8 * self.cfg.silence_timeout_ms:
+            return
+        self.long_gaps += 1
+        if self._gap_warned_ns is None or sent_ns - self._gap_warned_ns > 5e9:  # at most every 5 s
+            self._gap_warned_ns = sent_ns
+            log.warning(
+                "this host paused the hand stream for %.0f ms (the robot holds after %.0f ms of silence): "
+                "a busy machine, or a sensor that stalled",
+                gap_ms,
+                self.cfg.silence_timeout_ms,
+            )
+
     def feed(self, frame: HandFrame) -> dict[str, Any] | None:
         """One sensor frame: filter the steering hand, detect taps, send both. Returns the hand body sent."""
         hand, _ = steering_hand(frame, self.hand_side)
@@ -285,19 +305,7 @@ class OperatorStation:
         body = hand_body(frame, hand, palm)
         env = self.sender.envelope("hand", body)
         self._hand_pub.put(encode(env))
-        if self.last_hand_t_ns is not None:
-            gap_ms = (env.t_ns - self.last_hand_t_ns) / 1e6
-            self.max_send_gap_ms = max(self.max_send_gap_ms, gap_ms)
-            if gap_ms > 0.8 * self.cfg.silence_timeout_ms:
-                self.long_gaps += 1
-                if env.t_ns - self._gap_warned_ns > 5e9:  # say so, at most every 5 s
-                    self._gap_warned_ns = env.t_ns
-                    log.warning(
-                        "this host paused the hand stream for %.0f ms (the robot holds after %.0f ms of "
-                        "silence): a busy machine, or a sensor that stalled",
-                        gap_ms,
-                        self.cfg.silence_timeout_ms,
-                    )
+        self._note_send_gap(time.monotonic_ns())
         self.last_hand_t_ns = env.t_ns
         self.frames_sent += 1
         if hand is not None:

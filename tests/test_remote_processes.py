@@ -102,15 +102,12 @@ def _operator(pki, port, who, *args):
     )
 
 
-SILENCE_MS = 100.0  # [remote] silence_timeout_ms, the default both stations run with here
-
-
 def _stream_in_time(start) -> tuple[Proc, dict]:
     """Run the operator `start()` makes until one run streamed its recording without starving.
 
     A host that pauses the operator's process past the robot's silence timeout makes the robot hold, rightly
     (the silence tests' subject), and the rest of that recording is refused. Such a run is told apart by the
-    operator's own longest pause between two hand messages (`max_send_gap_ms`, from its summary) and run
+    operator's own count of pauses past 80 % of that timeout (`long_send_gaps`, from its summary) and run
     again, at most three times. A run that streamed in time is returned whatever the robot did with it, so
     a wrong hold on such a run fails the caller's assertions."""
     runs = []
@@ -119,7 +116,7 @@ def _stream_in_time(start) -> tuple[Proc, dict]:
         assert op.wait(90) == 0, op.stderr()
         summary = op.find(lambda x: x.get("type") == "summary")
         runs.append(summary["max_send_gap_ms"])
-        if summary["max_send_gap_ms"] < 0.8 * SILENCE_MS:
+        if summary["long_send_gaps"] == 0:
             return op, summary
     pytest.fail(f"the host starved the operator on every run (longest send gaps, ms): {runs}")
 

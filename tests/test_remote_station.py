@@ -274,11 +274,14 @@ def test_a_crashed_operator_loses_the_lease_and_the_robot_holds(rig):
     a.session.close()  # as a killed process: no release is sent, the link closes
     a.session = None
     a.has_lease = False
-    assert wait_for(lambda: st.lease.holder is None, 3.0)
-    assert st.hold_reason in ("operator_gone", "operator_silent", "lease_expired")
+    holds = ("operator_gone", "operator_silent", "lease_expired")
+    # the lease goes first, then the hold (two steps of the station's): wait for both; the hold's own time is
+    # judged below (since_last_frame_ms)
+    assert wait_for(lambda: st.lease.holder is None and st.hold_reason in holds, 3.0), st.hold_reason
+    with st.lock:  # the station sets a hold's reason and its details together, under its lock
+        last = st.stats.last_hold
     # this hold stopped the stream, or the stream had already been held for silence; a silence hold keeps the
     # watchdog's rule (its ticker's lateness is the OS's), the liveliness one came within 150 ms
-    last = st.stats.last_hold
     assert "since_last_frame_ms" in last or last["already_held"]
     if last["hold"] == "operator_silent" and "since_last_frame_ms" in last:
         _check_silence_hold(last, st.cfg)

@@ -198,6 +198,9 @@ class RobotStation:
             elif since < 1e6:  # this hold stopped a moving stream: how long the arm went without a frame
                 extra = extra | {"since_last_frame_ms": round(since, 1)}
             self.engaged = False
+            # the details first, then the reason, both under the lock: whoever sees the new hold_reason
+            # sees its details too (they were set after the lock, and a reader could find none)
+            self.stats.last_hold = {"hold": reason} | extra
             self.hold_reason = reason
             try:
                 if self.loop.modes.mode == "ready":
@@ -205,7 +208,6 @@ class RobotStation:
             except ValueError as exc:
                 log.warning("hold: %s", exc)
             self.loop.bus.publish("safety", self._idle_t_us, {"hold": reason} | extra)
-        self.stats.last_hold = {"hold": reason} | extra
         self._status("hold", reason=reason, **extra)
 
     # -- the operator's stream ----------------------------------------------------------------------------

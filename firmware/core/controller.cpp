@@ -123,7 +123,9 @@ bool Controller::write_goals(const int32_t* cdeg, const uint16_t* speed_values) 
   uint8_t n = 0;
   for (int j = 0; j < kJoints; ++j) {
     const JointState& js = joints_[j];
-    if (!js.model) continue;
+    // Only to a servo found with the configured model: another model's ticks mean another angle (an MX-28
+    // told AX-12A tick 512 turns to -135 deg).
+    if (!js.model || !js.usable) continue;
     uint16_t tick = 0;
     if (!cdeg_to_ticks(*js.model, cdeg[j], &tick)) return false;
     ids[n] = js.id;
@@ -168,8 +170,14 @@ bool Controller::arrived(int32_t tolerance_cdeg) {
 }
 
 void Controller::present(int32_t* servo_cdeg) {
-  for (int j = 0; j < kJoints; ++j)
-    servo_cdeg[j] = joints_[j].present ? joints_[j].cdeg : joints_[j].goal_cdeg;
+  // What a pick plans from and comes back to: where the arm is, clamped into the limits in force (a 'p' may
+  // have narrowed them since the arm got there), so no goal the pick writes lies outside them.
+  for (int j = 0; j < kJoints; ++j) {
+    const int32_t v = joints_[j].present ? joints_[j].cdeg : joints_[j].goal_cdeg;
+    const int32_t lo = params_.get(static_cast<ParamIndex>(kLo1 + j));
+    const int32_t hi = params_.get(static_cast<ParamIndex>(kHi1 + j));
+    servo_cdeg[j] = v < lo ? lo : (v > hi ? hi : v);
+  }
 }
 
 bool Controller::pose_in_limits(const int32_t* pose) const {
@@ -453,6 +461,10 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
       send(w, true, c.seq, letter);
       return;
     case Cmd::kParams:
+      if (harvest_.running()) {  // a pick's planned poses were checked against the limits it started with
+        nak(c.seq, "busy", nullptr, letter);
+        return;
+      }
       if (exec_params(c) && exec_hook_) exec_hook_(exec_ctx_, line, len);
       return;
   }

@@ -23,7 +23,7 @@ format: setup
 	$(BIN)/ruff format src tests bench scripts
 	$(BIN)/ruff check --fix src tests bench scripts
 
-test: lint firmware-format firmware firmware-arm
+test: lint firmware-format firmware firmware-arm fuzz
 	@$(BIN)/python -m compileall -q src  # palmpick's own bytecode, for the commands the tests start
 	$(BIN)/python -m pytest -q
 
@@ -42,7 +42,8 @@ firmware-arm:
 	  -DCMAKE_TOOLCHAIN_FILE=platform/opencm904/arm-none-eabi.cmake >/dev/null
 	cmake --build $(FW)/build-arm -j2
 
-# libFuzzer + ASan/UBSan over the line parser (and the controller behind it) and the Protocol 1.0 codec.
+# libFuzzer + ASan/UBSan over the line parser (and the controller behind it) and the Protocol 1.0 codec,
+# FUZZ_SECONDS in total (part of `make test`); prints each target's run count, fails on a broken invariant.
 fuzz:
 	@[ -f $(FW)/build-fuzz/CMakeCache.txt ] || CXX=clang++ CC=clang cmake -S $(FW) -B $(FW)/build-fuzz \
 	  -DPALMPICK_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
@@ -50,8 +51,13 @@ fuzz:
 	mkdir -p $(FW)/build-fuzz/corpus_line $(FW)/build-fuzz/corpus_dxl
 	cp $(FW)/fuzz/seeds/line/* $(FW)/build-fuzz/corpus_line/
 	cp $(FW)/fuzz/seeds/dxl/* $(FW)/build-fuzz/corpus_dxl/
-	$(FW)/build-fuzz/fuzz_line -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 $(FW)/build-fuzz/corpus_line
-	$(FW)/build-fuzz/fuzz_dxl -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 $(FW)/build-fuzz/corpus_dxl
+	@for t in line dxl; do \
+	  log=$(FW)/build-fuzz/fuzz_$$t.log; \
+	  $(FW)/build-fuzz/fuzz_$$t -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 \
+	    -artifact_prefix=$(FW)/build-fuzz/ $(FW)/build-fuzz/corpus_$$t >$$log 2>&1 || { tail -n 40 $$log; \
+	    echo "fuzz_$$t: an invariant broke; the input is saved in $(FW)/build-fuzz/ (log: $$log)"; exit 1; }; \
+	  echo "fuzz_$$t: $$(grep -E '^Done [0-9]+ runs' $$log)"; grep -h ' totals: ' $$log || true; \
+	done
 
 bench: setup
 	$(BIN)/palmpick bench ik --json

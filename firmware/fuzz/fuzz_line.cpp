@@ -5,8 +5,8 @@
 //   - nothing crashes (ASan/UBSan) and no reply exceeds kLineMax;
 //   - a line that parses re-encodes (LineWriter) to a line that parses to the same command;
 //   - the knife gate is high only in the cutting phase with the gripper closed, and never on longer than
-//     knife_max (docs/protocol.md, "Knife interlocks"): still high after a loop at t means t - on < knife_max,
-//     so the whole on-time is at most knife_max plus one loop period;
+//     knife_max (docs/protocol.md, "Knife interlocks"): still high after a loop at t means t - on <
+//     knife_max, so the whole on-time is at most knife_max plus one loop period;
 //   - every Goal Position written on the bus (Protocol 1.0 SYNC_WRITE or WRITE of addr 30) lies inside the
 //     joint limits in force at that moment (the parameters of every 'p' the board acknowledged), converted
 //     with the model of the servo that receives it; the one exception is a hold at the servo's present
@@ -33,12 +33,13 @@ constexpr int kMaxIdleLoops = 400;
 struct Totals {
   uint64_t inputs = 0, goals = 0, holds = 0, cuts = 0, picks = 0, roundtrips = 0;
   ~Totals() {
-    std::fprintf(stderr,
-                 "fuzz_line totals: %llu inputs, %llu lines re-encoded, %llu servo goals checked (%llu holds), "
-                 "%llu knife cuts, %llu picks done\n",
-                 static_cast<unsigned long long>(inputs), static_cast<unsigned long long>(roundtrips),
-                 static_cast<unsigned long long>(goals), static_cast<unsigned long long>(holds),
-                 static_cast<unsigned long long>(cuts), static_cast<unsigned long long>(picks));
+    std::fprintf(
+        stderr,
+        "fuzz_line totals: %llu inputs, %llu lines re-encoded, %llu servo goals checked (%llu holds), "
+        "%llu knife cuts, %llu picks done\n",
+        static_cast<unsigned long long>(inputs), static_cast<unsigned long long>(roundtrips),
+        static_cast<unsigned long long>(goals), static_cast<unsigned long long>(holds),
+        static_cast<unsigned long long>(cuts), static_cast<unsigned long long>(picks));
   }
 };
 Totals totals;
@@ -90,8 +91,7 @@ struct HostStream : pp::ByteStream {
         unsigned seq = 0;
         if (std::sscanf(cur + 2, "%u", &seq) == 1 && seq == force->pending_seq) {
           const pp::Command& c = force->pending_cmd;
-          for (uint8_t k = 0; k < c.npairs; ++k)
-            force->params.set(pp::Params::find(c.keys[k]), c.values[k]);
+          for (uint8_t k = 0; k < c.npairs; ++k) force->params.set(pp::Params::find(c.keys[k]), c.values[k]);
           force->pending = false;
         }
       }
@@ -300,7 +300,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     ++lines;
     if (len > 0 && text[0] == '#') {
       int n = 0;
-      for (size_t k = 1; k < len && k < 4 && text[k] >= '0' && text[k] <= '9'; ++k) n = n * 10 + (text[k] - '0');
+      for (size_t k = 1; k < len && k < 4 && text[k] >= '0' && text[k] <= '9'; ++k)
+        n = n * 10 + (text[k] - '0');
       for (int k = 0; k < (n > kMaxIdleLoops ? kMaxIdleLoops : n); ++k) b.loop();
       continue;
     }

@@ -4,7 +4,9 @@ retries and reconnects.
 Retrying is safe because the board answers a retransmitted line (same seq, same letter) with its cached
 reply and does not run it twice (docs/protocol.md, "At most once"). That holds while the board stays up; a
 reconnect may mean the board rebooted and lost the cache, so a request that must not run twice ('d', 'b')
-is not resent after a reconnect: the caller gets LinkLost and asks the board's status instead.
+is not resent after a reconnect: the caller gets LinkLost and asks the board's status instead. The cache
+holds one reply, the last line's ('s' excepted, which is never cached): once another line has gone out after
+a 'd' or 'b', that line is not resent either (the board would take it for a new command).
 """
 
 from __future__ import annotations
@@ -23,7 +25,11 @@ log = logging.getLogger(__name__)
 
 
 class LinkLost(LinkError):
-    """The device went away during a request that is not safe to resend after a reconnect."""
+    """A request that must not run twice cannot be resent: the device went away while it was in flight, or
+    the board's one-line cache no longer holds its reply."""
+
+
+_ONCE = (b"d", b"b")  # lines that must not run twice (a second pick, a second drop)
 
 
 @dataclass
@@ -67,6 +73,9 @@ class SerialLink:
         self._buf = bytearray()
         self._seq = int.from_bytes(os.urandom(2), "little") % 60000 + 1
         self.reconnected = False  # set on every reconnect; the owner clears it after re-sending params
+        # the last line the board caches a reply for (every letter but 's'), and the 'd' / 'b' lines sent
+        self._last_cached: bytes | None = None
+        self._once_sent: deque[bytes] = deque(maxlen=16)
         # called with every line put on the wire (the fault benchmark and tests compare it with what the
         # firmware executed)
         self.on_send: Callable[[bytes], None] | None = None
@@ -98,6 +107,7 @@ class SerialLink:
                 self.open()
                 self.stats.reconnects += 1
                 self.reconnected = True
+                self._last_cached = None  # the board may have rebooted: its cache is gone
                 log.warning("link: reconnected to %s", self.port)
                 return
             except DeviceNotFound as exc:
@@ -116,6 +126,10 @@ class SerialLink:
             self._reconnect()
         if self.on_send is not None:
             self.on_send(data)
+        if data[:1] != b"s":
+            self._last_cached = data
+        if data[:1] in _ONCE:
+            self._once_sent.append(data)
         try:
             self._ser.write(data)
         except (serial.SerialException, OSError) as exc:
@@ -239,6 +253,11 @@ class SerialLink:
         tries = 1 + (self.retries if retries is None else retries)
         self.stats.requests += 1
         for attempt in range(tries):
+            if line[:1] in _ONCE and line in self._once_sent and self._last_cached != line:
+                raise LinkLost(
+                    f"{line[:1].decode()!r} {seq} was sent before and another line since: the board no longer "
+                    "holds its reply and would run it again; not resent: ask the board's status"
+                )
             if attempt:
                 self.stats.retransmits += 1
             try:

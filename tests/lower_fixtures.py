@@ -46,3 +46,16 @@ def emulator(tmp_path, quick_cfg):
 
 def executed(emu) -> list[str]:
     return [ln for ln in emu.exec_log.read_text().splitlines() if ln]
+
+
+def first(fetch, pred, timeout: float = 30.0, period: float = 0.0):
+    """The first value fetch() returns that satisfies pred, polled until timeout s (a guard against a hang,
+    not a bound the test asserts); None when none did."""
+    from tests._wait import until
+
+    def probe():
+        v = fetch()
+        return (v,) if pred(v) else None
+
+    got = until(probe, timeout=timeout, period=period)
+    return got[0] if got else None

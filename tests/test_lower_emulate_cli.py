@@ -9,7 +9,6 @@ import select
 import signal
 import subprocess
 import sys
-import time
 from importlib import resources
 from pathlib import Path
 
@@ -61,9 +60,8 @@ def test_servos_only_answers_protocol_1_bytes_for_the_configs_ids(tmp_path):
             s.write(bytes.fromhex("FFFF0B0201F1"))  # PING id 11
             assert s.read(6) == bytes.fromhex("FFFF0B0200F2")  # status, no error
             s.write(bytes.fromhex("FFFF010201FB"))  # PING id 1: nobody
-            time.sleep(0.05)
-            assert s.read(6) == b""
             s.write(bytes.fromhex("FFFF0E04020002E9"))  # READ model number (addr 0, 2 bytes) of id 14
+            # the next bytes are the READ's status: no servo answered the PING before it
             assert s.read(8) == bytes.fromhex("FFFF0E04000C00E1")  # the AX-12A: model 12
             s.write(bytes.fromhex("FFFF0E04020002E8"))  # the same with a wrong checksum
             assert s.read(6) == bytes.fromhex("FFFF0E0210DF")  # error bit 4: checksum

@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 from palmpick.errors import DeviceNotFound
-from palmpick.link.codec import Refused
+from palmpick.link.codec import FLAG_HOLD, Refused
+from palmpick.link.params import servo_cdeg
 from palmpick.robots.base import PICK_PHASES, Robot
 from palmpick.robots.lower import LowerRobot, open_lower
 from palmpick.robots.lower.robot import ConfigMismatch
-from tests.lower_fixtures import emulator, executed, quick_cfg, quick_config  # noqa: F401
+from tests._wait import until
+from tests.lower_fixtures import emulator, executed, first, quick_cfg, quick_config  # noqa: F401
 
 
 @pytest.fixture
@@ -48,28 +50,37 @@ def test_missing_port_is_named():
         open_lower("/dev/ttyNOPE", quick_config())
 
 
-def test_command_moves_at_the_commanded_speed(emulator, robot, quick_cfg):  # noqa: F811
+def test_command_moves_at_the_commanded_speed(emulator, robot, quick_cfg, record_property):  # noqa: F811
     start = np.array(robot.state().joints_deg)
-    target = start + np.array([20.0, -15.0, -30.0, 10.0])
-    ack = robot.command_joints(tuple(target), 60.0)
+    travel = np.array([20.0, -15.0, -30.0, 10.0])
+    target = start + travel
+    ack = robot.command_joints(tuple(target), 30.0)  # the largest move, 30 deg: about 1 s
     assert ack.error_bits == (0, 0, 0, 0)
     np.testing.assert_allclose(ack.joints_deg, start, atol=1.0)  # present positions, at the start
     samples = []  # (time before the status request, time after, positions read in between)
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 1.2:
+
+    def arrived():
         before = time.monotonic()
         q = np.array(robot.state().joints_deg)
         samples.append((before, time.monotonic(), q))
-        time.sleep(0.02)
-    final = samples[-1][2]
-    np.testing.assert_allclose(final, target, atol=0.35)  # within a tick or so (AX-12A: 0.29 deg)
-    # never faster than 60 deg/s on any joint: two reads lie at most (b.after - a.before) apart; plus one
-    # tick of quantisation (AX-12A 0.29 deg)
+        return np.max(np.abs(q - target)) <= 0.35  # within a tick or so (AX-12A: 0.29 deg)
+
+    assert until(arrived, timeout=30.0, period=0.0), samples[-1][2]
+    # never faster than 30 deg/s on any joint: two reads lie at most (b.after - a.before) apart (however
+    # long the host was held up, that only widens the bound); plus one tick of quantisation (AX-12A 0.29)
     for (a0, _a1, qa), (_b0, b1, qb) in zip(samples, samples[1:], strict=False):
-        assert np.all(np.abs(qb - qa) <= 60.0 * (b1 - a0) + 0.3)
-    # the largest move (30 deg) takes 0.5 s at 60 deg/s: all joints arrive together, not before
-    still_moving = [a1 for _a0, a1, q in samples if np.max(np.abs(q - target)) > 0.5]
-    assert still_moving[-1] - t0 > 0.4
+        assert np.all(np.abs(qb - qa) <= 30.0 * (b1 - a0) + 0.3)
+    # all joints arrive together (each joint's speed is its share of the largest move): at every read on
+    # the way, each joint has covered the same fraction of its travel, to a tick of its servo and the
+    # Moving Speed unit's rounding (0.114 rpm in ~10 deg/s: 3 %)
+    fractions = np.array([(q - start) / travel for _b, _a, q in samples])
+    tick = np.array([360 / 4096] * 3 + [300 / 1024])
+    on_the_way = [f for f in fractions if 0.1 < f.mean() < 0.9]
+    assert len(on_the_way) >= 3, f"only {len(on_the_way)} of {len(samples)} reads were taken on the way"
+    spread = max(float(np.ptp(f)) for f in on_the_way)
+    record_property("reads_on_the_way", len(on_the_way))
+    record_property("largest_fraction_spread", round(spread, 4))
+    assert spread <= 0.04 + float(np.max(tick / np.abs(travel))), spread
 
 
 @pytest.mark.parametrize(
@@ -105,39 +116,42 @@ def test_pick_runs_every_phase_and_the_knife_only_with_the_gripper_closed(emulat
     robot.params.update(longer)
     ready = tuple(np.array(robot.state().joints_deg) + np.array([5.0, 0, -5.0, 0]))
     robot.command_joints(ready, 90.0)
-    time.sleep(0.3)
+    assert until(lambda: np.max(np.abs(np.array(robot.state().joints_deg) - ready)) <= 0.35)
     robot.start_pick(return_deg=ready)
     phases = []
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 15:
+
+    def ended():
         st = robot.state()
         if not phases or phases[-1] != st.pick_phase:
             phases.append(st.pick_phase)
-        if st.pick_phase in ("done", "aborted"):
-            break
-        time.sleep(0.005)
+        return st.pick_phase in ("done", "aborted")
+
+    assert until(ended, timeout=30.0, period=0.0), phases
     assert phases[-1] == "done", phases
-    order = [p for p in phases if p in PICK_PHASES]
-    expected = ["closing", "cutting", "twisting", "carrying", "releasing", "returning", "done"]
-    assert [p for p in expected if p in order] == expected  # each seen, in order
-    assert [p for p in order if p in expected] == sorted(set(order) & set(expected), key=expected.index)
+    # the phases a status poll saw come in the paper's order (which ones it saw depends on how often this
+    # host got to poll; firmware/test/test_harvest.cpp checks every phase on a clock it drives)
+    expected = ["idle", "closing", "cutting", "twisting", "carrying", "releasing", "returning", "done"]
+    assert set(phases) <= set(PICK_PHASES) and set(phases) <= set(expected), phases
+    assert phases == sorted(phases, key=expected.index), phases
     st = robot.state()
     assert st.picks_done == 1 and not st.knife_on
     np.testing.assert_allclose(st.joints_deg, ready, atol=1.2)  # back to the pose the host named
     s = emulator.stats()
     assert s["knife_switch_ons"] == 1
     assert s["gripper_us_at_knife_on"] == quick_cfg.pick.gripper_closed_us
-    assert quick_cfg.pick.cut_ms - 5 <= s["knife_max_on_ms"] <= quick_cfg.pick.knife_max_on_ms
+    # the knife ran the whole cut (its upper bound, knife_max, is proven on a driven clock: fuzz_line and
+    # test_controller.cpp; here the emulator's own real-time scheduling would decide it)
+    assert s["knife_max_on_ms"] >= quick_cfg.pick.cut_ms - 5
     assert robot.harvest_reports[-1].code == "done"
 
 
 def test_stop_during_the_cut_kills_the_knife_first(emulator, robot):  # noqa: F811
-    robot.link.request("p", pairs={"t_cut": 250})  # a longer cut to stop in (within knife_max 300)
-    robot.params["t_cut"] = 250
+    # a cut of 5 s to stop in: the status poll sees the knife on however loaded this host is
+    longer = {"t_cut": 5000, "knife_max": 6000}
+    robot.link.request("p", pairs=longer)
+    robot.params.update(longer)
     robot.start_pick()
-    t0 = time.monotonic()
-    while not robot.state().knife_on:
-        assert time.monotonic() - t0 < 3
+    assert until(lambda: robot.state().knife_on, timeout=30.0, period=0.0)
     robot.stop()
     assert not emulator.stats()["knife_on"]
     st = robot.state()
@@ -145,26 +159,27 @@ def test_stop_during_the_cut_kills_the_knife_first(emulator, robot):  # noqa: F8
     assert robot.harvest_reports[-1].detail == "stop"
 
 
-def test_watchdog_holds_when_the_host_falls_silent(emulator, robot):  # noqa: F811
+def test_watchdog_holds_when_the_host_falls_silent(emulator, robot, quick_cfg):  # noqa: F811
     q = np.array(robot.state().joints_deg)
-    robot.command_joints(tuple(q + np.array([60.0, 0, 0, 0])), 20.0)  # a 3 s move
-    t0 = time.monotonic()
-    while not emulator.stats()["holding"]:
-        assert time.monotonic() - t0 < 2.0
-        time.sleep(0.01)
-    held_after = time.monotonic() - t0
-    assert 0.45 <= held_after < 1.5  # wdt_ms = 500: never early (the upper bound only catches "never")
-    s1 = emulator.stats()["servos"]
-    time.sleep(0.3)
-    s2 = emulator.stats()["servos"]
-    assert s1[0][1] == s2[0][1]  # the waist no longer moves
-    assert abs(s2[0][1] - s2[0][2]) <= 2  # its goal is where it stopped
+    target = q + np.array([60.0, 0, 0, 0])
+    ack_flags = robot.link.request("c", (*servo_cdeg(robot.config, target), 2000)).flags  # a 3 s move
+    assert not ack_flags & FLAG_HOLD  # moving: the command released the hold
+    # the host now sends nothing; the emulator's stdin (not the link) is watched until the board holds.
+    # When (wdt_ms after the last line, never before) is proven on a driven clock in test_controller.cpp.
+    assert until(lambda: emulator.stats()["holding"], timeout=30.0, period=0.01)
+    assert emulator.stats()["watchdog_holds"] == 1
+    # held where it was: the waist's goal is its position then (not the target), and it stays there
+    target_tick = quick_cfg.arm.to_ticks(tuple(target))[0]
+    waist = first(lambda: emulator.stats()["servos"][0], lambda w: abs(w[1] - w[2]) <= 1, period=0.01)
+    assert waist, emulator.stats()["servos"][0]
+    assert abs(waist[2] - target_tick) > 50  # stopped part-way: 50 ticks = 4.4 deg short at least
+    assert emulator.stats()["servos"][0][2] == waist[2]
     assert "watchdog_hold" in robot.state().errors
 
 
 def test_overload_holds_and_refuses_motion_until_it_clears(emulator, robot):  # noqa: F811
     emulator.control("overload 2")
-    time.sleep(0.05)
+    emulator.stats()  # answered after the line before it on the emulator's stdin: the fault is in
     st = robot.state()
     assert "servo_fault" in st.errors
     assert st.servos[1].error_bits == 0x20
@@ -173,17 +188,18 @@ def test_overload_holds_and_refuses_motion_until_it_clears(emulator, robot):  # 
     with pytest.raises(Refused, match="fault"):
         robot.start_pick()
     emulator.control("clear 2")
-    time.sleep(0.05)
+    emulator.stats()
     assert "servo_fault" not in robot.state().errors
     robot.command_joints(st.joints_deg, 30.0)
 
 
 def test_status_reports_each_moving_joint(emulator, robot):  # noqa: F811
     q = np.array(robot.state().joints_deg)
-    robot.command_joints(tuple(q + np.array([0.0, 0.0, -20.0, 0.0])), 20.0)  # only the elbow moves, 1 s
-    time.sleep(0.2)
-    st = robot.state()
+    target = q + np.array([0.0, 0.0, -20.0, 0.0])
+    robot.command_joints(tuple(target), 20.0)  # only the elbow moves, 1 s
+    st = first(robot.state, lambda s: s.servos[2].moving)
+    assert st, "the elbow never showed as moving"
     assert [s.moving for s in st.servos] == [False, False, True, False]
-    time.sleep(1.2)
-    robot.state()
-    assert not any(s.moving for s in robot.state().servos)
+    st = first(robot.state, lambda s: not any(x.moving for x in s.servos), period=0.01)
+    assert st, "a joint never stopped moving"
+    np.testing.assert_allclose(st.joints_deg, target, atol=0.35)  # it stopped because it arrived

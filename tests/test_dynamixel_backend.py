@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -13,7 +11,7 @@ from palmpick.robots.dynamixel import CannotPick, open_bus
 from palmpick.robots.dynamixel.control_table import control_table
 from palmpick.robots.dynamixel.sdk_bus import BusError, SdkBus
 from palmpick.robots.lower.emulator import start_emulator
-from tests.lower_fixtures import quick_config
+from tests.lower_fixtures import first, quick_config
 
 # The emulator answers in well under a millisecond, but on a loaded CI machine the scheduler can hold it for
 # tens: a 50 ms adapter latency (a 102 ms packet timeout in the SDK) keeps that from failing a ping.
@@ -39,10 +37,10 @@ def test_moves_reads_and_cannot_pick(bus_emulator):
     assert ack.error_bits == (0, 0, 0, 0)
     # goal registers hold the target's ticks, per model (MX-28 4096 over 360 deg, AX-12A 1024 over 300)
     assert [s[2] for s in emu.stats()["servos"]] == cfg.arm.to_ticks(target)
-    time.sleep(0.6)  # the largest move, 30 deg at 90 deg/s, takes 0.33 s
-    st = robot.state()
-    np.testing.assert_allclose(st.joints_deg, target, atol=0.3)
-    assert not any(s.moving for s in st.servos)
+    # the largest move, 30 deg at 90 deg/s, takes 0.33 s: read until no servo reports Moving
+    st = first(robot.state, lambda s: not any(x.moving for x in s.servos), period=0.01)
+    assert st, "a servo never stopped moving"
+    np.testing.assert_allclose(st.joints_deg, target, atol=0.3)  # it stopped because it arrived
     with pytest.raises(CannotPick, match="lower computer"):
         robot.start_pick()
     with pytest.raises(ValueError, match="outside"):
@@ -54,15 +52,16 @@ def test_stop_holds_where_the_arm_is(bus_emulator):
     cfg, emu = bus_emulator
     robot = open_bus(emu.port, cfg, LATENCY_MS)
     robot.connect()
+    start = robot.state().joints_deg[0]
     robot.command_joints((150.0, 90.0, 0.0, 0.0), 20.0)  # 60 deg at 20 deg/s: 3 s
-    time.sleep(0.5)
+    assert first(robot.state, lambda s: s.joints_deg[0] > start + 5.0, period=0.01), "the waist never moved"
     robot.stop()
-    time.sleep(0.2)  # the goal is the position read a moment before: let it settle there
-    s1 = emu.stats()["servos"][0]
-    time.sleep(0.3)
-    s2 = emu.stats()["servos"][0]
-    assert abs(s2[1] - s1[1]) <= 2 and abs(s2[2] - s2[1]) <= 2  # held, goal = where it is
-    assert 91.0 < robot.state().joints_deg[0] < 149.0  # stopped part-way, short of the target
+    # the goal is the position read a moment before: the servo reaches it and stays
+    held = first(lambda: emu.stats()["servos"][0], lambda w: abs(w[1] - w[2]) <= 1, period=0.01)
+    assert held, emu.stats()["servos"][0]
+    assert emu.stats()["servos"][0][2] == held[2]
+    assert not robot.state().servos[0].moving
+    assert start + 5.0 < robot.state().joints_deg[0] < 149.0  # stopped part-way, short of the target
     robot.close()
 
 
@@ -71,7 +70,7 @@ def test_overload_shows_in_state(bus_emulator):
     robot = open_bus(emu.port, cfg, LATENCY_MS)
     robot.connect()
     emu.control("overload 3")
-    time.sleep(0.05)
+    emu.stats()  # answered after the line before it on the emulator's stdin: the fault is in
     st = robot.state()
     assert st.servos[2].error_bits == 0x20 and "servo_fault:elbow" in st.errors
     robot.close()

@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import json
 
+from palmpick.link.codec import check_crc
 from palmpick.robots.lower.emulator import start_emulator
 from tests.conftest import run_cli
 from tests.hand_fixtures import data_file
 from tests.lower_fixtures import quick_config
 
 
-def test_demo_drives_the_emulated_board(tmp_path):
+def test_demo_drives_the_emulated_board(tmp_path, record_property):
     cfg = quick_config()
     log = tmp_path / "exec.log"
     recording = data_file("leapjs-playback/raw/wave.json.lz")
@@ -27,7 +28,31 @@ def test_demo_drives_the_emulated_board(tmp_path):
     executed = [ln for ln in log.read_text().splitlines() if ln]
     controls = [ln for ln in executed if ln.startswith("c ")]
     assert [ln[0] for ln in executed[:6]] == ["p"] * 6 and len(controls) > 50
-    # every goal the board wrote is inside the servos' limits from the config
+    # every 'c' the board executed, parsed: a valid line, targets inside the config's joint limits (servo
+    # angles, arm/model.py's calibration), a speed of at least 1 and at most the configured moving speed
+    # and the slowest servo's top speed
+    top = min(cfg.safety.moving_speed_deg_s, float(min(cfg.arm.max_speed_deg_s)))
+    servo_limits = [sorted(j.to_servo_deg(x) for x in j.limits_deg) for j in cfg.arm.joints]
+    speeds, moved = [], 0
+    previous = None
+    for ln in controls:
+        body = check_crc(ln.encode())  # the log holds the line as it arrived, CRC and all
+        toks = body.split(" ")
+        assert len(toks) == 7 and toks[0] == "c", ln
+        targets, v = [int(t) / 100 for t in toks[2:6]], int(toks[6])
+        for (lo, hi), t in zip(servo_limits, targets, strict=True):
+            assert lo - 0.005 <= t <= hi + 0.005, (ln, lo, hi)
+        assert 1 <= v <= round(top * 100), (ln, top)
+        speeds.append(v)
+        moved += (
+            previous is not None and max(abs(a - b) for a, b in zip(targets, previous, strict=True)) > 0.01
+        )
+        previous = targets
+    record_property("controls_executed", len(controls))
+    record_property("controls_that_moved", moved)
+    record_property("fastest_cdeg_s", max(speeds))
+    assert moved > 50, f"only {moved} of {len(controls)} executed commands moved the arm"
+    # and every goal the board wrote is inside the servos' limits from the config
     limits = [sorted((j.to_ticks(j.limits_deg[0]), j.to_ticks(j.limits_deg[1]))) for j in cfg.arm.joints]
     for (lo, hi), (_id, _pos, goal, _torque) in zip(limits, stats["servos"], strict=True):
         assert lo <= goal <= hi

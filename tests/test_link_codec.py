@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from palmpick.link.codec import LINE_MAX, BadLine, encode, frame, parse_reply
@@ -58,8 +58,7 @@ def test_parse_ack_status_and_refusal():
 def test_any_single_byte_corruption_of_a_reply_is_rejected(pos, value):
     good = frame("A 4242 idle 10 9000 -4500 -12000 300 00 00 00 00")
     i = pos % (len(good) - 1)  # not the newline
-    if good[i] == value or value == ord("\n"):
-        return
+    assume(good[i] != value and value != ord("\n"))  # a real corruption, not a no-op or a line break
     bad = good[:i] + bytes([value]) + good[i + 1 :]
     with pytest.raises(BadLine):
         parse_reply(bad)

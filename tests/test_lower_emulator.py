@@ -165,7 +165,8 @@ def test_watchdog_holds_when_the_host_falls_silent(emulator, robot, quick_cfg): 
     ack_flags = robot.link.request("c", (*servo_cdeg(robot.config, target), 2000)).flags  # a 3 s move
     assert not ack_flags & FLAG_HOLD  # moving: the command released the hold
     # the host now sends nothing; the emulator's stdin (not the link) is watched until the board holds.
-    # When (wdt_ms after the last line, never before) is proven on a driven clock in test_controller.cpp.
+    # When (wdt_ms after the last line, never before) is proven on a driven clock in test_controller.cpp;
+    # the real-time figure is `palmpick bench latency`'s watchdog_hold_ms.
     assert until(lambda: emulator.stats()["holding"], timeout=30.0, period=0.01)
     assert emulator.stats()["watchdog_holds"] == 1
     # held where it was: the waist's goal is its position then (not the target), and it stays there

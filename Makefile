@@ -54,6 +54,7 @@ fuzz:
 	@for t in line dxl; do \
 	  log=$(FW)/build-fuzz/fuzz_$$t.log; \
 	  $(FW)/build-fuzz/fuzz_$$t -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 \
+	    $$( [ -f $(FW)/fuzz/$$t.dict ] && echo -dict=$(FW)/fuzz/$$t.dict ) \
 	    -artifact_prefix=$(FW)/build-fuzz/ $(FW)/build-fuzz/corpus_$$t >$$log 2>&1 || { tail -n 40 $$log; \
 	    echo "fuzz_$$t: an invariant broke; the input is saved in $(FW)/build-fuzz/ (log: $$log)"; exit 1; }; \
 	  echo "fuzz_$$t: $$(grep -E '^Done [0-9]+ runs' $$log)"; grep -h ' totals: ' $$log || true; \

@@ -35,10 +35,11 @@ struct Totals {
   ~Totals() {
     std::fprintf(
         stderr,
-        "fuzz_line totals: %llu inputs, %llu lines re-encoded, %llu servo goals checked (%llu holds), "
+        "fuzz_line totals: %llu inputs, %llu lines re-encoded, %llu servo goals checked against the limits "
+        "(and %llu holds at the present position), "
         "%llu knife cuts, %llu picks done\n",
         static_cast<unsigned long long>(inputs), static_cast<unsigned long long>(roundtrips),
-        static_cast<unsigned long long>(goals), static_cast<unsigned long long>(holds),
+        static_cast<unsigned long long>(goals - holds), static_cast<unsigned long long>(holds),
         static_cast<unsigned long long>(cuts), static_cast<unsigned long long>(picks));
   }
 };

@@ -28,6 +28,7 @@ namespace {
 constexpr uint32_t kLoopUs = 5000;  // the fake time one controller loop takes (the board's loop is faster)
 constexpr int kMaxLines = 48;
 constexpr int kMaxIdleLoops = 400;
+constexpr uint32_t kMaxLoops = 2000;  // 10 s of fake time per input: a whole pick, and throughput kept
 
 // Totals over the run, printed at exit: the invariants held over this many goal writes and knife cuts.
 struct Totals {
@@ -206,7 +207,9 @@ struct Board {
 
   // One loop period: the servos move toward their goals for it (the emulator's motion law, on the fake
   // clock), then the controller runs once and the knife is checked.
+  uint32_t loops = 0;
   void loop() {
+    ++loops;
     clock.us += kLoopUs;
     for (auto& s : servos.servos()) {
       if (!s.reg8(pp::addr::kTorqueEnable)) continue;
@@ -292,7 +295,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   ++totals.inputs;
   size_t start = 0;
   int lines = 0;
-  while (start < size && lines < kMaxLines) {
+  while (start < size && lines < kMaxLines && b.loops < kMaxLoops) {
     const uint8_t* nl = static_cast<const uint8_t*>(std::memchr(data + start, '\n', size - start));
     const size_t end = nl ? static_cast<size_t>(nl - data) : size;
     const char* text = reinterpret_cast<const char*>(data + start);

@@ -28,6 +28,11 @@ def test_demo_drives_the_emulated_board(tmp_path, record_property):
     executed = [ln for ln in log.read_text().splitlines() if ln]
     controls = [ln for ln in executed if ln.startswith("c ")]
     assert [ln[0] for ln in executed[:6]] == ["p"] * 6 and len(controls) > 50
+    # every goal the board wrote is inside the servos' limits from the config
+    limits = [sorted((j.to_ticks(j.limits_deg[0]), j.to_ticks(j.limits_deg[1]))) for j in cfg.arm.joints]
+    for (lo, hi), (_id, _pos, goal, _torque) in zip(limits, stats["servos"], strict=True):
+        assert lo <= goal <= hi
+    assert stats["bad_lines"] == 0 and stats["knife_switch_ons"] == 0
     # every 'c' the board executed, parsed: a valid line, targets inside the config's joint limits (servo
     # angles, arm/model.py's calibration), a speed of at least 1 and at most the configured moving speed
     # and the slowest servo's top speed
@@ -52,8 +57,3 @@ def test_demo_drives_the_emulated_board(tmp_path, record_property):
     record_property("controls_that_moved", moved)
     record_property("fastest_cdeg_s", max(speeds))
     assert moved > 50, f"only {moved} of {len(controls)} executed commands moved the arm"
-    # and every goal the board wrote is inside the servos' limits from the config
-    limits = [sorted((j.to_ticks(j.limits_deg[0]), j.to_ticks(j.limits_deg[1]))) for j in cfg.arm.joints]
-    for (lo, hi), (_id, _pos, goal, _torque) in zip(limits, stats["servos"], strict=True):
-        assert lo <= goal <= hi
-    assert stats["bad_lines"] == 0 and stats["knife_switch_ons"] == 0

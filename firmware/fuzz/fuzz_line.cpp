@@ -1,5 +1,6 @@
 // libFuzzer over the host line protocol: framing, CRC check, parsing, and the whole controller behind it,
-// on emulated servos and a clock the harness drives (no wire time, no wall clock: every run is the same).
+// on emulated servos and a clock the harness drives (no wire time; the servos move by the emulator's motion
+// law on that clock, plus the few real microseconds between their reads, which no check depends on).
 // Each input is a list of lines; a line without '*' gets a valid CRC appended so the fuzzer reaches the
 // controller's checks, a line "#N" lets N loop periods pass without a command. Invariants, each a trap:
 //   - nothing crashes (ASan/UBSan) and no reply exceeds kLineMax;

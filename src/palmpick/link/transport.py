@@ -73,7 +73,8 @@ class SerialLink:
         self._buf = bytearray()
         self._seq = int.from_bytes(os.urandom(2), "little") % 60000 + 1
         self.reconnected = False  # set on every reconnect; the owner clears it after re-sending params
-        # the last line the board caches a reply for (every letter but 's'), and the 'd' / 'b' lines sent
+        # the last line that may have replaced the board's cached reply (any letter but 's'; some refusals
+        # are not cached, so this errs towards not resending), and the 'd' / 'b' lines sent
         self._last_cached: bytes | None = None
         self._once_sent: deque[bytes] = deque(maxlen=16)
         # called with every line put on the wire (the fault benchmark and tests compare it with what the

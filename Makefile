@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 export UV_PYTHON_DOWNLOADS := never
 
-.PHONY: setup demo test lint format fuzz bench firmware firmware-format firmware-arm
+.PHONY: setup demo test lint format fuzz bench firmware firmware-format firmware-arm firmware-image
 FW := firmware
 FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/shim $(FW)/platform \
                -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.ino')
@@ -23,7 +23,7 @@ format: setup
 	$(BIN)/ruff format src tests bench scripts
 	$(BIN)/ruff check --fix src tests bench scripts
 
-test: lint firmware-format firmware firmware-arm
+test: lint firmware-format firmware firmware-arm firmware-image
 	@$(BIN)/python -m compileall -q src  # palmpick's own bytecode, for the commands the tests start
 	$(BIN)/python -m pytest -q
 
@@ -41,6 +41,13 @@ firmware-arm:
 	@[ -f $(FW)/build-arm/CMakeCache.txt ] || cmake -S $(FW) -B $(FW)/build-arm \
 	  -DCMAKE_TOOLCHAIN_FILE=platform/opencm904/arm-none-eabi.cmake >/dev/null
 	cmake --build $(FW)/build-arm -j2
+
+# The image a user flashes (docs/flashing.md): the sketch + core + Dynamixel2Arduino + Servo + the board
+# package, built with its platform.txt recipes (firmware/image), size and vector table checked, a .bin.
+firmware-image:
+	@[ -f $(FW)/build-image/CMakeCache.txt ] || cmake -S $(FW)/image -B $(FW)/build-image \
+	  -DCMAKE_TOOLCHAIN_FILE=$(abspath $(FW)/image/toolchain.cmake) >/dev/null
+	cmake --build $(FW)/build-image -j2
 
 # libFuzzer + ASan/UBSan over the line parser (and the controller behind it) and the Protocol 1.0 codec.
 fuzz:

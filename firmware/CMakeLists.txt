@@ -54,7 +54,14 @@ target_link_libraries(palmpick-emulator PRIVATE pp_emu)
 # arduino-cli sees the core as the sketch's src/palmpick (README); the host build links it there too.
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/sketch_inc/src)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/core ${CMAKE_BINARY_DIR}/sketch_inc/src/palmpick SYMBOLIC)
-add_library(pp_sketch_check STATIC shim/sketch_check.cpp shim/Arduino.cpp)
+# its pins from the robot config's [board] (firmware/image/gen_board_header.py, as the image build does)
+find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter)
+set(PP_BOARD_CONFIG ${CMAKE_CURRENT_SOURCE_DIR}/../src/palmpick/configs/paper.toml)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/sketch_inc/palmpick_board.h
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/image/gen_board_header.py ${PP_BOARD_CONFIG}
+          ${CMAKE_BINARY_DIR}/sketch_inc/palmpick_board.h
+  DEPENDS ${PP_BOARD_CONFIG} image/gen_board_header.py ../src/palmpick/board_config.py VERBATIM)
+add_library(pp_sketch_check STATIC shim/sketch_check.cpp shim/Arduino.cpp ${CMAKE_BINARY_DIR}/sketch_inc/palmpick_board.h)
 target_include_directories(pp_sketch_check PRIVATE shim platform/opencm904 ${CMAKE_BINARY_DIR}/sketch_inc)
 target_link_libraries(pp_sketch_check PRIVATE pp_core)
 target_compile_options(pp_sketch_check PRIVATE -Wall -Wextra)

@@ -1,41 +1,67 @@
 // A minimal Arduino API for the host build: just enough of what the OpenCM 9.04 sketch uses that it
 // compiles on every `make test` and cannot rot. Not an emulator: the emulator runs the core directly.
+// Every declaration here exists with the same signature in the OpenCM 9.04 board package's cores/arduino
+// and variants/OpenCM904 (tests/test_firmware_shim.py compiles a check of each against the real headers).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 
-#define HIGH 1
-#define LOW 0
-#define OUTPUT 1
-#define INPUT 0
+#define HIGH 0x1
+#define LOW 0x0
+#define INPUT 0x0
+#define OUTPUT 0x1
 
-uint32_t millis();
-uint32_t micros();
-void delay(uint32_t ms);
-void pinMode(int pin, int mode);
-void digitalWrite(int pin, int value);
+uint32_t millis(void);
+uint32_t micros(void);
+void delay(uint32_t dwMs);
+void pinMode(uint32_t dwPin, uint32_t dwMode);
+void digitalWrite(uint32_t dwPin, uint32_t dwVal);
 
-class Stream {
+class Print {
  public:
-  virtual ~Stream() = default;
-  virtual void begin(unsigned long baud) { (void)baud; }
-  virtual int available() { return 0; }
-  virtual int read() { return -1; }
-  virtual size_t write(uint8_t b) {
-    (void)b;
-    return 1;
+  virtual size_t write(uint8_t) = 0;
+  virtual size_t write(const uint8_t* buffer, size_t size) {
+    (void)buffer;
+    return size;
   }
-  virtual size_t write(const uint8_t* buf, size_t len) {
-    (void)buf;
-    return len;
-  }
-  virtual void flush() {}
-  explicit operator bool() const { return true; }
 };
 
-class HardwareSerial : public Stream {};
-class USBSerial : public Stream {};
+class Stream : public Print {
+ public:
+  virtual int available() = 0;
+  virtual int read() = 0;
+  virtual int peek() = 0;
+  virtual void flush() = 0;
+};
 
-extern USBSerial Serial;        // USB CDC to the host
-extern HardwareSerial Serial3;  // the OpenCM 485 EXP bus
+// Inert ports: nothing arrives, everything written is accepted.
+class HardwareSerial : public Stream {
+ public:
+  virtual void begin(unsigned long) {}
+  int available() override { return 0; }
+  int read() override { return -1; }
+  int peek() override { return -1; }
+  void flush() override {}
+  size_t write(uint8_t) override { return 1; }
+  using Print::write;
+};
+
+class UARTClass : public HardwareSerial {};
+
+class USBSerial : public Stream {
+ public:
+  void begin(uint32_t baud_count) { (void)baud_count; }
+  int available() override { return 0; }
+  int read() override { return -1; }
+  int peek() override { return -1; }
+  void flush() override {}
+  size_t write(uint8_t) override { return 1; }
+  size_t write(const uint8_t* buffer, size_t size) override {
+    (void)buffer;
+    return size;
+  }
+};
+
+extern USBSerial Serial;   // USB CDC to the host
+extern UARTClass Serial3;  // the OpenCM 485 EXP bus

@@ -1,16 +1,19 @@
-// Host stand-in for the Arduino Servo library's API (attach with pulse bounds, writeMicroseconds).
+// Host stand-in for the OpenCM 9.04 board package's Servo library (libraries/Servo/src/Servo.h): attach
+// with pulse bounds, writeMicroseconds, readMicroseconds; same signatures (tests/test_firmware_shim.py).
 #pragma once
+
+#include <cstdint>
 
 class Servo {
  public:
-  int attach(int pin, int min_us, int max_us) {
+  uint8_t attach(int pin, int min, int max) {
     pin_ = pin;
-    (void)min_us;
-    (void)max_us;
+    (void)min;
+    (void)max;
     return 0;
   }
-  void writeMicroseconds(int us) { us_ = us; }
-  int readMicroseconds() const { return us_; }
+  void writeMicroseconds(int value) { us_ = value; }
+  int readMicroseconds() { return us_; }
 
  private:
   int pin_ = -1;

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from palmpick.arm.model import ArmModel
+from palmpick.board_config import BoardConfig
 from palmpick.control.pick_config import PickSequence
 from palmpick.control.safety_config import SafetyConfig
 from palmpick.errors import ConfigError
@@ -58,6 +59,7 @@ class RobotConfig:
     trigger: TriggerConfig = field(default_factory=TriggerConfig)  # signal/trigger.py
     remote: RemoteConfig = field(default_factory=RemoteConfig)  # remote/config.py
     hand: HandConfig = field(default_factory=HandConfig)  # hand/config.py
+    board: BoardConfig = field(default_factory=BoardConfig)  # board_config.py
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     source: str = ""
 
@@ -80,6 +82,7 @@ class RobotConfig:
             trigger=TriggerConfig.from_dict(raw.get("trigger"), "trigger"),
             remote=RemoteConfig.from_dict(raw.get("remote"), "remote"),
             hand=HandConfig.from_dict(raw.get("hand"), "hand"),
+            board=BoardConfig.from_dict(raw.get("board"), "board", source),
             raw=raw,
             source=source,
         )

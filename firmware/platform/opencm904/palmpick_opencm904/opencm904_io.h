@@ -21,16 +21,17 @@ class UsbStream : public ByteStream {
   USBSerial& s_;
 };
 
-// Dynamixel2Arduino's port handler for Serial3 drives the 485 EXP's DIR pin 22 itself on every write.
+// Dynamixel2Arduino's port handler (DYNAMIXEL::SerialPortHandler on Serial3) drives the 485 EXP's DIR pin
+// itself on every write. Its base class DXLPortHandler is global (Dynamixel2Arduino utility/port_handler.h).
 class DxlPortStream : public ByteStream {
  public:
-  explicit DxlPortStream(DYNAMIXEL::DXLPortHandler& p) : p_(p) {}
+  explicit DxlPortStream(DXLPortHandler& p) : p_(p) {}
   int available() override { return p_.available(); }
   int read() override { return p_.read(); }
   size_t write(const uint8_t* data, size_t len) override { return p_.write(const_cast<uint8_t*>(data), len); }
 
  private:
-  DYNAMIXEL::DXLPortHandler& p_;
+  DXLPortHandler& p_;
 };
 
 class ArduinoClock : public Clock {

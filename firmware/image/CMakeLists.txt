@@ -9,6 +9,7 @@
 # The robot config whose [board] pins the image is built for: PALMPICK_CONFIG (default: the paper's).
 cmake_minimum_required(VERSION 3.16)
 project(palmpick_opencm904_image C CXX ASM)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # tests/test_firmware_*.py compile scratch sketches with these flags
 
 get_filename_component(FW_DIR ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
 get_filename_component(REPO_DIR ${FW_DIR}/.. ABSOLUTE)
@@ -120,13 +121,11 @@ add_custom_command(OUTPUT ${SKETCH_BUILD}/palmpick_opencm904.ino.cpp
   DEPENDS ${SKETCH_DIR}/palmpick_opencm904.ino ${CMAKE_CURRENT_SOURCE_DIR}/ino2cpp.py
   COMMENT "palmpick_opencm904.ino -> .ino.cpp (Arduino.h + prototypes)" VERBATIM)
 
-# arduino-cli compiles the sketch's src/ with the same recipe; the core is C++17 (its README), so the
-# sketch and src/palmpick are compiled with -std=gnu++17 after the recipe's gnu++11 (the last one wins).
+# arduino-cli compiles the sketch's src/ (the core) with the same recipe, -std=gnu++11 included: so here.
 file(GLOB PP_CORE_SOURCES CONFIGURE_DEPENDS ${FW_DIR}/core/*.cpp)
 add_executable(palmpick_opencm904.elf ${SKETCH_BUILD}/palmpick_opencm904.ino.cpp ${SKETCH_BUILD}/palmpick_board.h
   ${PP_CORE_SOURCES})
 board_flags(palmpick_opencm904.elf)
-target_compile_options(palmpick_opencm904.elf PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-std=gnu++17>)
 target_include_directories(palmpick_opencm904.elf PRIVATE ${SKETCH_BUILD} ${D2A_DIR}/src ${SERVO_DIR})
 target_link_libraries(palmpick_opencm904.elf PRIVATE lib_dynamixel2arduino lib_servo)
 
@@ -135,6 +134,17 @@ set(CMAKE_CXX_LINK_EXECUTABLE
   "<CMAKE_CXX_COMPILER> -Os -Wl,--gc-sections -mcpu=cortex-m3 \"-T${LDSCRIPT}\" \"-Wl,-Map,<TARGET>.map\" \"-L${VARIANT_DIR}/ld\" -o <TARGET> \"-L<CMAKE_CURRENT_BINARY_DIR>\" --specs=nano.specs -u _printf_float -lm -lgcc -mthumb -Wl,--cref -Wl,--check-sections -Wl,--gc-sections -Wl,--unresolved-symbols=report-all -Wl,--warn-common -Wl,--warn-unresolved-symbols -Wl,--start-group <OBJECTS> \"${VARIANT_DIR}/lib_f103.a\" -Wl,--whole-archive ${CMAKE_BINARY_DIR}/libopencm_core.a -Wl,--no-whole-archive -Wl,--end-group")
 add_dependencies(palmpick_opencm904.elf opencm_core)
 set_target_properties(palmpick_opencm904.elf PROPERTIES LINK_DEPENDS "${LDSCRIPT};${CMAKE_BINARY_DIR}/libopencm_core.a")
+
+# The host shim (firmware/shim) declares nothing the real headers lack: shim_check.py writes one check per
+# declaration, compiled here against the board package, Dynamixel2Arduino and Servo (not linked).
+file(GLOB SHIM_HEADERS CONFIGURE_DEPENDS ${FW_DIR}/shim/*.h)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/shim_check.cpp
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/shim_check.py ${FW_DIR}/shim ${CMAKE_BINARY_DIR}/shim_check.cpp
+  DEPENDS ${SHIM_HEADERS} ${CMAKE_CURRENT_SOURCE_DIR}/shim_check.py
+  COMMENT "shim_check.cpp: every declaration of firmware/shim against the real headers" VERBATIM)
+add_library(shim_check OBJECT ${CMAKE_BINARY_DIR}/shim_check.cpp)
+board_flags(shim_check)
+target_include_directories(shim_check PRIVATE ${D2A_DIR}/src ${SERVO_DIR})
 
 # The heap Dynamixel2Arduino's constructor takes, as compiled here (check_image.py reads it; not linked).
 add_library(heap_probe OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/heap_probe.cpp)
@@ -151,5 +161,5 @@ add_custom_target(image_check ALL
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_image.py $<TARGET_FILE:palmpick_opencm904.elf>
           --map $<TARGET_FILE:palmpick_opencm904.elf>.map --bin ${CMAKE_BINARY_DIR}/palmpick_opencm904.bin
           --ldscript ${LDSCRIPT} --probe $<TARGET_OBJECTS:heap_probe> --json ${CMAKE_BINARY_DIR}/image.json
-  DEPENDS palmpick_opencm904.elf heap_probe ${CMAKE_CURRENT_SOURCE_DIR}/check_image.py
+  DEPENDS palmpick_opencm904.elf heap_probe shim_check ${CMAKE_CURRENT_SOURCE_DIR}/check_image.py
   VERBATIM)

@@ -319,11 +319,11 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
     report = check(a.elf, a.map, a.bin, a.ldscript, a.probe)
-    print(describe(report))
+    sys.stdout.write(describe(report) + "\n")
     if a.json:
         a.json.write_text(json.dumps(asdict(report), indent=1) + "\n")
     if report.problems:
-        print("the image does not pass: " + "; ".join(report.problems), file=sys.stderr)
+        sys.stderr.write("the image does not pass: " + "; ".join(report.problems) + "\n")
         return 1
     return 0
 

@@ -34,9 +34,8 @@ def main(argv: list[str]) -> int:
             diff = sorted(
                 p for p in set(table) | set(OPENCM904_PINS) if table.get(p) != OPENCM904_PINS.get(p)
             )
-            print(
-                f"{a.variant}: its pin table differs from palmpick.board_config's at pins {diff}",
-                file=sys.stderr,
+            sys.stderr.write(
+                f"{a.variant}: its pin table differs from palmpick.board_config's at pins {diff}\n"
             )
             return 1
     try:
@@ -44,7 +43,7 @@ def main(argv: list[str]) -> int:
         board = BoardConfig.from_dict(raw.get("board"), "board", str(config))
         board.check(table, "board", f"{config} [board]")
     except (ConfigError, tomllib.TOMLDecodeError) as exc:
-        print(f"palmpick_board.h: {exc}", file=sys.stderr)
+        sys.stderr.write(f"palmpick_board.h: {exc}\n")
         return 1
     text = board.header(config.name)
     if not out.is_file() or out.read_text() != text:

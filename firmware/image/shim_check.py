@@ -196,25 +196,24 @@ def checks(decls: list[Decl]) -> list[str]:
         if d.kind == "macro":
             out.append(f'#ifndef {d.name}\n#error "{msg}: no such macro"\n#endif')
             continue
+        # the declared entity fully qualified (a global class must not pass for a namespaced one); the
+        # types in its signature are looked up inside its namespace, as in the shim
+        q = "::" + _qual(d)
         if d.kind == "class":
-            body.append(f'static_assert(sizeof({d.cls}) > 0, "{msg}");')
-            body += [
-                f'static_assert(std::is_base_of<{b}, {d.cls}>::value, "{msg}: base {b}");' for b in d.bases
-            ]
+            body.append(f'static_assert(sizeof({q}) > 0, "{msg}");')
+            body += [f'static_assert(std::is_base_of<{b}, {q}>::value, "{msg}: base {b}");' for b in d.bases]
         elif d.kind == "ctor":
             for k in range(len(required), len(full) + 1):
-                args = ", ".join([d.cls, *types[:k]])
+                args = ", ".join([q, *types[:k]])
                 body.append(
                     f'static_assert(std::is_constructible<{args}>::value, "{msg}: ({", ".join(types[:k])})");'
                 )
         elif d.kind == "method":
             const = " const" if d.const else ""
-            sig = f"{d.ret} ({d.cls}::*)({', '.join(full)}){const}"
-            body.append(
-                f"inline void pp_shim_check_{n}() {{ (void)static_cast<{sig}>(&{d.cls}::{d.name}); }}"
-            )
+            sig = f"{d.ret} ({q}::*)({', '.join(full)}){const}"
+            body.append(f"inline void pp_shim_check_{n}() {{ (void)static_cast<{sig}>(&{q}::{d.name}); }}")
             if len(required) < len(full):
-                obj = f"const {d.cls}&" if d.const else f"{d.cls}&"
+                obj = f"const {q}&" if d.const else f"{q}&"
                 call = ", ".join(f"std::declval<{_param_type(p)}>()" for p in required)
                 body.append(
                     f"static_assert(std::is_same<decltype(std::declval<{obj}>().{d.name}({call})), {d.ret}>::value,"
@@ -228,10 +227,10 @@ def checks(decls: list[Decl]) -> list[str]:
             body.append(f"#ifdef {d.name}")
             body.append(f'static_assert(std::is_same<decltype({d.name}({call})), {d.ret}>::value, "{msg}");')
             body.append("#else")
-            body.append(f"inline void pp_shim_check_{n}() {{ (void)static_cast<{sig}>(&{d.name}); }}")
+            body.append(f"inline void pp_shim_check_{n}() {{ (void)static_cast<{sig}>(&{q}); }}")
             body.append("#endif")
         elif d.kind == "extern":
-            body.append(f'static_assert(std::is_same<decltype({d.name}), {d.ret}>::value, "{msg}");')
+            body.append(f'static_assert(std::is_same<decltype({q}), {d.ret}>::value, "{msg}");')
         out.append(f"// {tag}\n{ns_open}\n" + "\n".join(body) + f"\n{ns_close}")
     return out
 

@@ -46,8 +46,7 @@ def main(argv: list[str]) -> int:
         sys.stderr.write(f"palmpick_board.h: {exc}\n")
         return 1
     text = board.header(config.name)
-    if not out.is_file() or out.read_text() != text:
-        out.write_text(text)
+    out.write_text(text)  # always: the build reruns this only when the config or the pin table changed
     return 0
 
 

@@ -55,9 +55,7 @@ def convert(text: str, ino_path: str) -> str:
 def main(argv: list[str]) -> int:
     src, dst = Path(argv[1]), Path(argv[2])
     text = convert(src.read_text(), str(src))
-    # write only on change, so the sketch is not recompiled by a build that changed nothing
-    if not dst.is_file() or dst.read_text() != text:
-        dst.write_text(text)
+    dst.write_text(text)  # always: the build reruns this only when the .ino or this script changed
     return 0
 
 

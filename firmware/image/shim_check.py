@@ -253,8 +253,7 @@ def generate(shim_dir: Path) -> str:
 def main(argv: list[str]) -> int:
     shim_dir, out = Path(argv[1]), Path(argv[2])
     text = generate(shim_dir)
-    if not out.is_file() or out.read_text() != text:
-        out.write_text(text)
+    out.write_text(text)  # always: the build reruns this only when the shim or this script changed
     return 0
 
 

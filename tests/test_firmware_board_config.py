@@ -125,3 +125,41 @@ def test_the_image_build_refuses_a_bad_wiring_before_compiling(tmp_path):
     assert result.returncode == 1
     assert "board.gripper_pin" in result.stderr and "pin 7 is already board.twist_pin" in result.stderr
     assert not out.exists()  # nothing written: the build stops here
+
+
+def test_a_host_with_another_wiring_is_refused_by_the_board(tmp_path):
+    # The emulator is the twin of an image built from the paper's [board] (--pins 6070822, what the image's
+    # palmpick_board.h compiles in); a host whose config moved the gripper must not drive it.
+    from palmpick.robots.lower import LowerRobot
+    from palmpick.robots.lower.emulator import start_emulator
+    from palmpick.robots.lower.robot import ConfigMismatch
+
+    paper = load_config()
+    assert paper.board.wiring == 6070822
+    emu = start_emulator(paper, link=str(tmp_path / "ttyPP"))
+    try:
+        moved = RobotConfig.from_dict(_with_board(gripper_pin=9), "rewired.toml")
+        assert moved.board.wiring == 6070922
+        r = LowerRobot(emu.port, moved)
+        r.link.open()
+        with pytest.raises(
+            ConfigMismatch, match=r"refused pins=6070922: .*another \[board\] wiring than rewired.toml"
+        ):
+            r.connect()
+        r.close()
+        # the same board takes the host whose config is the one its image was built from
+        ok = LowerRobot(emu.port, paper)
+        ok.link.open()
+        ok.connect()
+        assert ok.params["pins"] == 6070822
+        ok.close()
+    finally:
+        emu.stop()
+
+
+def test_the_board_header_and_the_pins_parameter_agree():
+    header = load_config().board.header("paper.toml")
+    assert "constexpr unsigned long kWiring = 6070822UL;" in header
+    # the firmware's default for `pins` is the paper's wiring (firmware/core/params.cpp)
+    params_cpp = (REPO / "firmware" / "core" / "params.cpp").read_text()
+    assert '{"pins", 0, 99999999, 6070822}' in params_cpp

@@ -507,6 +507,10 @@ bool Controller::exec_params(const Command& c) {
       nak(c.seq, "param", "baud", 'p');  // the bus baud is the board's, not settable over the link
       return false;
     }
+    if (idx[i] == kPins && static_cast<uint32_t>(c.values[i]) != io_.board_pins) {
+      nak(c.seq, "param", "pins", 'p');  // the image is built for another [board] wiring
+      return false;
+    }
   }
   bool servos_changed = false;
   for (uint8_t i = 0; i < c.npairs; ++i) {

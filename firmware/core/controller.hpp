@@ -20,6 +20,8 @@ namespace pp {
 constexpr const char* kFirmwareVersion = "0.1.0";
 constexpr int kProtocolVersion = 1;
 constexpr int kJoints = 4;
+// The `pins` parameter (docs/protocol.md): knife, twist, gripper, DXL DIR pin, two decimal digits each.
+constexpr uint32_t kPaperWiring = 6070822;
 
 struct BoardIo {
   ByteStream& host;      // USB CDC (Serial) on the board, a pty in the emulator
@@ -30,6 +32,7 @@ struct BoardIo {
   PwmOut& twist;
   PwmOut& gripper;
   uint32_t bus_baud;
+  uint32_t board_pins = kPaperWiring;  // the image's [board] pins; the host's `pins` must equal it
 };
 
 // Acknowledgement flags (hex in every 'A' line).

@@ -50,6 +50,7 @@ const ParamDef kParamDefs[kParamCount] = {
     {"via_on", 0, 1, 0},
     {"baud", 7843, 1000000, 1000000},
     {"cfg", 0, 0x0FFFFFFF, 0},
+    {"pins", 0, 99999999, 6070822},
 };
 
 Params::Params() {

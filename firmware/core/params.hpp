@@ -61,6 +61,7 @@ enum ParamIndex : uint8_t {
   kViaOn,  // the tucked carry pose (joints 2-4, servo 0.01 deg) and whether carrying passes through it
   kBaud,   // read-only check: the servo bus baud the board runs
   kCfg,    // the host config's id (first 7 hex digits of its sha256), echoed
+  kPins,   // read-only check: the board's wiring (knife, twist, gripper, DXL DIR pin; 2 digits each)
   kParamCount
 };
 

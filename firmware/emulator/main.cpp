@@ -43,6 +43,7 @@ struct ServoSpec {
 struct Options {
   std::vector<ServoSpec> servos;
   uint32_t baud = 1000000;
+  uint32_t pins = kPaperWiring;  // the [board] wiring the twin's image would be built with
   uint32_t return_delay_us = 0;
   bool servos_only = false;
   std::string link;
@@ -54,7 +55,7 @@ struct Options {
   std::fprintf(
       stderr,
       "palmpick-emulator: %s\nusage: palmpick-emulator [--servo ID:MODEL[:BAUDREG[:RDT]]]... [--baud N]\n"
-      "  [--return-delay-us N] [--servos-only] [--link PATH] [--exec-log FILE]\n"
+      "  [--pins N] [--return-delay-us N] [--servos-only] [--link PATH] [--exec-log FILE]\n"
       "  [--byte-error-rate R] [--drop-line-rate R] [--seed S]\n",
       msg);
   std::exit(2);
@@ -82,6 +83,8 @@ Options parse(int argc, char** argv) {
       o.baud = static_cast<uint32_t>(std::strtoul(next().c_str(), nullptr, 10));
       uint8_t reg;
       if (!register_from_baud(o.baud, &reg)) usage("--baud is not a Dynamixel 1.0 rate");
+    } else if (a == "--pins") {
+      o.pins = static_cast<uint32_t>(std::strtoul(next().c_str(), nullptr, 10));
     } else if (a == "--return-delay-us") {
       o.return_delay_us = static_cast<uint32_t>(std::strtoul(next().c_str(), nullptr, 10));
       if (o.return_delay_us > 508) usage("--return-delay-us must be 0..508");
@@ -333,7 +336,7 @@ int main(int argc, char** argv) {
   RecordingOut knife;
   RecordingPwm twist, gripper;
   knife.gripper_us = &gripper.us;
-  BoardIo io{emu.pty, bus, nullptr, clock, knife, twist, gripper, opt.baud};
+  BoardIo io{emu.pty, bus, nullptr, clock, knife, twist, gripper, opt.baud, opt.pins};
   Controller ctl(io);
   ctl.set_exec_hook(log_exec, &emu.exec);
   ctl.begin();

@@ -26,7 +26,7 @@ PARAM_KEYS = (
     "t_close", "t_cut", "t_twist", "t_release",
     "knife_max", "arrive", "t_move_max",
     "via2", "via3", "via4", "via_on",
-    "baud", "cfg",
+    "baud", "cfg", "pins",
 )  # fmt: skip
 
 DEFAULT_WATCHDOG_MS = 500
@@ -81,6 +81,7 @@ def board_params(cfg: RobotConfig, watchdog_ms: int = DEFAULT_WATCHDOG_MS) -> di
         p["via2"] = p["via3"] = p["via4"] = p["via_on"] = 0
     p["baud"] = cfg.bus.baud
     p["cfg"] = int(cfg.hash[:7], 16)
+    p["pins"] = cfg.board.wiring  # the board refuses another wiring than its image's (board_config.py)
     assert tuple(p) == PARAM_KEYS or set(p) == set(PARAM_KEYS)
     return {k: p[k] for k in PARAM_KEYS}
 

@@ -16,6 +16,7 @@ namespace {
 constexpr unsigned long kBusBaud = 1000000;   // [bus] baud of the robot config; the host checks it at connect
 constexpr unsigned long kHostBaud = 1000000;  // USB CDC ignores it; kept for an RS232 adapter (paper 2.1)
 constexpr float kDxlProtocol = 1.0f;          // MX-28 / AX-12A firmware speaks Protocol 1.0 (library: 2.0)
+constexpr uint32_t kWiring = pp::board::pins::kWiring;  // the `pins` parameter: the host must send this
 
 // Serial3 is the OpenCM 485 EXP's Dynamixel bus; the library's constructor allocates its
 // DYNAMIXEL::SerialPortHandler for it (with the DIR pin) and the packet buffer, once, before setup().
@@ -43,7 +44,8 @@ void setup() {
   gripper.begin();
   knife_gate = new (knife_storage) pp::board::PinOut(pp::board::pins::kKnifePin);
   bus_port = new (port_storage) pp::board::DxlPortStream(*dxl.getPort());
-  const pp::BoardIo io{host, *bus_port, nullptr, clock_source, *knife_gate, twist, gripper, kBusBaud};
+  const pp::BoardIo io{host,  *bus_port, nullptr,  clock_source, *knife_gate,
+                       twist, gripper,   kBusBaud, kWiring};
   controller = new (controller_storage) pp::Controller(io);
   controller->begin();
 }

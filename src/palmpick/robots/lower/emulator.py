@@ -69,6 +69,7 @@ def emulator_args(
         else:
             args += ["--servo", f"{j.id}:{j.servo.name}"]
     args += ["--baud", str(baud if baud is not None else config.bus.baud)]
+    args += ["--pins", str(config.board.wiring)]  # the twin of an image built from this config's [board]
     rd = return_delay_us if return_delay_us is not None else config.bus.return_delay_us
     args += ["--return-delay-us", str(rd)]
     if servos_only:

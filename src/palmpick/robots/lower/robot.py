@@ -80,6 +80,12 @@ class LowerRobot:
             try:
                 reply = self.link.request_line(seq, line)
             except Refused as exc:
+                if exc.detail == "pins":  # its image was built from another [board] (docs/flashing.md)
+                    raise ConfigMismatch(
+                        f"board refused pins={self.params['pins']}: its firmware image was built for another "
+                        f"[board] wiring than {self.config.source or 'this config'}'s; build and flash the "
+                        "image from this config (docs/flashing.md)"
+                    ) from exc
                 raise ConfigMismatch(f"board refused parameter {exc.detail!r}: {exc.code}") from exc
             self.link.skip_to(seq)  # keep the sequence moving past the lines just used
         assert reply is not None

@@ -15,8 +15,9 @@ int32_t abs32(int32_t v) {
 
 }  // namespace
 
-Controller::Controller(const BoardIo& io)
+Controller::Controller(const BoardIo& io, uint32_t board_pins)
     : io_(io),
+      board_pins_(board_pins),
       bus_(io.bus_port, io.clock, io.bus_dir, io.bus_baud),
       knife_(io.knife_gate),
       harvest_(knife_, io.twist, io.gripper, *this) {}
@@ -507,7 +508,7 @@ bool Controller::exec_params(const Command& c) {
       nak(c.seq, "param", "baud", 'p');  // the bus baud is the board's, not settable over the link
       return false;
     }
-    if (idx[i] == kPins && static_cast<uint32_t>(c.values[i]) != io_.board_pins) {
+    if (idx[i] == kPins && static_cast<uint32_t>(c.values[i]) != board_pins_) {
       nak(c.seq, "param", "pins", 'p');  // the image is built for another [board] wiring
       return false;
     }

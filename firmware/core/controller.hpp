@@ -32,7 +32,6 @@ struct BoardIo {
   PwmOut& twist;
   PwmOut& gripper;
   uint32_t bus_baud;
-  uint32_t board_pins = kPaperWiring;  // the image's [board] pins; the host's `pins` must equal it
 };
 
 // Acknowledgement flags (hex in every 'A' line).
@@ -60,7 +59,9 @@ struct JointState {
 
 class Controller : public ArmMotion {
  public:
-  explicit Controller(const BoardIo& io);
+  // board_pins: the image's [board] wiring; a host sending another `pins` is refused (docs/protocol.md).
+  // Not a BoardIo member: BoardIo stays an aggregate under arduino-cli's -std=gnu++11 (platform.txt).
+  explicit Controller(const BoardIo& io, uint32_t board_pins = kPaperWiring);
   void begin();
   void poll();
 
@@ -102,6 +103,7 @@ class Controller : public ArmMotion {
   void report_harvest_end();
 
   BoardIo io_;
+  uint32_t board_pins_;
   DxlBus bus_;
   Knife knife_;
   Harvest harvest_;

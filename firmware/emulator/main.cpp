@@ -336,8 +336,8 @@ int main(int argc, char** argv) {
   RecordingOut knife;
   RecordingPwm twist, gripper;
   knife.gripper_us = &gripper.us;
-  BoardIo io{emu.pty, bus, nullptr, clock, knife, twist, gripper, opt.baud, opt.pins};
-  Controller ctl(io);
+  BoardIo io{emu.pty, bus, nullptr, clock, knife, twist, gripper, opt.baud};
+  Controller ctl(io, opt.pins);
   ctl.set_exec_hook(log_exec, &emu.exec);
   ctl.begin();
   while (!g_stop) {

@@ -74,7 +74,9 @@ class BoardConfig:
     def wiring(self) -> int:
         """The `pins` parameter (docs/protocol.md): knife, twist, gripper, DXL DIR pin, two decimal digits
         each (6070822 for the defaults). The image compiles it in and refuses a host that sends another."""
-        return self.knife_pin * 1_000_000 + self.twist_pin * 10_000 + self.gripper_pin * 100 + self.dxl_dir_pin
+        return (
+            self.knife_pin * 1_000_000 + self.twist_pin * 10_000 + self.gripper_pin * 100 + self.dxl_dir_pin
+        )
 
     def roles(self) -> dict[str, int]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -112,7 +114,9 @@ class BoardConfig:
         ]
         for role, pin in self.roles().items():
             lines.append(f"constexpr int k{''.join(w.title() for w in role.split('_'))} = {pin};")
-        lines.append(f"constexpr unsigned long kWiring = {self.wiring}UL;  // the `pins` parameter the board checks")
+        lines.append(
+            f"constexpr unsigned long kWiring = {self.wiring}UL;  // the `pins` parameter the board checks"
+        )
         lines += ["}  // namespace pp::board::pins", ""]
         return "\n".join(lines)
 

@@ -44,9 +44,8 @@ void setup() {
   gripper.begin();
   knife_gate = new (knife_storage) pp::board::PinOut(pp::board::pins::kKnifePin);
   bus_port = new (port_storage) pp::board::DxlPortStream(*dxl.getPort());
-  const pp::BoardIo io{host,  *bus_port, nullptr,  clock_source, *knife_gate,
-                       twist, gripper,   kBusBaud, kWiring};
-  controller = new (controller_storage) pp::Controller(io);
+  const pp::BoardIo io{host, *bus_port, nullptr, clock_source, *knife_gate, twist, gripper, kBusBaud};
+  controller = new (controller_storage) pp::Controller(io, kWiring);
   controller->begin();
 }
 

@@ -152,7 +152,19 @@ def test_a_host_with_another_wiring_is_refused_by_the_board(tmp_path):
         ok.link.open()
         ok.connect()
         assert ok.params["pins"] == 6070822
+        paper_version_hash = ok.firmware["hash"]
         ok.close()
+    finally:
+        emu.stop()
+    # the twin of an image built from the rewired config takes that config, and its version line's hash
+    # (the parameter table as booted, `pins` included) tells the two images apart before any parameter
+    emu = start_emulator(moved, link=str(tmp_path / "ttyPP2"))
+    try:
+        r = LowerRobot(emu.port, moved)
+        r.link.open()
+        r.connect()
+        assert r.firmware["hash"] != paper_version_hash
+        r.close()
     finally:
         emu.stop()
 

@@ -20,7 +20,9 @@ Controller::Controller(const BoardIo& io, uint32_t board_pins)
       board_pins_(board_pins),
       bus_(io.bus_port, io.clock, io.bus_dir, io.bus_baud),
       knife_(io.knife_gate),
-      harvest_(knife_, io.twist, io.gripper, *this) {}
+      harvest_(knife_, io.twist, io.gripper, *this) {
+  params_.set(kPins, static_cast<int32_t>(board_pins));  // so the `v` hash covers the wiring from boot
+}
 
 void Controller::begin() {
   knife_.off();

@@ -14,7 +14,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)  # tests/test_firmware_*.py compile scratc
 get_filename_component(FW_DIR ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
 get_filename_component(REPO_DIR ${FW_DIR}/.. ABSOLUTE)
 get_filename_component(VENDOR_DIR ${REPO_DIR}/../shared/vendor ABSOLUTE)
-set(SKETCH_DIR ${FW_DIR}/platform/opencm904/palmpick_opencm904)
+set(SKETCH_DIR ${FW_DIR}/platform/opencm904/palmpick_opencm904 CACHE PATH "the sketch folder (a scratch copy for experiments)")
 
 # ---- where the board package and the library are ------------------------------------------------------
 set(_opencm_candidates $ENV{ARDUINO_OPENCM_DIR} ${VENDOR_DIR}/OpenCM9.04/arduino/opencm_arduino/opencm9.04

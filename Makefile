@@ -6,7 +6,7 @@ export UV_PYTHON_DOWNLOADS := never
 
 .PHONY: setup demo test lint format fuzz bench firmware firmware-format firmware-arm firmware-image
 FW := firmware
-FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/shim $(FW)/platform \
+FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/shim $(FW)/platform $(FW)/image \
                -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.ino')
 FUZZ_SECONDS ?= 60
 setup:

@@ -27,6 +27,7 @@ def image():
     elf = built_image()
     build = elf.parent
     paths = {
+        "without_printf_float": build / "no_printf_float.elf",
         "elf": elf,
         "map_file": build / "palmpick_opencm904.elf.map",
         "bin_file": build / "palmpick_opencm904.bin",
@@ -120,7 +121,12 @@ def test_what_the_board_package_pulls_in_is_listed_with_its_size(image):
         "Dynamixel2Arduino",
         "Servo",
     }
+    assert "other" not in r.by_origin  # every input section placed in flash has a known origin
     assert sum(r.by_origin.values()) <= r.flash_bytes
+    # the same objects linked without `-u _printf_float`: the flag's cost, measured (not the symbols' sum)
+    bare_flash, _ = check_image.footprint(configured_image_build() / "no_printf_float.elf")
+    assert r.printf_float_cost["flash"] == r.flash_bytes - bare_flash
+    assert r.printf_float_cost["flash"] >= r.printf_symbols["_printf_float"] + r.printf_symbols["_dtoa_r"]
     text = check_image.describe(r)
     assert "Print::printf" in text and "vcp_printf" in text and "_printf_float" in text
 

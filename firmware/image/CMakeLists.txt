@@ -123,17 +123,34 @@ add_custom_command(OUTPUT ${SKETCH_BUILD}/palmpick_opencm904.ino.cpp
 
 # arduino-cli compiles the sketch's src/ (the core) with the same recipe, -std=gnu++11 included: so here.
 file(GLOB PP_CORE_SOURCES CONFIGURE_DEPENDS ${FW_DIR}/core/*.cpp)
-add_executable(palmpick_opencm904.elf ${SKETCH_BUILD}/palmpick_opencm904.ino.cpp ${SKETCH_BUILD}/palmpick_board.h
+add_library(sketch_objects OBJECT ${SKETCH_BUILD}/palmpick_opencm904.ino.cpp ${SKETCH_BUILD}/palmpick_board.h
   ${PP_CORE_SOURCES})
-board_flags(palmpick_opencm904.elf)
-target_include_directories(palmpick_opencm904.elf PRIVATE ${SKETCH_BUILD} ${D2A_DIR}/src ${SERVO_DIR})
+board_flags(sketch_objects)
+target_include_directories(sketch_objects PRIVATE ${SKETCH_BUILD} ${D2A_DIR}/src ${SERVO_DIR})
+add_executable(palmpick_opencm904.elf $<TARGET_OBJECTS:sketch_objects>)
 target_link_libraries(palmpick_opencm904.elf PRIVATE lib_dynamixel2arduino lib_servo)
 
 # recipe.c.combine.pattern, word for word (core.a as {archive_file}, lib_f103.a as build.variant_system_lib)
+set(RECIPE_LINK_FLAGS --specs=nano.specs -u _printf_float -lm -lgcc -mthumb -Wl,--cref -Wl,--check-sections
+    -Wl,--gc-sections -Wl,--unresolved-symbols=report-all -Wl,--warn-common -Wl,--warn-unresolved-symbols)
+set(RECIPE_LINK_LIBS "${VARIANT_DIR}/lib_f103.a" -Wl,--whole-archive ${CMAKE_BINARY_DIR}/libopencm_core.a
+    -Wl,--no-whole-archive -Wl,--end-group)
+string(JOIN " " _flags ${RECIPE_LINK_FLAGS})
+string(JOIN " " _libs ${RECIPE_LINK_LIBS})
 set(CMAKE_CXX_LINK_EXECUTABLE
-  "<CMAKE_CXX_COMPILER> -Os -Wl,--gc-sections -mcpu=cortex-m3 \"-T${LDSCRIPT}\" \"-Wl,-Map,<TARGET>.map\" \"-L${VARIANT_DIR}/ld\" -o <TARGET> \"-L<CMAKE_CURRENT_BINARY_DIR>\" --specs=nano.specs -u _printf_float -lm -lgcc -mthumb -Wl,--cref -Wl,--check-sections -Wl,--gc-sections -Wl,--unresolved-symbols=report-all -Wl,--warn-common -Wl,--warn-unresolved-symbols -Wl,--start-group <OBJECTS> \"${VARIANT_DIR}/lib_f103.a\" -Wl,--whole-archive ${CMAKE_BINARY_DIR}/libopencm_core.a -Wl,--no-whole-archive -Wl,--end-group")
+  "<CMAKE_CXX_COMPILER> -Os -Wl,--gc-sections -mcpu=cortex-m3 \"-T${LDSCRIPT}\" \"-Wl,-Map,<TARGET>.map\" \"-L${VARIANT_DIR}/ld\" -o <TARGET> \"-L<CMAKE_CURRENT_BINARY_DIR>\" ${_flags} -Wl,--start-group <OBJECTS> ${_libs}")
 add_dependencies(palmpick_opencm904.elf opencm_core)
 set_target_properties(palmpick_opencm904.elf PROPERTIES LINK_DEPENDS "${LDSCRIPT};${CMAKE_BINARY_DIR}/libopencm_core.a")
+
+# The same link without the recipe's `-u _printf_float`: what that one flag costs (check_image.py).
+list(REMOVE_ITEM RECIPE_LINK_FLAGS -u _printf_float)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/no_printf_float.elf
+  COMMAND ${CMAKE_CXX_COMPILER} -Os -Wl,--gc-sections -mcpu=cortex-m3 -T${LDSCRIPT} -o ${CMAKE_BINARY_DIR}/no_printf_float.elf
+          -Wl,-Map,${CMAKE_BINARY_DIR}/no_printf_float.elf.map
+          ${RECIPE_LINK_FLAGS} -Wl,--start-group $<TARGET_OBJECTS:sketch_objects>
+          $<TARGET_OBJECTS:lib_dynamixel2arduino> $<TARGET_OBJECTS:lib_servo> ${RECIPE_LINK_LIBS}
+  DEPENDS palmpick_opencm904.elf
+  COMMENT "the image linked without -u _printf_float, for its cost" COMMAND_EXPAND_LISTS VERBATIM)
 
 # The host shim (firmware/shim) declares nothing the real headers lack: shim_check.py writes one check per
 # declaration, compiled here against the board package, Dynamixel2Arduino and Servo (not linked).
@@ -161,5 +178,7 @@ add_custom_target(image_check ALL
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_image.py $<TARGET_FILE:palmpick_opencm904.elf>
           --map $<TARGET_FILE:palmpick_opencm904.elf>.map --bin ${CMAKE_BINARY_DIR}/palmpick_opencm904.bin
           --ldscript ${LDSCRIPT} --probe $<TARGET_OBJECTS:heap_probe> --json ${CMAKE_BINARY_DIR}/image.json
-  DEPENDS palmpick_opencm904.elf heap_probe shim_check ${CMAKE_CURRENT_SOURCE_DIR}/check_image.py
+          --without-printf-float ${CMAKE_BINARY_DIR}/no_printf_float.elf
+  DEPENDS palmpick_opencm904.elf ${CMAKE_BINARY_DIR}/no_printf_float.elf heap_probe shim_check
+          ${CMAKE_CURRENT_SOURCE_DIR}/check_image.py
   VERBATIM)

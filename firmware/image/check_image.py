@@ -73,6 +73,7 @@ class Report:
     board_printf: dict[str, tuple[int, int]]
     heap_callers: dict[str, list[str]]
     by_origin: dict[str, int]
+    printf_float_cost: dict[str, int] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
 
 
@@ -147,7 +148,7 @@ def origin_of(path: str) -> str:
         return "Servo"
     if ".ino.cpp" in p:
         return "sketch"
-    if "palmpick_opencm904.elf.dir" in p:
+    if "sketch_objects.dir" in p:
         return "palmpick core"
     if "libc_nano" in p or "libm" in p or "libg_nano" in p:
         return "newlib-nano (libc, libm)"
@@ -209,7 +210,21 @@ def archive_sizes(archive: Path, names: dict[str, str]) -> dict[str, int]:
     return sizes
 
 
-def check(elf: Path, map_file: Path, bin_file: Path, ldscript: Path, probe: Path) -> Report:
+def footprint(elf: Path) -> tuple[int, int]:
+    """(flash, static RAM) of an image: the sections the .bin holds; .data + .bss."""
+    secs = sections(elf)
+    flash = sum(size for name, (size, _) in secs.items() if name in FLASH_SECTIONS)
+    return flash, sum(secs.get(n, (0, 0))[0] for n in (".data", ".bss"))
+
+
+def check(
+    elf: Path,
+    map_file: Path,
+    bin_file: Path,
+    ldscript: Path,
+    probe: Path,
+    without_printf_float: Path | None = None,
+) -> Report:
     ld = linker_script(ldscript.read_text())
     secs = sections(elf)
     syms = symbols(elf)
@@ -261,7 +276,7 @@ def check(elf: Path, map_file: Path, bin_file: Path, ldscript: Path, probe: Path
             heap_callers.setdefault(origin_of(f), []).append(f"{sym} <- {Path(f.rstrip(')')).name}")
             if origin_of(f) in PALMPICK_ORIGINS and sym in HEAP_ALLOCATORS:
                 problems.append(f"{origin_of(f)} allocates: {sym} referenced by {f}")
-    return Report(
+    report = Report(
         flash_bytes=flash,
         flash_max=FLASH_MAX,
         ram_bytes=ram,
@@ -282,6 +297,10 @@ def check(elf: Path, map_file: Path, bin_file: Path, ldscript: Path, probe: Path
         by_origin=by_origin(map_text, fl_range),
         problems=problems,
     )
+    if without_printf_float is not None:
+        bare_flash, bare_ram = footprint(without_printf_float)
+        report.printf_float_cost = {"flash": flash - bare_flash, "ram": static - bare_ram}
+    return report
 
 
 def describe(r: Report) -> str:
@@ -298,7 +317,13 @@ def describe(r: Report) -> str:
         "  printf: the board's wrappers "
         + ", ".join(f"{k} {c} B in core.a, {ln} B linked" for k, (c, ln) in r.board_printf.items())
         + "; linked from newlib-nano (-u _printf_float in the link recipe): "
-        + ", ".join(f"{k} {v} B" for k, v in r.printf_symbols.items()),
+        + ", ".join(f"{k} {v} B" for k, v in r.printf_symbols.items())
+        + (
+            f"; -u _printf_float costs {r.printf_float_cost['flash']} B of flash, {r.printf_float_cost['ram']} B of"
+            " RAM (the same link without it)"
+            if r.printf_float_cost
+            else ""
+        ),
         "  heap referenced by: "
         + ", ".join(
             f"{k} ({sorted({c.split(' <- ')[0] for c in v})})" for k, v in sorted(r.heap_callers.items())
@@ -317,8 +342,11 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--ldscript", type=Path, required=True)
     ap.add_argument("--probe", type=Path, required=True)
     ap.add_argument("--json", type=Path)
+    ap.add_argument(
+        "--without-printf-float", type=Path, help="the same image linked without -u _printf_float"
+    )
     a = ap.parse_args(argv)
-    report = check(a.elf, a.map, a.bin, a.ldscript, a.probe)
+    report = check(a.elf, a.map, a.bin, a.ldscript, a.probe, a.without_printf_float)
     sys.stdout.write(describe(report) + "\n")
     if a.json:
         a.json.write_text(json.dumps(asdict(report), indent=1) + "\n")

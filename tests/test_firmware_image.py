@@ -49,9 +49,12 @@ def test_the_image_fits_the_opencm904(image, record_property):
     assert r.problems == []
     assert 0 < r.flash_bytes <= 116_736
     assert 0 < r.ram_bytes <= 20_480
-    # RAM = static data + the linker script's reserves (_Min_Heap_Size 0x800, _Min_Stack_Size 0x1000)
+    # RAM = static data + the stack reserve (_Min_Stack_Size 0x1000) + the libraries' start-up heap; the
+    # linker script's layout (with its _Min_Heap_Size 0x800 heap reserve) fits too
     assert (r.heap_reserve, r.stack_reserve) == (0x800, 0x1000)
-    assert r.ram_bytes == r.ram_static + r.sections["._user_heap_stack"]
+    assert r.ram_static == r.sections[".data"] + r.sections[".bss"]
+    assert r.ram_bytes == r.ram_static + r.stack_reserve + r.heap_at_startup
+    assert r.ram_layout == r.ram_static + r.sections["._user_heap_stack"] <= 20_480
     assert r.sections["._user_heap_stack"] >= r.heap_reserve + r.stack_reserve
     record_property("flash_bytes", r.flash_bytes)
     record_property("ram_bytes", r.ram_bytes)

@@ -7,9 +7,9 @@ Exit status 1 (and the reason on stderr) when the image does not fit or its vect
 
 * Flash: every section the .bin holds (vector table, code, constants, init arrays, .data's initial values);
   limit boards.txt upload.maximum_size 116,736 B (the 114 KiB after ROBOTIS' 12 KiB bootloader).
-* RAM: .data + .bss + the linker script's ._user_heap_stack (its _Min_Heap_Size heap reserve and
-  _Min_Stack_Size stack reserve); limit upload.ram.maximum_size 20,480 B. The heap that the libraries take at
-  start-up - Dynamixel2Arduino's constructor: `new SerialPortHandler` and Master's `new uint8_t[buf]`; the
+* RAM: .data + .bss + the stack reserve (the linker script's _Min_Stack_Size) + the heap the libraries take
+  at start-up; limit upload.ram.maximum_size 20,480 B. Also checked: the linker script's own layout, .data +
+  .bss + ._user_heap_stack (its _Min_Heap_Size heap reserve and the stack reserve). The heap at start-up - Dynamixel2Arduino's constructor: `new SerialPortHandler` and Master's `new uint8_t[buf]`; the
   USB CDC class's USBD_malloc at enumeration - is computed from the sizes as compiled (heap_probe.o, same
   flags; the map's cross references list every caller of malloc) plus newlib-nano's
   chunk overhead (nano-mallocr.c: 4 B head, 8 B alignment), and must fit the heap reserve (_sbrk in the
@@ -58,6 +58,7 @@ class Report:
     flash_bytes: int
     flash_max: int
     ram_bytes: int
+    ram_layout: int
     ram_max: int
     ram_static: int
     heap_reserve: int
@@ -231,14 +232,16 @@ def check(
     flash = sum(size for name, (size, _) in secs.items() if name in FLASH_SECTIONS)
     static = sum(secs.get(n, (0, 0))[0] for n in (".data", ".bss"))
     heap_stack = secs.get("._user_heap_stack", (0, 0))[0]
-    ram = static + heap_stack
     detail = heap_probe(probe)
     heap = sum(nano_chunk(v) for v in detail.values())
+    ram = static + ld["_Min_Stack_Size"] + heap
     problems: list[str] = []
     if flash > FLASH_MAX:
         problems.append(f"flash {flash} B > {FLASH_MAX} B")
     if ram > RAM_MAX:
         problems.append(f"RAM {ram} B > {RAM_MAX} B")
+    if static + heap_stack > RAM_MAX:
+        problems.append(f"the linker script's layout {static + heap_stack} B > {RAM_MAX} B")
     if heap > ld["_Min_Heap_Size"]:
         problems.append(f"the libraries' start-up heap {heap} B > the heap reserve {ld['_Min_Heap_Size']} B")
     # The vector table: the .bin's first words, where the bootloader jumps.
@@ -280,6 +283,7 @@ def check(
         flash_bytes=flash,
         flash_max=FLASH_MAX,
         ram_bytes=ram,
+        ram_layout=static + heap_stack,
         ram_max=RAM_MAX,
         ram_static=static,
         heap_reserve=ld["_Min_Heap_Size"],
@@ -307,11 +311,11 @@ def describe(r: Report) -> str:
     lines = [
         f"opencm904 image: flash {r.flash_bytes} / {r.flash_max} B ({100 * r.flash_bytes / r.flash_max:.1f} %), "
         f"RAM {r.ram_bytes} / {r.ram_max} B ({100 * r.ram_bytes / r.ram_max:.1f} %)",
-        f"  RAM = static {r.ram_static} B (.data + .bss) + heap reserve {r.heap_reserve} B + stack reserve "
-        f"{r.stack_reserve} B; the libraries' start-up heap {r.heap_at_startup} B fits the reserve "
-        f"(new SerialPortHandler {r.heap_detail['SerialPortHandler']} B + packet buffer "
-        f"{r.heap_detail['packet_buf']} B + the USB CDC class data {r.heap_detail['USBD_CDC_HandleTypeDef']} B, "
-        "in newlib-nano chunks)",
+        f"  RAM = static {r.ram_static} B (.data + .bss) + stack reserve {r.stack_reserve} B + the libraries' "
+        f"start-up heap {r.heap_at_startup} B (new SerialPortHandler {r.heap_detail['SerialPortHandler']} B, "
+        f"packet buffer {r.heap_detail['packet_buf']} B, the USB CDC class data "
+        f"{r.heap_detail['USBD_CDC_HandleTypeDef']} B, in newlib-nano chunks; inside the {r.heap_reserve} B heap "
+        f"reserve); the linker script's layout with its reserves: {r.ram_layout} B",
         f"  vector table at {r.flash_origin:#010x}: SP {r.vector_sp:#010x}, reset {r.vector_reset:#010x} "
         f"(Reset_Handler {r.reset_handler:#010x} | Thumb)",
         "  printf: the board's wrappers "

@@ -142,8 +142,6 @@ def extract(text: str, where: str) -> list[Decl]:
         public = in_class is None or in_class[2] == "public"
         cls = in_class[1] if in_class else ""
         if ch == "}":
-            if stmt:
-                pass
             if stack:
                 stack.pop()
             continue

@@ -138,6 +138,9 @@ def test_a_second_build_does_not_recompile_the_board_package():
     build = built_image().parent
     if shutil.which("make") is None:
         pytest.fail("make is missing")
+    subprocess.run(
+        ["cmake", "--build", str(build), "-j2"], capture_output=True, check=True
+    )  # the first build
     dry = subprocess.run(["make", "-n", "-C", str(build)], capture_output=True, text=True, check=True).stdout
     assert "arm-none-eabi-gcc" not in dry and "arm-none-eabi-g++" not in dry, dry[-2000:]
     assert "check_image.py" in dry  # the size and vector-table check runs on every build

@@ -22,7 +22,7 @@ def test_defaults_right_hand_and_leapjs_url():
         ({"leap_url": 5}, "hand.leap_url"),
         ({"reconnect_s": 0}, "hand.reconnect_s"),
         ({"reconnect_s": True}, "hand.reconnect_s"),
-        ({"colour": "red"}, "hand.colour"),
+        ({"colour": "red"}, "hand"),  # an unknown key: the section, the key in the message
     ],
 )
 def test_bad_values_name_the_field(raw, field):

@@ -1,6 +1,15 @@
-"""The `palmpick` command. Each subcommand lives in palmpick/commands/<name>.py with register() and run().
+"""The `palmpick` command line: one table of subcommands, one error path.
 
-The CLI is the only place that prints; library code logs.
+COMMANDS maps each name to the module that holds it and the line `palmpick --help` shows. A module has
+`add_arguments(parser)` (argparse only: it imports nothing heavy) and `run(args) -> int`; only the module
+of the command being run is imported, so `palmpick ik` never loads websockets, MuJoCo or the interface. A
+module may also define PARSER (extra keyword arguments of its parser, e.g. a description). Adding a command
+is one entry here and its module.
+
+Every user mistake ends here as one line on stderr, never a traceback: exit 2 for a command line that is
+wrong by itself (argparse's errors, palmpick.errors.UsageError: a number out of range, an output path that
+cannot be written), exit 1 for an input that was read and is bad (every other PalmpickError: a config, a
+recording, a device). The CLI is the only place that prints; library code logs.
 """
 
 from __future__ import annotations
@@ -9,56 +18,126 @@ import argparse
 import importlib
 import logging
 import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NoReturn
 
 from palmpick import __version__
-from palmpick.errors import PalmpickError
+from palmpick.errors import EXIT_USAGE, PalmpickError
 
-# Subcommand modules, in the order `palmpick --help` lists them. Each has register(subparsers).
-COMMANDS = [
-    "demo",
-    "ik",
-    "table2",
-    "workspace",
-    "map",
-    "plot-filter",
-    "bench",
-    "serve",
-    "report",
-    "replay",
-    "record",
-    "fake-leap",
-    "robot-station",
-    "operator",
-    "emulate",
-    "bringup",
-]
+# name -> (module, help), in the order `palmpick --help` lists them
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": (
+        "palmpick.commands.demo",
+        "the mission: the synthetic operator picks a simulated tree (Table 4)",
+    ),
+    "ik": ("palmpick.commands.ik", "inverse kinematics with the four-step choice (frame {4} origin, metres)"),
+    "table2": ("palmpick.commands.table2", "Table 2 (IK of points A-E) recomputed beside the printed values"),
+    "workspace": (
+        "palmpick.commands.workspace",
+        "Fig. 10: top view and the x0 = 0 cross-section with the ring",
+    ),
+    "map": (
+        "palmpick.commands.map",
+        "Leap palm position (mm) -> waist angle, radius, height, target (eq. 28)",
+    ),
+    "plot-filter": ("palmpick.commands.plot_filter", "Fig. 8 for a recording: raw vs filtered palm position"),
+    "bench": ("palmpick.commands.bench", "benchmarks beside their peers: ik, signal, latency, remote, loop"),
+    "serve": ("palmpick.commands.serve", "the operator interface (browser) on a live robot and hand"),
+    "report": (
+        "palmpick.commands.report",
+        "Table 4 (response, double tap, targeting) for a recorded session",
+    ),
+    "replay": ("palmpick.commands.replay", "run a Leap recording through the pipeline (taps, picks, frames)"),
+    "record": ("palmpick.commands.record", "record a live hand source as JSONL of WebSocket messages"),
+    "fake-leap": (
+        "palmpick.commands.fake_leap",
+        "play a recording as a Leap service on loopback (WebSocket)",
+    ),
+    "robot-station": ("palmpick.commands.robot_station", "remote operation: the robot's station (Zenoh)"),
+    "operator": ("palmpick.commands.operator", "remote operation: the operator's station (Zenoh)"),
+    "emulate": ("palmpick.commands.emulate", "run the firmware emulator on a pty and print its port"),
+    "bringup": ("palmpick.commands.bringup", "set up a new arm's servos on the Dynamixel bus"),
+}
+
+DEFAULT_CONFIG_FILE = Path(__file__).parent / "configs" / "paper.toml"
+DESCRIPTION = """\
+palmpick: a Leap Motion palm steers a Dynamixel fruit-picking arm; a double finger tap picks (after
+Chen et al. 2024). `palmpick COMMAND --help` tells more about each command."""
+EPILOG = f"""\
+the robot config: every command that drives or computes the arm takes --config ROBOT.toml; without it
+they use the paper's arm, from
+  {DEFAULT_CONFIG_FILE}
+(copy it to describe your own arm)."""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="palmpick", description=__doc__.splitlines()[0])
+class _Parser(argparse.ArgumentParser):
+    """argparse, its errors one line (usage is one `--help` away) and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def one_line(text: str, limit: int = 400) -> str:
+    """A message as one printable line: binary input read from a file is never echoed raw (control and
+    non-printable characters escaped, as repr() does), and a long one is cut."""
+    flat = " ".join(str(text).split())
+    # U+FFFD is what undecodable bytes became: escaped too, so binary never reads as text
+    safe = "".join(c if c.isprintable() and c != "\ufffd" else ascii(c)[1:-1] for c in flat)
+    return safe if len(safe) <= limit else safe[: limit - 3] + "..."
+
+
+def _command_in(argv: Sequence[str]) -> str | None:
+    # the top level takes only flags (-v, --version, -h): the first other word names the command
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser: every command listed with its help; `command`'s module imported and its arguments added
+    (the others are not imported: parsing a command needs only its own arguments)."""
+    parser = _Parser(
+        prog="palmpick",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--version", action="version", version=f"palmpick {__version__}")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-vv: debug)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f"palmpick.commands.{name.replace('-', '_')}").register(sub)
+    for name, (module_name, help_text) in COMMANDS.items():
+        if name != command:
+            sub.add_parser(name, help=help_text)
+            continue
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(
+            name, help=help_text, **{"description": help_text, **getattr(module, "PARSER", {})}
+        )
+        module.add_arguments(p)
+        p.set_defaults(func=module.run)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser(_command_in(argv))
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) and argparse's one-line errors (2)
+        return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else EXIT_USAGE
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return EXIT_USAGE
     try:
         return int(args.func(args) or 0)
     except PalmpickError as exc:
-        print(f"palmpick {args.command}: {exc}", file=sys.stderr)
-        return 1
+        print(f"palmpick {args.command}: {one_line(str(exc))}", file=sys.stderr)
+        return exc.exit_status
     except BrokenPipeError:
         return 0
+    except KeyboardInterrupt:
+        return 130
 
 
 if __name__ == "__main__":

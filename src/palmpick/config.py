@@ -9,7 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -18,6 +18,7 @@ from palmpick.arm.model import ArmModel
 from palmpick.control.pick_config import PickSequence
 from palmpick.control.safety_config import SafetyConfig
 from palmpick.errors import ConfigError
+from palmpick.fields import reject_unknown, table
 from palmpick.hand.config import HandConfig
 from palmpick.mapping import MappingConfig
 from palmpick.remote.config import RemoteConfig
@@ -27,23 +28,34 @@ from palmpick.signal.trigger import TriggerConfig
 DEFAULT_CONFIG = "paper"
 
 
+# The Baud Rate register's values that the MX-28 and AX-12A e-manuals list (Protocol 1.0, address 4,
+# bps = 2,000,000 / (value + 1)): 1, 3, 4, 7, 9, 16, 34, 103, 207. Other register values are legal but
+# off the nominal rate by up to 3 %, and no adapter or board in palmpick's docs uses them.
+PROTOCOL1_BAUDS = (1_000_000, 500_000, 400_000, 250_000, 200_000, 115_200, 57_600, 19_200, 9_600)
+
+
 @dataclass(frozen=True)
 class BusConfig:
     baud: int = 1_000_000
     return_delay_us: int = 0
 
     @classmethod
-    def from_dict(cls, raw: dict[str, Any], field_name: str = "bus") -> BusConfig:
+    def from_dict(cls, raw: dict[str, Any] | None, field_name: str = "bus") -> BusConfig:
+        raw = table(raw, field_name)
+        reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
         baud = raw.get("baud", 1_000_000)
-        # Protocol 1.0 Baud Rate register: bps = 2,000,000 / (value + 1), value 1..254
-        if isinstance(baud, bool) or not isinstance(baud, int) or not 7_843 <= baud <= 1_000_000:
-            raise ConfigError(f"{field_name}.baud", f"must be a Dynamixel 1.0 baud rate, got {baud!r}")
+        if isinstance(baud, bool) or baud not in PROTOCOL1_BAUDS:
+            raise ConfigError(
+                f"{field_name}.baud",
+                f"must be a Protocol 1.0 baud rate ({', '.join(map(str, PROTOCOL1_BAUDS))}), got {baud!r}",
+            )
         delay = raw.get("return_delay_us", 0)
+        # Return Delay Time (address 5): 2 us per unit, 0..254
         if isinstance(delay, bool) or not isinstance(delay, int) or not 0 <= delay <= 508 or delay % 2:
             raise ConfigError(
                 f"{field_name}.return_delay_us", f"must be 0..508 in steps of 2 us, got {delay!r}"
             )
-        return cls(baud=baud, return_delay_us=delay)
+        return cls(baud=int(baud), return_delay_us=delay)
 
 
 @dataclass(frozen=True)
@@ -62,7 +74,30 @@ class RobotConfig:
     source: str = ""
 
     @classmethod
+    def sections(cls) -> set[str]:
+        """The top-level keys a robot file may hold: `name` and one table per section field above. A new
+        section registers by adding its field here and its from_dict call below (whose own keys it checks
+        with palmpick.fields.reject_unknown); this check then knows it."""
+        return {f.name for f in fields(cls)} - {"raw", "source"}
+
+    @classmethod
     def from_dict(cls, raw: dict[str, Any], source: str = "") -> RobotConfig:
+        reject_unknown(raw, cls.sections(), "robot config (top level)")
+        # The keep-out boxes keep the arm out of its pedestal and the basket: a file cut short (or a section
+        # left out) must not run without them unnoticed. No boxes at all is said on purpose: keepout = [].
+        safety = raw.get("safety")
+        if safety is None:
+            raise ConfigError(
+                "safety",
+                "missing: the keep-out boxes (pedestal, basket) live in [safety]; is the file cut short? "
+                "Write [safety] with keepout = [] to run without any on purpose",
+            )
+        if isinstance(safety, dict) and "keepout" not in safety:
+            raise ConfigError(
+                "safety.keepout",
+                "missing: list the keep-out boxes ([[safety.keepout]]), or write keepout = [] to run "
+                "without any on purpose",
+            )
         name = raw.get("name", "robot")
         if not isinstance(name, str):
             raise ConfigError("name", f"must be a string, got {name!r}")
@@ -72,9 +107,9 @@ class RobotConfig:
         return cls(
             name=name,
             arm=arm,
-            bus=BusConfig.from_dict(raw.get("bus", {}), "bus"),
+            bus=BusConfig.from_dict(raw.get("bus"), "bus"),
             pick=pick,
-            safety=SafetyConfig.from_dict(raw.get("safety"), "safety"),
+            safety=SafetyConfig.from_dict(safety, "safety"),
             mapping=MappingConfig.from_dict(raw.get("mapping"), "mapping"),
             filter=FilterConfig.from_dict(raw.get("filter"), "filter"),
             trigger=TriggerConfig.from_dict(raw.get("trigger"), "trigger"),
@@ -99,10 +134,18 @@ def load_config(path: str | Path | None = None) -> RobotConfig:
     else:
         p = Path(path)
         if not p.is_file():
-            raise ConfigError("config", f"no such file: {p}")
-        text, source = p.read_text(), str(p)
+            raise ConfigError("config", f"no such file: {p}" if not p.exists() else f"{p} is not a file")
+        try:
+            text, source = p.read_text(encoding="utf-8"), str(p)
+        except UnicodeDecodeError:
+            raise ConfigError("config", f"{p}: not a text file (TOML is UTF-8)") from None
+        except OSError as exc:
+            raise ConfigError("config", f"{p}: {exc.strerror}") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError("config", f"{source}: not valid TOML: {exc}") from exc
-    return RobotConfig.from_dict(raw, source)
+    try:
+        return RobotConfig.from_dict(raw, source)
+    except ConfigError as exc:
+        raise exc.in_file(source) from None  # the one line names the file, the section and the key

@@ -9,8 +9,9 @@ its own checks: they carry per-reason counters and a fast path for ~40 vectors a
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from palmpick.errors import ConfigError
@@ -40,10 +41,23 @@ def table(raw: Any, field: str) -> Mapping[str, Any]:
     return raw
 
 
-def reject_unknown(raw: Mapping[str, Any], known: set[str], field: str) -> None:
-    unknown = set(raw) - known
-    if unknown:
-        raise ConfigError(field, f"unknown keys {sorted(unknown)} (known: {sorted(known)})")
+def reject_unknown(raw: Mapping[str, Any], known: Iterable[str], field: str) -> None:
+    """Every section's check for keys it does not know: a misspelt key would silently keep its default
+    (`ofset_deg = 10` leaving the offset at 0 drives a real servo wrong). The error names the section and
+    the key, and the closest known key: `arm.joints[0]: unknown keys ['ofset_deg'] (did you mean
+    offset_deg?)`. A new section calls this with its own known keys, e.g. set(cls.__dataclass_fields__).
+    """
+    known = set(known)
+    unknown = sorted(str(k) for k in set(raw) - known)
+    if not unknown:
+        return
+    hints = []
+    for key in unknown:
+        close = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.6)
+        if close:
+            hints.append(f"{close[0]}?" if len(unknown) == 1 else f"{close[0]} for {key}?")
+    hint = f"did you mean {', '.join(hints)}" if hints else f"known: {', '.join(sorted(known))}"
+    raise ConfigError(field, f"unknown keys {unknown} ({hint})")
 
 
 def required(raw: Mapping[str, Any], key: str, field: str) -> Any:

@@ -78,6 +78,7 @@ class JointSpec:
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any], field: str) -> JointSpec:
         raw = table(raw, field)
+        reject_unknown(raw, set(cls.__dataclass_fields__), field)
         name = raw.get("name")
         if not isinstance(name, str) or not name:
             raise ConfigError(f"{field}.name", f"must be a non-empty string, got {name!r}")
@@ -137,6 +138,7 @@ class ArmModel:
     def from_dict(cls, raw: Mapping[str, Any], field: str = "arm") -> ArmModel:
         if not isinstance(raw, Mapping):
             raise ConfigError(field, "missing [arm] table")
+        reject_unknown(raw, set(cls.__dataclass_fields__), field)
         dh_raw = raw.get("dh")
         if not isinstance(dh_raw, list) or len(dh_raw) != N_JOINTS:
             raise ConfigError(f"{field}.dh", f"must list {N_JOINTS} D-H rows, got {dh_raw!r}")

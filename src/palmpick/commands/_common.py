@@ -1,12 +1,27 @@
-"""Helpers the subcommands share: one-object-per-line JSON output and the --config option."""
+"""Helpers the subcommands share: one-object-per-line JSON output, the --config option, and the argument
+types that check a value where it is parsed (so a wrong one stops the command before any work starts).
+
+Each type below is an argparse `type=`: a bad value is argparse's one-line error and exit status 2. An
+output path is checked the same way: its folder must exist and be writable, a directory is not a file, and
+an image's suffix must be one matplotlib writes. Inputs (a recording, a session) are checked by
+`input_file` when the command runs: a missing or unreadable input is exit status 1 (palmpick.errors).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import os
 import sys
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
+
+from palmpick.errors import InputError
+
+# what matplotlib's Agg backend writes (Figure.savefig), named without importing matplotlib
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".eps", ".ps")
 
 
 def _clean(value: Any) -> Any:
@@ -29,4 +44,142 @@ def emit(obj: dict[str, Any]) -> None:
 
 
 def add_config_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", metavar="ROBOT.toml", help="robot config (default: the paper's arm)")
+    parser.add_argument(
+        "--config",
+        metavar="ROBOT.toml",
+        help="robot config (default: the paper's arm, palmpick/configs/paper.toml)",
+    )
+
+
+# ---- numbers -------------------------------------------------------------------------------------------
+
+
+def finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return v
+
+
+def float_in(
+    lo: float | None = None, hi: float | None = None, *, lo_open: bool = False
+) -> Callable[[str], float]:
+    """A finite number in [lo, hi] ((lo, hi] with lo_open); either bound may be None."""
+
+    def parse(text: str) -> float:
+        v = finite_float(text)
+        if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"must be {_bounds(lo, hi, lo_open)}, got {text}")
+        return v
+
+    parse.__name__ = "number"  # argparse names the type in "invalid number value"
+    return parse
+
+
+def int_in(lo: int | None = None, hi: int | None = None) -> Callable[[str], int]:
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"must be a whole number {_bounds(lo, hi, False)}, got {text}")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def _bounds(lo: float | None, hi: float | None, lo_open: bool) -> str:
+    if lo is not None and hi is not None:
+        return f"in {'(' if lo_open else '['}{lo}, {hi}]"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {lo}"
+    return f"<= {hi}"
+
+
+positive_float = float_in(0.0, lo_open=True)  # a pace, a duration
+nonnegative_float = float_in(0.0)
+count = int_in(0)
+tcp_port = int_in(0, 65535)  # 0: the OS picks a free one
+share = float_in(0.0, 1.0)  # a rate in [0, 1]
+FRUITS = int_in(0, 40)  # the simulated tree (robots/sim/scene.py places at most 40)
+SEED = int_in(0, 2**32 - 1)  # numpy's SeedSequence takes any non-negative integer; 32 bits is plenty
+
+
+def protocol1_baud(text: str) -> int:
+    """A baud rate of the MX-28 / AX-12A e-manuals' Protocol 1.0 table (palmpick.config.PROTOCOL1_BAUDS)."""
+    from palmpick.config import PROTOCOL1_BAUDS
+
+    v = int_in(1)(text)
+    if v not in PROTOCOL1_BAUDS:
+        raise argparse.ArgumentTypeError(
+            f"{v} is not a Protocol 1.0 baud rate (the e-manual lists {', '.join(map(str, PROTOCOL1_BAUDS))})"
+        )
+    return v
+
+
+# ---- paths ---------------------------------------------------------------------------------------------
+
+
+def _writable_file(text: str, suffixes: tuple[str, ...] | None) -> str:
+    p = Path(text)
+    if not text or text.endswith(os.sep):
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder name, not a file")
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise argparse.ArgumentTypeError(
+            f"{text}: unsupported file type {p.suffix or '(none)'!r} (use {', '.join(suffixes)})"
+        )
+    if p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a directory, not a file")
+    parent = p.parent
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: no such folder {parent}")
+    if not os.access(parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise argparse.ArgumentTypeError(f"{text}: not writable")
+    return text
+
+
+def output_file(*suffixes: str) -> Callable[[str], str]:
+    """A file the command will write: its folder exists and is writable, it is not a directory, and its
+    suffix is one of `suffixes` (any when none given)."""
+
+    def parse(text: str) -> str:
+        return _writable_file(text, tuple(s.lower() for s in suffixes) or None)
+
+    parse.__name__ = "output file"
+    return parse
+
+
+image_file = output_file(*IMAGE_SUFFIXES)
+
+
+def output_dir(text: str) -> str:
+    """A folder the command writes into: an existing writable folder, or a new one in an existing folder."""
+    p = Path(text)
+    if p.exists() and not p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    if p.is_dir():
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise argparse.ArgumentTypeError(f"{text}: not writable")
+        return text
+    if not p.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: no such folder {p.parent}")
+    if not os.access(p.parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text}: cannot create it in {p.parent} (not writable)")
+    return text
+
+
+def input_file(path: str | os.PathLike, what: str = "file") -> Path:
+    """A file the command reads: there, a regular file, readable; else InputError (exit status 1)."""
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"no such {what}: {p}")
+    if p.is_dir():
+        raise InputError(f"{p} is a directory, not a {what}")
+    if not os.access(p, os.R_OK):
+        raise InputError(f"{p}: not readable")
+    return p

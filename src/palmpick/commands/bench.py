@@ -6,7 +6,6 @@ import argparse
 import importlib
 
 from palmpick.commands._common import add_config_option, emit
-from palmpick.config import load_config
 
 # kind -> "module:function(config, args) -> dict"
 KINDS = {
@@ -26,16 +25,16 @@ def _ik(config, args) -> dict:
     return run(config.arm)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="benchmarks: " + ", ".join(KINDS))
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("kind", choices=sorted(KINDS))
     p.add_argument("--json", action="store_true")
     p.add_argument("--quick", action="store_true", help="fewer targets/frames (a smoke run, not for figures)")
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from palmpick.config import load_config
+
     module, func = KINDS[args.kind].split(":")
     result = getattr(importlib.import_module(module), func)(load_config(args.config), args)
     if args.json:

@@ -16,59 +16,95 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from palmpick.commands._common import add_config_option, emit
-from palmpick.config import load_config
+from palmpick.commands._common import add_config_option, emit, float_in, input_file, int_in, protocol1_baud
+from palmpick.errors import UsageError
+
+PARSER = {"description": __doc__, "formatter_class": argparse.RawDescriptionHelpFormatter}
+DXL_ID = int_in(0, 253)  # Protocol 1.0 ids; 254 (0xFE) is broadcast
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "bringup",
-        help="set up a new arm's servos on the Dynamixel bus",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def _sign(text: str) -> int:
+    v = int_in(-1, 1)(text)
+    if v == 0:
+        raise argparse.ArgumentTypeError("a joint sign is +1 or -1, got 0")
+    return v
+
+
+def _return_delay_us(text: str) -> int:
+    # Return Delay Time (address 5): 2 us per unit, 0..254 units
+    v = int_in(0, 508)(text)
+    if v % 2:
+        raise argparse.ArgumentTypeError(f"must be even (2 us steps), got {v}")
+    return v
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "action", choices=["scan", "set-id", "set-baud", "return-delay", "limits", "arm", "calibrate"]
     )
     p.add_argument("--port", required=True, help="the bus adapter, e.g. /dev/ttyUSB0")
     add_config_option(p)
-    p.add_argument("--baud", type=int, help="the baud the servo is at now (default: the config's)")
-    p.add_argument("--id", type=int, help="the servo to change")
-    p.add_argument("--new-id", type=int)
-    p.add_argument("--new-baud", type=int)
-    p.add_argument("--us", type=int, default=0, help="return delay in us (even, 0..508)")
-    p.add_argument("--ids", default="0-253", help="ids to scan, e.g. 1-4 or 1,2,3")
-    p.add_argument("--max-torque", type=int, default=1023)
-    p.add_argument("--retries", type=int, default=1, help="scan: pings per id beyond the first")
+    p.add_argument("--baud", type=protocol1_baud, help="the baud the servo is at now (default: the config's)")
+    p.add_argument("--id", type=DXL_ID, help="the servo to change")
+    p.add_argument("--new-id", type=DXL_ID)
+    p.add_argument("--new-baud", type=protocol1_baud)
+    p.add_argument("--us", type=_return_delay_us, default=0, help="return delay in us (even, 0..508)")
+    p.add_argument("--ids", type=_ids, default="0-253", help="ids to scan, e.g. 1-4 or 1,2,3")
+    # Max Torque (address 14): 0..1023, 1023 = 100 %
+    p.add_argument("--max-torque", type=int_in(0, 1023), default=1023)
+    p.add_argument("--retries", type=int_in(0, 100), default=1, help="scan: pings per id beyond the first")
     p.add_argument(
-        "--latency-ms", type=float, default=16.0, help="USB latency of the adapter (U2D2: 16 or 1)"
+        "--latency-ms",
+        type=float_in(0.0, 1000.0, lo_open=True),
+        default=16.0,
+        help="USB latency of the adapter (U2D2: 16 or 1)",
     )
-    p.add_argument("--reference", type=float, nargs=4, metavar="DEG", help="calibration pose (D-H degrees)")
     p.add_argument(
-        "--signs", type=int, nargs=4, metavar="S", help="joint signs (+1/-1; default: the config's)"
+        "--reference",
+        type=float_in(-360.0, 360.0),
+        nargs=4,
+        metavar="DEG",
+        help="calibration pose (D-H degrees)",
+    )
+    p.add_argument(
+        "--signs", type=_sign, nargs=4, metavar="S", help="joint signs (+1/-1; default: the config's)"
     )
     p.add_argument("--write", metavar="ROBOT.toml", help="calibrate: write the offsets into this file")
-    p.set_defaults(func=run)
 
 
 def _ids(spec: str) -> list[int]:
     out: list[int] = []
-    for part in spec.split(","):
-        a, _, b = part.partition("-")
-        out += list(range(int(a), int(b or a) + 1))
-    if not all(0 <= i <= 253 for i in out):
-        raise SystemExit("palmpick bringup: ids must be 0..253")
+    try:
+        for part in spec.split(","):
+            a, _, b = part.partition("-")
+            out += list(range(int(a), int(b or a) + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"ids are like 1-4 or 1,2,3, got {spec!r}") from None
+    if not out or not all(0 <= i <= 253 for i in out):
+        raise argparse.ArgumentTypeError(f"ids must be 0..253, got {spec!r}")
     return out
 
 
 def run(args: argparse.Namespace) -> int:
+    from palmpick.config import load_config
+
+    if args.action in ("set-id", "set-baud", "return-delay") and args.id is None:
+        raise UsageError(f"{args.action} needs --id")
+    if args.action == "set-id" and args.new_id is None:
+        raise UsageError("set-id needs --new-id")
+    if args.action == "set-baud" and args.new_baud is None:
+        raise UsageError("set-baud needs --new-baud")
+    if args.write:
+        if args.action != "calibrate":
+            raise UsageError("--write goes with calibrate")
+        input_file(args.write, "robot config")  # read, then written back with the offsets
     from palmpick.robots.dynamixel import bringup as bu
     from palmpick.robots.dynamixel.sdk_bus import SdkBus
 
     cfg = load_config(args.config)
     baud = args.baud or cfg.bus.baud
     if args.action == "scan":
-        for f in bu.scan(args.port, ids=_ids(args.ids), latency_ms=args.latency_ms, retries=args.retries):
+        for f in bu.scan(args.port, ids=args.ids, latency_ms=args.latency_ms, retries=args.retries):
             emit(
                 {
                     "id": f.id,
@@ -84,16 +120,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     bus = SdkBus(args.port, baud, args.latency_ms)
     try:
-        if args.action in ("set-id", "set-baud", "return-delay") and args.id is None:
-            raise SystemExit(f"palmpick bringup {args.action}: --id is required")
         if args.action == "set-id":
-            if args.new_id is None:
-                raise SystemExit("palmpick bringup set-id: --new-id is required")
             bu.set_id(bus, args.id, args.new_id)
             emit({"id": args.new_id, "was": args.id, "baud": baud})
         elif args.action == "set-baud":
-            if args.new_baud is None:
-                raise SystemExit("palmpick bringup set-baud: --new-baud is required")
             bu.set_baud(bus, args.id, args.new_baud)
             emit({"id": args.id, "baud": args.new_baud, "was": baud})
         elif args.action == "return-delay":

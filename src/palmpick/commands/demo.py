@@ -15,12 +15,11 @@ import sys
 import threading
 import time
 
-from palmpick.commands._common import add_config_option, emit
+from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, output_file, tcp_port
 from palmpick.errors import PalmpickError
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="the mission: the synthetic operator picks a simulated tree (Table 4)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--robot",
         default="sim",
@@ -29,8 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--hand", default="synthetic", help="synthetic (default), leap, leap:URL or replay:FILE")
     p.add_argument("--headless", action="store_true", help="no interface; as fast as the physics runs")
-    p.add_argument("--fruits", type=int, default=12, help="fruit on the simulated tree (default 12)")
-    p.add_argument("--seed", type=int, default=7, help="seed of the tree and the operator (default 7)")
+    p.add_argument("--fruits", type=FRUITS, default=12, help="fruit on the simulated tree (default 12)")
+    p.add_argument("--seed", type=SEED, default=7, help="seed of the tree and the operator (default 7)")
     p.add_argument("--json", action="store_true", help="one JSON object per line; the last is the report")
     p.add_argument(
         "--loop-mode",
@@ -38,12 +37,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="stream",
         help="stream (default) or the paper's stop-and-wait",
     )
-    p.add_argument("--port", type=int, default=8080, help="the interface's port (default 8080; 0: any free)")
     p.add_argument(
-        "--record", metavar="FILE.mcap", help="record the session (palmpick report / replay read it)"
+        "--port", type=tcp_port, default=8080, help="the interface's port (default 8080; 0: any free)"
+    )
+    p.add_argument(
+        "--record",
+        metavar="FILE.mcap",
+        type=output_file(".mcap"),
+        help="record the session (palmpick report / replay read it)",
     )
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def _say(args: argparse.Namespace, obj: dict, text: str) -> None:
@@ -57,8 +60,6 @@ def run(args: argparse.Namespace) -> int:
     from palmpick.config import load_config
 
     cfg = load_config(args.config)
-    if not 0 <= args.fruits <= 40:
-        raise PalmpickError(f"--fruits must be 0..40, got {args.fruits}")
     from palmpick.robots.spec import parse_robot_spec
 
     parse_robot_spec(args.robot)  # an unknown robot is named before anything opens

@@ -10,15 +10,27 @@ from __future__ import annotations
 import argparse
 import os
 
-from palmpick.commands._common import add_config_option
-from palmpick.config import load_config
-from palmpick.robots.lower.emulator import emulator_args, find_emulator
+from palmpick.commands._common import (
+    SEED,
+    add_config_option,
+    int_in,
+    output_file,
+    protocol1_baud,
+    share,
+)
+
+PARSER = {"description": __doc__, "formatter_class": argparse.RawDescriptionHelpFormatter}
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "emulate", help="run the firmware emulator on a pty and print its port", description=__doc__
-    )
+def _return_delay_us(text: str) -> int:
+    # Return Delay Time (address 5): 2 us per unit, 0..254 units
+    v = int_in(0, 508)(text)
+    if v % 2:
+        raise argparse.ArgumentTypeError(f"must be even (2 us steps), got {v}")
+    return v
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
     add_config_option(p)
     p.add_argument(
         "--servos-only", action="store_true", help="expose only the emulated Protocol 1.0 servo bus"
@@ -26,22 +38,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--factory", action="store_true", help="servos at their factory baud and 500 us return delay"
     )
-    p.add_argument("--baud", type=int, help="bus baud (default: the config's [bus] baud)")
-    p.add_argument("--return-delay-us", type=int, help="Return Delay Time (default: the config's)")
-    p.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty (kept across unplugs)")
-    p.add_argument("--exec-log", metavar="FILE", help="write every command the firmware executes")
-    p.add_argument("--byte-error-rate", type=float, default=0.0, help="flip a bit in this share of bytes")
-    p.add_argument("--drop-line-rate", type=float, default=0.0, help="drop this share of host lines")
-    p.add_argument("--seed", type=int, default=1)
-    p.set_defaults(func=run)
+    p.add_argument("--baud", type=protocol1_baud, help="bus baud (default: the config's [bus] baud)")
+    p.add_argument(
+        "--return-delay-us", type=_return_delay_us, help="Return Delay Time (default: the config's)"
+    )
+    p.add_argument(
+        "--link",
+        metavar="PATH",
+        type=output_file(),
+        help="also make PATH a symlink to the pty (kept across unplugs)",
+    )
+    p.add_argument(
+        "--exec-log", metavar="FILE", type=output_file(), help="write every command the firmware executes"
+    )
+    p.add_argument("--byte-error-rate", type=share, default=0.0, help="flip a bit in this share of bytes")
+    p.add_argument("--drop-line-rate", type=share, default=0.0, help="drop this share of host lines")
+    p.add_argument("--seed", type=SEED, default=1)
 
 
 def run(args: argparse.Namespace) -> int:
+    from palmpick.config import load_config
+    from palmpick.robots.lower.emulator import emulator_args, find_emulator
+
     cfg = load_config(args.config)
-    for name in ("byte_error_rate", "drop_line_rate"):
-        v = getattr(args, name)
-        if not 0.0 <= v <= 1.0:
-            raise SystemExit(f"palmpick emulate: --{name.replace('_', '-')} must be in [0, 1], got {v}")
     argv = emulator_args(
         cfg,
         servos_only=args.servos_only,

@@ -3,25 +3,22 @@
 from __future__ import annotations
 
 import argparse
-import asyncio
+import re
+from pathlib import Path
 
-from palmpick.commands._common import emit
-from palmpick.errors import PalmpickError
-from palmpick.hand.fake_leap import FakeLeapService, load_frames
+from palmpick.commands._common import emit, input_file, positive_float, tcp_port
+from palmpick.errors import InputError, PalmpickError, UsageError
 from palmpick.hand.wire import DEFAULT_PORT, PROFILES
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "fake-leap", help="play a recording as a Leap service on loopback (WebSocket protocol)"
-    )
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "file",
         metavar="FILE",
         help="a recording (any format palmpick replay reads), or synthetic[:SEED] for the synthetic operator",
     )
     p.add_argument(
-        "--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT}; 0 = any)"
+        "--port", type=tcp_port, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT}; 0 = any)"
     )
     p.add_argument("--host", default="127.0.0.1", help="listen address (default loopback)")
     p.add_argument("--loop", action="store_true", help="start the recording again at its end")
@@ -31,7 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="v2",
         help="which server to imitate: Leap service v1-v4 or the UltraleapTrackingWebSocket bridge",
     )
-    p.add_argument("--speed", type=float, default=1.0, help="pace relative to the recording (default 1)")
+    p.add_argument(
+        "--speed", type=positive_float, default=1.0, help="pace relative to the recording (default 1)"
+    )
     p.add_argument(
         "--after-end",
         choices=("empty", "silent"),
@@ -39,11 +38,24 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="after the recording (without --loop): frames with no hands, as a real service sends when "
         "the hand has left (default), or silence",
     )
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    frames = load_frames(args.file)
+    import asyncio
+
+    from palmpick.hand.fake_leap import FakeLeapService, load_frames
+
+    text = args.file
+    if not Path(text).exists() and (text == "synthetic" or text.startswith("synthetic:")):
+        if not re.fullmatch(r"synthetic(:\d+)?", text):
+            raise UsageError(
+                f"{text!r}: the synthetic operator's seed is a whole number >= 0 (synthetic:SEED)"
+            )
+    else:
+        input_file(text, "recording")
+    frames = load_frames(text)
+    if not frames:
+        raise InputError(f"{text}: no frames to serve")
     service = FakeLeapService(
         frames,
         profile=args.profile,

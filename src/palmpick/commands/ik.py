@@ -6,29 +6,35 @@ import argparse
 import math
 import sys
 
-from palmpick.arm.selection import solve
-from palmpick.commands._common import add_config_option, emit
-from palmpick.config import load_config
+from palmpick.commands._common import add_config_option, emit, finite_float, float_in
+from palmpick.errors import UsageError
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("ik", help="inverse kinematics with the four-step choice (frame {4} origin, metres)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "xyz", nargs="*", help="X Y Z in metres in frame {0}, or - to read 'x y z' lines from stdin"
     )
     p.add_argument(
-        "--prev", nargs=4, type=float, metavar=("T1", "T2", "T3", "T4"), help="previous D-H angles"
+        "--prev", nargs=4, type=finite_float, metavar=("T1", "T2", "T3", "T4"), help="previous D-H angles"
     )
-    p.add_argument("--pitch", type=float, default=0.0, help="gripper pitch theta234 in degrees (0 = level)")
+    # theta234 is an angle: [-180, 180] covers every pitch once (eq. 22 keeps it at 0, the level gripper)
+    p.add_argument(
+        "--pitch",
+        type=float_in(-180.0, 180.0),
+        default=0.0,
+        help="gripper pitch theta234 in degrees, -180..180 (0 = level)",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object per target")
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def _parse_xyz(words: list[str]) -> tuple[float, float, float]:
     if len(words) != 3:
         raise ValueError(f"expected 3 numbers 'x y z', got {len(words)}")
-    xyz = tuple(float(w) for w in words)
+    try:
+        xyz = tuple(float(w) for w in words)
+    except ValueError:
+        raise ValueError(f"not numbers: {' '.join(words)!r}") from None
     if not all(math.isfinite(v) for v in xyz):
         raise ValueError("coordinates must be finite numbers")
     return xyz  # type: ignore[return-value]
@@ -50,6 +56,14 @@ def _show(result, as_json: bool) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.xyz != ["-"]:
+        try:
+            xyz = _parse_xyz(args.xyz)
+        except ValueError as exc:
+            raise UsageError(f"{exc} (or - to read them from stdin)") from None
+    from palmpick.arm.selection import solve
+    from palmpick.config import load_config
+
     arm = load_config(args.config).arm
     if args.xyz == ["-"]:
         prev = args.prev
@@ -71,11 +85,6 @@ def run(args: argparse.Namespace) -> int:
             if result.joints_deg is not None:
                 prev = result.joints_deg
         return 0
-    try:
-        xyz = _parse_xyz(args.xyz)
-    except ValueError as exc:
-        print(f"palmpick ik: {exc}", file=sys.stderr)
-        return 2
     result = solve(arm, xyz, args.prev, args.pitch)
     _show(result, args.json)
     return 0 if result.joints_deg is not None else 1

@@ -3,26 +3,24 @@
 from __future__ import annotations
 
 import argparse
-import math
 
-from palmpick.arm.selection import solve
-from palmpick.commands._common import add_config_option, emit
-from palmpick.config import load_config
-from palmpick.errors import PalmpickError
-from palmpick.mapping import Mapper
+from palmpick.commands._common import add_config_option, emit, finite_float
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("map", help="Leap palm position (mm) -> waist angle, radius, height, target (eq. 28)")
-    p.add_argument("xyz", nargs=3, type=float, metavar=("X", "Y", "Z"), help="palm position in Leap mm")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    # three positionals, not nargs=3 with a tuple metavar: argparse cannot print a usage line for that
+    for axis in "XYZ":
+        p.add_argument(axis.lower(), metavar=axis, type=finite_float, help=f"palm {axis} in Leap mm")
     p.add_argument("--json", action="store_true", help="one JSON object")
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if not all(math.isfinite(v) for v in args.xyz):
-        raise PalmpickError(f"X Y Z must be finite numbers, got {args.xyz}")
+    from palmpick.arm.selection import solve
+    from palmpick.config import load_config
+    from palmpick.mapping import Mapper
+
+    args.xyz = [args.x, args.y, args.z]
     cfg = load_config(args.config)
     m = Mapper(cfg.mapping).map(args.xyz)
     ik = solve(cfg.arm, m.target_m)

@@ -15,21 +15,20 @@ import signal
 import threading
 import time
 
-from palmpick.commands._common import add_config_option, emit
+from palmpick.commands._common import add_config_option, emit, nonnegative_float, positive_float, tcp_port
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
 
 EXIT_REFUSED = 3
 EXIT_UNREACHABLE = 4
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("operator", help="remote operation: the operator's station (Zenoh)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--id", default="operator", help="this operator's id = its certificate CN (default operator)"
     )
     p.add_argument("--robot-id", default="r1", help="the robot to drive (default r1)")
     p.add_argument("--hand", help="replay:FILE or leap[:ws://host:port] (the Leap service)")
-    p.add_argument("--speed", type=float, default=1.0, help="replay pace (1 = as recorded)")
+    p.add_argument("--speed", type=nonnegative_float, default=1.0, help="replay pace (1 = as recorded)")
     p.add_argument("--loop", action="store_true", help="replay the recording over and over")
     p.add_argument(
         "--engage", action="store_true", help="switch collaborative control on once the lease is held"
@@ -39,14 +38,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--estop", action="store_true", help="send the emergency stop, print the ack and exit")
     p.add_argument("--watch", action="store_true", help="take no lease: only watch the robot")
     p.add_argument("--serve", action="store_true", help="the browser interface on the remote robot")
-    p.add_argument("--port", type=int, default=8080, help="--serve: page port (default 8080, 0: any free)")
-    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: when the hand ends)")
     p.add_argument(
-        "--wait-robot", type=float, default=10.0, help="seconds to wait for the robot (default 10)"
+        "--port", type=tcp_port, default=8080, help="--serve: page port (default 8080, 0: any free)"
+    )
+    p.add_argument(
+        "--seconds", type=positive_float, help="stop after this many seconds (default: when the hand ends)"
+    )
+    p.add_argument(
+        "--wait-robot",
+        type=nonnegative_float,
+        default=10.0,
+        help="seconds to wait for the robot (default 10)",
     )
     add_zenoh_options(p, None, ["tcp/127.0.0.1:7447"])
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def make_hand(spec: str, speed: float, loop: bool):

@@ -5,35 +5,34 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from palmpick.commands._common import add_config_option
-from palmpick.config import load_config
-from palmpick.hand.sources.replay import read_recording
-from palmpick.signal.series import filter_series, palm_series
+from palmpick.commands._common import add_config_option, image_file, input_file
+from palmpick.errors import InputError
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("plot-filter", help="Fig. 8 for a recording: raw vs filtered palm position")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="a recording (any format palmpick replays)")
-    p.add_argument("--out", required=True, metavar="PNG", help="image to write")
+    p.add_argument("--out", required=True, metavar="PNG", type=image_file, help="image to write")
     p.add_argument(
         "--hand", choices=("right", "left"), default="right", help="steering hand when two are seen"
     )
     p.add_argument("--no-paper", action="store_true", help="leave out the paper's dead zone + LWLR curve")
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from palmpick.config import load_config
+    from palmpick.hand.sources.replay import read_recording
+    from palmpick.signal.series import filter_series, palm_series
+
+    cfg = load_config(args.config)
+    t_us, raw = palm_series(read_recording(input_file(args.file, "recording")), args.hand)
+    if len(t_us) == 0:
+        raise InputError(f"{args.file}: no frames with a {args.hand} hand to plot")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cfg = load_config(args.config)
-    t_us, raw = palm_series(read_recording(args.file), args.hand)
-    if len(t_us) == 0:
-        print(f"palmpick plot-filter: {args.file} has no frames")
-        return 1
     ours = filter_series(t_us, raw, cfg.filter)
     paper = None if args.no_paper else filter_series(t_us, raw, cfg.filter.with_stages("deadzone", "lwlr"))
     t = (t_us - t_us[0]) * 1e-6

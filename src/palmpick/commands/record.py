@@ -3,17 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 import threading
+from pathlib import Path
 
-from palmpick.commands._common import add_config_option, emit
-from palmpick.config import load_config
-from palmpick.hand.recording import JsonlRecorder
-from palmpick.hand.sources.leap_ws import LeapWebSocketSource
-from palmpick.hand.sources.leapc import LeapCSource
+from palmpick.commands._common import add_config_option, count, emit, output_file, positive_float
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("record", help="record a live hand source as JSONL of WebSocket messages")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--hand",
         choices=["leap", "leapc"],
@@ -21,36 +18,39 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the live source: leap = the Leap WebSocket (service v2-v4, Ultraleap bridge), "
         "leapc = Ultraleap's LeapC bindings (frames written as Leap v6 JSON)",
     )
-    p.add_argument("--out", required=True, metavar="FILE.jsonl")
+    p.add_argument("--out", required=True, metavar="FILE.jsonl", type=output_file())
     p.add_argument(
         "--url",
         default=None,
         help="the Leap service (default: the config's hand.leap_url, ws://127.0.0.1:6437)",
     )
-    p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
-    p.add_argument("--frames", type=int, default=None, metavar="N", help="stop after N good frames")
+    p.add_argument("--duration", type=positive_float, default=None, metavar="S", help="stop after S seconds")
+    p.add_argument("--frames", type=count, default=None, metavar="N", help="stop after N good frames")
     p.add_argument("--gestures", action="store_true", help="ask an old service for its gestures too")
     p.add_argument(
-        "--connect-timeout", type=float, default=3.0, metavar="S", help="give up if no service answers in S s"
+        "--connect-timeout",
+        type=positive_float,
+        default=3.0,
+        metavar="S",
+        help="give up if no service answers in S s",
     )
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from palmpick.config import load_config
+    from palmpick.hand.recording import JsonlRecorder
+
+    out = Path(args.out)
+    # Written under a hidden name until the first frame arrives, then renamed to --out (the file keeps
+    # growing under its real name): a source that never answers leaves no empty file behind.
+    partial = out.with_name(f".{out.name}.partial")
+    leap_url = None if args.hand == "leapc" else args.url or load_config(args.config).hand.leap_url
     events: list[dict] = []
-    with JsonlRecorder(args.out) as rec:
-        src: LeapWebSocketSource | LeapCSource
-        if args.hand == "leapc":
-            src = LeapCSource(on_message=rec.write, on_event=events.append)
-        else:
-            src = LeapWebSocketSource(
-                args.url or load_config(args.config).hand.leap_url,
-                gestures=args.gestures,
-                connect_timeout_s=args.connect_timeout,
-                on_message=rec.write,
-                on_event=events.append,
-            )
+    named = False
+    rec = JsonlRecorder(partial)
+    try:
+        src = _source(args, leap_url, rec, events)
         # The timer ends the recording even when the service sends nothing.
         timer = threading.Timer(args.duration, src.close) if args.duration is not None else None
         if timer is not None:
@@ -60,6 +60,9 @@ def run(args: argparse.Namespace) -> int:
         try:
             for _frame in src:
                 n += 1
+                if not named:
+                    os.replace(partial, out)
+                    named = True
                 if args.frames is not None and n >= args.frames:
                     break
         except KeyboardInterrupt:
@@ -68,9 +71,17 @@ def run(args: argparse.Namespace) -> int:
             src.close()
             if timer is not None:
                 timer.cancel()
+    finally:
+        rec.close()
+        if not named and partial.exists():
+            if rec.messages:  # the service answered but sent no frame before the end: keep what it sent
+                os.replace(partial, out)
+                named = True
+            else:
+                partial.unlink()
     emit(
         {
-            "out": args.out,
+            "out": args.out if named else None,
             "messages": rec.messages,
             "frames": src.stats.frames,
             "dropped": src.stats.dropped,
@@ -81,3 +92,19 @@ def run(args: argparse.Namespace) -> int:
         }
     )
     return 0
+
+
+def _source(args: argparse.Namespace, leap_url: str | None, rec, events: list):
+    if args.hand == "leapc":
+        from palmpick.hand.sources.leapc import LeapCSource
+
+        return LeapCSource(on_message=rec.write, on_event=events.append)
+    from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+
+    return LeapWebSocketSource(
+        leap_url,
+        gestures=args.gestures,
+        connect_timeout_s=args.connect_timeout,
+        on_message=rec.write,
+        on_event=events.append,
+    )

@@ -4,22 +4,29 @@ from __future__ import annotations
 
 import argparse
 
-from palmpick.commands._common import emit
+from palmpick.commands._common import emit, input_file, output_dir
+from palmpick.errors import InputError
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("report", help="Table 4 (response, double tap, targeting) for a recorded MCAP session")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("session", metavar="SESSION.mcap")
-    p.add_argument("--plots", metavar="DIR", help="also draw palm.png, joints.png, targeting.png into DIR")
+    p.add_argument(
+        "--plots",
+        metavar="DIR",
+        type=output_dir,
+        help="also draw palm.png, joints.png, targeting.png into DIR",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object instead of the table")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from palmpick.record.mcap_reader import read_session
     from palmpick.record.table4 import format_table, table4
 
-    session = read_session(args.session)
+    session = read_session(input_file(args.session, "session file"))
+    if not session.events:
+        # a file cut before its first event, or not a session at all: an empty Table 4 would read as one
+        raise InputError(f"{args.session}: no session events (not a palmpick session, or cut short)")
     table = table4(session)
     out = table.as_dict() | {"config_hash": session.config_hash, "events": len(session.events)}
     if args.plots:

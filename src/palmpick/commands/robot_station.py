@@ -13,13 +13,12 @@ import signal
 import threading
 import time
 
-from palmpick.commands._common import add_config_option, emit
+from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, output_file, positive_float
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
 from palmpick.errors import ConfigError
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("robot-station", help="remote operation: the robot's station (Zenoh)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--id", default="r1", help="this robot's id, its key in palmpick/robot/<id> (default r1)")
     p.add_argument(
         "--robot", default="sim", help="sim (default: the MuJoCo arm) or serial:PORT (the lower computer)"
@@ -32,11 +31,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="an operator allowed to drive (its certificate CN; needs --tls-dir); repeat for more",
     )
     p.add_argument("--watchers", action="store_true", help="peers not listed may watch state and camera")
-    p.add_argument("--fruits", type=int, default=6, help="fruit on the simulated tree (default 6)")
-    p.add_argument("--seed", type=int, default=1, help="the simulated tree's seed (default 1)")
+    p.add_argument("--fruits", type=FRUITS, default=6, help="fruit on the simulated tree (default 6)")
+    p.add_argument("--seed", type=SEED, default=1, help="the simulated tree's seed (default 1)")
     p.add_argument("--no-camera", action="store_true", help="do not publish the robot's camera")
-    p.add_argument("--record", metavar="FILE.mcap", help="record the session (MCAP)")
-    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument(
+        "--record", metavar="FILE.mcap", type=output_file(".mcap"), help="record the session (MCAP)"
+    )
+    p.add_argument(
+        "--seconds", type=positive_float, help="stop after this many seconds (default: until Ctrl-C)"
+    )
     p.add_argument(
         "--priority",
         choices=("normal", "high", "realtime"),
@@ -46,7 +49,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_zenoh_options(p, ["tcp/127.0.0.1:7447"], None)
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def make_robot(spec: str, cfg, fruits: int, seed: int):

@@ -13,11 +13,18 @@ import threading
 import time
 from datetime import UTC, datetime
 
-from palmpick.commands._common import add_config_option, emit
+from palmpick.commands._common import (
+    FRUITS,
+    SEED,
+    add_config_option,
+    emit,
+    output_file,
+    positive_float,
+    tcp_port,
+)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("serve", help="the operator interface (browser) on a live robot and hand")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--robot",
         default="sim",
@@ -31,13 +38,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--host", default="127.0.0.1", help="listen address (default 127.0.0.1; others need --token)"
     )
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
+    p.add_argument("--port", type=tcp_port, default=8080, help="port (default 8080; 0 picks a free one)")
     p.add_argument("--token", help="access token (>= 16 characters), required with a non-loopback --host")
-    p.add_argument("--record", metavar="FILE.mcap", help="session file (default palmpick-session-<UTC>.mcap)")
+    p.add_argument(
+        "--record",
+        metavar="FILE.mcap",
+        type=output_file(".mcap"),
+        help="session file (default palmpick-session-<UTC>.mcap)",
+    )
     p.add_argument("--no-record", action="store_true", help="do not record the session")
-    p.add_argument("--fruits", type=int, default=6, help="fruit on the simulated tree (default 6)")
-    p.add_argument("--seed", type=int, default=1, help="the simulated tree's seed (default 1)")
-    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument("--fruits", type=FRUITS, default=6, help="fruit on the simulated tree (default 6)")
+    p.add_argument("--seed", type=SEED, default=1, help="the simulated tree's seed (default 1)")
+    p.add_argument(
+        "--seconds", type=positive_float, help="stop after this many seconds (default: until Ctrl-C)"
+    )
     p.add_argument(
         "--camera",
         default="auto",
@@ -46,7 +60,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--open", action="store_true", help="open the page in the default browser")
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from palmpick.arm.table2 import compute, elbow_rotation_a_to_b
-from palmpick.commands._common import add_config_option, emit
-from palmpick.config import load_config
+from palmpick.commands._common import add_config_option, emit, image_file
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("table2", help="Table 2 (IK of points A-E) recomputed beside the printed values")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true")
-    p.add_argument("--plot", metavar="FILE.png", help="draw Fig. 5: the postures of both solutions")
+    p.add_argument(
+        "--plot", metavar="FILE.png", type=image_file, help="draw Fig. 5: the postures of both solutions"
+    )
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def _fmt(q) -> str:
@@ -22,6 +20,9 @@ def _fmt(q) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from palmpick.arm.table2 import compute, elbow_rotation_a_to_b
+    from palmpick.config import load_config
+
     arm = load_config(args.config).arm
     rows = compute(arm)
     elbow = elbow_rotation_a_to_b(rows)

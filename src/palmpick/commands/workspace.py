@@ -4,23 +4,19 @@ from __future__ import annotations
 
 import argparse
 
-from palmpick.arm.workspace import PAPER_RING, sample
-from palmpick.commands._common import add_config_option, emit
-from palmpick.config import load_config
+from palmpick.commands._common import add_config_option, emit, image_file
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "workspace", help="Fig. 10: top view and the x0 = 0 cross-section with the sector ring"
-    )
-    p.add_argument("--plot", metavar="FILE.png", required=True)
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plot", metavar="FILE.png", type=image_file, required=True)
     p.add_argument("--json", action="store_true", help="also print the count of unreachable region samples")
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from palmpick.arm.plots import plot_workspace
+    from palmpick.arm.workspace import PAPER_RING, sample
+    from palmpick.config import load_config
 
     arm = load_config(args.config).arm
     ws = sample(arm)

@@ -7,6 +7,7 @@ from typing import Any
 from urllib.parse import urlparse
 
 from palmpick.errors import ConfigError
+from palmpick.fields import reject_unknown
 
 SIDES = ("right", "left")
 
@@ -34,7 +35,5 @@ class HandConfig:
             return cls()
         if not isinstance(raw, dict):
             raise ConfigError(field_name, "must be a table")
-        unknown = set(raw) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ConfigError(f"{field_name}.{sorted(unknown)[0]}", "unknown key")
+        reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
         return cls(**raw)

@@ -92,7 +92,8 @@ class RobotConfig:
                 "missing: the keep-out boxes (pedestal, basket) live in [safety]; is the file cut short? "
                 "Write [safety] with keepout = [] to run without any on purpose",
             )
-        if isinstance(safety, dict) and "keepout" not in safety:
+        safety_config = SafetyConfig.from_dict(safety, "safety")  # its own keys checked first
+        if "keepout" not in safety:
             raise ConfigError(
                 "safety.keepout",
                 "missing: list the keep-out boxes ([[safety.keepout]]), or write keepout = [] to run "
@@ -109,7 +110,7 @@ class RobotConfig:
             arm=arm,
             bus=BusConfig.from_dict(raw.get("bus"), "bus"),
             pick=pick,
-            safety=SafetyConfig.from_dict(safety, "safety"),
+            safety=safety_config,
             mapping=MappingConfig.from_dict(raw.get("mapping"), "mapping"),
             filter=FilterConfig.from_dict(raw.get("filter"), "filter"),
             trigger=TriggerConfig.from_dict(raw.get("trigger"), "trigger"),

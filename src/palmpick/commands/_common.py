@@ -14,6 +14,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -54,7 +55,7 @@ def add_config_option(parser: argparse.ArgumentParser) -> None:
 # ---- numbers -------------------------------------------------------------------------------------------
 
 
-def finite_float(text: str) -> float:
+def _finite(text: str) -> float:
     try:
         v = float(text)
     except ValueError:
@@ -70,12 +71,13 @@ def float_in(
     """A finite number in [lo, hi] ((lo, hi] with lo_open); either bound may be None."""
 
     def parse(text: str) -> float:
-        v = finite_float(text)
+        v = _finite(text)
         if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
             raise argparse.ArgumentTypeError(f"must be {_bounds(lo, hi, lo_open)}, got {text}")
         return v
 
     parse.__name__ = "number"  # argparse names the type in "invalid number value"
+    parse.bounds = (lo, hi)  # type: ignore[attr-defined]  # for the bad-input tests: what lies outside
     return parse
 
 
@@ -90,6 +92,7 @@ def int_in(lo: int | None = None, hi: int | None = None) -> Callable[[str], int]
         return v
 
     parse.__name__ = "integer"
+    parse.bounds = (lo, hi)  # type: ignore[attr-defined]
     return parse
 
 
@@ -101,6 +104,7 @@ def _bounds(lo: float | None, hi: float | None, lo_open: bool) -> str:
     return f"<= {hi}"
 
 
+finite_float = float_in()  # a coordinate, an angle with no range of its own
 positive_float = float_in(0.0, lo_open=True)  # a pace, a duration
 nonnegative_float = float_in(0.0)
 count = int_in(0)
@@ -115,11 +119,14 @@ def protocol1_baud(text: str) -> int:
     from palmpick.config import PROTOCOL1_BAUDS
 
     v = int_in(1)(text)
-    if v not in PROTOCOL1_BAUDS:
+    if v not in PROTOCOL1_BAUDS:  # a baud rate is one of a list, not a range
         raise argparse.ArgumentTypeError(
             f"{v} is not a Protocol 1.0 baud rate (the e-manual lists {', '.join(map(str, PROTOCOL1_BAUDS))})"
         )
     return v
+
+
+protocol1_baud.bounds = (9_600, 1_000_000)  # type: ignore[attr-defined]
 
 
 # ---- paths ---------------------------------------------------------------------------------------------
@@ -129,18 +136,33 @@ def _writable_file(text: str, suffixes: tuple[str, ...] | None) -> str:
     p = Path(text)
     if not text or text.endswith(os.sep):
         raise argparse.ArgumentTypeError(f"{text!r} is a folder name, not a file")
+    if p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a directory, not a file")
     if suffixes and p.suffix.lower() not in suffixes:
         raise argparse.ArgumentTypeError(
             f"{text}: unsupported file type {p.suffix or '(none)'!r} (use {', '.join(suffixes)})"
         )
-    if p.is_dir():
-        raise argparse.ArgumentTypeError(f"{text} is a directory, not a file")
     parent = p.parent
     if not parent.is_dir():
         raise argparse.ArgumentTypeError(f"{text}: no such folder {parent}")
-    if not os.access(parent, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
+    if not _can_write(p if p.exists() else None, parent):
         raise argparse.ArgumentTypeError(f"{text}: not writable")
     return text
+
+
+def _can_write(existing: Path | None, folder: Path) -> bool:
+    """Tried, not guessed from the mode bits (root passes os.access everywhere): an existing file opened
+    for appending (nothing written), or a probe file made in the folder and removed at once."""
+    try:
+        if existing is not None:
+            os.close(os.open(existing, os.O_WRONLY | os.O_APPEND))
+        else:
+            fd, probe = tempfile.mkstemp(prefix=".palmpick-probe-", dir=folder)
+            os.close(fd)
+            os.unlink(probe)
+    except OSError:
+        return False
+    return True
 
 
 def output_file(*suffixes: str) -> Callable[[str], str]:
@@ -151,6 +173,8 @@ def output_file(*suffixes: str) -> Callable[[str], str]:
         return _writable_file(text, tuple(s.lower() for s in suffixes) or None)
 
     parse.__name__ = "output file"
+    parse.output = "file"  # type: ignore[attr-defined]  # for the bad-input tests
+    parse.suffixes = tuple(suffixes)  # type: ignore[attr-defined]
     return parse
 
 
@@ -163,14 +187,28 @@ def output_dir(text: str) -> str:
     if p.exists() and not p.is_dir():
         raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
     if p.is_dir():
-        if not os.access(p, os.W_OK | os.X_OK):
+        if not _can_write(None, p):
             raise argparse.ArgumentTypeError(f"{text}: not writable")
         return text
     if not p.parent.is_dir():
         raise argparse.ArgumentTypeError(f"{text}: no such folder {p.parent}")
-    if not os.access(p.parent, os.W_OK | os.X_OK):
+    if not _can_write(None, p.parent):
         raise argparse.ArgumentTypeError(f"{text}: cannot create it in {p.parent} (not writable)")
     return text
+
+
+output_dir.output = "dir"  # type: ignore[attr-defined]
+
+
+def input_path(text: str) -> str:
+    """The argparse type of a file the command reads: only named here (an empty name is refused); the
+    command checks it with input_file when it runs, so a missing or bad input is exit status 1."""
+    if not text:
+        raise argparse.ArgumentTypeError("an empty file name")
+    return text
+
+
+input_path.input = True  # type: ignore[attr-defined]  # for the bad-input tests
 
 
 def input_file(path: str | os.PathLike, what: str = "file") -> Path:

@@ -16,7 +16,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from palmpick.commands._common import add_config_option, emit, float_in, input_file, int_in, protocol1_baud
+from palmpick.commands._common import (
+    add_config_option,
+    emit,
+    float_in,
+    input_file,
+    input_path,
+    int_in,
+    protocol1_baud,
+)
 from palmpick.errors import UsageError
 
 PARSER = {"description": __doc__, "formatter_class": argparse.RawDescriptionHelpFormatter}
@@ -69,7 +77,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--signs", type=_sign, nargs=4, metavar="S", help="joint signs (+1/-1; default: the config's)"
     )
-    p.add_argument("--write", metavar="ROBOT.toml", help="calibrate: write the offsets into this file")
+    p.add_argument(
+        "--write", metavar="ROBOT.toml", type=input_path, help="calibrate: write the offsets into this file"
+    )
 
 
 def _ids(spec: str) -> list[int]:

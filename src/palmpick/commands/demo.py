@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 
-from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, output_file, tcp_port
+from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, input_file, output_file, tcp_port
 from palmpick.errors import PalmpickError
 
 
@@ -59,6 +59,8 @@ def _say(args: argparse.Namespace, obj: dict, text: str) -> None:
 def run(args: argparse.Namespace) -> int:
     from palmpick.config import load_config
 
+    if args.hand.startswith("replay:"):
+        input_file(args.hand.split(":", 1)[1], "recording")  # before the simulator is built
     cfg = load_config(args.config)
     from palmpick.robots.spec import parse_robot_spec
 

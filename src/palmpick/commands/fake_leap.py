@@ -6,7 +6,7 @@ import argparse
 import re
 from pathlib import Path
 
-from palmpick.commands._common import emit, input_file, positive_float, tcp_port
+from palmpick.commands._common import emit, input_file, input_path, positive_float, tcp_port
 from palmpick.errors import InputError, PalmpickError, UsageError
 from palmpick.hand.wire import DEFAULT_PORT, PROFILES
 
@@ -15,6 +15,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "file",
         metavar="FILE",
+        type=input_path,
         help="a recording (any format palmpick replay reads), or synthetic[:SEED] for the synthetic operator",
     )
     p.add_argument(

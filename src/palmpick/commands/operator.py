@@ -15,7 +15,14 @@ import signal
 import threading
 import time
 
-from palmpick.commands._common import add_config_option, emit, nonnegative_float, positive_float, tcp_port
+from palmpick.commands._common import (
+    add_config_option,
+    emit,
+    input_file,
+    nonnegative_float,
+    positive_float,
+    tcp_port,
+)
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
 
 EXIT_REFUSED = 3
@@ -93,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
     from palmpick.config import load_config
     from palmpick.remote.operator_station import LeaseRefused, OperatorStation, RemoteError, discover_robots
 
+    if args.hand and args.hand.startswith("replay:"):
+        input_file(args.hand.split(":", 1)[1], "recording")  # before any network is opened
     cfg = load_config(args.config)
     rcfg = cfg.remote
     zopts = zenoh_options(args, args.id)

@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from palmpick.commands._common import add_config_option, image_file, input_file
+from palmpick.commands._common import add_config_option, image_file, input_file, input_path
 from palmpick.errors import InputError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", help="a recording (any format palmpick replays)")
+    p.add_argument("file", type=input_path, help="a recording (any format palmpick replays)")
     p.add_argument("--out", required=True, metavar="PNG", type=image_file, help="image to write")
     p.add_argument(
         "--hand", choices=("right", "left"), default="right", help="steering hand when two are seen"

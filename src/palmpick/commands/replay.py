@@ -5,14 +5,23 @@ from __future__ import annotations
 import argparse
 import itertools
 
-from palmpick.commands._common import add_config_option, emit, input_file, nonnegative_float
+from palmpick.commands._common import (
+    add_config_option,
+    emit,
+    input_file,
+    input_path,
+    nonnegative_float,
+)
 from palmpick.errors import InputError
 from palmpick.hand.config import SIDES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "file", metavar="FILE", help="JSONL of WebSocket messages, leapjs-playback .json/.lz, JSON array"
+        "file",
+        metavar="FILE",
+        type=input_path,
+        help="JSONL of WebSocket messages, leapjs-playback .json/.lz, JSON array",
     )
     p.add_argument("--json", action="store_true", help="one JSON object per line (the default output)")
     p.add_argument("--frames", action="store_true", help="also one line per frame")

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from palmpick.commands._common import emit, input_file, output_dir
+from palmpick.commands._common import emit, input_file, input_path, output_dir
 from palmpick.errors import InputError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("session", metavar="SESSION.mcap")
+    p.add_argument("session", metavar="SESSION.mcap", type=input_path)
     p.add_argument(
         "--plots",
         metavar="DIR",

@@ -18,6 +18,7 @@ from palmpick.commands._common import (
     SEED,
     add_config_option,
     emit,
+    input_file,
     output_file,
     positive_float,
     tcp_port,
@@ -69,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
 
     options = ServeOptions(host=args.host, port=args.port, token=args.token)
     options.policy()  # refuse a public host without a token before touching any device
+    if args.hand.startswith("replay:"):
+        input_file(args.hand.split(":", 1)[1], "recording")
     cfg = load_config(args.config)
     record = None
     if not args.no_record:

@@ -58,17 +58,21 @@ def test_same_seed_same_tree_and_operator(config):
 
 
 @pytest.mark.parametrize(
-    "args,message",
+    "args,message,status",
     [
-        (["--fruits", "99"], "--fruits must be 0..40"),
-        (["--robot", "serial:/dev/nonexistent-palmpick"], "--hand synthetic needs the simulated tree"),
-        (["--robot", "usb"], "unknown robot 'usb' (known: sim, serial:PORT[@BAUD], dynamixel:PORT[@BAUD])"),
-        (["--robot", "serial:/dev/ttyUSB0@12"], "baud 12 is not one of"),
-        (["--hand", "glove"], "unknown --hand"),
+        (["--fruits", "99"], "argument --fruits: must be a whole number in [0, 40]", 2),  # a usage error
+        (["--robot", "serial:/dev/nonexistent-palmpick"], "--hand synthetic needs the simulated tree", 1),
+        (
+            ["--robot", "usb"],
+            "unknown robot 'usb' (known: sim, serial:PORT[@BAUD], dynamixel:PORT[@BAUD])",
+            1,
+        ),
+        (["--robot", "serial:/dev/ttyUSB0@12"], "baud 12 is not one of", 1),
+        (["--hand", "glove"], "unknown --hand", 1),
     ],
 )
-def test_bad_arguments_are_clear_errors(args, message, capsys):
+def test_bad_arguments_are_clear_errors(args, message, status, capsys):
     from palmpick.cli import main
 
-    assert main(["demo", "--headless", "--json", *args]) == 1
+    assert main(["demo", "--headless", "--json", *args]) == status
     assert message in capsys.readouterr().err

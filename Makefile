@@ -4,15 +4,20 @@ VENV := .venv
 BIN := $(VENV)/bin
 export UV_PYTHON_DOWNLOADS := never
 
-.PHONY: setup demo test lint format fuzz bench firmware firmware-format firmware-arm
+.PHONY: setup setup-demo demo test lint format fuzz bench firmware firmware-format firmware-arm
 FW := firmware
 FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/shim $(FW)/platform \
                -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.ino')
 FUZZ_SECONDS ?= 60
+# `setup` installs everything `make test` uses; `setup-demo` only what the demo needs (scripts/setup.sh says
+# what and why: the simulator, the interface, no compilers, no chromium).
 setup:
-	@bash scripts/setup.sh
+	@bash scripts/setup.sh all
 
-demo: setup
+setup-demo:
+	@bash scripts/setup.sh demo
+
+demo: setup-demo
 	$(BIN)/palmpick demo
 
 lint: setup

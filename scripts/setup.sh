@@ -1,13 +1,22 @@
 #!/usr/bin/env bash
-# Sets up everything palmpick needs from a fresh clone: system packages (only those missing, saying why),
-# then a local virtual environment in .venv with the package and all its extras.
-# Re-running is cheap: it reuses .venv and skips what is already there.
+# Sets up palmpick from a fresh clone, in one of two sets (the Makefile's `demo` and `test` use them):
+#   scripts/setup.sh demo   what `make demo` needs: the simulator and the browser interface
+#   scripts/setup.sh all    what `make test` needs: everything (the default)
+# System packages are installed only when missing, each with the reason; Python packages go into a local
+# .venv. Re-running is cheap: each set leaves a stamp in .venv and is skipped while pyproject.toml is older.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export UV_PYTHON_DOWNLOADS=never
+set_name=${1:-all}
 
-# Debian packages and why palmpick needs each one.
-declare -A WHY=(
+# Debian packages and why palmpick needs each one. The demo's set is small: the user's own browser opens
+# the interface's page, so no chromium; nothing is compiled, so no toolchain.
+declare -A WHY_DEMO=(
+  [python3-venv]="creates palmpick's local environment (.venv)"
+  [libegl1]="the simulator's camera renders off-screen through EGL (MUJOCO_GL=egl)"
+  [libgl1-mesa-dri]="Mesa's software OpenGL for that camera on a machine without a GPU driver"
+)
+declare -A WHY_TEST=(
   [cmake]="builds the firmware core, its emulator and its tests"
   [g++]="compiles the firmware core for the host (emulator, tests)"
   [libgtest-dev]="GoogleTest for the firmware unit tests"
@@ -21,11 +30,29 @@ declare -A WHY=(
   [iproute2]="network namespaces for the remote-operation tests"
   [openssl]="makes the throwaway CA and certificates of the remote-operation (Zenoh TLS) tests"
 )
+# Python extras (pyproject.toml): sim = MuJoCo, ui = viser (the interface's server), record = MCAP (the
+# interface records every session); all = every extra:
+# the hardware backends, MCAP recording, remote operation, the camera, the benchmarks' peers, the tests.
+case "$set_name" in
+  demo) extras="sim,ui,record" ;;
+  all) extras="all" ;;
+  *) echo "setup: unknown set '$set_name' (demo or all)" >&2; exit 2 ;;
+esac
+
+declare -A WHY=()
+for pkg in "${!WHY_DEMO[@]}"; do WHY[$pkg]=${WHY_DEMO[$pkg]}; done
+if [ "$set_name" = all ]; then
+  for pkg in "${!WHY_TEST[@]}"; do WHY[$pkg]=${WHY_TEST[$pkg]}; done
+fi
 missing=()
 for pkg in "${!WHY[@]}"; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
 done
 if ((${#missing[@]})); then
+  if ! command -v apt-get >/dev/null; then
+    for pkg in "${missing[@]}"; do echo "setup: please install $pkg: ${WHY[$pkg]}" >&2; done
+    exit 1
+  fi
   for pkg in "${missing[@]}"; do echo "setup: installing $pkg: ${WHY[$pkg]}"; done
   if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
   $SUDO apt-get update -qq
@@ -36,12 +63,17 @@ if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv"
   python3 -m venv .venv
 fi
-stamp=.venv/.palmpick-installed
-if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
-  [ -x .venv/bin/uv ] || .venv/bin/python -m pip install -q uv
-  echo "setup: installing palmpick and its extras into .venv"
-  # --compile-bytecode: where PYTHONDONTWRITEBYTECODE is set (this CI's machines) nothing would ever be
-  # cached, and every `palmpick` process would compile numba, numpy, mujoco... from source (2.6 s, not 1 s)
-  .venv/bin/uv pip install -q --compile-bytecode --python .venv/bin/python -e ".[all]"
-  touch "$stamp"
+stamp_all=.venv/.palmpick-installed  # the full set (the name older checkouts used)
+stamp=$stamp_all
+[ "$set_name" = demo ] && stamp=.venv/.palmpick-installed-demo
+fresh() { [ -f "$1" ] && ! [ pyproject.toml -nt "$1" ]; }
+# the full set holds the demo's: a checkout set up for `make test` needs nothing more for `make demo`
+if fresh "$stamp" || fresh "$stamp_all"; then
+  exit 0
 fi
+[ -x .venv/bin/uv ] || .venv/bin/python -m pip install -q uv
+echo "setup: installing palmpick with the extras [$extras] into .venv"
+# --compile-bytecode: where PYTHONDONTWRITEBYTECODE is set (this CI's machines) nothing would ever be
+# cached, and every `palmpick` process would compile numba, numpy, mujoco... from source (2.6 s, not 1 s)
+.venv/bin/uv pip install -q --compile-bytecode --python .venv/bin/python -e ".[$extras]"
+touch "$stamp"

@@ -13,6 +13,7 @@ would see), a few as real processes to check stderr and the exit status as a she
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import subprocess
 import sys
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from palmpick.cli import COMMANDS, build_parser, main
@@ -54,11 +55,13 @@ class Case:
     says: str = ""  # a word the one line must hold (the option, the file, the reason)
 
 
+@functools.cache
 def _subcommands() -> list[str]:
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     return list(sub.choices)
 
 
+@functools.cache
 def _parser(name: str) -> argparse.ArgumentParser:
     sub = next(a for a in build_parser(name)._actions if isinstance(a, argparse._SubParsersAction))
     return sub.choices[name]
@@ -281,6 +284,12 @@ def _issue_cases(tmp: Path) -> list[Case]:
             1,
             "no Leap service",
         ),
+        Case(
+            "serve with a camera that is not there: no session file left (the default, in the cwd)",
+            ["serve", "--camera", "/dev/video-palmpick-none", "--port", "0", "--seconds", "0.1"],
+            1,
+            "no such device",
+        ),
         Case("ik 0.2 0.1 0.1 answers no solution", ["ik", "0.2", "0.1", "0.1"], 1),
         Case("ik 0.0 0.3 0.1 (the README's example) is reachable", ["ik", "0.0", "0.3", "0.1", "--json"], 0),
     ]
@@ -362,6 +371,7 @@ def test_numbers_inside_their_range_parse_and_outside_are_refused(data):
     ranged = [(n, a) for n in _subcommands() for a in _options(n) if hasattr(a.type, "bounds")]
     # a baud rate is one of a list, not every number between its bounds: the matrix tries 12345
     name, action = data.draw(st.sampled_from([(n, a) for n, a in ranged if "baud" not in a.dest]))
+    event(f"{name} {action.option_strings[-1]}")  # --hypothesis-show-statistics: which options were drawn
     t = action.type
     lo, hi = t.bounds
     integer = t.__name__ == "integer"
@@ -551,3 +561,18 @@ def test_no_keepout_boxes_only_on_purpose(tmp_path):
     on_purpose.write_text(head.replace("[safety]\n", "[safety]\nkeepout = []\n") + tail)
     assert load_config(on_purpose).safety.keepout == ()
     assert [b.name for b in load_config().safety.keepout] == ["pedestal", "basket"]
+
+
+def test_ik_stdin_of_random_bytes_answers_each_line_without_echoing_it_whole(tmp_path):
+    data = os.urandom(4000)
+    res = subprocess.run(
+        [sys.executable, "-m", "palmpick.cli", "ik", "--json", "-"],
+        input=data,
+        capture_output=True,
+        timeout=60,
+    )
+    assert res.returncode == 0 and res.stderr == b"", res.stderr
+    import json
+
+    lines = [json.loads(ln) for ln in res.stdout.decode().splitlines()]
+    assert lines and all(set(o) == {"input", "error"} and len(o["input"]) <= 203 for o in lines)

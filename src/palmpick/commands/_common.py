@@ -10,12 +10,13 @@ an image's suffix must be one matplotlib writes. Inputs (a recording, a session)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -198,6 +199,19 @@ def output_dir(text: str) -> str:
 
 
 output_dir.output = "dir"  # type: ignore[attr-defined]
+
+
+@contextlib.contextmanager
+def removed_on_error(path: str | os.PathLike | None) -> Iterator[None]:
+    """A file the block starts writing (a session recording) is removed again if the block fails: a
+    command that stops on bad input leaves nothing behind. A file that was there before is left alone."""
+    existed = path is None or Path(path).exists()
+    try:
+        yield
+    except BaseException:
+        if not existed:
+            Path(path).unlink(missing_ok=True)  # type: ignore[arg-type]
+        raise
 
 
 def input_path(text: str) -> str:

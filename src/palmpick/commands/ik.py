@@ -74,10 +74,11 @@ def run(args: argparse.Namespace) -> int:
             try:
                 xyz = _parse_xyz(text.replace(",", " ").split())
             except ValueError as exc:
+                shown = text if len(text) <= 200 else text[:200] + "..."  # a binary line is not echoed whole
                 if args.json:
-                    emit({"input": text, "error": str(exc)})
+                    emit({"input": shown, "error": str(exc)})
                 else:
-                    print(f"{text!r}: {exc}")
+                    print(f"{shown!r}: {exc}")
                 continue
             result = solve(arm, xyz, prev, args.pitch)
             _show(result, args.json)

@@ -12,6 +12,7 @@ import os
 import signal
 import threading
 import time
+from pathlib import Path
 
 from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, output_file, positive_float
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
@@ -80,15 +81,21 @@ def run(args: argparse.Namespace) -> int:
 
         recorder = SessionRecorder(args.record, cfg, extra_metadata={"remote_robot": args.id})
         recorder.attach(loop.bus)
-    station = RobotStation(args.id, loop, zopts, rcfg, on_event=_printer())
-    camera = None
-    if not args.no_camera and rcfg.camera_hz > 0 and args.robot == "sim":
-        from palmpick.robots.sim.camera_process import CameraProcess
+    try:
+        station = RobotStation(args.id, loop, zopts, rcfg, on_event=_printer())
+        camera = None
+        if not args.no_camera and rcfg.camera_hz > 0 and args.robot == "sim":
+            from palmpick.robots.sim.camera_process import CameraProcess
 
-        camera = station.camera = CameraProcess(robot, station.lock, rcfg.camera_size)
-    done = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: done.set())
-    station.start()
+            camera = station.camera = CameraProcess(robot, station.lock, rcfg.camera_size)
+        done = threading.Event()
+        signal.signal(signal.SIGTERM, lambda *_: done.set())
+        station.start()
+    except BaseException:
+        if recorder is not None:  # the station never ran (a port in use...): no empty session left
+            recorder.close()
+            Path(args.record).unlink(missing_ok=True)
+        raise
     emit(
         {
             "type": "ready",

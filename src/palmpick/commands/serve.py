@@ -21,8 +21,10 @@ from palmpick.commands._common import (
     input_file,
     output_file,
     positive_float,
+    removed_on_error,
     tcp_port,
 )
+from palmpick.errors import UsageError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -76,9 +78,15 @@ def run(args: argparse.Namespace) -> int:
     record = None
     if not args.no_record:
         record = args.record or f"palmpick-session-{datetime.now(UTC):%Y%m%d-%H%M%S}.mcap"
-    live = start_live(
-        cfg, args.robot, args.hand, options, record, args.fruits, args.seed, camera_spec=args.camera
-    )
+        if not args.record:  # the default lands in the current folder: checked as --record would be
+            try:
+                output_file(".mcap")(record)
+            except argparse.ArgumentTypeError as exc:
+                raise UsageError(f"{exc} (give --record FILE.mcap or --no-record)") from None
+    with removed_on_error(record):  # a robot, hand or camera that fails to open leaves no empty session
+        live = start_live(
+            cfg, args.robot, args.hand, options, record, args.fruits, args.seed, camera_spec=args.camera
+        )
     emit({"url": live.interface.url, "robot": args.robot, "hand": args.hand, "record": record})
     if args.open:
         import webbrowser

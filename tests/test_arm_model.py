@@ -6,7 +6,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from palmpick.arm.servos import servo_model
@@ -52,6 +52,7 @@ def test_ticks_round_trip(mx_tick, ax_tick):
     assert ax.deg_to_ticks(ax.ticks_to_deg(ax_tick)) == ax_tick
 
 
+@settings(deadline=None)  # no wall-clock bound: a loaded host took 263 ms for one example
 @given(st.lists(st.floats(-1, 1), min_size=4, max_size=4))
 def test_dh_to_ticks_round_trip_within_half_a_tick(fracs):
     arm = load_config().arm

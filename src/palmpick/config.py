@@ -18,7 +18,7 @@ from palmpick.arm.model import ArmModel
 from palmpick.control.pick_config import PickSequence
 from palmpick.control.safety_config import SafetyConfig
 from palmpick.errors import ConfigError
-from palmpick.fields import reject_unknown, table
+from palmpick.fields import is_integer, reject_unknown, table
 from palmpick.hand.config import HandConfig
 from palmpick.mapping import MappingConfig
 from palmpick.remote.config import RemoteConfig
@@ -44,7 +44,7 @@ class BusConfig:
         raw = table(raw, field_name)
         reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
         baud = raw.get("baud", 1_000_000)
-        if isinstance(baud, bool) or baud not in PROTOCOL1_BAUDS:
+        if not is_integer(baud) or baud not in PROTOCOL1_BAUDS:
             raise ConfigError(
                 f"{field_name}.baud",
                 f"must be a Protocol 1.0 baud rate ({', '.join(map(str, PROTOCOL1_BAUDS))}), got {baud!r}",

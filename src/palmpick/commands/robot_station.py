@@ -12,14 +12,14 @@ import os
 import signal
 import threading
 import time
+from pathlib import Path
 
-from palmpick.commands._common import add_config_option, emit
+from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, output_file, positive_float
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
 from palmpick.errors import ConfigError
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("robot-station", help="remote operation: the robot's station (Zenoh)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--id", default="r1", help="this robot's id, its key in palmpick/robot/<id> (default r1)")
     p.add_argument(
         "--robot", default="sim", help="sim (default: the MuJoCo arm) or serial:PORT (the lower computer)"
@@ -32,11 +32,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="an operator allowed to drive (its certificate CN; needs --tls-dir); repeat for more",
     )
     p.add_argument("--watchers", action="store_true", help="peers not listed may watch state and camera")
-    p.add_argument("--fruits", type=int, default=6, help="fruit on the simulated tree (default 6)")
-    p.add_argument("--seed", type=int, default=1, help="the simulated tree's seed (default 1)")
+    p.add_argument("--fruits", type=FRUITS, default=6, help="fruit on the simulated tree (default 6)")
+    p.add_argument("--seed", type=SEED, default=1, help="the simulated tree's seed (default 1)")
     p.add_argument("--no-camera", action="store_true", help="do not publish the robot's camera")
-    p.add_argument("--record", metavar="FILE.mcap", help="record the session (MCAP)")
-    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: until Ctrl-C)")
+    p.add_argument(
+        "--record", metavar="FILE.mcap", type=output_file(".mcap"), help="record the session (MCAP)"
+    )
+    p.add_argument(
+        "--seconds", type=positive_float, help="stop after this many seconds (default: until Ctrl-C)"
+    )
     p.add_argument(
         "--priority",
         choices=("normal", "high", "realtime"),
@@ -46,7 +50,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_zenoh_options(p, ["tcp/127.0.0.1:7447"], None)
     add_config_option(p)
-    p.set_defaults(func=run)
 
 
 def make_robot(spec: str, cfg, fruits: int, seed: int):
@@ -78,15 +81,21 @@ def run(args: argparse.Namespace) -> int:
 
         recorder = SessionRecorder(args.record, cfg, extra_metadata={"remote_robot": args.id})
         recorder.attach(loop.bus)
-    station = RobotStation(args.id, loop, zopts, rcfg, on_event=_printer())
-    camera = None
-    if not args.no_camera and rcfg.camera_hz > 0 and args.robot == "sim":
-        from palmpick.robots.sim.camera_process import CameraProcess
+    try:
+        station = RobotStation(args.id, loop, zopts, rcfg, on_event=_printer())
+        camera = None
+        if not args.no_camera and rcfg.camera_hz > 0 and args.robot == "sim":
+            from palmpick.robots.sim.camera_process import CameraProcess
 
-        camera = station.camera = CameraProcess(robot, station.lock, rcfg.camera_size)
-    done = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: done.set())
-    station.start()
+            camera = station.camera = CameraProcess(robot, station.lock, rcfg.camera_size)
+        done = threading.Event()
+        signal.signal(signal.SIGTERM, lambda *_: done.set())
+        station.start()
+    except BaseException:
+        if recorder is not None:  # the station never ran (a port in use...): no empty session left
+            recorder.close()
+            Path(args.record).unlink(missing_ok=True)
+        raise
     emit(
         {
             "type": "ready",

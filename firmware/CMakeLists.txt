@@ -77,6 +77,7 @@ add_executable(firmware_tests
   test/test_line_protocol.cpp
   test/test_harvest.cpp
   test/test_controller.cpp
+  test/test_latch.cpp
 )
 target_link_libraries(firmware_tests PRIVATE pp_emu GTest::gtest_main)
 include(GoogleTest)

@@ -347,6 +347,12 @@ bool Controller::motion_allowed(uint16_t seq) {
       return false;
     }
   }
+  // The latched stop: nothing moves until the host's reset line 'u' (not cached, like the refusals above:
+  // a retransmitted motion line is judged again, and a refusal runs nothing either way).
+  if (stopped_) {
+    nak(seq, "stopped");
+    return false;
+  }
   return true;
 }
 
@@ -379,7 +385,6 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
       read_positions(false);
       harvest_seq_ = c.seq;
       hold_ = false;
-      stopped_ = false;
       harvest_.start_pick(io_.clock.millis(), params_, c.nargs == 4 ? c.args : nullptr);
       executed();
       break;
@@ -393,7 +398,6 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
       if (!motion_allowed(c.seq)) return;
       read_positions(false);
       hold_ = false;
-      stopped_ = false;
       bool ok = true;
       if (c.cmd == Cmd::kDrop) {
         harvest_seq_ = c.seq;
@@ -443,6 +447,15 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
       hold_here();
       executed();
       break;
+    case Cmd::kReset:
+      // Resets the latched stop and nothing else: no goal is written, the arm keeps holding where the stop
+      // (or the boot) left it, and the watchdog hold flag stays until the next motion line. Cached like
+      // any acknowledgement, so a retransmitted 'u' is answered without running again; running it twice
+      // would change nothing anyway (it only clears a flag that is already clear).
+      read_positions(false);
+      stopped_ = false;
+      executed();
+      break;
     case Cmd::kVersion:
       read_positions(false);  // every acknowledgement carries present positions and error bytes
       ack_begin(w, c.seq);
@@ -478,7 +491,6 @@ void Controller::exec_control(const Command& c, const char* line, size_t len) {
     }
   }
   hold_ = false;
-  stopped_ = false;
   if (!move_to(c.args, v)) {
     nak(c.seq, "bus", nullptr, 'c');
     return;

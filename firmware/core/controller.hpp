@@ -39,7 +39,7 @@ enum AckFlag : uint8_t {
   kFlagFault = 0x04,    // a servo reported overload or overheating: arm held, picks refused
   kFlagMoving = 0x08,   // a servo's Moving flag (status reads only)
   kFlagParams = 0x10,   // the host's parameters are set and consistent
-  kFlagStopped = 0x20,  // an 'x' stop holds the arm
+  kFlagStopped = 0x20,  // the stop is latched (from boot, or an 'x'): motion refused until 'u'
   kFlagBus = 0x40,      // a servo did not answer the last read
 };
 
@@ -77,6 +77,7 @@ class Controller : public ArmMotion {
   const Harvest& harvest() const { return harvest_; }
   bool holding() const { return hold_; }
   bool faulted() const { return fault_; }
+  bool stopped() const { return stopped_; }
   uint32_t bad_lines() const { return bad_lines_; }
   uint32_t watchdog_holds() const { return watchdog_holds_; }
 
@@ -106,7 +107,9 @@ class Controller : public ArmMotion {
   LineFramer framer_;
   JointState joints_[kJoints];
   bool hold_ = true;  // boot: the arm holds where it is until the host commands it
-  bool stopped_ = false;
+  // The stop latches (IEC 60204-1 9.2.5.3, docs/protocol.md): set at boot and by 'x', cleared only by 'u'.
+  // A board that rebooted behind the host's back must not move on the host's next stream.
+  bool stopped_ = true;
   bool fault_ = false;
   bool params_from_host_ = false;
   bool servos_ready_ = false;

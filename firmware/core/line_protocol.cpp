@@ -21,6 +21,7 @@ bool is_cmd(char c) {
     case 'b':
     case 's':
     case 'x':
+    case 'u':
     case 'v':
     case 'p':
       return true;

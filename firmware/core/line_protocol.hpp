@@ -22,7 +22,8 @@ enum class Cmd : char {
   kReady = 'r',    // r SEQ : the picking-ready pose
   kDrop = 'b',     // b SEQ : carry to the basket and open (fruit dropping mode)
   kStatus = 's',   // s SEQ
-  kStop = 'x',     // x SEQ : knife off first, then hold
+  kStop = 'x',     // x SEQ : knife off first, then hold; latched until 'u'
+  kReset = 'u',    // u SEQ : "unlatch": resets the stop (moves nothing; the arm keeps holding)
   kVersion = 'v',  // v SEQ
   kParams = 'p',   // p SEQ key=value ... : the pick sequence's parameters, answered with the param hash
 };

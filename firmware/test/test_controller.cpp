@@ -78,6 +78,7 @@ struct Board {
     EXPECT_EQ(take_line().substr(0, 4), "B 0 ");
     EXPECT_EQ(send("c 1 0 0 0 0 100"), "N 1 param none");  // nothing moves before the host's params
     EXPECT_EQ(send("p 60000 cfg=0").substr(0, 8), "A 60000 ");
+    EXPECT_EQ(send("u 60001").substr(0, 8), "A 60001 ");  // the board boots stopped (test_latch.cpp)
   }
   ~Board() { ctl->~Controller(); }
   // Sends one line, polls until one reply line arrives; returns it without its CRC.

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from palmpick.control.loop import ControlLoop
+from palmpick.control.modes import StopLatched
 from palmpick.robots.sim.drive import DriveStats, take_frame
 from palmpick.robots.sim.robot import SimRobot
 from palmpick.robots.sim.scene import make_scene
@@ -250,7 +251,14 @@ def test_emergency_stop_during_a_pick(config):
     rig.hold_at(CENTRE, 1.0)
     assert rig.loop.stats.commands == n  # nothing is sent while stopped
     assert np.allclose(rig.sim.joints_deg(), q, atol=0.3)
-    rig.loop.set_mode("ready")  # leaving the stop is an explicit choice
+    with pytest.raises(StopLatched, match="e-stop button"):
+        rig.loop.set_mode("ready")  # no mode request leaves the latched stop
+    assert rig.loop.reset() == "e-stop button"  # the operator's explicit Reset
+    assert rig.loop.modes.mode == "idle" and not rig.loop.modes.collaborative
+    rig.hold_at(CENTRE, 1.0)
+    assert rig.loop.stats.commands == n  # the reset itself starts nothing
+    assert np.allclose(rig.sim.joints_deg(), q, atol=0.3)
+    rig.loop.set_mode("ready")  # then the operator picks a mode
     cmds = rig.hold_at(CENTRE, 4.0)
     assert_speed_ok(rig, cmds)
 

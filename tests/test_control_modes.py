@@ -23,7 +23,7 @@ def test_allowed_changes_and_history():
     assert not m.change("zero")  # already there
 
 
-@pytest.mark.parametrize("start,to", [("zero", "drop"), ("drop", "zero"), ("stopped", "drop")])
+@pytest.mark.parametrize("start,to", [("zero", "drop"), ("drop", "zero"), ("idle", "drop")])
 def test_forbidden_changes(start, to):
     m = ModeMachine(mode=start)
     with pytest.raises(ModeError, match=f"cannot change from {start} to {to}"):

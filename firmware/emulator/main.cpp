@@ -3,7 +3,9 @@
 //                  Protocol 1.0 bus master (docs/protocol.md)
 //   --servos-only  just the emulated Dynamixel bus on the pty (Protocol 1.0), for dynamixel-sdk
 // Prints {"port": PATH} as its first stdout line. Control lines on stdin (tests, benchmarks):
-//   overload ID | overheat ID | clear ID | unplug MS | faults BYTE_RATE DROP_RATE | stats | quit
+//   overload ID | overheat ID | clear ID | unplug MS | faults BYTE_RATE DROP_RATE | reboot | stats | quit
+// reboot: the board's processor restarts (a brown-out, a reset): a new controller boots (stopped, no host
+// parameters) over servos that keep their positions and torque.
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -13,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +32,7 @@ namespace {
 volatile sig_atomic_t g_stop = 0;
 uint64_t late_replies_dropped = 0;  // servos-only: replies the emulator was too late to send
 bool g_stdin_open = true;
+bool g_reboot = false;  // a 'reboot' control line: main() constructs a new controller
 void on_signal(int) {
   g_stop = 1;
 }
@@ -190,6 +194,8 @@ struct Emulator {
       FaultConfig f = opt.faults;
       // reconfigure in place: the PtyPort keeps its rng
       pty_reconfigure(f);
+    } else if (c == "reboot") {
+      g_reboot = true;
     } else if (c == "stats") {
       servos.update(now_us());
       std::string pos;
@@ -204,7 +210,7 @@ struct Emulator {
           "{\"executed\": %llu, \"corrupted_bytes\": %llu, \"dropped_lines\": %llu, \"bad_lines\": %u, "
           "\"watchdog_holds\": %u, \"holding\": %s, \"knife_on\": %s, \"knife_switch_ons\": %u, "
           "\"knife_max_on_ms\": %.1f, \"gripper_us_at_knife_on\": %u, \"plugged\": %s, "
-          "\"late_replies_dropped\": %llu, "
+          "\"late_replies_dropped\": %llu, \"stopped\": %s, "
           "\"servos\": [%s]}\n",
           static_cast<unsigned long long>(exec.count), static_cast<unsigned long long>(pty.corrupted_bytes()),
           static_cast<unsigned long long>(pty.dropped_lines()), ctl ? ctl->bad_lines() : 0u,
@@ -212,7 +218,7 @@ struct Emulator {
           knife && knife->high ? "true" : "false", knife ? knife->switch_ons : 0u,
           knife ? knife->max_on_us / 1000.0 : 0.0, knife ? knife->gripper_at_on : 0u,
           pty.plugged() ? "true" : "false", static_cast<unsigned long long>(late_replies_dropped),
-          pos.c_str());
+          ctl && ctl->stopped() ? "true" : "false", pos.c_str());
       std::fflush(stdout);
     } else if (c == "quit") {
       return false;
@@ -334,20 +340,29 @@ int main(int argc, char** argv) {
   RecordingPwm twist, gripper;
   knife.gripper_us = &gripper.us;
   BoardIo io{emu.pty, bus, nullptr, clock, knife, twist, gripper, opt.baud};
-  Controller ctl(io);
-  ctl.set_exec_hook(log_exec, &emu.exec);
-  ctl.begin();
+  std::optional<Controller> ctl;
+  auto boot = [&]() {
+    knife.write(false);  // a processor reset drops every output
+    ctl.emplace(io);
+    ctl->set_exec_hook(log_exec, &emu.exec);
+    ctl->begin();
+  };
+  boot();
   while (!g_stop) {
     pollfd fds[2] = {{emu.pty.fd(), POLLIN, 0}, {g_stdin_open ? STDIN_FILENO : -1, POLLIN, 0}};
     ::poll(fds, 2, 2);
     if (fds[1].revents & (POLLIN | POLLHUP)) {
       if (fds[1].revents & POLLHUP && !(fds[1].revents & POLLIN)) g_stdin_open = false;
-      if (!emu.pump_stdin(&ctl, &knife)) break;
+      if (!emu.pump_stdin(&*ctl, &knife)) break;
+    }
+    if (g_reboot) {
+      g_reboot = false;
+      boot();
     }
     emu.pty.service(now_us());
     // Run the loop until the host's bytes are consumed (poll() handles one line per call, like loop()).
     do {
-      ctl.poll();
+      ctl->poll();
     } while (emu.pty.available() > 0);
   }
   knife.write(false);

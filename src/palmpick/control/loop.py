@@ -5,6 +5,11 @@ next frame only after the lower computer's feedback (`busy_until_s` tells the ca
 the modes (control/modes.py), sends every joint command through the SafetyGate, starts the pick sequence
 on the trigger when the gate allows it, and publishes every stage on the EventBus (control/events.py).
 It implements LoopControl for the operator interface.
+
+The stop latches (control/modes.py, docs/protocol.md "The stop latches"): an emergency stop, a robot that
+reports its own stop latched (the lower computer boots stopped) or refuses motion for it, a robot just
+attached or lost, each put the loop in "stopped" with that cause; no mode request leaves it, only reset(),
+the operator's explicit act, which leaves the loop idle and held. Both are published on the "stop" topic.
 """
 
 from __future__ import annotations
@@ -22,19 +27,26 @@ from palmpick.arm.selection import solve_fast, warm
 from palmpick.config import RobotConfig
 from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
-from palmpick.control.modes import ModeMachine
+from palmpick.control.modes import ModeMachine, StopLatched
 from palmpick.control.pick import PickRunner
 from palmpick.control.safety import Command, SafetyGate
 from palmpick.control.safety_config import KeepOutBox
 from palmpick.hand.frame import HandFrame
 from palmpick.mapping import Mapper
 from palmpick.pipeline import steering_hand
-from palmpick.robots.base import Robot
+from palmpick.robots.base import Robot, RobotStopped
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain
 from palmpick.signal.trigger import GESTURES, PickTrigger
 
 log = logging.getLogger(__name__)
+
+# Causes of the latched stop, as the interfaces show them.
+CAUSE_ESTOP = "e-stop button"
+CAUSE_REMOTE_ESTOP = "remote e-stop"
+CAUSE_BOARD_BOOTED = "board booted stopped"
+CAUSE_BOARD_STOPPED = "board reported stop"
+CAUSE_CONNECTED = "robot connected"
 
 LOOP_MODES = ("stream", "stop_and_wait")
 CLUTCH_ON, CLUTCH_OFF = 0.8, 0.5  # grabStrength hysteresis of the clutch gesture
@@ -145,6 +157,10 @@ class ControlLoop:
         self.safety.reset(state.joints_deg)
         self._last_cmd = tuple(float(x) for x in state.joints_deg)
         self._last_t = self.clock.now_s()
+        if state.stopped:
+            # a board that reports its stop latched at connect (it boots so): the host stays stopped too
+            self.safety.emergency_stop(state.joints_deg)
+            self._latch(CAUSE_BOARD_BOOTED)
         self._publish(
             "mode",
             0,
@@ -162,7 +178,7 @@ class ControlLoop:
 
         The caller stopped the old robot and holds the runner's lock. The gate restarts from the new arm's
         measured pose (its first motion ramps from there, as after start()) and the loop stays stopped until
-        the operator chooses a mode: an arm that was just plugged in never moves by itself.
+        the operator's Reset (then a mode): an arm that was just plugged in never moves by itself.
         """
         self.robot = robot
         if clock is not None:
@@ -170,7 +186,7 @@ class ControlLoop:
         self._wait = wait or time.sleep
         self.measured = state.joints_deg
         self.safety.reset(state.joints_deg)
-        self.safety.emergency_stop(state.joints_deg)  # latched hold, released by set_mode()
+        self.safety.emergency_stop(state.joints_deg)  # latched hold, released only by reset()
         self._last_cmd = tuple(float(x) for x in state.joints_deg)
         self._last_t = self.clock.now_s()
         self.busy_until_s = -math.inf
@@ -178,8 +194,7 @@ class ControlLoop:
         self._acks_since_pick = []
         self.filter.reset()
         self.trigger.reset()
-        if self.modes.mode != "stopped":
-            self.modes.change("stopped", "robot switched")
+        self._latch(CAUSE_BOARD_BOOTED if getattr(state, "stopped", False) else CAUSE_CONNECTED)
         self._publish("safety", 0, {"hold": "robot_switched"})
         self._publish(
             "mode", 0, {"mode": "stopped", "collaborative": False, "robot": robot.capabilities.name}
@@ -190,14 +205,14 @@ class ControlLoop:
         self.robot = None  # type: ignore[assignment] - the session runs no frame through a detached loop
         self.safety.emergency_stop()
         self.tracking = False
-        if self.modes.mode != "stopped":
-            self.modes.change("stopped", why)
+        self._latch(why)
         self._publish("safety", 0, {"hold": why})
         self._publish("mode", 0, {"mode": "stopped", "collaborative": False, "robot": None})
 
     def park(self, period_s: float = 0.01, timeout_s: float = 20.0) -> bool:
-        """At exit: ramp to the zero pose (the arm straight up, 2.8.2) at the limited speed; True if arrived."""
-        if self.modes.mode == "stopped":
+        """At exit: ramp to the zero pose (the arm straight up, 2.8.2) at the limited speed; True if arrived.
+        Not when stopped, nor idle after a Reset: the arm holds until the operator picks a mode."""
+        if self.modes.mode in ("stopped", "idle"):
             return False
         goal = np.clip(self.arm.zero_pose_deg, self.safety.lo, self.safety.hi)  # as the gate will send it
         t_end = self.clock.now_s() + timeout_s
@@ -207,7 +222,8 @@ class ControlLoop:
                 self._wait(period_s)  # a running pick finishes first (it ends at the ready pose)
                 continue
             cmd = self._gate(goal, None)
-            self._send(cmd, 0)
+            if self._send(cmd, 0) is None:
+                return False  # the robot refused for its latched stop: the loop is stopped now
             if np.max(np.abs(np.asarray(state.joints_deg) - goal)) < 0.3:
                 return True
             self._wait(period_s)
@@ -215,15 +231,13 @@ class ControlLoop:
 
     # -- LoopControl ----------------------------------------------------------------------------------
     def set_mode(self, mode: str) -> None:
+        """The operator's mode buttons. While the stop is latched every request is refused (StopLatched,
+        naming the cause): only reset() releases it."""
+        if self.modes.mode == "stopped":
+            raise StopLatched(mode, self.modes.stop_cause)
         if mode == "drop" and self.modes.mode != "drop":
             self.request_pick()  # the "Fruit dropping" button: the pick, under the gesture's refusals
             return
-        measured = self.robot.state().joints_deg
-        if self.modes.mode == "stopped":
-            self.safety.release_stop(measured)
-            release = getattr(self.robot, "release_stop", None)
-            if release is not None:
-                release()
         if self.modes.change(mode, "operator"):
             self.tracking = False
             if mode == "ready":
@@ -237,16 +251,62 @@ class ControlLoop:
         self.modes.collaborative = bool(on)
         self._publish("mode", 0, {"mode": self.modes.mode, "collaborative": self.modes.collaborative})
 
-    def emergency_stop(self) -> None:
-        """Knife off first (the robot's stop does that), then hold; latched until a mode is chosen again."""
+    def emergency_stop(self, cause: str = CAUSE_ESTOP) -> None:
+        """Knife off first (the robot's stop does that), then hold; latched, with its cause, until reset()."""
         self.robot.stop()
         measured = self.robot.state().joints_deg
         self.safety.emergency_stop(measured)
-        if self.modes.mode != "stopped":
-            self.modes.change("stopped", "emergency stop")
         self.tracking = False
+        self._latch(cause)
         self._publish("safety", 0, {"hold": "emergency_stop"})
         self._publish("mode", 0, {"mode": "stopped", "collaborative": False})
+
+    @property
+    def stop_latched(self) -> bool:
+        return self.modes.mode == "stopped"
+
+    @property
+    def stop_cause(self) -> str | None:
+        return self.modes.stop_cause
+
+    def reset(self, by: str = "operator") -> str | None:
+        """The operator's Reset of a latched stop (an explicit act: the interface's confirmed button, the
+        remote station's reset message; never a reconnect, a retry or a start-up option).
+
+        Resets the robot's own latch (it moves nothing), then leaves the loop idle and held: collaborative
+        control off, no mode chosen, the gate restarted from the measured pose, nothing sent; the operator
+        then picks a mode. Returns the cause it cleared; None when not stopped (nothing changes). Raises
+        (and stays stopped) when there is no robot or the robot does not confirm its reset.
+        """
+        if self.modes.mode != "stopped":
+            return None
+        if self.robot is None:
+            raise ValueError("no robot is connected: connect one before resetting the stop")
+        self.robot.reset_stop()
+        state = self.robot.state()
+        if getattr(state, "stopped", False):
+            raise RobotStopped(
+                f"{self.robot.capabilities.name} still reports its stop latched after the reset"
+            )
+        self.measured = state.joints_deg
+        self.safety.release_stop(state.joints_deg)
+        self._last_cmd = tuple(float(x) for x in state.joints_deg)
+        self._last_t = self.clock.now_s()
+        self.tracking = False
+        self.filter.reset()
+        self.trigger.reset()
+        cause = self.modes.reset(f"reset by {by}")
+        log.info("stop (%s) reset by %s: idle, the arm holds where it is", cause, by)
+        self._publish("stop", 0, {"latched": False, "cleared": cause, "by": by})
+        self._publish("mode", 0, {"mode": "idle", "collaborative": False})
+        return cause
+
+    def _latch(self, cause: str) -> None:
+        """Enter (or stay in) the latched stop with this cause; the "stop" topic says so."""
+        self.tracking = False
+        self.modes.change("stopped", cause)
+        log.warning("stop latched: %s", cause)
+        self._publish("stop", 0, {"latched": True, "cause": cause})
 
     def set_setting(self, key: str, value: Any) -> None:
         if key == "moving_speed_deg_s":
@@ -331,8 +391,13 @@ class ControlLoop:
         self.stats.frames += 1
         state = self.robot.state()
         self.measured = state.joints_deg
+        if getattr(state, "stopped", False) and self.modes.mode != "stopped":
+            # the robot's own stop is latched behind the loop's back (a board that rebooted): stop here too
+            self.safety.emergency_stop(state.joints_deg)
+            self._latch(CAUSE_BOARD_STOPPED)
+            self._publish("mode", t_us, {"mode": "stopped", "collaborative": False})
         mode = self.modes.mode
-        if mode == "stopped":
+        if mode in ("stopped", "idle"):
             return None
         if mode == "drop":
             self._watch_pick(state, t_us, now)
@@ -343,6 +408,8 @@ class ControlLoop:
         if not self.tracking:
             cmd = self._gate(self.ready_deg, None)
             sent = self._send(cmd, t_us)
+            if sent is None:
+                return None
             if np.max(np.abs(np.asarray(state.joints_deg) - self.ready_deg)) < 1.0:
                 self.tracking = True
                 self._last_good = self.ready_deg.copy()
@@ -360,6 +427,8 @@ class ControlLoop:
         joints, why = self._track(frame, hand, t_us)
         cmd = self._gate(joints, why)
         sent = self._send(cmd, t_us)
+        if sent is None:
+            return None
         if hand is not None and why not in ("bad_frame",):
             try:
                 taps, trig = self.trigger.update(frame)
@@ -456,8 +525,16 @@ class ControlLoop:
                 self.stats.limit_violations += 1
         self._last_cmd = q
 
-    def _send(self, cmd: Command, t_us: int) -> Command:
-        ack = self.robot.command_joints(cmd.joints_deg, cmd.speed_deg_s)
+    def _send(self, cmd: Command, t_us: int) -> Command | None:
+        try:
+            ack = self.robot.command_joints(cmd.joints_deg, cmd.speed_deg_s)
+        except RobotStopped as exc:
+            # nothing moved: the robot's latch holds; the loop latches with it until the operator's Reset
+            log.warning("%s", exc)
+            self.safety.emergency_stop(self.measured)
+            self._latch(CAUSE_BOARD_STOPPED)
+            self._publish("mode", t_us, {"mode": "stopped", "collaborative": False})
+            return None
         self.stats.commands += 1
         self.stats.ack_sum_s += ack.response_s
         self.stats.ack_n += 1
@@ -508,7 +585,20 @@ class ControlLoop:
                 "pick", t_us, {"trigger": self._trigger_event(trig), "accepted": False, "reason": refusal}
             )
             return
-        self.robot.start_pick(return_deg=tuple(float(x) for x in self.ready_deg))
+        try:
+            self.robot.start_pick(return_deg=tuple(float(x) for x in self.ready_deg))
+        except RobotStopped as exc:
+            rec.accepted, rec.refusal = False, "robot_stopped"
+            log.warning("%s", exc)
+            self.safety.emergency_stop(state.joints_deg)
+            self._latch(CAUSE_BOARD_STOPPED)
+            self._publish(
+                "pick",
+                t_us,
+                {"trigger": self._trigger_event(trig), "accepted": False, "reason": "robot_stopped"},
+            )
+            self._publish("mode", t_us, {"mode": "stopped", "collaborative": False})
+            return
         self.modes.change("drop", "pick trigger")
         self.tracking = False
         self._publish("pick", t_us, {"trigger": self._trigger_event(trig), "accepted": True})

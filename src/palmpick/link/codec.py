@@ -16,7 +16,7 @@ from palmpick.errors import PalmpickError
 from palmpick.link.crc import crc16_ccitt
 
 LINE_MAX = 120
-COMMANDS = frozenset("cdzrbsxvp")
+COMMANDS = frozenset("cdzrbsxuvp")  # u: reset the latched stop (docs/protocol.md)
 _KEY = re.compile(r"^[a-z0-9_]{1,10}$")
 _INT = re.compile(r"^-?[0-9]{1,9}$")
 
@@ -26,7 +26,7 @@ FLAG_HOLD = 0x02  # the watchdog holds the arm
 FLAG_FAULT = 0x04  # a servo reported overload or overheating
 FLAG_MOVING = 0x08
 FLAG_PARAMS = 0x10  # the host's parameters are set and consistent
-FLAG_STOPPED = 0x20
+FLAG_STOPPED = 0x20  # the stop is latched (since boot or an x, until u)
 FLAG_BUS = 0x40  # a servo did not answer the last read
 FLAG_NAMES = {
     FLAG_KNIFE: "knife_on",

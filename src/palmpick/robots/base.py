@@ -10,6 +10,8 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
+from palmpick.errors import PalmpickError
+
 if TYPE_CHECKING:
     from palmpick.arm.model import ArmModel
 
@@ -47,6 +49,9 @@ class RobotState:
     fruit_held: bool | None = None  # None where the robot cannot tell
     knife_on: bool = False
     errors: tuple[str, ...] = field(default=())
+    # The robot's own stop is latched: nothing moves until reset_stop() (the lower computer's flag 20, set
+    # at its boot and by a stop; the host-side backends' latch, set by stop()).
+    stopped: bool = False
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,10 @@ class Ack:
     joints_deg: tuple[float, float, float, float]
     error_bits: tuple[int, ...] = ()
     response_s: float = 0.0  # command sent -> acknowledgement received
+
+
+class RobotStopped(PalmpickError):
+    """The robot refused a motion command because its stop is latched; only reset_stop() releases it."""
 
 
 @dataclass(frozen=True)
@@ -87,7 +96,13 @@ class Robot(Protocol):
         ...
 
     def stop(self) -> None:
-        """Emergency stop: knife off first, then hold every joint where it is."""
+        """Emergency stop: knife off first, then hold every joint where it is. Latches: every later motion
+        command is refused (RobotStopped, or a refused ack) until reset_stop()."""
+        ...
+
+    def reset_stop(self) -> None:
+        """Reset the latched stop: moves nothing, the arm keeps holding where it is. Called only on an
+        operator's explicit Reset (control/loop.py ControlLoop.reset), never by a reconnect or a retry."""
         ...
 
     def close(self) -> None: ...

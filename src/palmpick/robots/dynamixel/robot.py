@@ -13,7 +13,7 @@ import time
 
 from palmpick.config import RobotConfig
 from palmpick.errors import PalmpickError
-from palmpick.robots.base import Ack, Capabilities, RobotState, ServoState, checked_command
+from palmpick.robots.base import Ack, Capabilities, RobotState, RobotStopped, ServoState, checked_command
 from palmpick.robots.dynamixel.protocol1 import le16, u16
 from palmpick.robots.dynamixel.sdk_bus import BusError, SdkBus
 
@@ -36,6 +36,11 @@ class DynamixelRobot:
         )
         self._seq = 0
         self._last_deg = tuple(config.arm.zero_pose_deg)
+        # The stop's latch lives here, on the host: the servos have none. It starts clear because there is
+        # no board to reboot behind the host's back (the reason the lower computer boots stopped): this
+        # object is created by the process that drives it, and the control loop's own latch (its Reset)
+        # still stands between a stop and the next motion.
+        self.stopped = False
 
     def connect(self) -> RobotState:
         for j in self.config.arm.joints:
@@ -64,6 +69,8 @@ class DynamixelRobot:
 
     def command_joints(self, joints_deg, speed_deg_s: float) -> Ack:
         q = checked_command(self.config.arm, joints_deg, speed_deg_s)
+        if self.stopped:
+            raise RobotStopped(f"{self.capabilities.name}: the stop is latched (reset needed)")
         t0 = time.perf_counter()
         # Joints share the speed bound and arrive together: each one's Moving Speed is its share of the
         # largest move (never 0, which means "no speed control" = full speed).
@@ -106,6 +113,7 @@ class DynamixelRobot:
             servos=tuple(servos),
             fruit_held=None,
             errors=tuple(problems),
+            stopped=self.stopped,
         )
 
     def start_pick(self, return_deg=None) -> None:
@@ -114,12 +122,18 @@ class DynamixelRobot:
         )
 
     def stop(self) -> None:
-        """Hold every joint where it is (there is no knife on this bus to switch off)."""
+        """Hold every joint where it is (there is no knife on this bus to switch off); latched until
+        reset_stop(). The latch is set first: a command racing the stop is refused, not sent."""
+        self.stopped = True
         data = {}
         for j in self.config.arm.joints:
             tick, _ = self.bus.read(j.id, self.bus.item(j.servo.name, "present_position"))
             data[j.id] = le16(tick)
         self.bus.sync_write(GOAL_POSITION, 2, data)
+
+    def reset_stop(self) -> None:
+        """Clears the host-side latch; writes nothing to the bus (the joints keep the goal stop() wrote)."""
+        self.stopped = False
 
     def close(self) -> None:
         self.bus.close()

@@ -14,10 +14,20 @@ import time
 
 from palmpick.config import RobotConfig
 from palmpick.errors import PalmpickError
-from palmpick.link.codec import FLAG_BUS, FLAG_FAULT, FLAG_HOLD, FLAG_KNIFE, FLAG_PARAMS, Refused, Reply
+from palmpick.link.codec import (
+    FLAG_BUS,
+    FLAG_FAULT,
+    FLAG_HOLD,
+    FLAG_KNIFE,
+    FLAG_PARAMS,
+    FLAG_STOPPED,
+    LinkError,
+    Refused,
+    Reply,
+)
 from palmpick.link.params import board_params, dh_deg, param_lines, params_hash, servo_cdeg
 from palmpick.link.transport import LinkLost, SerialLink
-from palmpick.robots.base import Ack, Capabilities, RobotState, ServoState, checked_command
+from palmpick.robots.base import Ack, Capabilities, RobotState, RobotStopped, ServoState, checked_command
 
 log = logging.getLogger(__name__)
 
@@ -26,6 +36,10 @@ PROTOCOL_VERSION = "1"
 
 class ConfigMismatch(PalmpickError):
     """The board does not run the parameters the host sent (another firmware's table, or a refusal)."""
+
+
+class ResetNotConfirmed(PalmpickError):
+    """The reset line's reply was lost and the board's status still shows its stop latched."""
 
 
 class LowerRobot:
@@ -72,7 +86,12 @@ class LowerRobot:
                     f"board speaks protocol {v.extras.get('proto')!r}, palmpick {PROTOCOL_VERSION}"
                 )
             self._send_params()
-            return self._state_locked()
+            state = self._state_locked()
+            if state.stopped:
+                # the board boots stopped (docs/protocol.md, "The stop latches"): it stays so until the
+                # operator resets it; connecting never sends 'u'
+                log.warning("lower computer on %s reports its stop latched: reset needed", self.port)
+            return state
 
     def _send_params(self) -> None:
         reply = None
@@ -100,14 +119,21 @@ class LowerRobot:
     def _request(self, letter: str, args: tuple[int, ...] = (), *, once: bool = False) -> Reply:
         """A request that re-sends the parameters when the board lost them (a reboot behind a reconnect)."""
         try:
-            reply = self.link.request(letter, args, resend_after_reconnect=not once)
-        except Refused as exc:
-            if exc.code == "param" and exc.detail == "none":
-                log.warning("lower computer lost its parameters (rebooted?): sending them again")
-                self._send_params()
+            try:
                 reply = self.link.request(letter, args, resend_after_reconnect=not once)
-            else:
-                raise
+            except Refused as exc:
+                if exc.code == "param" and exc.detail == "none":
+                    log.warning("lower computer lost its parameters (rebooted?): sending them again")
+                    self._send_params()
+                    reply = self.link.request(letter, args, resend_after_reconnect=not once)
+                else:
+                    raise
+        except Refused as exc:
+            if exc.code == "stopped":
+                raise RobotStopped(
+                    f"lower computer on {self.port} refused {letter!r}: its stop is latched (reset needed)"
+                ) from exc
+            raise
         if self.link.reconnected and not (reply.flags & FLAG_PARAMS):
             self._send_params()
         self._collect(reply)
@@ -176,6 +202,32 @@ class LowerRobot:
                 except PalmpickError as exc:
                     last = exc
             raise last if last else RuntimeError("stop failed")
+
+    def reset_stop(self) -> None:
+        """Send the reset line 'u' once: the board clears its latched stop and moves nothing.
+
+        Never retransmitted and never resent after a reconnect: a 'u' repeated onto a board that rebooted
+        in between would release the stop it booted with, which no operator reset. When the reply is lost
+        the board's status tells whether it took the reset; ResetNotConfirmed when it did not.
+        """
+        with self._lock:
+            try:
+                reply = self.link.request(
+                    "u",
+                    resend_after_reconnect=False,
+                    retries=0,
+                    timeout_s=max(0.5, 10 * self.link.timeout_s),  # one try: give it time
+                )
+            except LinkError as exc:
+                log.warning("lower computer: the reset's reply was lost (%s): reading its status", exc)
+                reply = self._request("s")
+                if reply.flags & FLAG_STOPPED:
+                    raise ResetNotConfirmed(
+                        f"lower computer on {self.port} did not confirm the reset: still stopped; "
+                        "press Reset again"
+                    ) from exc
+            self._collect(reply)
+            log.info("lower computer on %s: stop reset by the operator", self.port)
 
     def close(self) -> None:
         with self._lock:
@@ -247,6 +299,7 @@ class LowerRobot:
             fruit_held=None,
             knife_on=bool(reply.flags & FLAG_KNIFE),
             errors=tuple(errors),
+            stopped=bool(reply.flags & FLAG_STOPPED),
         )
 
 

@@ -153,6 +153,7 @@ class SimRobot:
             fruit_held=self.held is not None,
             knife_on=self.knife_on,
             errors=tuple(self.errors),
+            stopped=self.stopped,
         )
 
     def start_pick(self, return_deg=None) -> None:
@@ -164,13 +165,19 @@ class SimRobot:
         self.pick.start(self.clock.now_s(), tuple(self.servos.goal), ret)
 
     def stop(self) -> None:
-        """Knife off first, then every joint holds where it is."""
+        """Knife off first, then every joint holds where it is; latched until reset_stop()."""
         self.knife_on = False
         self.pick.stop(self.clock.now_s(), "emergency_stop")
         self.stopped = True
         self.servos.hold(self.joints_deg())
 
-    def release_stop(self) -> None:
+    def reset_stop(self) -> None:
+        """Clears the latch and moves nothing (the servos keep the hold goal stop() gave them).
+
+        The simulator's latch is host-side only and it starts unlatched: it lives in the same process as the
+        control loop, so it cannot reboot behind the host's back (the reason the lower computer boots
+        stopped, docs/protocol.md); the loop's own latch (ControlLoop.reset) still needs the operator.
+        """
         self.stopped = False
 
     def close(self) -> None:

@@ -44,5 +44,20 @@ def emulator(tmp_path, quick_cfg):
     emu.stop()
 
 
+def operator_reset(robot, presses: int = 20) -> int:
+    """The simulated operator presses Reset: the board boots stopped (docs/protocol.md, "The stop latches").
+    The host sends 'u' once per press and never retransmits it; on a lossy link a press the board's status
+    does not confirm is pressed again, as an operator would. Returns the presses it took."""
+    from palmpick.robots.lower.robot import ResetNotConfirmed
+
+    for n in range(1, presses + 1):
+        try:
+            robot.reset_stop()
+            return n
+        except ResetNotConfirmed:
+            continue
+    raise AssertionError(f"the board did not take the reset in {presses} presses")
+
+
 def executed(emu) -> list[str]:
     return [ln for ln in emu.exec_log.read_text().splitlines() if ln]

@@ -12,13 +12,14 @@ from palmpick.link.codec import Refused
 from palmpick.robots.base import PICK_PHASES, Robot
 from palmpick.robots.lower import LowerRobot, open_lower
 from palmpick.robots.lower.robot import ConfigMismatch
-from tests.lower_fixtures import emulator, executed, quick_cfg, quick_config  # noqa: F401
+from tests.lower_fixtures import emulator, executed, operator_reset, quick_cfg, quick_config  # noqa: F401
 
 
 @pytest.fixture
 def robot(emulator, quick_cfg):  # noqa: F811
     r = open_lower(emulator.port, quick_cfg)
-    r.connect()
+    assert r.connect().stopped  # the board boots stopped
+    operator_reset(r)  # the operator's explicit Reset before any motion
     yield r
     r.close()
 
@@ -30,8 +31,8 @@ def test_connect_checks_protocol_and_config_hash(emulator, quick_cfg, robot):  #
     assert st.pick_phase == "idle"
     # the emulator's servos start at their centre tick: servo 0 deg everywhere = the zero pose
     np.testing.assert_allclose(st.joints_deg, quick_cfg.arm.zero_pose_deg, atol=0.1)
-    # every parameter line was executed by the firmware, nothing else yet
-    assert [ln[0] for ln in executed(emulator)] == ["p"] * 6
+    # every parameter line was executed by the firmware, then the operator's reset, nothing else yet
+    assert [ln[0] for ln in executed(emulator)] == ["p"] * 6 + ["u"]
 
 
 def test_a_board_with_another_parameter_table_is_refused(emulator, quick_cfg, monkeypatch):  # noqa: F811

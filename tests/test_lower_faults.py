@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from palmpick.link.codec import LinkError
+from palmpick.robots.base import RobotStopped
 from palmpick.robots.lower import LowerRobot
 from palmpick.robots.lower.emulator import start_emulator
-from tests.lower_fixtures import quick_config
+from tests.lower_fixtures import operator_reset, quick_config
 
 
 def _sweep(cfg, n):
@@ -30,6 +31,7 @@ def _run_with_faults(tmp_path, byte_error_rate, drop_line_rate, n, seed, retries
         sent: list[bytes] = []
         robot.link.on_send = sent.append  # every line the host puts on the wire
         robot.connect()
+        operator_reset(robot)  # the board boots stopped
         acks = [robot.command_joints(q, 60.0) for q in _sweep(cfg, n)]
         stats = emu.stats()
         final = [s[2] for s in stats["servos"]]  # the goal registers after the last command
@@ -71,6 +73,7 @@ def test_a_pulled_cable_holds_the_arm_and_the_link_recovers(tmp_path):
     with start_emulator(cfg, link=link) as emu:
         robot = LowerRobot(link, cfg, reconnect_s=3.0)
         robot.connect()
+        operator_reset(robot)  # the board boots stopped
         q = np.array(robot.state().joints_deg)
         robot.command_joints(tuple(q + np.array([40.0, 0, 0, 0])), 20.0)  # a 2 s move
         emu.control("unplug 800")  # longer than the 500 ms watchdog
@@ -126,21 +129,32 @@ def test_a_pick_start_is_not_resent_after_a_reconnect(tmp_path):
 
 def test_a_board_that_rebooted_gets_its_parameters_again(tmp_path):
     """The board loses power (new emulator process on the same device path): the host reconnects, the board
-    refuses motion until it has parameters again, the host sends them, and the command then runs once."""
+    refuses motion until it has parameters again, the host sends them; the board booted stopped, so the
+    command is refused until the operator resets the stop, and then runs once."""
     cfg = quick_config()
     link = str(tmp_path / "ttyPALMPICK")
     first = start_emulator(cfg, link=link)
     robot = LowerRobot(link, cfg, reconnect_s=5.0)
     robot.connect()
+    operator_reset(robot)
     q = np.array(robot.state().joints_deg)
     first.stop()  # power gone: the device node disappears with the process
     log = tmp_path / "after.log"
     second = start_emulator(cfg, link=link, exec_log=str(log))
     try:
-        ack = robot.command_joints(tuple(q + np.array([5.0, 0, 0, 0])), 30.0)
+        target = tuple(q + np.array([5.0, 0, 0, 0]))
+        with pytest.raises(RobotStopped):
+            robot.command_joints(target, 30.0)
+        lines = [ln for ln in log.read_text().splitlines() if ln]
+        assert [ln[0] for ln in lines] == ["p"] * 6  # parameters again, the command refused, no reset sent
+        operator_reset(robot)
+        ack = robot.command_joints(target, 30.0)
         assert ack.error_bits == (0, 0, 0, 0)
         lines = [ln for ln in log.read_text().splitlines() if ln]
-        assert [ln[0] for ln in lines] == ["p"] * 6 + ["c"]  # parameters first, then the command, once
+        assert [ln[0] for ln in lines] == ["p"] * 6 + [
+            "u",
+            "c",
+        ]  # then the operator's reset, the command once
         assert robot.link.stats.reconnects == 1
         assert "params_set" in robot.link.request("s").flag_names
     finally:

@@ -25,6 +25,8 @@ def test_a_double_tap_runs_the_pick_on_the_board(tmp_path):
         robot.link.open()
         loop = ControlLoop(cfg, robot, WallClock(), wait=time.sleep)
         loop.start()
+        assert loop.modes.mode == "stopped"  # the board booted stopped, and the host with it
+        loop.reset(by="the test's operator")  # the operator's explicit Reset, then a mode
         loop.set_mode("ready")
         t_start = time.monotonic()
         k = 0

@@ -215,6 +215,15 @@ def _other_hand(args: argparse.Namespace, cfg) -> int:
     )
     wall0 = time.perf_counter()
     loop.start()
+    if loop.stop_latched:
+        # The lower computer boots stopped (docs/protocol.md): the demo's scripted operator presses Reset
+        # once, at the mission's start and before any motion, and says so; a stop later in the run stays.
+        cause = loop.reset(by="demo operator")
+        _say(
+            args,
+            {"type": "reset", "cause": cause, "by": "demo operator"},
+            f"palmpick demo: the operator resets the stop ({cause})",
+        )
     loop.set_collaborative(True)
     t0 = None
     try:

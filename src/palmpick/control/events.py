@@ -25,6 +25,7 @@ TOPICS = {
     "pick": "a pick trigger and, later, its result",
     "mode": "a mode change: zero / ready / drop, collaborative on/off, hold reasons",
     "safety": "a hold or a refusal and why",
+    "stop": "the latched stop: latched with its cause, or cleared by the operator's reset (by whom)",
     "connection": "the robot the session drives: connected / disconnected / lost, its spec and name",
 }
 

@@ -62,6 +62,8 @@ class LoopControl(Protocol):
 
     def emergency_stop(self) -> None: ...
 
+    def reset(self) -> Any: ...  # the operator's explicit Reset of a latched stop (control/loop.py)
+
     def set_setting(self, key: str, value: Any) -> None: ...  # moving speed, steering hand, trigger...
 
     def snapshot(self) -> dict[str, Any]: ...  # the latest of every topic, for a newly opened page

@@ -76,6 +76,12 @@ class LockedControl:
             if self._connected():
                 self._loop.emergency_stop()
 
+    def reset(self) -> Any:
+        """The interface's confirmed Reset: releases a latched stop, moves nothing (ControlLoop.reset)."""
+        with self._lock:
+            self._needs_robot("reset")
+            return self._loop.reset(by="interface")
+
     def set_setting(self, key: str, value: Any) -> None:
         with self._lock:
             if key in ("keepout_add", "keepout_replace"):  # the gate checks a box against where the arm is

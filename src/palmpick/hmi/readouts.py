@@ -140,6 +140,23 @@ def status_line(mode: dict[str, Any] | None, safety: dict[str, Any] | None, robo
     return out
 
 
+def stop_banner(stop: dict[str, Any] | None, mode: dict[str, Any] | None) -> str:
+    """The latched stop as a state with its cause (control/loop.py, the "stop" topic), or the idle hold a
+    Reset left; empty otherwise."""
+    m = (mode or {}).get("mode")
+    if (stop or {}).get("latched") or m == "stopped":
+        cause = (stop or {}).get("cause") if (stop or {}).get("latched") else None
+        return (
+            f"**STOPPED (latched)**: {cause or 'stopped'}.  \n"
+            "Nothing moves until **Reset stop** is pressed and confirmed; the reset moves nothing, then "
+            "pick a mode."
+        )
+    if m == "idle":
+        by = (stop or {}).get("by")
+        return f"**Stop reset**{f' by {by}' if by else ''}: idle, the arm holds where it is. Pick a mode."
+    return ""
+
+
 def serial_log(lines: Iterable[tuple[int, str]], empty: str = "(nothing yet)") -> str:
     """The 'data sending' / 'data receiving' areas: the last lines, newest last, as a code block."""
     body = "\n".join(f"{ts / 1e6:10.3f}  {line}" for ts, line in lines)

@@ -10,6 +10,10 @@ What the paper's MFC window has (2.8.3, Figs. 12-13) and where it is here:
 Beyond it: the 3D view (arm, tree and fruit, sector ring, the operator's box and hand), the robot's camera,
 an emergency stop at the top of the panel, and a hand dragged in 3D with a double-tap button.
 
+The stop latches (control/loop.py): the page shows the latched state with its cause, and only "Reset stop"
+confirmed by a second click on "Confirm reset" within RESET_CONFIRM_S leaves it (the confirmation expires);
+the reset moves nothing, the operator then picks a mode.
+
 Every control goes through LoopControl; a refused request (a mode change the mode machine forbids, a
 setting out of range) is shown on the page and changes nothing.
 """
@@ -48,6 +52,8 @@ log = logging.getLogger(__name__)
 MODE_BUTTONS = {"Zero": "zero", "Picking ready": "ready", "Fruit dropping": "drop"}
 TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal/trigger.py's gestures
 
+RESET_LABEL, CONFIRM_LABEL = "Reset stop", "Confirm reset"
+RESET_CONFIRM_S = 5.0  # the second click must come within this; later, the reset must be asked again
 FRUIT_PERIOD_S = 0.2  # a picked fruit's place in the 3D view, 5 times a second (it rides in the jaws)
 ORANGE, GREY, BLUE, RED, GREEN = (240, 140, 20), (120, 120, 120), (40, 110, 220), (220, 30, 30), (40, 170, 60)
 
@@ -106,6 +112,8 @@ class OperatorInterface:
         self.extras = extras or Extras()
         self.state = InterfaceState()
         self._stop = threading.Event()
+        self.clock: Callable[[], float] = time.monotonic  # times the reset's confirmation (tests set it)
+        self._reset_armed_at: float | None = None
         policy = self.options.policy()
         # viser's banner goes to stdout; palmpick's CLI keeps stdout for its own JSON lines.
         with contextlib.redirect_stdout(sys.stderr):
@@ -145,6 +153,15 @@ class OperatorInterface:
 
         self.stop_button = gui.add_button("EMERGENCY STOP", color="red", icon="hand-stop", order=0)
         self.stop_button.on_click(lambda _: self._call("emergency stop", self.control.emergency_stop))
+        self.latch_md = gui.add_markdown("", order=0.5)
+        self.reset_button = gui.add_button(
+            RESET_LABEL,
+            color="yellow",
+            icon="refresh",
+            order=0.6,
+            hint="releases a latched stop (a second click confirms); moves nothing",
+        )
+        self.reset_button.on_click(lambda _: self._reset_clicked())
         self.status_md = gui.add_markdown("**Mode**: …", order=1)
         self.action_md = gui.add_markdown("", order=2)
 
@@ -296,6 +313,32 @@ class OperatorInterface:
         if not self._call(f"collaborative {'on' if want else 'off'}", self.control.set_collaborative, want):
             self.collab.value = not want  # refused: show the loop's state, not the click
 
+    def _reset_clicked(self) -> None:
+        """Two steps: the first click arms the reset, a second one within RESET_CONFIRM_S does it."""
+        now = self.clock()
+        armed = self._reset_armed_at
+        if armed is not None and now - armed <= RESET_CONFIRM_S:
+            self._disarm_reset()
+            self._call("reset stop", self.control.reset)
+            return
+        self._reset_armed_at = now
+        self.reset_button.label = CONFIRM_LABEL
+        self.action_md.content = (
+            f"Reset the latched stop? Click **{CONFIRM_LABEL}** within {RESET_CONFIRM_S:.0f} s "
+            "(the reset moves nothing)."
+        )
+
+    def _disarm_reset(self) -> None:
+        self._reset_armed_at = None
+        if self.reset_button.label != RESET_LABEL:
+            self.reset_button.label = RESET_LABEL
+
+    def _expire_reset(self) -> None:
+        armed = self._reset_armed_at
+        if armed is not None and self.clock() - armed > RESET_CONFIRM_S:
+            self._disarm_reset()
+            self.action_md.content = "reset not confirmed in time: press Reset stop again"
+
     steering_side = "right"
 
     def _steering(self, side: str) -> None:
@@ -387,6 +430,7 @@ class OperatorInterface:
                 if pending is not None:
                     self._apply_view(pending)
                     seen = -1
+                self._expire_reset()
                 view = self.state.view()
                 if view.version != seen:
                     seen = view.version
@@ -418,6 +462,13 @@ class OperatorInterface:
 
     def _render(self, view) -> None:
         mode = view.payload("mode")
+        banner = readouts.stop_banner(view.payload("stop"), mode)
+        _show(self.latch_md, banner)
+        latched = banner.startswith("**STOPPED")
+        if self.reset_button.disabled == latched:
+            self.reset_button.disabled = not latched  # nothing to reset unless the stop is latched
+        if not latched:
+            self._disarm_reset()
         _show(
             self.status_md,
             readouts.status_line(mode, view.payload("safety"), self.extras.robot.name, self.extras.hand_name),

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from palmpick.control.modes import StopLatched
 from palmpick.errors import PalmpickError
 from palmpick.hmi.live import start_live
 from palmpick.hmi.server import ServeOptions
@@ -75,6 +76,12 @@ def test_connect_switches_the_simulator_for_the_lower_computer_and_back(
         assert _until(lambda: not live.interface.fruit_nodes)
         assert live.interface.comm.port_text.value.startswith(f"serial:{emulator.port}")
 
+        # the board stopped at connect (it boots so): no mode request releases it, the operator's Reset does
+        assert live.loop.stop_cause == "board stopped at connect"
+        with pytest.raises(StopLatched, match="board stopped at connect"):
+            control.set_mode("zero")
+        control.reset()
+        assert live.loop.modes.mode == "idle" and motion.n == before  # the reset moves nothing
         control.set_mode("zero")  # now it moves, ramped from where the board's arm is, to the zero pose
         assert _until(lambda: motion.n > before)
         assert _until(lambda: _near(_measured(live), ZERO), timeout=20.0)
@@ -94,6 +101,8 @@ def test_connect_switches_the_simulator_for_the_lower_computer_and_back(
         assert live.connect(f"serial:{emulator.port}", 1_000_000).startswith("connected: lower computer")
         assert live.connect("sim", 1_000_000) == "connected: sim (MuJoCo)"
         assert _until(lambda: len(live.interface.fruit_nodes) == 2)
+        assert live.loop.stop_cause == "robot connected"
+        control.reset()  # a robot just connected waits for the operator's Reset, then a mode
         control.set_mode("zero")
         assert _until(lambda: _near(_measured(live), ZERO, 1.0), timeout=20.0)
         assert live.alive() and live.error is None
@@ -135,6 +144,9 @@ def test_serve_can_start_with_no_robot_and_connect_one_later(
 
         assert live.connect(emulator.port, 1_000_000) == f"connected: lower computer on {emulator.port}"
         assert live.loop.modes.mode == "stopped"  # it waits for the operator
+        with pytest.raises(StopLatched):
+            control.set_mode("zero")
+        control.reset()  # the operator's Reset
         control.set_mode("zero")
         assert _until(lambda: _near(_measured(live), ZERO), timeout=20.0)
         assert live.loop.stats.limit_violations == 0 and live.alive() and live.error is None
@@ -206,6 +218,8 @@ def test_a_board_lost_mid_session_is_let_go_and_the_session_goes_on(
     session = tmp_path / "lost.mcap"
     live = start_live(quick_cfg, f"serial:{emu.port}", "dragged", ServeOptions(port=0), session)
     try:
+        assert live.loop.stop_cause == "board stopped at connect"
+        live.interface.control.reset()  # the operator's Reset: the board boots stopped
         live.interface.control.set_mode("zero")
         assert _until(lambda: _measured(live) is not None)
         emu.stop()  # the board is unplugged
@@ -271,6 +285,10 @@ def _connect_on_the_page(browser, live, port, artifacts, text, press) -> None:
     assert _until(lambda: f"connected: lower computer on {port}" in text(page), 30), text(page)
     assert live.robot.capabilities.name == f"lower computer on {port}"
     assert _until(lambda: "Mode: stopped" in text(page))  # the board's arm waits for the operator
+    assert _until(lambda: "STOPPED (latched): board stopped at connect" in text(page)), text(page)
+    press(page.get_by_role("button", name="Reset stop"))  # the operator's Reset, confirmed
+    press(page.get_by_role("button", name="Confirm reset"))
+    assert _until(lambda: live.loop.modes.mode == "idle")
     press(page.get_by_role("button", name="Zero"))
     assert _until(lambda: _near(_measured(live), ZERO), 30)
     assert _until(lambda: "Measured: θ1 90.00°, θ2 90.00°" in text(page), 20), text(page)
@@ -295,6 +313,7 @@ def test_a_direct_dynamixel_bus_connects_moves_and_refuses_to_pick(quick_cfg) ->
             status = live.connect(f"dynamixel:{emu.port}", quick_cfg.bus.baud)
             assert status == f"connected: Dynamixel bus on {emu.port}"
             assert live.interface.control is not None and live.loop.modes.mode == "stopped"
+            live.interface.control.reset()  # the operator's Reset of a robot just connected
             live.interface.control.set_mode("ready")
             ready = tuple(float(x) for x in live.loop.ready_deg)
             assert _until(lambda: _near(_measured(live), ready, 1.0), timeout=30.0)

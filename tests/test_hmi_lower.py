@@ -29,6 +29,9 @@ def test_serial_traffic_is_shown_and_recorded(emulator, quick_cfg, tmp_path: Pat
     )
     try:
         assert live.interface.extras.robot.name == f"lower computer on {emulator.port}"
+        assert live.loop.stop_cause == "board stopped at connect"  # the board boots stopped
+        live.interface.control.reset()  # the operator's Reset, then zero mode streams 'c' lines
+        live.interface.control.set_mode("zero")
         assert _until(lambda: len(live.interface.state.view().rx) >= 5)
         view = live.interface.state.view()
         # what the host sent and what the board answered, in order, as lines of the link protocol

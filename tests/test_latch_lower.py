@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from palmpick.control.clock import SimClock
-from palmpick.control.loop import CAUSE_BOARD_BOOTED, CAUSE_BOARD_STOPPED, ControlLoop
+from palmpick.control.loop import CAUSE_BOARD_AT_CONNECT, CAUSE_BOARD_STOPPED, ControlLoop
 from palmpick.control.modes import StopLatched
 from palmpick.link.codec import FLAG_STOPPED, Refused
 from palmpick.link.params import servo_cdeg
@@ -131,19 +131,19 @@ def test_the_loop_stays_stopped_against_a_fresh_board_until_the_operator_resets(
     loop.bus.subscribe(lambda topic, t_us, payload: stops.append(payload) if topic == "stop" else None)
     try:
         loop.start()
-        assert loop.modes.mode == "stopped" and loop.stop_cause == CAUSE_BOARD_BOOTED
-        assert stops[-1] == {"latched": True, "cause": CAUSE_BOARD_BOOTED}
+        assert loop.modes.mode == "stopped" and loop.stop_cause == CAUSE_BOARD_AT_CONNECT
+        assert stops[-1] == {"latched": True, "cause": CAUSE_BOARD_AT_CONNECT}
         for k in range(5):
             clock.advance_to(clock.now_s() + 0.01)
             assert loop.on_frame(frame(int(1e9 + k * 1e4), CENTRE, 0.0, fid=k)) is None
-        with pytest.raises(StopLatched, match=CAUSE_BOARD_BOOTED):
+        with pytest.raises(StopLatched, match=CAUSE_BOARD_AT_CONNECT):
             loop.set_mode("ready")
         with pytest.raises(StopLatched):
             loop.set_collaborative(True)
         assert not [ln for ln in executed(emulator) if ln[0] in "cdzrbu"]
         q0 = np.array(robot.state().joints_deg)
-        assert loop.reset(by="test operator") == CAUSE_BOARD_BOOTED
-        assert stops[-1] == {"latched": False, "cleared": CAUSE_BOARD_BOOTED, "by": "test operator"}
+        assert loop.reset(by="test operator") == CAUSE_BOARD_AT_CONNECT
+        assert stops[-1] == {"latched": False, "cleared": CAUSE_BOARD_AT_CONNECT, "by": "test operator"}
         assert loop.modes.mode == "idle" and not loop.modes.collaborative
         for k in range(5, 10):
             clock.advance_to(clock.now_s() + 0.01)

@@ -27,6 +27,9 @@ def test_demo_drives_the_emulated_board(tmp_path):
     executed = [ln for ln in log.read_text().splitlines() if ln]
     controls = [ln for ln in executed if ln.startswith("c ")]
     assert [ln[0] for ln in executed[:6]] == ["p"] * 6 and len(controls) > 50
+    # the board boots stopped: the demo's operator reset it once, said so, before the first motion line
+    assert lines[1] == {"type": "reset", "cause": "board stopped at connect", "by": "demo operator"}
+    assert executed[6][0] == "u" and [ln[0] for ln in executed].count("u") == 1
     # every goal the board wrote is inside the servos' limits from the config
     limits = [sorted((j.to_ticks(j.limits_deg[0]), j.to_ticks(j.limits_deg[1]))) for j in cfg.arm.joints]
     for (lo, hi), (_id, _pos, goal, _torque) in zip(limits, stats["servos"], strict=True):

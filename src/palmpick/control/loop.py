@@ -44,7 +44,7 @@ log = logging.getLogger(__name__)
 # Causes of the latched stop, as the interfaces show them.
 CAUSE_ESTOP = "e-stop button"
 CAUSE_REMOTE_ESTOP = "remote e-stop"
-CAUSE_BOARD_BOOTED = "board booted stopped"
+CAUSE_BOARD_AT_CONNECT = "board stopped at connect"  # it boots so; the host cannot tell a boot from an earlier x
 CAUSE_BOARD_STOPPED = "board reported stop"
 CAUSE_CONNECTED = "robot connected"
 
@@ -160,7 +160,7 @@ class ControlLoop:
         if state.stopped:
             # a board that reports its stop latched at connect (it boots so): the host stays stopped too
             self.safety.emergency_stop(state.joints_deg)
-            self._latch(CAUSE_BOARD_BOOTED)
+            self._latch(CAUSE_BOARD_AT_CONNECT)
         self._publish(
             "mode",
             0,
@@ -194,7 +194,7 @@ class ControlLoop:
         self._acks_since_pick = []
         self.filter.reset()
         self.trigger.reset()
-        self._latch(CAUSE_BOARD_BOOTED if getattr(state, "stopped", False) else CAUSE_CONNECTED)
+        self._latch(CAUSE_BOARD_AT_CONNECT if getattr(state, "stopped", False) else CAUSE_CONNECTED)
         self._publish("safety", 0, {"hold": "robot_switched"})
         self._publish(
             "mode", 0, {"mode": "stopped", "collaborative": False, "robot": robot.capabilities.name}

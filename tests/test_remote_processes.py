@@ -198,6 +198,13 @@ def test_the_robot_station_drives_the_lower_computer_over_a_pty():
         procs.append(robot)
         ready = wait_for(lambda: robot.find(lambda x: x.get("type") == "ready"), 60.0)
         assert ready and ready["backend"].startswith("lower computer"), robot.lines
+        # the board boots stopped, and the station with it: the operator's explicit Reset, one message
+        reset = Proc("operator", *("--id", "op-a", "--robot-id", "r1", "--connect", f"tcp/127.0.0.1:{port}"),
+                     "--send-reset")  # fmt: skip
+        procs.append(reset)
+        assert reset.wait(60) == 0, reset.stderr()
+        ack = reset.find(lambda x: x.get("type") == "reset_ack")
+        assert ack and ack["cleared"] == "board stopped at connect" and ack["mode"] == "idle", reset.lines
 
         def operator() -> Proc:
             op = Proc(

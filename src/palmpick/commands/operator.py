@@ -5,6 +5,8 @@ prints one JSON object per line: {"type": "lease", ...} first (or {"type": "refu
 {"type": "unreachable", ...} and exit 4 when the robot cannot be seen at all),
 the robot's holds, picks and mode changes as they come, and {"type": "summary", ...} at the end.
 --list prints the robots it can reach; --estop stops a robot and prints its acknowledgement;
+--send-reset sends only the `reset` message (the operator's Reset of the robot's latched stop, which moves
+nothing), prints the robot's reply and exits (3 when refused); it takes no hand, mode, engage or page;
 --serve opens the browser interface on the remote robot.
 """
 
@@ -37,6 +39,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", dest="robot_mode", choices=("zero", "ready"), help="ask for this mode first")
     p.add_argument("--list", action="store_true", help="print the robots reachable and exit")
     p.add_argument("--estop", action="store_true", help="send the emergency stop, print the ack and exit")
+    p.add_argument(
+        "--send-reset",
+        action="store_true",
+        help="send only the reset of the robot's latched stop (it moves nothing), print the reply and exit",
+    )
     p.add_argument("--watch", action="store_true", help="take no lease: only watch the robot")
     p.add_argument("--serve", action="store_true", help="the browser interface on the remote robot")
     p.add_argument("--port", type=int, default=8080, help="--serve: page port (default 8080, 0: any free)")
@@ -88,6 +95,12 @@ def run(args: argparse.Namespace) -> int:
     from palmpick.config import load_config
     from palmpick.remote.operator_station import LeaseRefused, OperatorStation, RemoteError, discover_robots
 
+    if args.send_reset and (args.hand or args.engage or args.robot_mode or args.serve or args.estop):
+        from palmpick.errors import ConfigError
+
+        raise ConfigError(
+            "--send-reset", "is a one-shot act: it takes no --hand, --engage, --mode, --serve, --estop"
+        )
     cfg = load_config(args.config)
     rcfg = cfg.remote
     zopts = zenoh_options(args, args.id)
@@ -114,6 +127,10 @@ def run(args: argparse.Namespace) -> int:
         if args.estop:
             emit({"type": "estop_ack"} | station.emergency_stop())
             return 0
+        if args.send_reset:
+            rep = station.reset_stop()
+            emit({"type": "reset_ack" if rep.get("ok") else "reset_refused"} | rep)
+            return 0 if rep.get("ok") else EXIT_REFUSED
         if not args.watch:
             try:
                 emit({"type": "lease"} | station.acquire())

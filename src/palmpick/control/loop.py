@@ -44,7 +44,9 @@ log = logging.getLogger(__name__)
 # Causes of the latched stop, as the interfaces show them.
 CAUSE_ESTOP = "e-stop button"
 CAUSE_REMOTE_ESTOP = "remote e-stop"
-CAUSE_BOARD_AT_CONNECT = "board stopped at connect"  # it boots so; the host cannot tell a boot from an earlier x
+CAUSE_BOARD_AT_CONNECT = (
+    "board stopped at connect"  # it boots so; the host cannot tell a boot from an earlier x
+)
 CAUSE_BOARD_STOPPED = "board reported stop"
 CAUSE_CONNECTED = "robot connected"
 

@@ -25,6 +25,7 @@ STATE_TOPICS = (
     "pick",
     "mode",
     "safety",
+    "stop",
     "lease",
     "station",
 )

@@ -262,6 +262,14 @@ class OperatorStation:
                 raise RemoteError(f"robot {self.robot_id} did not acknowledge the emergency stop")
             self._estop_pub.put(payload)
 
+    def reset_stop(self, timeout_s: float = 2.0) -> dict[str, Any]:
+        """The `reset` control message, sent once (only on the operator's explicit act: the page's confirmed
+        Reset button, `palmpick operator --send-reset`); the robot's reply. A reset whose reply is lost is
+        not sent again here: the operator sees the robot's state and presses again."""
+        body = self.request("control", {"action": "reset"}, timeout_s=timeout_s)
+        self.on_event("reset", body)
+        return body
+
     def wait_until_tracking(self, timeout_s: float = 30.0) -> bool:
         """After engaging: wait until the arm reached the ready pose and follows the hand (joints/state)."""
         t_end = time.monotonic() + timeout_s
@@ -352,7 +360,7 @@ class OperatorStation:
             if topic == "safety" and payload.get("hold") in STATION_HOLDS:
                 self.station_holds.append((env.t_ns, payload))
         self.bus.publish(topic, t_us, payload)
-        if topic in ("safety", "pick", "lease", "mode", "station"):
+        if topic in ("safety", "pick", "lease", "mode", "stop", "station"):
             self.on_event(topic, payload)
 
     def _on_camera(self, sample) -> None:
@@ -388,6 +396,13 @@ class RemoteControl:
 
     def emergency_stop(self) -> None:
         self.station.emergency_stop()
+
+    def reset(self) -> Any:
+        """The page's confirmed Reset: the robot's latched stop released; it moves nothing."""
+        rep = self.station.reset_stop()
+        if not rep.get("ok"):
+            raise ValueError(f"robot {self.station.robot_id}: {rep.get('error')}")
+        return rep.get("cleared")
 
     def set_setting(self, key: str, value: Any) -> None:
         self._ask({"action": "set_setting", "key": key, "value": value})

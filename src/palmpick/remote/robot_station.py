@@ -9,7 +9,10 @@ ControlLoop's (control/loop.py), unchanged. What this adds:
   late the OS ran the ticker: `tick_late_ms` in the hold), says why, and stays held until the operator
   re-engages (watchdog.py);
 - the emergency stop from any authorised operator, with or without the lease, always goes through and is
-  acknowledged;
+  acknowledged; it latches (control/loop.py): no mode or engage request releases it, only a `reset`
+  control message, the operator's explicit act (a button on the operator's page, `palmpick operator
+  --send-reset`), from the lease holder or, when nobody holds the lease, from any authorised operator;
+  a repeated reset message (same session and seq) is answered again, not run again;
 - the loop's EventBus topics, the robot's state and its camera are published for the operators.
 
 Threads: Zenoh delivers messages on its own threads; one lock serialises every call into the loop and the
@@ -27,7 +30,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from palmpick.control.loop import ControlLoop
+from palmpick.control.loop import CAUSE_REMOTE_ESTOP, ControlLoop
+from palmpick.control.modes import StopLatched
 from palmpick.fields import is_integer
 from palmpick.hand.frame import HandFrame
 from palmpick.remote import keys
@@ -95,6 +99,7 @@ class RobotStation:
         self.engaged = False
         self.hold_reason: str | None = "no_operator"
         self._estops_seen: deque[tuple[str, int]] = deque(maxlen=256)
+        self._resets_done: dict[tuple[str, int], dict[str, Any]] = {}  # (session, seq) -> the reply given
         self._last_applied_s = -1e9
         self._idle_t_us = 0
         self._tick_due_s: float | None = None  # when the ticker should run next
@@ -357,6 +362,9 @@ class RobotStation:
             return
         body = env.body
         action = body.get("action")
+        if action == "reset":  # its own rule for the lease: see reset_stop
+            self._reply(query, self.reset_stop(op, env.session, (env.session, env.seq)))
+            return
         if action == "stats":  # watching needs no lease
             self._reply(query, {"ok": True} | self.stats_dict())
             return
@@ -377,6 +385,8 @@ class RobotStation:
                     self.loop.set_mode(body.get("mode"))
                 elif action in ("set_collaborative", "engage"):
                     on = bool(body.get("on", True))
+                    if on and self.loop.stop_latched:  # engaging is a mode request: refused, not engaged
+                        raise StopLatched("engage", self.loop.stop_cause)
                     if on:
                         self._engage_locked()
                     self.loop.set_collaborative(on)
@@ -439,13 +449,47 @@ class RobotStation:
         self.hand_gate.last_t_dev_us = None  # a new hand stretch may start from any device time
         self.loop.filter.reset()  # (its sample check refuses time going back, as a new operator's may)
 
+    def reset_stop(self, by: str, session: str, key: tuple[str, int]) -> dict[str, Any]:
+        """The `reset` control message: the operator's Reset of the latched stop (ControlLoop.reset). It
+        moves nothing and engages nothing: the robot is idle and held, the lease holder then picks a mode.
+
+        Allowed to the lease holder, or to any authorised operator while nobody holds the lease (an
+        operator at the stopped robot's page who is not driving may still reset it; a driving operator's
+        stop is not reset from elsewhere). At most once per message: a repeated one (same session and
+        seq, a transport's retry) gets the first reply again and is not run again, so it can never
+        release a later stop.
+        """
+        with self.lock:
+            if key in self._resets_done:
+                return self._resets_done[key] | {"repeated": True}
+            holder = self.lease.holder
+            if holder is not None and not self.lease.holds(by, session, self.clock()):
+                return {
+                    "ok": False,
+                    "error": f"the lease is held by {holder}: only its holder resets the stop",
+                }
+            try:
+                cleared = self.loop.reset(by=f"remote operator {by}")
+            except Exception as exc:  # noqa: BLE001 - a robot that did not confirm: still stopped, say why
+                log.warning("reset by %s failed: %s", by, exc)
+                return {"ok": False, "error": str(exc), "mode": self.loop.modes.mode}
+            self.engaged = False
+            self.watchdog.disarm()
+            self.hold_reason = "not_engaged"
+            reply = {"ok": True, "mode": self.loop.modes.mode, "cleared": cleared, "by": by}
+            self._resets_done[key] = reply
+            while len(self._resets_done) > 256:
+                self._resets_done.pop(next(iter(self._resets_done)))
+        self._status("reset", by=by, cleared=cleared)
+        return reply
+
     def emergency_stop(self, by: str, key: tuple[str, int] | None = None) -> dict[str, Any]:
         with self.lock:
             first = key is None or key not in self._estops_seen
             if key is not None and first:
                 self._estops_seen.append(key)
             if first:
-                self.loop.emergency_stop()
+                self.loop.emergency_stop(cause=f"{CAUSE_REMOTE_ESTOP} by {by}")
                 self.stats.estops += 1
                 self.engaged = False
                 self.watchdog.disarm()

@@ -44,9 +44,8 @@ log = logging.getLogger(__name__)
 # Causes of the latched stop, as the interfaces show them.
 CAUSE_ESTOP = "e-stop button"
 CAUSE_REMOTE_ESTOP = "remote e-stop"
-CAUSE_BOARD_AT_CONNECT = (
-    "board stopped at connect"  # it boots so; the host cannot tell a boot from an earlier x
-)
+# the lower computer boots stopped; the host cannot tell a boot from an earlier x, so it names neither
+CAUSE_BOARD_AT_CONNECT = "board stopped at connect"
 CAUSE_BOARD_STOPPED = "board reported stop"
 CAUSE_CONNECTED = "robot connected"
 

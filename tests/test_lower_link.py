@@ -9,13 +9,14 @@ import pytest
 from palmpick.link.codec import Refused, encode
 from palmpick.link.transport import LinkLost, SerialLink
 from palmpick.robots.lower import open_lower
-from tests.lower_fixtures import emulator, executed, quick_cfg  # noqa: F401
+from tests.lower_fixtures import emulator, executed, operator_reset, quick_cfg  # noqa: F401
 
 
 @pytest.fixture
 def robot(emulator, quick_cfg):  # noqa: F811
     r = open_lower(emulator.port, quick_cfg)
     r.connect()
+    operator_reset(r)  # the board boots stopped (docs/protocol.md, "The stop latches")
     yield r
     r.close()
 

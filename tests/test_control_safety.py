@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from palmpick.arm import motion
 from palmpick.control.keepout import KeepOut
 from palmpick.control.safety import SafetyGate
 from palmpick.control.safety_config import SafetyConfig
@@ -236,11 +237,17 @@ def test_compiled_keepout_agrees_with_the_sampled_points(config):
     assert {"basket", "pedestal", None} <= set(got)  # the sample exercises several outcomes
 
 
-def test_motion_path_is_the_equal_speed_servo_path(config):
+def test_motion_path_is_the_synchronised_servo_path(config):
     ko = KeepOut(config.arm, config.safety)
-    path = ko.motion_poses([60.0, 63.0, -115.0, 52.0], [120.0, 63.0, -100.0, 52.0])
-    assert np.allclose(path[0], [60, 63, -115, 52]) and np.allclose(path[-1], [120, 63, -100, 52])
+    a, b = np.array([60.0, 63.0, -115.0, 52.0]), np.array([120.0, 63.0, -100.0, 52.0])
+    path = ko.motion_poses(a, b, 60.0)
+    assert np.allclose(path[0], a) and np.allclose(path[-1], b)
     assert np.max(np.abs(np.diff(path, axis=0))) <= 2.0 + 1e-9
-    # the elbow (15 deg to go) arrives first; the waist (60 deg) goes on alone
-    mid = path[np.argmin(np.abs(path[:, 0] - 90.0))]
-    assert np.allclose(mid, [90.0, 63.0, -100.0, 52.0])
+    # physics: the waist (60 deg at 60 deg/s) is the slowest joint, T = 1 s; the elbow gets 15 deg / 1 s.
+    # The MX-28's register unit is 0.114 rpm = 0.684 deg/s: 87.7 -> 88 units and 21.9 -> 22 units, still 4:1
+    unit = 0.114 * 6.0
+    assert motion.servo_speeds(config.arm, a, b, 60.0)[[0, 2]] == pytest.approx([88 * unit, 22 * unit])
+    # so the joints arrive together and the path is the straight line a + s (b - a) in joint space: where the
+    # waist passes 90 deg the elbow is half-way (-107.5 deg), not already at -100 as equal speeds would put it
+    s = (path[:, 0] - a[0]) / (b[0] - a[0])
+    np.testing.assert_allclose(path, a + s[:, None] * (b - a), atol=1e-9)

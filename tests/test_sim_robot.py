@@ -192,20 +192,24 @@ def test_gripper_camera_renders_the_scene(config, scene3):
     assert float(fruit) > 0.01  # the orange fruit in front of the jaws is in view
 
 
-def test_servos_move_on_the_equal_speed_path_the_keepout_check_assumes(config, scene3):
+def test_servos_move_on_the_synchronised_path_the_keepout_check_assumes(config, scene3):
     from palmpick.control.keepout import KeepOut
 
-    sim = SimRobot(config, scene3, initial_deg=[60.0, 63.0, -115.0, 52.0])
-    sim.command_joints([120.0, 63.0, -100.0, 52.0], 60.0)
-    path = KeepOut(config.arm, config.safety).motion_poses(
-        [60.0, 63.0, -115.0, 52.0], [120.0, 63.0, -100.0, 52.0]
-    )
-    worst = 0.0
+    a, b = np.array([60.0, 63.0, -115.0, 52.0]), np.array([120.0, 63.0, -100.0, 52.0])
+    sim = SimRobot(config, scene3, initial_deg=a)
+    sim.command_joints(tuple(b), 60.0)
+    path = KeepOut(config.arm, config.safety).motion_poses(a, b, 60.0)
+    worst, elbow_at_90 = 0.0, None
     while sim.joints_deg()[0] < 119.0:
         sim.advance_to(sim.clock.now_s() + 0.02)
         q = np.array(sim.joints_deg())
         worst = max(worst, float(np.min(np.max(np.abs(path - q), axis=1))))
+        if elbow_at_90 is None and q[0] >= 90.0:
+            elbow_at_90 = q[2]
     assert worst < 1.5  # within the servo's tracking lag of the modelled path
+    # physics: the elbow runs 15 deg in the waist's 1 s, so it is half-way (-107.5) when the waist is
+    # (equal speeds would have it at -100 already); the lag of both joints blurs this by well under 1.5 deg
+    assert elbow_at_90 == pytest.approx(-107.5, abs=1.5)
 
 
 def test_the_pick_never_moves_faster_than_the_moving_speed_sent(config, scene3):

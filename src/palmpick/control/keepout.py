@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from palmpick.arm import motion
 from palmpick.arm.model import ArmModel
 from palmpick.control import _keepout_kernel as _kernel
 from palmpick.control.safety_config import SafetyConfig
@@ -84,20 +85,16 @@ class KeepOut:
         """Name of the first volume a pose (or any of (K, 4) poses) enters, or None."""
         return next((v for v in self.violations(np.atleast_2d(joints_deg)) if v is not None), None)
 
-    def motion_poses(self, start_deg, end_deg) -> np.ndarray:
+    def motion_poses(self, start_deg, end_deg, speed_deg_s: float | None = None) -> np.ndarray:
         """The path of a move as poses at most MOTION_STEP_DEG apart, both ends included.
 
-        Servos given one Moving Speed each run at that speed until their own goal (Dynamixel joint mode),
-        so the joints with less to go arrive first: the path is q_i(s) = a_i + sign(d_i) min(|d_i|, s), not
-        the straight line in joint space. The simulator moves exactly so; the pick's big moves follow it.
+        The servos move synchronised (arm/motion.py, the one motion model of the firmware, the direct bus
+        and the simulator): each joint at its share of the slowest joint's time, rounded to the Moving
+        Speed register's unit, so the path is the straight line in joint space up to that rounding.
+        speed_deg_s is the speed the move is sent at (None: the servos' top speeds).
         """
-        a = np.asarray(start_deg, dtype=float)
-        b = np.asarray(end_deg, dtype=float)
-        d = b - a
-        span = float(np.max(np.abs(d)))
-        n = max(1, math.ceil(span / MOTION_STEP_DEG))
-        s = np.linspace(0.0, span, n + 1)[:, None]
-        return a + np.sign(d) * np.minimum(np.abs(d), s)
+        speeds = motion.servo_speeds(self.arm, start_deg, end_deg, speed_deg_s)
+        return motion.path(start_deg, end_deg, speeds, self.motion_step_deg)
 
-    def motion_violation(self, start_deg, end_deg) -> str | None:
-        return self.violation(self.motion_poses(start_deg, end_deg))
+    def motion_violation(self, start_deg, end_deg, speed_deg_s: float | None = None) -> str | None:
+        return self.violation(self.motion_poses(start_deg, end_deg, speed_deg_s))

@@ -489,7 +489,7 @@ class ControlLoop:
             refusal = f"holding:{hold}"  # an unsure, out-of-box or clutched hand does not pick
         if refusal is None:
             path = self._pick_plan.planned_path(state.joints_deg, tuple(self.ready_deg))
-            refusal = self.safety.path_refusal([np.asarray(p) for p in path])
+            refusal = self.safety.path_refusal([np.asarray(p) for p in path], self.cfg.pick.carry_speed_deg_s)
         resp, self._acks_since_pick = self._acks_since_pick, []
         rec = PickRecord(
             trigger_us=t_us,

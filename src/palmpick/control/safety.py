@@ -168,7 +168,7 @@ class SafetyGate:
         if max(abs(c - a) for c, a in zip(cmd, lastl, strict=True)) <= self.keepout.motion_step_deg:
             poses = np.array([q, lastl, cmd])
         else:
-            poses = np.vstack([np.array([q]), self.keepout.motion_poses(last, cmd)])
+            poses = np.vstack([np.array([q]), self.keepout.motion_poses(last, cmd, vcmd)])
         hits = self.keepout.violations(poses)
         if hits[0] is not None:
             return self._hold(f"keepout:{hits[0]}", vcmd)
@@ -222,10 +222,12 @@ class SafetyGate:
             return "far_from_target"
         return None
 
-    def path_refusal(self, poses) -> str | None:
-        """Check a sequence of joint poses (e.g. here -> drop -> ready) against the keep-out volumes."""
+    def path_refusal(self, poses, speed_deg_s: float | None = None) -> str | None:
+        """Check a sequence of joint poses (e.g. here -> drop -> ready), each move sent at speed_deg_s (None:
+        the gate's speed bound), against the keep-out volumes along the synchronised motion between them."""
+        speed = float(np.max(self.speed_bound(speed_deg_s)))
         for a, b in zip(poses[:-1], poses[1:], strict=True):
-            hit = self.keepout.motion_violation(a, b)
+            hit = self.keepout.motion_violation(a, b, speed)
             if hit is not None:
                 return f"keepout:{hit}"
         return None

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import time
 
+from palmpick.arm import motion
 from palmpick.config import RobotConfig
 from palmpick.errors import PalmpickError
 from palmpick.robots.base import Ack, Capabilities, RobotState, ServoState, checked_command
@@ -65,14 +66,15 @@ class DynamixelRobot:
     def command_joints(self, joints_deg, speed_deg_s: float) -> Ack:
         q = checked_command(self.config.arm, joints_deg, speed_deg_s)
         t0 = time.perf_counter()
-        # Joints share the speed bound and arrive together: each one's Moving Speed is its share of the
-        # largest move (never 0, which means "no speed control" = full speed).
-        deltas = [abs(a - b) for a, b in zip(q, self._last_deg, strict=True)]
-        top = max(deltas) or 1.0
+        # The joints arrive together (arm/motion.py): each Moving Speed its share of the slowest joint's time
+        # from the last positions read, never 0 ("no speed control" = full speed).
+        arm = self.config.arm
+        values = motion.speed_values(
+            arm, motion.synchronised_speeds(self._last_deg, q, motion.speed_bounds(arm, speed_deg_s))
+        )
         data = {}
-        for j, target, d in zip(self.config.arm.joints, q, deltas, strict=True):
-            v = speed_deg_s * d / top if max(deltas) > 0 else speed_deg_s
-            data[j.id] = le16(j.to_ticks(target)) + le16(j.servo.speed_to_value(min(v, j.max_speed_deg_s)))
+        for j, target, v in zip(arm.joints, q, values, strict=True):
+            data[j.id] = le16(j.to_ticks(target)) + le16(v)
         self.bus.sync_write(GOAL_POSITION, 4, data)
         joints, errors = self._read_positions()
         self._seq += 1

@@ -3,13 +3,15 @@
 A Dynamixel in joint mode moves its internal goal toward Goal Position at the Moving Speed (addr 32,
 e-manual MX-28 2.4.22 / AX-12A 3.4.24), 0 meaning the servo's top speed; it never exceeds its no-load
 top speed. The simulator's actuators track that ramped set-point, so the speed limit is the servo's, not
-MuJoCo's.
+MuJoCo's. A goal's speeds are the lower computer's: synchronised, every joint arriving together, as the
+register holds them (arm/motion.py, the one motion model the keep-out check also uses).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from palmpick.arm import motion
 from palmpick.arm.model import ArmModel
 
 
@@ -24,21 +26,16 @@ class ServoBank:
         self.speed = self.top.copy()
 
     def set_goal(self, goal_deg, speed_deg_s: float | None) -> int:
-        """Write Goal Position and Moving Speed; returns the Protocol 1.0 error bits (bit 1: angle limit)."""
+        """Write Goal Position and the synchronised Moving Speeds for a move at speed_deg_s (None or <= 0: the
+        servos' top speeds); returns the Protocol 1.0 error bits (bit 1: angle limit)."""
         g = np.asarray(goal_deg, dtype=float)
         if g.shape != (4,) or not np.all(np.isfinite(g)):
             return 1 << 6  # instruction error: nothing written
         if np.any(g < self.lo - 1e-9) or np.any(g > self.hi + 1e-9):
             return 1 << 1  # angle limit error: the servo refuses the goal (e-manual "Alarm LED")
+        # from the servos' own set-points (where their profiles stand), as move_to scales from the present
+        self.speed = motion.servo_speeds(self.arm, self.setpoint, g, speed_deg_s)
         self.goal = g
-        if speed_deg_s is None or speed_deg_s <= 0:
-            self.speed = self.top.copy()
-        else:
-            # quantised like the register (0.114 / 0.111 rpm per unit), capped by the top speed
-            q = np.array(
-                [j.servo.value_to_speed(j.servo.speed_to_value(speed_deg_s)) for j in self.arm.joints]
-            )
-            self.speed = np.minimum(q, self.top)
         return 0
 
     def hold(self, at_deg) -> None:

@@ -1,0 +1,74 @@
+"""The firmware's joint path is the motion model's: a `c` move over a real pty to the emulated board, its servos'
+positions read while it runs, compared with arm/motion.py's synchronised path (and not the equal-speed one)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from palmpick.control.keepout import KeepOut
+from palmpick.robots.lower import open_lower
+from tests.lower_fixtures import emulator, quick_cfg  # noqa: F401
+
+
+def _snapshot(emu, arm) -> np.ndarray:
+    """Every emulated servo's Present Position at one instant (the emulator's `stats` advances all servos to
+    the same clock reading before it prints them), as D-H degrees."""
+    by_id = {s[0]: s[1] for s in emu.stats()["servos"]}
+    return np.array([j.from_ticks(by_id[j.id]) for j in arm.joints])
+
+
+def _distance_to_path(q: np.ndarray, path: np.ndarray, scale=1.0) -> float:
+    """min over the path's poses p of max_j |q_j - p_j| / scale_j: how far q lies from the path."""
+    return float(np.min(np.max(np.abs(path - q) / scale, axis=1)))
+
+
+def _equal_speed_path(a, b, n=2000) -> np.ndarray:
+    """Every joint at the same speed until its own goal: the path the keep-out check used to assume."""
+    d = b - a
+    s = np.linspace(0.0, float(np.max(np.abs(d))), n + 1)[:, None]
+    return a + np.sign(d) * np.minimum(np.abs(d), s)
+
+
+@pytest.mark.parametrize("delta", [(36.0, -12.0, -30.0, 9.0), (-8.0, 24.0, -45.0, -30.0)])
+def test_the_emulated_firmware_moves_on_the_models_path(emulator, quick_cfg, delta):  # noqa: F811
+    arm = quick_cfg.arm
+    robot = open_lower(emulator.port, quick_cfg)
+    try:
+        robot.connect()
+        start = _snapshot(emulator, arm)
+        goal = start + np.array(delta)
+        speed = 40.0  # the largest move (36 / 45 deg) takes about a second: many snapshots on the way
+        robot.command_joints(tuple(goal), speed)
+        samples = []
+        while True:
+            robot.state()  # a line on the link now and then: the board's watchdog would hold a silent host
+            q = _snapshot(emulator, arm)
+            samples.append(q)
+            if np.max(np.abs(q - goal)) < 0.5 or len(samples) > 5000:
+                break
+    finally:
+        robot.close()
+    assert np.max(np.abs(samples[-1] - goal)) < 0.5, f"the move never arrived: {samples[-1]} for {goal}"
+    # the path the keep-out check tests (control/keepout.py), sampled finely
+    keepout = KeepOut(arm, quick_cfg.safety)
+    keepout.motion_step_deg = 0.01
+    path = keepout.motion_poses(start, goal, speed)
+    # The emulated servos move continuously (servo_emu.cpp: position += speed x elapsed time at every update)
+    # and `stats` reads them all at one instant, so the only differences from the model are of resolution:
+    # Present Position is rounded to a tick (half a tick) and the goal the servo runs to is the target
+    # rounded to a tick (half a tick at the end of the path), plus the model path's 0.01 deg sampling.
+    ticks = np.array([j.servo.deg_per_tick for j in arm.joints])
+    tol = ticks + 0.01
+    worst = max(_distance_to_path(q, path, tol) for q in samples)
+    moving = [q for q in samples if np.max(np.abs(q - start)) > 1.0 and np.max(np.abs(q - goal)) > 1.0]
+    equal = _equal_speed_path(start, goal)
+    off = max(_distance_to_path(q, equal) for q in moving)
+    print(
+        f"{len(samples)} snapshots ({len(moving)} mid-move); worst |firmware - model| {worst:.2f} x the tolerance;"
+        f" the equal-speed path {off:.2f} deg off"
+    )
+    assert len(moving) >= 10, "too few snapshots while the arm moved to compare paths"
+    assert worst <= 1.0, f"firmware path off the model by {worst} tolerances (1 tick + 0.01 deg)"
+    # the comparison tells the models apart: on the equal-speed path the short joints would lead by degrees
+    assert off > 3.0, f"the equal-speed path is only {off:.2f} deg from the firmware's: the test cannot tell"

@@ -2,19 +2,22 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from palmpick.arm import motion
 from palmpick.control.keepout import KeepOut
 from palmpick.control.safety import SafetyGate
-from palmpick.control.safety_config import SafetyConfig
+from palmpick.control.safety_config import KeepOutBox, SafetyConfig
 from palmpick.errors import ConfigError
 from palmpick.hand.frame import Hand, InteractionBox
+from palmpick.mapping import Mapper
+from tests import hostile_streams as hs
 
 READY = np.array([90.0, 63.16, -115.36, 52.21])
 BOX = InteractionBox(center=(0.0, 200.0, 0.0), size=(235.247, 235.247, 147.751))
@@ -178,44 +181,100 @@ def test_pick_refusals(config):
     assert g.pick_refusal(False, True, READY + np.array([1.0, 0, 0, 0])) is None
 
 
-# -- the property: hostile frame streams never produce a command outside limits or faster than allowed --
-
-_value = st.one_of(
-    st.floats(-400, 400, allow_nan=False),
-    st.just(math.nan),
-    st.just(math.inf),
-    st.just(-math.inf),
-)
-_event = st.one_of(
-    st.tuples(_value, _value, _value, _value).map(list),  # any joint target, NaN and jumps included
-    st.none(),  # a lost hand
-    st.sampled_from(["bad"]),  # garbage
-)
+# -- the property: hostile streams never give a command outside the limits, too fast or into a volume --
 
 
-@settings(max_examples=150, deadline=None)
-@given(
-    events=st.lists(
-        st.tuples(_event, st.one_of(st.floats(-0.1, 2.0), st.just(math.nan))), min_size=1, max_size=60
-    ),
-    speed=st.floats(1.0, 1000.0),
-)
-def test_property_no_command_outside_limits_or_too_fast(config, events, speed):
-    g = SafetyGate(config.arm, config.safety)
-    g.set_moving_speed(speed)
-    g.reset(READY)
+def _targets(config, frames):
+    """The gate's inputs for a stream of frames, as the loop would make them: a palm in the box -> eq. 28 ->
+    IK (the nearest solution to the last one); no hand or an unsure one -> None; a NaN palm -> a NaN target;
+    a palm far out of the box -> a target beyond the elbow's limit (garbage the gate must refuse). The time
+    step is the device clock's (it may stall or step back); a host gap passes as a long step."""
+    from palmpick.arm.selection import solve
+
+    mapper, prev, last_dev = Mapper(config.mapping), READY.copy(), 0.0
+    out = []
+    for f in frames:
+        dt, last_dev = f.device_s - last_dev, f.device_s
+        if f.palm is None or f.confidence < config.safety.min_confidence:
+            out.append((None, dt))
+        elif not all(math.isfinite(c) for c in f.palm):
+            out.append(([f.palm[0], f.palm[1], f.palm[2], 0.0], dt))
+        elif np.any(np.abs(np.asarray(f.palm) - hs.BOX_CENTRE) > hs.BOX_HALF * 1.5):
+            out.append(([90.0, 90.0, 20.0, 0.0], dt))  # elbow above 0 (eq. 21)
+        else:
+            q = solve(config.arm, mapper.map(f.palm).target_m, prev).joints_deg
+            if q is not None:
+                prev = np.asarray(q)
+            out.append((None if q is None else list(q), dt))
+    return out
+
+
+def test_property_hostile_streams_move_the_arm_inside_every_bound(config, record_property):
+    from palmpick.arm.kinematics import fk
+
     lim = config.arm.limits_deg
-    vmax = np.minimum(config.arm.max_speed_deg_s, speed)
-    prev = READY.copy()
-    for target, dt in events:
-        cmd = g.step(None if target == "bad" else target, dt, reason="hand_lost" if target is None else None)
-        q = np.asarray(cmd.joints_deg)
-        assert np.all(np.isfinite(q))
-        assert np.all(q >= lim[:, 0]) and np.all(q <= lim[:, 1])
-        allowed = vmax * (min(dt, config.safety.max_step_dt_s) if math.isfinite(dt) and dt > 0 else 0.0)
-        assert np.all(np.abs(q - prev) <= allowed + 1e-9)
-        assert g.keepout.violation(q) is None or np.allclose(q, prev)
-        prev = q
+    lo, hi = lim[:, 0] + config.safety.limit_margin_deg, lim[:, 1] - config.safety.limit_margin_deg
+    tally = hs.MoveTally()
+
+    held_by_volume = [0]
+    mapper = Mapper(config.mapping)
+
+    @settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+    @given(
+        segments=hs.streams,
+        speed=st.floats(5.0, 1000.0),
+        start=hs.inside,
+        post=st.one_of(st.none(), hs.inside),
+    )
+    def run(segments, speed, start, post):
+        g = SafetyGate(config.arm, config.safety)
+        g.set_moving_speed(speed)
+        g.reset(READY)
+        if post is not None:  # a run-time box in the working region (the operator's), unless the arm is in it
+            c = np.asarray(mapper.map(hs.BOX_CENTRE + np.asarray(post) * hs.BOX_HALF).target_m)
+            with contextlib.suppress(ValueError):
+                g.add_keepout(KeepOutBox("post", tuple(c - 0.03), tuple(c + 0.03)), READY)
+        vmax = np.minimum(config.arm.max_speed_deg_s, speed)
+        prev = READY.copy()
+        for target, dt in _targets(config, hs.expand(segments, start)):
+            cmd = g.step(target, dt, reason="hand_lost" if target is None else None)
+            q = np.asarray(cmd.joints_deg)
+            # the invariants, at every step
+            assert np.all(np.isfinite(q))
+            assert np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9), (
+                f"{q} outside the limits less the margin"
+            )
+            allowed = vmax * (min(dt, config.safety.max_step_dt_s) if dt > 0 else 0.0)
+            assert np.all(np.abs(q - prev) <= allowed + 1e-9), f"step {q - prev} beyond {allowed} (dt {dt})"
+            assert cmd.speed_deg_s <= float(np.max(vmax)) + 1e-9
+            assert g.keepout.motion_violation(prev, q, cmd.speed_deg_s) is None, (
+                f"{prev} -> {q} enters a volume"
+            )
+            # could this step move the arm: a reachable target inside the limits and out of every volume, time
+            # advancing, more than 1 mm (frame {4}) from where the arm is
+            could = (
+                target is not None
+                and all(math.isfinite(x) for x in target)
+                and bool(np.all(np.asarray(target) >= lim[:, 0]) and np.all(np.asarray(target) <= lim[:, 1]))
+                and dt > 0
+                and float(np.linalg.norm(fk(config.arm, target) - fk(config.arm, prev))) > 1e-3
+                and g.keepout.violation(target) is None
+            )
+            if could and cmd.reason and cmd.reason.startswith("keepout:"):
+                # a hold in force, if true: the bounded step toward the target would enter a volume
+                step = prev + np.clip(np.clip(target, lo, hi) - prev, -allowed, allowed)
+                assert g.keepout.motion_violation(prev, step, cmd.speed_deg_s) is not None, cmd
+                held_by_volume[0] += 1
+                could = False
+            tally.add(could, bool(np.max(np.abs(q - prev)) > 0))
+            prev = q
+
+    run()
+    text = tally.report(record_property, "gate")
+    record_property("gate_held_by_a_volume", held_by_volume[0])
+    print(f"gate: {held_by_volume[0]} steps held short of a keep-out volume")
+    assert tally.eligible >= 2000, f"the streams gave too few steps that could move the arm: {text}"
+    assert tally.fraction >= 0.8, text
 
 
 def test_compiled_keepout_agrees_with_the_sampled_points(config):

@@ -1,14 +1,22 @@
-"""The firmware's joint path is the motion model's: a `c` move over a real pty to the emulated board, its servos'
-positions read while it runs, compared with arm/motion.py's synchronised path (and not the equal-speed one)."""
+"""The joint path the servos really run is the motion model's: a `c` move over a real pty to the emulated board
+(the firmware's move_to), and the same move from the direct-bus backend through dynamixel-sdk to the emulated
+servo bus; the servos' positions read while it runs, compared with arm/motion.py's synchronised path, the one
+the keep-out check tests (and not the equal-speed one it used to assume)."""
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import pytest
 
 from palmpick.control.keepout import KeepOut
+from palmpick.robots.dynamixel import open_bus
 from palmpick.robots.lower import open_lower
-from tests.lower_fixtures import emulator, quick_cfg  # noqa: F401
+from palmpick.robots.lower.emulator import start_emulator
+from tests.lower_fixtures import quick_config
+
+DELTAS = [(36.0, -12.0, -30.0, 9.0), (-8.0, 24.0, -45.0, -30.0)]
 
 
 def _snapshot(emu, arm) -> np.ndarray:
@@ -30,28 +38,34 @@ def _equal_speed_path(a, b, n=2000) -> np.ndarray:
     return a + np.sign(d) * np.minimum(np.abs(d), s)
 
 
-@pytest.mark.parametrize("delta", [(36.0, -12.0, -30.0, 9.0), (-8.0, 24.0, -45.0, -30.0)])
-def test_the_emulated_firmware_moves_on_the_models_path(emulator, quick_cfg, delta):  # noqa: F811
-    arm = quick_cfg.arm
-    robot = open_lower(emulator.port, quick_cfg)
-    try:
-        robot.connect()
-        start = _snapshot(emulator, arm)
-        goal = start + np.array(delta)
-        speed = 40.0  # the largest move (36 / 45 deg) takes about a second: many snapshots on the way
-        robot.command_joints(tuple(goal), speed)
-        samples = []
-        while True:
-            robot.state()  # a line on the link now and then: the board's watchdog would hold a silent host
-            q = _snapshot(emulator, arm)
-            samples.append(q)
-            if np.max(np.abs(q - goal)) < 0.5 or len(samples) > 5000:
-                break
-    finally:
-        robot.close()
+@pytest.mark.parametrize("backend", ["lower", "dynamixel"])
+@pytest.mark.parametrize("delta", DELTAS)
+def test_the_servos_move_on_the_models_path(backend, delta):
+    cfg = quick_config()
+    arm = cfg.arm
+    with start_emulator(cfg, servos_only=backend == "dynamixel") as emu:
+        # the board (its firmware plans the speeds), or dynamixel-sdk on the bare bus (palmpick plans them)
+        robot = open_lower(emu.port, cfg) if backend == "lower" else open_bus(emu.port, cfg, 50.0)
+        try:
+            robot.connect()
+            start = _snapshot(emu, arm)
+            goal = start + np.array(delta)
+            speed = 40.0  # the largest move (36 / 45 deg) takes about a second: many snapshots on the way
+            robot.command_joints(tuple(goal), speed)
+            samples = []
+            while True:
+                if backend == "lower":
+                    robot.state()  # a line on the link now and then: the board's watchdog holds a silent host
+                time.sleep(0.003)  # a few hundred snapshots a move are plenty
+                q = _snapshot(emu, arm)
+                samples.append(q)
+                if np.max(np.abs(q - goal)) < 0.5 or len(samples) > 20000:
+                    break
+        finally:
+            robot.close()
     assert np.max(np.abs(samples[-1] - goal)) < 0.5, f"the move never arrived: {samples[-1]} for {goal}"
     # the path the keep-out check tests (control/keepout.py), sampled finely
-    keepout = KeepOut(arm, quick_cfg.safety)
+    keepout = KeepOut(arm, cfg.safety)
     keepout.motion_step_deg = 0.01
     path = keepout.motion_poses(start, goal, speed)
     # The emulated servos move continuously (servo_emu.cpp: position += speed x elapsed time at every update)
@@ -65,10 +79,10 @@ def test_the_emulated_firmware_moves_on_the_models_path(emulator, quick_cfg, del
     equal = _equal_speed_path(start, goal)
     off = max(_distance_to_path(q, equal) for q in moving)
     print(
-        f"{len(samples)} snapshots ({len(moving)} mid-move); worst |firmware - model| {worst:.2f} x the tolerance;"
+        f"{len(samples)} snapshots ({len(moving)} mid-move); worst |servos - model| {worst:.2f} x the tolerance;"
         f" the equal-speed path {off:.2f} deg off"
     )
     assert len(moving) >= 10, "too few snapshots while the arm moved to compare paths"
-    assert worst <= 1.0, f"firmware path off the model by {worst} tolerances (1 tick + 0.01 deg)"
+    assert worst <= 1.0, f"{backend}: the servos ran off the model by {worst} tolerances (1 tick + 0.01 deg)"
     # the comparison tells the models apart: on the equal-speed path the short joints would lead by degrees
-    assert off > 3.0, f"the equal-speed path is only {off:.2f} deg from the firmware's: the test cannot tell"
+    assert off > 3.0, f"the equal-speed path is only {off:.2f} deg from the servos': the test cannot tell"

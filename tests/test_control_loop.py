@@ -175,7 +175,8 @@ def test_double_tap_at_a_fruit_picks_it_into_the_basket(config):
     assert 300 < rec.double_tap_ms < 700 and rec.response_ms == pytest.approx(0.92)
     assert rig.sim.in_basket()[0] and not rig.sim.in_basket()[1]
     modes = [p["mode"] for tpc, _, p in rig.events if tpc == "mode" and "mode" in p]
-    assert modes[-2:] == ["drop", "ready"] or "drop" in modes
+    # the pick's drop mode, then ready again once it is done (and ready once more when the arm is back)
+    assert modes[modes.index("drop") :][:2] == ["drop", "ready"] and modes.count("drop") == 1
     assert rig.loop.stats.limit_violations == 0 and rig.sim.violations == {"position": 0, "speed": 0}
 
 

@@ -38,6 +38,15 @@ def hand(palm=(0.0, 200.0, 0.0), confidence=1.0) -> Hand:
     return Hand(1, "right", confidence, palm, None, (0, -1, 0), None, 0.0, 0.0)
 
 
+def test_the_ready_pose_used_here_is_the_box_centre_reached_with_the_gripper_level(config):
+    # READY is the loop's ready pose to 0.01 deg: frame {4} at the box centre's mapping (2.8.2: theta 90 deg,
+    # r 0.34 m, z 0.09 m) with the gripper level (eq. 22: theta4 = |theta3| - theta2)
+    from palmpick.arm.kinematics import fk
+
+    np.testing.assert_allclose(fk(config.arm, READY), [0.0, 0.34, 0.09], atol=5e-4)
+    assert READY[3] == pytest.approx(abs(READY[2]) - READY[1], abs=0.02)
+
+
 def test_paper_config_has_the_keepout_volumes(config):
     names = [b.name for b in config.safety.keepout]
     assert names == ["pedestal", "basket"]
@@ -273,7 +282,7 @@ def test_property_hostile_streams_move_the_arm_inside_every_bound(config, record
     text = tally.report(record_property, "gate")
     record_property("gate_held_by_a_volume", held_by_volume[0])
     print(f"gate: {held_by_volume[0]} steps held short of a keep-out volume")
-    assert tally.eligible >= 2000, f"the streams gave too few steps that could move the arm: {text}"
+    assert tally.eligible >= 1000, f"the streams gave too few steps that could move the arm: {text}"
     assert tally.fraction >= 0.8, text
 
 

@@ -105,6 +105,7 @@ def test_the_unreachable_sliver_is_reported_not_forced(arm):
     ik = solve(arm, m.target_m)
     # the kinematics names a theta3 beyond the designed 150 deg "interference" (the four-step choice's step 1)
     assert ik.joints_deg is None and ik.reason in ("interference", "theta3_range")
+    assert ik.candidates  # the branches were solved and each refused, not skipped
     assert all(c.joints_deg[2] < -150.0 or c.joints_deg[2] > 0 for c in ik.candidates)
     # a point at the centre is fine
     assert solve(arm, Mapper().map((0.0, 200.0, 0.0)).target_m).joints_deg is not None

@@ -55,8 +55,15 @@ def test_scene_is_seeded_and_inside_the_working_region(config):
 
 
 def test_sim_robot_is_a_robot(config, scene3):
+    import inspect
+
     sim = SimRobot(config, scene3)
-    assert isinstance(sim, Robot)
+    # the Robot protocol's every method, with its parameters in order (isinstance checks the names only)
+    for name, member in inspect.getmembers(Robot, inspect.isfunction):
+        if name.startswith("_"):
+            continue
+        want = list(inspect.signature(member).parameters)[1:]
+        assert list(inspect.signature(getattr(sim, name)).parameters) == want, name
     st = sim.connect()
     assert st.joints_deg == pytest.approx(tuple(config.arm.zero_pose_deg), abs=1e-6)
     assert sim.capabilities.can_pick and sim.capabilities.reports_fruit_held
@@ -173,12 +180,17 @@ def test_stop_during_a_pick_turns_the_knife_off_and_holds(config, scene3):
 
 
 def test_gripper_camera_renders_the_scene(config, scene3):
+    # the gripper 8 cm in front of fruit 0, level (eq. 22), as the operator approaches it
+    f = np.array(scene3.fruits[0].position_m)
+    r = math.hypot(f[0], f[1])
+    q = solve(config.arm, [f[0] * (r - 0.08) / r, f[1] * (r - 0.08) / r, f[2]]).joints_deg
+    assert q is not None and q[3] == pytest.approx(abs(q[2]) - q[1], abs=1e-6)
     code = (
         "from palmpick.config import load_config\n"
         "from palmpick.robots.sim.scene import make_scene\n"
         "from palmpick.robots.sim.robot import SimRobot\n"
         "from palmpick.robots.sim.camera import SimCamera, png_bytes\n"
-        "cfg = load_config(); sim = SimRobot(cfg, make_scene(cfg, 3, 7), initial_deg=[101.3, 65.1, -89.1, 24.0])\n"
+        f"cfg = load_config(); sim = SimRobot(cfg, make_scene(cfg, 3, 7), initial_deg={list(map(float, q))})\n"
         "cam = SimCamera(sim.model, 160, 120); img = cam.render(sim.data, 'gripper_cam')\n"
         "fruit = ((img[..., 0] > 180) & (img[..., 1] > 80) & (img[..., 1] < 180) & (img[..., 2] < 80)).mean()\n"
         "print(img.shape, round(float(img.std()), 1), round(float(fruit), 4), png_bytes(img)[:4] == b'\\x89PNG')\n"

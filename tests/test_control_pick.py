@@ -132,3 +132,17 @@ def test_carry_goes_through_the_via_pose(config):
     distinct = list(dict.fromkeys(goals))
     v = seq.carry_via_deg
     assert distinct == [(HOLD[0], *v), (seq.drop_pose_deg[0], *v), seq.drop_pose_deg]
+
+
+def test_the_planned_path_is_the_path_the_pick_commands(config):
+    # the host checks planned_path() against the keep-out volumes before it allows a pick: it must be every
+    # goal the phase machine then sends, in order (from the hold, through the carry, the drop, the return)
+    seq = config.pick
+    _, log, _ = run(seq)
+    goals = [o.joint_goal for _, o in log if o.joint_goal is not None]
+    executed = [g for i, g in enumerate(goals) if i == 0 or goals[i - 1] != g]
+    planned = PickRunner(seq).planned_path(HOLD, READY)
+    # the plan passes the drop's via pose twice (down to the basket and back up); the run holds at the drop
+    # through releasing, so its consecutive duplicates collapse the same way
+    assert executed == [p for i, p in enumerate(planned) if i == 0 or planned[i - 1] != p]
+    assert len(executed) == 7 and executed[0] == HOLD and executed[-1] == READY

@@ -35,15 +35,28 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
     scene = make_scene(config, 0, 0)
     tally = hs.MoveTally()
     unreachable = [0]
+    filtered = [0]  # frames whose raw palm was more than 1 mm off but the filter held the target
+    published: dict[str, np.ndarray] = {}
     physics = [0, 0]  # physics steps of the simulated arm beyond a limit, above a servo's top speed
 
-    @settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+    @settings(
+        max_examples=20,
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
     @given(
         segments=hs.streams, speed=st.one_of(st.floats(5.0, 60.0), st.floats(60.0, 1000.0)), start=hs.inside
     )
     def run(segments, speed, start):
         sim = SimRobot(config, scene)
         loop = ControlLoop(config, sim, sim.clock)
+        loop.bus.subscribe(
+            lambda topic, _ts, p: (
+                published.__setitem__("target", np.asarray(p["target_m"])) if topic == "target" else None
+            )
+        )
         loop.start()
         loop.set_setting("moving_speed_deg_s", speed)
         loop.set_collaborative(True)
@@ -58,6 +71,7 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
             now = sim.clock.now_s()
             ts = T0 + int(round(f.device_s * 1e6))
             fr = no_hand(ts, k) if f.palm is None else frame(ts, f.palm, confidence=f.confidence, fid=k)
+            published.clear()
             cmd = loop.on_frame(fr)
             # could this frame move the arm: a finite palm inside the box from a sure hand, both clocks
             # advancing, a reachable target more than 1 mm (frame {4}) from where the arm is, nothing held
@@ -72,12 +86,21 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
             advancing = fed_us is None or ts > fed_us
             could = inside and advancing and now > last_host
             if could:
-                target = np.asarray(mapper.map(f.palm).target_m)
-                if solve(config.arm, target, present).joints_deg is None:
+                # the target the loop steers to this frame: the filtered palm through eq. 28 (the filter's
+                # dead zone and spike hold keep it from the raw palm's; those frames are the filter's to hold)
+                target = published.get("target")
+                raw = np.asarray(mapper.map(f.palm).target_m)
+                if target is None:
+                    filtered[0] += 1
+                    could = False
+                elif solve(config.arm, target, present).joints_deg is None:
                     unreachable[0] += 1  # the arm must hold short of it: not a step that could move it
                     could = False
                 else:
-                    could = float(np.linalg.norm(target - fk(config.arm, present))) > 1e-3
+                    far = float(np.linalg.norm(target - fk(config.arm, present))) > 1e-3
+                    raw_far = float(np.linalg.norm(raw - fk(config.arm, present))) > 1e-3
+                    filtered[0] += raw_far and not far
+                    could = far
             if steerable and advancing:
                 fed_us = ts
             last_host = now
@@ -110,12 +133,19 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
     text = tally.report(record_property, "loop")
     record_property("loop_unreachable_targets", unreachable[0])
     print(f"loop: {unreachable[0]} frames pointed at a target with no IK solution (held)")
+    record_property("loop_held_by_the_filter", filtered[0])
+    print(
+        f"loop: {filtered[0]} frames whose palm moved but the filter (dead zone, spike hold) held the target"
+    )
     record_property("sim_steps_beyond_a_limit_above_the_configured_speed", physics[0])
     record_property("sim_steps_above_top_speed_above_the_configured_speed", physics[1])
     print(
         f"sim above the configured speed: {physics[0]} physics steps beyond a limit, {physics[1]} above top speed"
     )
     assert tally.eligible >= 500, f"the streams gave too few frames that could move the arm: {text}"
+    assert tally.eligible >= 2 * filtered[0], (
+        f"the filter held most of the stream: {filtered[0]} frames; {text}"
+    )
     assert tally.fraction >= 0.8, text
 
 

@@ -228,7 +228,13 @@ def test_property_hostile_streams_move_the_arm_inside_every_bound(config, record
     held_by_volume = [0]
     mapper = Mapper(config.mapping)
 
-    @settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+    @settings(
+        max_examples=40,
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
     @given(
         segments=hs.streams,
         speed=st.floats(5.0, 1000.0),

@@ -4,9 +4,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 export UV_PYTHON_DOWNLOADS := never
 
-.PHONY: setup demo test lint format fuzz bench firmware firmware-format firmware-arm
+.PHONY: setup demo test lint format fuzz bench firmware firmware-format firmware-arm firmware-image
 FW := firmware
-FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/shim $(FW)/platform \
+FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/shim $(FW)/platform $(FW)/image \
                -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.ino')
 FUZZ_SECONDS ?= 60
 setup:
@@ -23,7 +23,7 @@ format: setup
 	$(BIN)/ruff format src tests bench scripts
 	$(BIN)/ruff check --fix src tests bench scripts
 
-test: lint firmware-format firmware firmware-arm
+test: lint firmware-format firmware firmware-arm firmware-image fuzz
 	@$(BIN)/python -m compileall -q src  # palmpick's own bytecode, for the commands the tests start
 	$(BIN)/python -m pytest -q
 
@@ -42,7 +42,15 @@ firmware-arm:
 	  -DCMAKE_TOOLCHAIN_FILE=platform/opencm904/arm-none-eabi.cmake >/dev/null
 	cmake --build $(FW)/build-arm -j2
 
-# libFuzzer + ASan/UBSan over the line parser (and the controller behind it) and the Protocol 1.0 codec.
+# The image a user flashes (docs/flashing.md): the sketch + core + Dynamixel2Arduino + Servo + the board
+# package, built with its platform.txt recipes (firmware/image), size and vector table checked, a .bin.
+firmware-image:
+	@[ -f $(FW)/build-image/CMakeCache.txt ] || cmake -S $(FW)/image -B $(FW)/build-image \
+	  -DCMAKE_TOOLCHAIN_FILE=$(abspath $(FW)/image/toolchain.cmake) >/dev/null
+	cmake --build $(FW)/build-image -j2
+
+# libFuzzer + ASan/UBSan over the line parser (and the controller behind it) and the Protocol 1.0 codec,
+# FUZZ_SECONDS in total (part of `make test`); prints each target's run count, fails on a broken invariant.
 fuzz:
 	@[ -f $(FW)/build-fuzz/CMakeCache.txt ] || CXX=clang++ CC=clang cmake -S $(FW) -B $(FW)/build-fuzz \
 	  -DPALMPICK_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
@@ -50,8 +58,14 @@ fuzz:
 	mkdir -p $(FW)/build-fuzz/corpus_line $(FW)/build-fuzz/corpus_dxl
 	cp $(FW)/fuzz/seeds/line/* $(FW)/build-fuzz/corpus_line/
 	cp $(FW)/fuzz/seeds/dxl/* $(FW)/build-fuzz/corpus_dxl/
-	$(FW)/build-fuzz/fuzz_line -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 $(FW)/build-fuzz/corpus_line
-	$(FW)/build-fuzz/fuzz_dxl -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 $(FW)/build-fuzz/corpus_dxl
+	@for t in line dxl; do \
+	  log=$(FW)/build-fuzz/fuzz_$$t.log; \
+	  $(FW)/build-fuzz/fuzz_$$t -max_total_time=$$(( $(FUZZ_SECONDS) / 2 )) -max_len=512 \
+	    $$( [ -f $(FW)/fuzz/$$t.dict ] && echo -dict=$(FW)/fuzz/$$t.dict ) \
+	    -artifact_prefix=$(FW)/build-fuzz/ $(FW)/build-fuzz/corpus_$$t >$$log 2>&1 || { tail -n 40 $$log; \
+	    echo "fuzz_$$t: an invariant broke; the input is saved in $(FW)/build-fuzz/ (log: $$log)"; exit 1; }; \
+	  echo "fuzz_$$t: $$(grep -E '^Done [0-9]+ runs' $$log)"; grep -h ' totals: ' $$log || true; \
+	done
 
 bench: setup
 	$(BIN)/palmpick bench ik --json

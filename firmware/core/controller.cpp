@@ -15,11 +15,14 @@ int32_t abs32(int32_t v) {
 
 }  // namespace
 
-Controller::Controller(const BoardIo& io)
+Controller::Controller(const BoardIo& io, uint32_t board_pins)
     : io_(io),
+      board_pins_(board_pins),
       bus_(io.bus_port, io.clock, io.bus_dir, io.bus_baud),
       knife_(io.knife_gate),
-      harvest_(knife_, io.twist, io.gripper, *this) {}
+      harvest_(knife_, io.twist, io.gripper, *this) {
+  params_.set(kPins, static_cast<int32_t>(board_pins));  // so the `v` hash covers the wiring from boot
+}
 
 void Controller::begin() {
   knife_.off();
@@ -123,7 +126,9 @@ bool Controller::write_goals(const int32_t* cdeg, const uint16_t* speed_values) 
   uint8_t n = 0;
   for (int j = 0; j < kJoints; ++j) {
     const JointState& js = joints_[j];
-    if (!js.model) continue;
+    // Only to a servo found with the configured model: another model's ticks mean another angle (an MX-28
+    // told AX-12A tick 512 turns to -135 deg).
+    if (!js.model || !js.usable) continue;
     uint16_t tick = 0;
     if (!cdeg_to_ticks(*js.model, cdeg[j], &tick)) return false;
     ids[n] = js.id;
@@ -168,8 +173,14 @@ bool Controller::arrived(int32_t tolerance_cdeg) {
 }
 
 void Controller::present(int32_t* servo_cdeg) {
-  for (int j = 0; j < kJoints; ++j)
-    servo_cdeg[j] = joints_[j].present ? joints_[j].cdeg : joints_[j].goal_cdeg;
+  // What a pick plans from and comes back to: where the arm is, clamped into the limits in force (a 'p' may
+  // have narrowed them since the arm got there), so no goal the pick writes lies outside them.
+  for (int j = 0; j < kJoints; ++j) {
+    const int32_t v = joints_[j].present ? joints_[j].cdeg : joints_[j].goal_cdeg;
+    const int32_t lo = params_.get(static_cast<ParamIndex>(kLo1 + j));
+    const int32_t hi = params_.get(static_cast<ParamIndex>(kHi1 + j));
+    servo_cdeg[j] = v < lo ? lo : (v > hi ? hi : v);
+  }
 }
 
 bool Controller::pose_in_limits(const int32_t* pose) const {
@@ -453,6 +464,10 @@ void Controller::execute(const Command& c, const char* line, size_t len) {
       send(w, true, c.seq, letter);
       return;
     case Cmd::kParams:
+      if (harvest_.running()) {  // a pick's planned poses were checked against the limits it started with
+        nak(c.seq, "busy", nullptr, letter);
+        return;
+      }
       if (exec_params(c) && exec_hook_) exec_hook_(exec_ctx_, line, len);
       return;
   }
@@ -505,6 +520,10 @@ bool Controller::exec_params(const Command& c) {
     }
     if (idx[i] == kBaud && static_cast<uint32_t>(c.values[i]) != bus_.baud()) {
       nak(c.seq, "param", "baud", 'p');  // the bus baud is the board's, not settable over the link
+      return false;
+    }
+    if (idx[i] == kPins && static_cast<uint32_t>(c.values[i]) != board_pins_) {
+      nak(c.seq, "param", "pins", 'p');  // the image is built for another [board] wiring
       return false;
     }
   }

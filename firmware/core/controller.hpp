@@ -20,6 +20,8 @@ namespace pp {
 constexpr const char* kFirmwareVersion = "0.1.0";
 constexpr int kProtocolVersion = 1;
 constexpr int kJoints = 4;
+// The `pins` parameter (docs/protocol.md): knife, twist, gripper, DXL DIR pin, two decimal digits each.
+constexpr uint32_t kPaperWiring = 6070822;
 
 struct BoardIo {
   ByteStream& host;      // USB CDC (Serial) on the board, a pty in the emulator
@@ -57,7 +59,9 @@ struct JointState {
 
 class Controller : public ArmMotion {
  public:
-  explicit Controller(const BoardIo& io);
+  // board_pins: the image's [board] wiring; a host sending another `pins` is refused (docs/protocol.md).
+  // Not a BoardIo member: BoardIo stays an aggregate under arduino-cli's -std=gnu++11 (platform.txt).
+  explicit Controller(const BoardIo& io, uint32_t board_pins = kPaperWiring);
   void begin();
   void poll();
 
@@ -99,6 +103,7 @@ class Controller : public ArmMotion {
   void report_harvest_end();
 
   BoardIo io_;
+  uint32_t board_pins_;
   DxlBus bus_;
   Knife knife_;
   Harvest harvest_;

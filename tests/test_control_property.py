@@ -8,6 +8,7 @@ nor exceeds its servos' top speed; and the streams move the arm: of the frames t
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -35,6 +36,7 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
     scene = make_scene(config, 0, 0)
     tally = hs.MoveTally()
     unreachable = [0]
+    held_by_volume = [0]
     filtered = [0]  # frames whose raw palm was more than 1 mm off but the filter held the target
     published: dict[str, np.ndarray] = {}
     physics = [0, 0]  # physics steps of the simulated arm beyond a limit, above a servo's top speed
@@ -47,9 +49,12 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
         suppress_health_check=[HealthCheck.too_slow],
     )
     @given(
-        segments=hs.streams, speed=st.one_of(st.floats(5.0, 60.0), st.floats(60.0, 1000.0)), start=hs.inside
+        segments=hs.streams,
+        speed=st.one_of(st.floats(5.0, 60.0), st.floats(60.0, 1000.0)),
+        start=hs.inside,
+        post=st.one_of(st.none(), hs.inside),
     )
-    def run(segments, speed, start):
+    def run(segments, speed, start, post):
         sim = SimRobot(config, scene)
         loop = ControlLoop(config, sim, sim.clock)
         loop.bus.subscribe(
@@ -61,6 +66,11 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
         loop.set_setting("moving_speed_deg_s", speed)
         loop.set_collaborative(True)
         loop.tracking = True  # steer from the first frame: the hardest case (no ramp to the ready pose first)
+        if post is not None:  # a run-time box in the working region (the operator's), unless the arm is in it
+            c = np.asarray(mapper.map(hs.BOX_CENTRE + np.asarray(post) * hs.BOX_HALF).target_m)
+            box = {"name": "post", "min_m": (c - 0.05).tolist(), "max_m": (c + 0.05).tolist()}
+            with contextlib.suppress(ValueError):
+                loop.set_setting("keepout_add", box)
         vmax = np.minimum(config.arm.max_speed_deg_s, speed)
         prev, t_prev = np.array(sim.joints_deg()), sim.clock.now_s()
         fed_us = None  # the last device stamp the filter took (it takes only later ones)
@@ -101,6 +111,15 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
                     raw_far = float(np.linalg.norm(raw - fk(config.arm, present))) > 1e-3
                     filtered[0] += raw_far and not far
                     could = far
+                    if far and cmd is not None and (cmd.reason or "").startswith("keepout:"):
+                        # a hold in force, if true: the target, or the bounded step toward it, is in a volume
+                        qt = np.asarray(solve(config.arm, target, prev).joints_deg)
+                        bound = vmax * min(now - t_prev, config.safety.max_step_dt_s)
+                        step = prev + np.clip(np.clip(qt, lo, hi) - prev, -bound, bound)
+                        ko = loop.safety.keepout
+                        assert ko.violation(qt) or ko.motion_violation(prev, step, cmd.speed_deg_s), cmd
+                        held_by_volume[0] += 1
+                        could = False
             if steerable and advancing:
                 fed_us = ts
             last_host = now
@@ -133,6 +152,8 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
     text = tally.report(record_property, "loop")
     record_property("loop_unreachable_targets", unreachable[0])
     print(f"loop: {unreachable[0]} frames pointed at a target with no IK solution (held)")
+    record_property("loop_held_by_a_volume", held_by_volume[0])
+    print(f"loop: {held_by_volume[0]} frames held short of a keep-out volume")
     record_property("loop_held_by_the_filter", filtered[0])
     print(
         f"loop: {filtered[0]} frames whose palm moved but the filter (dead zone, spike hold) held the target"
@@ -147,6 +168,9 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
         f"the filter held most of the stream: {filtered[0]} frames; {text}"
     )
     assert tally.fraction >= 0.8, text
+    assert held_by_volume[0] > 0, (
+        "no stream drove the arm at a keep-out volume: the keep-out check went untested"
+    )
 
 
 @pytest.mark.xfail(

@@ -248,7 +248,7 @@ def test_property_hostile_streams_move_the_arm_inside_every_bound(config, record
         if post is not None:  # a run-time box in the working region (the operator's), unless the arm is in it
             c = np.asarray(mapper.map(hs.BOX_CENTRE + np.asarray(post) * hs.BOX_HALF).target_m)
             with contextlib.suppress(ValueError):
-                g.add_keepout(KeepOutBox("post", tuple(c - 0.03), tuple(c + 0.03)), READY)
+                g.add_keepout(KeepOutBox("post", tuple(c - 0.05), tuple(c + 0.05)), READY)
         vmax = np.minimum(config.arm.max_speed_deg_s, speed)
         prev = READY.copy()
         for target, dt in _targets(config, hs.expand(segments, start)):
@@ -290,6 +290,9 @@ def test_property_hostile_streams_move_the_arm_inside_every_bound(config, record
     print(f"gate: {held_by_volume[0]} steps held short of a keep-out volume")
     assert tally.eligible >= 1000, f"the streams gave too few steps that could move the arm: {text}"
     assert tally.fraction >= 0.8, text
+    assert held_by_volume[0] > 0, (
+        "no stream drove the arm at a keep-out volume: the keep-out check went untested"
+    )
 
 
 def test_compiled_keepout_agrees_with_the_sampled_points(config):

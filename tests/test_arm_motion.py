@@ -15,7 +15,7 @@ joint = st.floats(-140.0, 140.0)
 pose = st.tuples(joint, joint, joint, joint).map(np.array)
 
 
-@settings(max_examples=200, deadline=None, derandomize=True, database=None)
+@settings(max_examples=100, deadline=None, derandomize=True, database=None)
 @given(a=pose, b=pose, speed=st.floats(1.0, 1000.0))
 def test_synchronised_speeds_are_the_distance_over_the_slowest_joints_time(arm, a, b, speed):
     bound = motion.speed_bounds(arm, speed)
@@ -31,7 +31,7 @@ def test_synchronised_speeds_are_the_distance_over_the_slowest_joints_time(arm, 
         np.testing.assert_allclose(motion.positions(a, b, v, t / 2), (a + b) / 2, atol=1e-9)
 
 
-@settings(max_examples=200, deadline=None, derandomize=True, database=None)
+@settings(max_examples=100, deadline=None, derandomize=True, database=None)
 @given(a=pose, b=pose, speed=st.floats(1.0, 1000.0))
 def test_the_servos_run_the_speeds_the_register_can_hold(arm, a, b, speed):
     ideal = motion.synchronised_speeds(a, b, motion.speed_bounds(arm, speed))

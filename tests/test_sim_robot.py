@@ -55,8 +55,15 @@ def test_scene_is_seeded_and_inside_the_working_region(config):
 
 
 def test_sim_robot_is_a_robot(config, scene3):
+    import inspect
+
     sim = SimRobot(config, scene3)
-    assert isinstance(sim, Robot)
+    # the Robot protocol's every method, with its parameters in order (isinstance checks the names only)
+    for name, member in inspect.getmembers(Robot, inspect.isfunction):
+        if name.startswith("_"):
+            continue
+        want = list(inspect.signature(member).parameters)[1:]
+        assert list(inspect.signature(getattr(sim, name)).parameters) == want, name
     st = sim.connect()
     assert st.joints_deg == pytest.approx(tuple(config.arm.zero_pose_deg), abs=1e-6)
     assert sim.capabilities.can_pick and sim.capabilities.reports_fruit_held
@@ -173,12 +180,17 @@ def test_stop_during_a_pick_turns_the_knife_off_and_holds(config, scene3):
 
 
 def test_gripper_camera_renders_the_scene(config, scene3):
+    # the gripper 8 cm in front of fruit 0, level (eq. 22), as the operator approaches it
+    f = np.array(scene3.fruits[0].position_m)
+    r = math.hypot(f[0], f[1])
+    q = solve(config.arm, [f[0] * (r - 0.08) / r, f[1] * (r - 0.08) / r, f[2]]).joints_deg
+    assert q is not None and q[3] == pytest.approx(abs(q[2]) - q[1], abs=1e-6)
     code = (
         "from palmpick.config import load_config\n"
         "from palmpick.robots.sim.scene import make_scene\n"
         "from palmpick.robots.sim.robot import SimRobot\n"
         "from palmpick.robots.sim.camera import SimCamera, png_bytes\n"
-        "cfg = load_config(); sim = SimRobot(cfg, make_scene(cfg, 3, 7), initial_deg=[101.3, 65.1, -89.1, 24.0])\n"
+        f"cfg = load_config(); sim = SimRobot(cfg, make_scene(cfg, 3, 7), initial_deg={list(map(float, q))})\n"
         "cam = SimCamera(sim.model, 160, 120); img = cam.render(sim.data, 'gripper_cam')\n"
         "fruit = ((img[..., 0] > 180) & (img[..., 1] > 80) & (img[..., 1] < 180) & (img[..., 2] < 80)).mean()\n"
         "print(img.shape, round(float(img.std()), 1), round(float(fruit), 4), png_bytes(img)[:4] == b'\\x89PNG')\n"
@@ -192,20 +204,24 @@ def test_gripper_camera_renders_the_scene(config, scene3):
     assert float(fruit) > 0.01  # the orange fruit in front of the jaws is in view
 
 
-def test_servos_move_on_the_equal_speed_path_the_keepout_check_assumes(config, scene3):
+def test_servos_move_on_the_synchronised_path_the_keepout_check_assumes(config, scene3):
     from palmpick.control.keepout import KeepOut
 
-    sim = SimRobot(config, scene3, initial_deg=[60.0, 63.0, -115.0, 52.0])
-    sim.command_joints([120.0, 63.0, -100.0, 52.0], 60.0)
-    path = KeepOut(config.arm, config.safety).motion_poses(
-        [60.0, 63.0, -115.0, 52.0], [120.0, 63.0, -100.0, 52.0]
-    )
-    worst = 0.0
+    a, b = np.array([60.0, 63.0, -115.0, 52.0]), np.array([120.0, 63.0, -100.0, 52.0])
+    sim = SimRobot(config, scene3, initial_deg=a)
+    sim.command_joints(tuple(b), 60.0)
+    path = KeepOut(config.arm, config.safety).motion_poses(a, b, 60.0)
+    worst, elbow_at_90 = 0.0, None
     while sim.joints_deg()[0] < 119.0:
         sim.advance_to(sim.clock.now_s() + 0.02)
         q = np.array(sim.joints_deg())
         worst = max(worst, float(np.min(np.max(np.abs(path - q), axis=1))))
+        if elbow_at_90 is None and q[0] >= 90.0:
+            elbow_at_90 = q[2]
     assert worst < 1.5  # within the servo's tracking lag of the modelled path
+    # physics: the elbow runs 15 deg in the waist's 1 s, so it is half-way (-107.5) when the waist is
+    # (equal speeds would have it at -100 already); the lag of both joints blurs this by well under 1.5 deg
+    assert elbow_at_90 == pytest.approx(-107.5, abs=1.5)
 
 
 def test_the_pick_never_moves_faster_than_the_moving_speed_sent(config, scene3):

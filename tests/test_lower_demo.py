@@ -6,10 +6,11 @@ from __future__ import annotations
 import json
 
 from palmpick.link.codec import check_crc
+from palmpick.robots.lower import open_lower
 from palmpick.robots.lower.emulator import start_emulator
 from tests.conftest import run_cli
 from tests.hand_fixtures import data_file
-from tests.lower_fixtures import quick_config
+from tests.lower_fixtures import operator_reset, quick_config
 
 
 def test_demo_drives_the_emulated_board(tmp_path, record_property):
@@ -17,6 +18,17 @@ def test_demo_drives_the_emulated_board(tmp_path, record_property):
     log = tmp_path / "exec.log"
     recording = data_file("leapjs-playback/raw/wave.json.lz")
     with start_emulator(cfg, exec_log=str(log)) as emu:
+        # the board boots stopped: the demo, which has no operator of its own for a replayed hand, refuses
+        # to start and sends the board no motion line
+        refused = run_cli("demo", "--robot", f"serial:{emu.port}", "--hand", f"replay:{recording}",
+                          "--headless", "--json", timeout=60)  # fmt: skip
+        assert refused.returncode == 1 and "stop is latched" in refused.stderr, refused.stderr
+        assert [ln[0] for ln in log.read_text().splitlines() if ln] == ["p"] * 6
+        # the test is the operator: one deliberate Reset (a 'u' line) before the demo runs
+        lower = open_lower(emu.port, cfg)
+        lower.connect()
+        operator_reset(lower)
+        lower.close()
         r = run_cli("demo", "--robot", f"serial:{emu.port}", "--hand", f"replay:{recording}", "--headless",
                     "--json", timeout=240)  # fmt: skip
         stats = emu.stats()
@@ -27,10 +39,9 @@ def test_demo_drives_the_emulated_board(tmp_path, record_property):
     assert report["limit_violations"] == 0 and report["in_basket"] is None
     executed = [ln for ln in log.read_text().splitlines() if ln]
     controls = [ln for ln in executed if ln.startswith("c ")]
-    assert [ln[0] for ln in executed[:6]] == ["p"] * 6 and len(controls) > 50
-    # the board boots stopped: the demo's operator reset it once, said so, before the first motion line
-    assert lines[1] == {"type": "reset", "cause": "board stopped at connect", "by": "demo operator"}
-    assert executed[6][0] == "u" and [ln[0] for ln in executed].count("u") == 1
+    # refused run: 6 'p'; the operator's connect and Reset: 6 'p' and one 'u'; the demo: 6 'p', then motion
+    assert [ln[0] for ln in executed[:19]] == ["p"] * 12 + ["u"] + ["p"] * 6 and len(controls) > 50
+    assert [ln[0] for ln in executed].count("u") == 1  # the demo itself never resets the stop
     # every goal the board wrote is inside the servos' limits from the config
     limits = [sorted((j.to_ticks(j.limits_deg[0]), j.to_ticks(j.limits_deg[1]))) for j in cfg.arm.joints]
     for (lo, hi), (_id, _pos, goal, _torque) in zip(limits, stats["servos"], strict=True):

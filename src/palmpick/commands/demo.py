@@ -16,7 +16,7 @@ import threading
 import time
 
 from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, input_file, output_file, tcp_port
-from palmpick.errors import PalmpickError
+from palmpick.errors import InputError, PalmpickError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -219,13 +219,18 @@ def _other_hand(args: argparse.Namespace, cfg) -> int:
     wall0 = time.perf_counter()
     loop.start()
     if loop.stop_latched:
-        # The lower computer boots stopped (docs/protocol.md): the demo's scripted operator presses Reset
-        # once, at the mission's start and before any motion, and says so; a stop later in the run stays.
-        cause = loop.reset(by="demo operator")
-        _say(
-            args,
-            {"type": "reset", "cause": cause, "by": "demo operator"},
-            f"palmpick demo: the operator resets the stop ({cause})",
+        # The lower computer boots stopped and its stop latches (docs/protocol.md, "The stop latches"): only
+        # an operator's deliberate Reset releases it, never a command's start-up. A live or recorded hand has
+        # no scripted operator to press it, so the demo refuses to start, and moves nothing.
+        cause = loop.modes.stop_cause
+        close = getattr(source, "close", None)
+        if close:
+            close()
+        robot.close()
+        raise InputError(
+            f"the robot's stop is latched ({cause}): press Reset stop in `palmpick serve --robot "
+            f"{args.robot}` (or send `palmpick operator --send-reset` to its robot station), then run the "
+            "demo again"
         )
     loop.set_collaborative(True)
     t0 = None

@@ -30,13 +30,17 @@ def test_the_paper_config_keeps_todays_wiring():
     assert BoardConfig.from_dict(None) == cfg.board  # a config without [board] gets the same pins
 
 
-def test_an_unknown_key_names_file_section_key_and_the_closest_known_key():
+def test_an_unknown_key_names_file_section_key_and_the_closest_known_key(tmp_path):
+    text = PAPER.read_text().replace("knife_pin =", "knife_pn =", 1)
+    assert text != PAPER.read_text()
+    path = tmp_path / "my_robot.toml"
+    path.write_text(text)
     with pytest.raises(ConfigError) as exc:
-        RobotConfig.from_dict(_with_board(knife_pn=6), "my_robot.toml")
+        load_config(path)
     msg = str(exc.value)
-    assert exc.value.field == "board.knife_pn"
-    assert "my_robot.toml" in msg and "[board]" in msg and "'knife_pn'" in msg
-    assert "closest known key: 'knife_pin'" in msg
+    assert exc.value.field == "board"  # the section; the key is named in the message
+    assert "my_robot.toml" in msg and "board" in msg and "'knife_pn'" in msg
+    assert "did you mean knife_pin?" in msg
 
 
 def test_a_pwm_servo_on_a_pin_without_a_timer_channel_is_refused_with_the_pin_named():

@@ -77,9 +77,9 @@ def test_every_motion_letter_is_refused_at_boot_after_x_and_after_a_reboot(emula
         # the board reboots (a processor reset): stopped again; the host re-sends the parameters it lost,
         # never a reset
         emulator.control("reboot")
+        assert emulator.stats()["stopped"] is True  # answered by the new board: the reboot has happened
         with pytest.raises(RobotStopped, match="latched"):
             robot.zero()
-        assert emulator.stats()["stopped"] is True
         refused += assert_every_motion_refused(robot, emulator, quick_cfg)
         print(f"motion lines refused: {refused}")
         assert refused == 3 * len(motion_requests(quick_cfg))

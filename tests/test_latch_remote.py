@@ -151,4 +151,4 @@ def test_the_one_shot_command_sends_only_the_reset(rig):
 
 def test_the_one_shot_reset_takes_nothing_else():
     r = run_cli("operator", "--send-reset", "--engage", timeout=60)
-    assert r.returncode == 1 and "--send-reset" in r.stderr and "one-shot" in r.stderr
+    assert r.returncode == 2 and "--send-reset" in r.stderr and "one-shot" in r.stderr

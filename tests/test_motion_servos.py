@@ -14,7 +14,7 @@ from palmpick.control.keepout import KeepOut
 from palmpick.robots.dynamixel import open_bus
 from palmpick.robots.lower import open_lower
 from palmpick.robots.lower.emulator import start_emulator
-from tests.lower_fixtures import quick_config
+from tests.lower_fixtures import operator_reset, quick_config
 
 DELTAS = [(36.0, -12.0, -30.0, 9.0), (-8.0, 24.0, -45.0, -30.0)]
 
@@ -48,6 +48,8 @@ def test_the_servos_move_on_the_models_path(backend, delta):
         robot = open_lower(emu.port, cfg) if backend == "lower" else open_bus(emu.port, cfg, 50.0)
         try:
             robot.connect()
+            if backend == "lower":
+                operator_reset(robot)  # the board boots stopped (docs/protocol.md, "The stop latches")
             start = _snapshot(emu, arm)
             goal = start + np.array(delta)
             speed = 40.0  # the largest move (36 / 45 deg) takes about a second: many snapshots on the way

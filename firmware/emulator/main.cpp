@@ -233,17 +233,22 @@ struct Emulator {
 
   void pty_reconfigure(const FaultConfig& f) { pty.set_faults(f); }
 
-  bool pump_stdin(Controller* ctl, const RecordingOut* knife) {
+  // Reads what stdin holds into the buffer of control lines.
+  void read_stdin() {
     char buf[256];
     const ssize_t n = ::read(STDIN_FILENO, buf, sizeof(buf));
     if (n == 0) {
       g_stdin_open = false;  // stdin closed: keep serving until a signal
-      return true;
+      return;
     }
-    if (n < 0) return true;
-    stdin_buf.append(buf, static_cast<size_t>(n));
+    if (n > 0) stdin_buf.append(buf, static_cast<size_t>(n));
+  }
+
+  // Runs the buffered control lines up to and including a 'reboot' (which sets g_reboot): the lines after
+  // it (a 'stats', say) must meet the new board, so main() boots it before they run. False on "quit".
+  bool run_lines(Controller* ctl, const RecordingOut* knife) {
     size_t nl;
-    while ((nl = stdin_buf.find('\n')) != std::string::npos) {
+    while (!g_reboot && (nl = stdin_buf.find('\n')) != std::string::npos) {
       const std::string line = stdin_buf.substr(0, nl);
       stdin_buf.erase(0, nl + 1);
       if (!control_line(line, ctl, knife)) return false;
@@ -288,8 +293,14 @@ int main(int argc, char** argv) {
       ::poll(fds, 2, 5);
       if (fds[1].revents & (POLLIN | POLLHUP)) {
         if (fds[1].revents & POLLHUP && !(fds[1].revents & POLLIN)) g_stdin_open = false;
-        if (!emu.pump_stdin(nullptr, nullptr)) break;
+        emu.read_stdin();
       }
+      bool quit = false;
+      do {
+        g_reboot = false;  // the bare bus has no board to reboot
+        quit = !emu.run_lines(nullptr, nullptr);
+      } while (!quit && g_reboot);
+      if (quit) break;
       emu.pty.service(now_us());
       const uint32_t line_baud = emu.pty.host_baud() ? emu.pty.host_baud() : opt.baud;
       while (emu.pty.available() > 0) {
@@ -356,12 +367,19 @@ int main(int argc, char** argv) {
     ::poll(fds, 2, 2);
     if (fds[1].revents & (POLLIN | POLLHUP)) {
       if (fds[1].revents & POLLHUP && !(fds[1].revents & POLLIN)) g_stdin_open = false;
-      if (!emu.pump_stdin(&*ctl, &knife)) break;
+      emu.read_stdin();
     }
-    if (g_reboot) {
+    bool quit = false;
+    for (;;) {
+      if (!emu.run_lines(&*ctl, &knife)) {
+        quit = true;
+        break;
+      }
+      if (!g_reboot) break;
       g_reboot = false;
       boot();
     }
+    if (quit) break;
     emu.pty.service(now_us());
     // Run the loop until the host's bytes are consumed (poll() handles one line per call, like loop()).
     do {

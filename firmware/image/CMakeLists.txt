@@ -112,7 +112,7 @@ endif()
 add_custom_command(OUTPUT ${SKETCH_BUILD}/palmpick_board.h
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/gen_board_header.py ${PALMPICK_CONFIG}
           ${SKETCH_BUILD}/palmpick_board.h --variant ${VARIANT_DIR}/variant.cpp
-  DEPENDS ${PALMPICK_CONFIG} ${CMAKE_CURRENT_SOURCE_DIR}/gen_board_header.py ${REPO_DIR}/src/palmpick/board_config.py
+  DEPENDS ${PALMPICK_CONFIG} ${CMAKE_CURRENT_SOURCE_DIR}/gen_board_header.py ${REPO_DIR}/src/palmpick/board_config.py ${REPO_DIR}/src/palmpick/fields.py
           ${VARIANT_DIR}/variant.cpp
   COMMENT "palmpick_board.h from ${PALMPICK_CONFIG} [board]" VERBATIM)
 add_custom_command(OUTPUT ${SKETCH_BUILD}/palmpick_opencm904.ino.cpp

@@ -6,17 +6,18 @@ today's wiring as defaults. The image build (firmware/image) turns this section 
 `palmpick_board.h`; both check it against the board's pin table (variants/OpenCM904/variant.cpp of ROBOTIS'
 board package, copied below as `OPENCM904_PINS` and compared with the file by the build and the tests).
 
-Only the standard library is imported: the image build runs this module with a bare python3.
+Only the standard library and palmpick's own stdlib-only fields and errors are imported: the image build runs
+this module with a bare python3.
 """
 
 from __future__ import annotations
 
-import difflib
 import re
 from dataclasses import dataclass, fields
 from typing import Any
 
 from palmpick.errors import ConfigError
+from palmpick.fields import reject_unknown
 
 # variant.cpp g_Pin2PortMapArray: Arduino pin -> (GPIO port and pin, the timer channel a PWM output uses or
 # None where the table says NO_PWM). Pins 0..29: PINS_COUNT is 30 in variant.h (the drivers' arrays).
@@ -55,11 +56,7 @@ class BoardConfig:
         if not isinstance(raw, dict):
             raise ConfigError(field_name, f"{where} must be a table, got {raw!r}")
         known = [f.name for f in fields(cls)]
-        for key in raw:
-            if key not in known:
-                close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.0)
-                hint = f" (closest known key: {close[0]!r})" if close else ""
-                raise ConfigError(f"{field_name}.{key}", f"{where}: unknown key {key!r}{hint}")
+        reject_unknown(raw, known, field_name)  # the check every section shares (fields.py)
         values: dict[str, int] = {}
         for name in known:
             v = raw.get(name, getattr(cls, name))

@@ -1,18 +1,18 @@
-"""Shared by tests/test_remote_*.py: free loopback ports, a throwaway PKI, the recording to replay."""
+"""Shared by tests/test_remote_*.py: free loopback ports, a throwaway PKI and its bad certificates, one
+connection attempt, the recording to replay."""
 
 from __future__ import annotations
 
 import os
 import socket
+import subprocess
 from pathlib import Path
 
-import pytest
-
 from tests._wait import until
+from tests.hand_fixtures import data_file
 
-LEAP = Path(os.environ.get("PALMPICK_LEAP_DATA", Path(__file__).resolve().parents[1] / "../shared/data/leap"))
 # 367 frames at 100 Hz of one right hand moving to the operator's right (leapjs-playback, Apache-2.0)
-PADDLE = LEAP / "leapjs-playback/decoded/test-paddle-rightwards.json"
+PADDLE = "leapjs-playback/decoded/test-paddle-rightwards.json"
 
 
 # The robot station's hold bound is a scheduling bound: on this shared 2-core machine other work can starve
@@ -22,9 +22,7 @@ PRIORITY = ("--priority", "realtime") if os.geteuid() == 0 else ()
 
 
 def recording() -> Path:
-    if not PADDLE.is_file():
-        pytest.skip(f"shared Leap recordings not found at {LEAP} (set PALMPICK_LEAP_DATA)")
-    return PADDLE
+    return data_file(PADDLE)
 
 
 def free_port() -> int:
@@ -35,3 +33,62 @@ def free_port() -> int:
 
 def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.01):
     return until(pred, timeout_s, period_s)
+
+
+def try_connect(port: int, tls, host: str = "127.0.0.1") -> str | None:
+    """One attempt to open a Zenoh session to host:port (tls/ with `tls` files, else plain tcp/).
+
+    Returns None if it opened (then closes it), else Zenoh's reason. `connect/timeout_ms` 0 makes one
+    attempt and `exit_on_failure` turns its failure into an error at open: the reason is the refusal
+    itself (a TLS alert from the far side, this side's certificate check, the far side hanging up), not a
+    timeout the test chose."""
+    from palmpick.errors import ConfigError
+    from palmpick.remote.zsession import ZenohOptions, open_session
+
+    proto = "tcp" if tls is None else "tls"
+    opts = ZenohOptions(
+        connect=(f"{proto}/{host}:{port}",),
+        tls=tls,
+        extra={"connect/exit_on_failure": True, "connect/timeout_ms": 0},
+    )
+    try:
+        s = open_session(opts)
+    except ConfigError as exc:
+        return str(exc)
+    s.close()
+    return None
+
+
+def expired_cert(pki: Path, name: str, out: Path) -> tuple[Path, Path]:
+    """A key and a certificate for `name`, signed by pki's CA, valid January 2020 only.
+
+    `openssl x509 -days` counts from now; `openssl ca` takes explicit -startdate/-enddate, so no clock
+    needs changing. Returns (certificate, key), the order TlsFiles takes after the CA."""
+    work = out / f"expired-{name}"
+    work.mkdir(parents=True)
+    (work / "index.txt").write_text("")
+    (work / "serial").write_text("1000\n")
+    (work / "ca.cnf").write_text(
+        f"[ca]\ndefault_ca = d\n[d]\ndatabase = {work}/index.txt\nnew_certs_dir = {work}\n"
+        f"serial = {work}/serial\ndefault_md = sha256\npolicy = p\nunique_subject = no\n"
+        "[p]\ncommonName = supplied\n"
+    )
+    (work / "ext").write_text(
+        "subjectAltName=DNS:localhost,IP:127.0.0.1\nbasicConstraints=CA:FALSE\n"
+        "keyUsage=digitalSignature\nextendedKeyUsage=serverAuth,clientAuth\n"
+    )
+    key, csr, pem = work / f"{name}.key", work / f"{name}.csr", work / f"{name}.pem"
+    for cmd in (
+        ["req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
+        + ["-keyout", str(key), "-out", str(csr), "-subj", f"/CN={name}"],
+        ["ca", "-batch", "-notext", "-config", str(work / "ca.cnf"), "-cert", str(pki / "ca.pem")]
+        + ["-keyfile", str(pki / "ca.key"), "-in", str(csr), "-out", str(pem), "-extfile", str(work / "ext")]
+        + ["-startdate", "20200101000000Z", "-enddate", "20200201000000Z"],
+    ):
+        r = subprocess.run(["openssl", *cmd], capture_output=True, text=True, check=False)
+        assert r.returncode == 0, r.stderr
+    dates = subprocess.run(
+        ["openssl", "x509", "-in", str(pem), "-noout", "-enddate"], capture_output=True, text=True, check=True
+    )
+    assert dates.stdout.strip() == "notAfter=Feb  1 00:00:00 2020 GMT", dates.stdout
+    return pem, key

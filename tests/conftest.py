@@ -1,12 +1,47 @@
+"""What every test shares: the configs, the installed command, and ONE rule for what may be missing.
+
+The rule (for the shared Leap recordings, tests/hand_fixtures.py, and the optional extras below): a test
+whose data or extra is not on this machine is skipped with one reason that says how to get it; under
+CI=true (CI installs everything: make setup, the shared data) the same test FAILS, so CI can never pass
+by skipping. The terminal summary says how many recordings the run read.
+"""
+
+import importlib
 import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-LEAP_DATA = Path(os.environ.get("PALMPICK_LEAP_DATA", REPO.parent / "shared" / "data" / "leap"))
+IN_CI = os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
+
+# import name -> how a user gets it (pyproject's optional dependencies, make setup installs them all)
+EXTRAS = {
+    "zenoh": "pip install 'palmpick[remote]'",
+    "cv2": "pip install 'palmpick[camera]'",
+    "mujoco": "pip install 'palmpick[sim]'",
+    "viser": "pip install 'palmpick[ui]'",
+    "playwright": "pip install 'palmpick[ui]'",
+    "mcap": "pip install 'palmpick[record]'",
+}
+
+
+def unavailable(reason: str) -> NoReturn:
+    """What this test needs is not here: skip saying so, or fail under CI=true."""
+    if IN_CI:
+        pytest.fail(f"{reason} (CI=true: CI must have it, so this fails instead of skipping)", pytrace=False)
+    pytest.skip(reason, allow_module_level=True)
+
+
+def need_extra(module: str):
+    """The optional extra `module` imported, or unavailable() (at module level: the module's tests)."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        unavailable(f"optional extra {module!r} is not installed ({EXTRAS.get(module, 'make setup')})")
 
 
 @pytest.fixture(scope="session")
@@ -21,6 +56,12 @@ def config():
     from palmpick.config import load_config
 
     return load_config()
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    from tests import hand_fixtures
+
+    terminalreporter.write_line(hand_fixtures.summary_line())
 
 
 def run_cli(*args: str, stdin: str | None = None, timeout: float = 120) -> subprocess.CompletedProcess:

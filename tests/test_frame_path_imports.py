@@ -14,11 +14,9 @@ import subprocess
 import sys
 import textwrap
 
-import pytest
+from tests.hand_fixtures import data_file
 
-from tests.conftest import LEAP_DATA
-
-TAPS = LEAP_DATA / "leapjs-plugins/decoded/finger-tap-54fps.json"
+TAPS = "leapjs-plugins/decoded/finger-tap-54fps.json"
 
 OPERATOR = """
     import sys, json
@@ -83,9 +81,7 @@ ROBOT = """
 
 
 def _run(script: str) -> dict:
-    if not TAPS.is_file():
-        pytest.skip(f"shared Leap recordings not found: {TAPS}")
-    code = f"PATH = {str(TAPS)!r}\n" + textwrap.dedent(script)
+    code = f"PATH = {str(data_file(TAPS))!r}\n" + textwrap.dedent(script)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout.strip().splitlines()[-1])

@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 try:  # tests/ is a package when it has __init__.py, a plain folder otherwise
-    from tests.hand_fixtures import FRAME_COUNTS, LEAP_DATA, data_file, need_data, recordings, stem
+    from tests.hand_fixtures import FRAME_COUNTS, data_file, is_recording, need_data, recordings, stem
 except ImportError:
-    from hand_fixtures import FRAME_COUNTS, LEAP_DATA, data_file, need_data, recordings, stem
+    from hand_fixtures import FRAME_COUNTS, data_file, is_recording, need_data, recordings, stem
 
 from palmpick.hand.sources.formats import RecordingError, iter_messages
 from palmpick.hand.sources.lz import LZError, decompress_from_base64
@@ -22,14 +22,19 @@ FILES = recordings()
 
 
 def test_the_shared_folder_has_every_recording():
-    need_data()
-    # 15 recordings as JSON; the 12 leapjs ones also as raw .lz
+    folder = need_data()
+    # 15 recordings as JSON; the 12 leapjs ones also as raw .lz: the manifest, the README and the folder agree
     assert sorted({stem(p) for p in FILES}) == sorted(FRAME_COUNTS)
-    assert sum(p.suffix == ".lz" for p in FILES) == 12
+    assert sum(p.endswith(".lz") for p in FILES) == 12
+    on_disk = sorted(
+        str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() and is_recording(str(p))
+    )
+    assert on_disk == FILES
 
 
-@pytest.mark.parametrize("path", [p for p in FILES if p.suffix == ".json"], ids=lambda p: p.name)
-def test_recording_replays_with_readme_frame_count_and_csv_palms(path):
+@pytest.mark.parametrize("rel", [p for p in FILES if p.endswith(".json")], ids=lambda p: Path(p).name)
+def test_recording_replays_with_readme_frame_count_and_csv_palms(rel):
+    path = data_file(rel)
     stats = FrameStats()
     frames = list(read_recording(path, stats))
     assert len(frames) == FRAME_COUNTS[stem(path)]
@@ -56,14 +61,16 @@ def test_recording_replays_with_readme_frame_count_and_csv_palms(path):
     assert n == sum(len(f.hands) for f in frames)
 
 
-@pytest.mark.parametrize("path", [p for p in FILES if p.suffix == ".lz"], ids=lambda p: p.name)
-def test_lz_decoder_is_byte_identical_to_the_decoded_file(path):
-    decoded = path.parent.parent / "decoded" / path.name.removesuffix(".lz")
+@pytest.mark.parametrize("rel", [p for p in FILES if p.endswith(".lz")], ids=lambda p: Path(p).name)
+def test_lz_decoder_is_byte_identical_to_the_decoded_file(rel):
+    path = data_file(rel)
+    decoded = data_file(rel.replace("/raw/", "/decoded/").removesuffix(".lz"))
     assert decompress_from_base64(path.read_text()) == decoded.read_text(encoding="utf-8")
 
 
 def test_lz_decoder_agrees_with_the_lzstring_package():
-    lzstring = pytest.importorskip("lzstring")
+    import lzstring  # a dependency of palmpick (pyproject), so never skipped
+
     text = data_file("leapjs-playback/raw/wave.json.lz").read_text()
     assert decompress_from_base64(text) == lzstring.LZString().decompressFromBase64(text)
     short = lzstring.LZString().compressToBase64('{"a": [1, 2, 3], "\u00e9": "\u4e2d"}')
@@ -161,9 +168,9 @@ def test_paced_replay_waits_the_recorded_intervals():
 
 
 def test_leap_data_dir_resolves_outside_the_repo():
-    need_data()
-    assert (LEAP_DATA / "README.md").is_file()
-    assert not LEAP_DATA.is_relative_to(Path(__file__).parents[1].resolve())  # never copied into the repo
+    folder = need_data()
+    assert (folder / "README.md").is_file()
+    assert not folder.is_relative_to(Path(__file__).parents[1].resolve())  # never copied into the repo
 
 
 def test_the_quirks_of_real_recordings_are_not_errors():

@@ -4,9 +4,7 @@ self-check window's verdicts, the dragged hand (through palmpick's own tap detec
 from __future__ import annotations
 
 import math
-import os
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,12 +17,11 @@ from palmpick.hmi.selfcheck import self_check
 from palmpick.hmi.state import InterfaceState
 from palmpick.record.leap_json import frame_to_leap_json
 from palmpick.signal.taps import TapDetector
-
-LEAP = Path(os.environ.get("PALMPICK_LEAP_DATA", Path(__file__).resolve().parents[1] / "../shared/data/leap"))
+from tests.hand_fixtures import data_file
 
 
 def test_hand_monitor_from_a_real_v6_frame(config) -> None:
-    frames = list(read_recording(LEAP / "leapjs-plugins/decoded/finger-tap-110fps.json"))
+    frames = list(read_recording(data_file("leapjs-plugins/decoded/finger-tap-110fps.json")))
     frame = next(f for f in frames if f.hands and f.hands[0].fingers)
     hand = frame.hands[0]
     shown = readouts.hand_from_leap_frame(frame_to_leap_json(frame), "right")

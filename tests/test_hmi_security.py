@@ -23,14 +23,20 @@ TOKEN = "s3cret-token-0123456789"
 PROTO = [f"viser-v{viser.__version__}"]
 
 
-def _ws(port: int, origin: str | None = None, headers: dict | None = None, host: str | None = None) -> int:
+def _ws(
+    port: int,
+    origin: str | None = None,
+    headers: dict | None = None,
+    host: str | None = None,
+    addr: str = "127.0.0.1",
+) -> int:
     """Open a WebSocket like a browser would; 101 if it opened (and a first message arrived), else the status.
 
     `host` is the name in the URL (and so in the Host header); the TCP connection always goes to
-    127.0.0.1, as it would after DNS rebinding."""
+    `addr`, as it would after DNS rebinding."""
 
     async def go() -> int:
-        sock = socket.create_connection(("127.0.0.1", port), timeout=10)
+        sock = socket.create_connection((addr, port), timeout=10)
         sock.setblocking(False)
         try:
             async with connect(
@@ -48,8 +54,10 @@ def _ws(port: int, origin: str | None = None, headers: dict | None = None, host:
     return asyncio.run(go())
 
 
-def _get(port: int, path: str = "/", headers: dict | None = None) -> http.client.HTTPResponse:
-    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+def _get(
+    port: int, path: str = "/", headers: dict | None = None, addr: str = "127.0.0.1"
+) -> http.client.HTTPResponse:
+    conn = http.client.HTTPConnection(addr, port, timeout=10)
     conn.request("GET", path, headers=headers or {})
     resp = conn.getresponse()
     resp.read()
@@ -132,8 +140,63 @@ def test_token_server_wants_the_token_everywhere() -> None:
         assert _ws(port, origin=own, headers={"Cookie": f"palmpick_token_{port}={TOKEN}"}) == 101
         assert _ws(port, origin=own, headers={"Cookie": f"palmpick_token_{port}=nope"}) == 401
         assert _ws(port, origin=None, headers={"Authorization": f"Bearer {TOKEN}"}) == 101
+        # a wrong Bearer token is refused, on the page and on the socket, even beside a right cookie:
+        # the header a script sends is the one it meant
+        for wrong in (f"{TOKEN}x", TOKEN[:-1], "", TOKEN.upper()):
+            bearer = {"Authorization": f"Bearer {wrong}"}
+            assert _get(port, headers=bearer).status == 401, wrong
+            assert _ws(port, origin=own, headers=bearer) == 401, wrong
+        both = {"Authorization": "Bearer nope-nope-nope-nope", "Cookie": f"palmpick_token_{port}={TOKEN}"}
+        assert _ws(port, origin=own, headers=both) == 401
+        assert _get(port, headers={"Authorization": f"Bearer {TOKEN}"}).status == 200
         # the token does not excuse a foreign origin
         assert _ws(port, origin="http://evil.example", headers={"Authorization": f"Bearer {TOKEN}"}) == 403
+    finally:
+        srv.stop()
+
+
+def test_an_allowed_origin_opens_and_only_it() -> None:
+    """A reverse proxy serves the page as https://robot.example: its WebSockets arrive with that Origin
+    and the proxy's Host, and allowed_origins lets exactly that origin in."""
+    srv = open_viser(AccessPolicy(allowed_origins=("https://robot.example",)), 0)
+    port = srv.get_port()
+    try:
+        assert _ws(port, origin="https://robot.example") == 101
+        assert _ws(port, origin=f"http://127.0.0.1:{port}") == 101  # its own page still opens
+        for near in (
+            "http://robot.example",  # another scheme is another origin
+            "https://robot.example:8443",  # another port
+            "https://robot.example.evil",  # a suffix
+            "https://evil.robot.example",  # a subdomain
+        ):
+            assert _ws(port, origin=near) == 403, near
+    finally:
+        srv.stop()
+
+
+def test_ipv6_loopback_host_header(loopback_server: int) -> None:
+    """[::1] is loopback: a browser that opened http://[::1]:port/ sends Host [::1]:port and its Origin."""
+    port = loopback_server
+    assert _get(port, headers={"Host": f"[::1]:{port}"}).status == 200
+    assert _get(port, headers={"Host": "[::1]"}).status == 200
+    assert _ws(port, origin=f"http://[::1]:{port}", host=f"[::1]:{port}") == 101
+    assert _ws(port, origin=f"http://[::1]:{port + 1}", host=f"[::1]:{port}") == 403
+    # a bracketed name that is not loopback is rebinding as much as evil.example is
+    assert _get(port, headers={"Host": f"[2001:db8::1]:{port}"}).status == 403
+
+
+def test_ipv6_loopback_bind() -> None:
+    """Listening on ::1 is loopback without a token, and serves [::1] only."""
+    if not socket.has_ipv6:
+        pytest.fail("this Python has no IPv6")
+    srv = open_viser(AccessPolicy(host="::1"), 0)
+    port = srv.get_port()
+    try:
+        assert _get(port, headers={"Host": f"[::1]:{port}"}, addr="::1").status == 200
+        assert _ws(port, origin=f"http://[::1]:{port}", host=f"[::1]:{port}", addr="::1") == 101
+        assert _ws(port, origin="http://evil.example", host=f"[::1]:{port}", addr="::1") == 403
+        with pytest.raises(OSError):
+            socket.create_connection(("127.0.0.1", port), timeout=2).close()
     finally:
         srv.stop()
 

@@ -6,9 +6,8 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-import pytest
-
 from tests._wait import until as _until
+from tests.conftest import need_extra, unavailable
 
 CHROMIUM = Path("/usr/bin/chromium")
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
@@ -29,8 +28,9 @@ def in_browser(scenario, *args) -> None:
     recursion depth mismatch" (seen here in pytest's summary, importing hypothesis). A separate thread
     keeps the test runner's own thread clean. Exceptions (assertions included) are re-raised here.
     """
+    need_extra("playwright")
     if not CHROMIUM.exists():
-        pytest.fail("Debian chromium is missing: run scripts/setup.sh (make setup), which installs it")
+        unavailable("Debian chromium is missing: run scripts/setup.sh (make setup), which installs it")
     failure: list[BaseException] = []
 
     def body() -> None:

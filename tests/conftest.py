@@ -8,6 +8,7 @@ by skipping. The terminal summary says how many recordings the run read.
 
 import importlib
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -41,7 +42,7 @@ def need_extra(module: str):
     try:
         return importlib.import_module(module)
     except ImportError:
-        unavailable(f"optional extra {module!r} is not installed ({EXTRAS.get(module, 'make setup')})")
+        unavailable(_extra_reason(module))
 
 
 @pytest.fixture(scope="session")
@@ -56,6 +57,48 @@ def config():
     from palmpick.config import load_config
 
     return load_config()
+
+
+def _extra_reason(module: str) -> str:
+    return f"optional extra {module!r} is not installed ({EXTRAS[module]})"
+
+
+_NO_MODULE = re.compile(r"No module named '([\w.]+)'")
+
+
+def _missing_extra(text: str) -> str | None:
+    """The extra a ModuleNotFoundError's text names, if it is one of EXTRAS."""
+    m = _NO_MODULE.search(text)
+    root = m.group(1).split(".")[0] if m else None
+    return root if root in EXTRAS else None
+
+
+# The same rule for a test module that imports an extra (itself or through palmpick, e.g. the simulator
+# needs mujoco) and for a test that imports one as it runs: without the extra, a skip that names it, not an
+# ImportError; under CI=true the failure stays, with the same words.
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    rep = outcome.get_result()
+    if rep.failed and not IN_CI and (module := _missing_extra(str(rep.longrepr))):
+        rep.outcome = "skipped"
+        rep.longrepr = (str(collector.path), 0, f"Skipped: {_extra_reason(module)}")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    exc = call.excinfo
+    if (
+        rep.failed
+        and not IN_CI
+        and exc is not None
+        and exc.errisinstance(ModuleNotFoundError)
+        and (module := _missing_extra(str(exc.value)))
+    ):
+        rep.outcome = "skipped"
+        rep.longrepr = (str(item.path), item.location[1] or 0, f"Skipped: {_extra_reason(module)}")
 
 
 def pytest_terminal_summary(terminalreporter) -> None:

@@ -85,6 +85,11 @@ def _digest(rel: str) -> str:
     return hashlib.sha256((LEAP_DATA / rel).read_bytes()).hexdigest()
 
 
+def leap_data_present() -> bool:
+    """Whether the folder is there (for what a module builds at import; its tests then call need_data)."""
+    return _state() is not None
+
+
 def need_data() -> Path:
     """The shared folder, whole: else unavailable() (absent) or an error naming the missing files."""
     state = _state()

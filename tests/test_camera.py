@@ -20,7 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-cv2 = pytest.importorskip("cv2")
+from tests.conftest import need_extra
+
+cv2 = need_extra("cv2")
 
 from palmpick.camera import (  # noqa: E402
     CameraSpec,

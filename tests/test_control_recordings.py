@@ -14,7 +14,7 @@ from palmpick.control.loop import ControlLoop
 from palmpick.hand.sources.replay import read_recording
 from palmpick.robots.sim.robot import SimRobot
 from palmpick.robots.sim.scene import make_scene
-from tests.conftest import LEAP_DATA
+from tests.hand_fixtures import data_file
 
 RECORDINGS = [
     "leapjs-plugins/raw/finger-tap-110fps.json.lz",
@@ -24,9 +24,7 @@ RECORDINGS = [
 
 
 def run(config, rel: str, max_frames: int = 1500):
-    path = LEAP_DATA / rel
-    if not path.exists():
-        pytest.skip(f"recording not found: {path}")  # the shared data lives outside the repository
+    path = data_file(rel)  # the shared data lives outside the repository
     from palmpick.arm.kinematics import solve
     from palmpick.mapping import Mapper
 
@@ -65,9 +63,7 @@ def test_recordings_never_break_limits_or_speed(config, rel):
 def test_low_confidence_frames_hold_the_arm(config):
     # confidence-demo's hand drops to 0.26; with a stricter threshold those frames must hold the arm
     strict = dataclasses.replace(config, safety=dataclasses.replace(config.safety, min_confidence=0.5))
-    path = LEAP_DATA / "leapjs-playback/raw/confidence-demo.json.lz"
-    if not path.exists():
-        pytest.skip(f"recording not found: {path}")
+    path = data_file("leapjs-playback/raw/confidence-demo.json.lz")
     frames = list(read_recording(path))
     unsure = sum(1 for f in frames for h in f.hands if h.confidence is not None and h.confidence < 0.5)
     assert unsure > 0

@@ -6,14 +6,13 @@ import copy
 import json
 import math
 
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 try:  # tests/ is a package when it has __init__.py, a plain folder otherwise
-    from tests.hand_fixtures import LEAP_DATA
+    from tests.hand_fixtures import data_file, leap_data_present, need_data
 except ImportError:
-    from hand_fixtures import LEAP_DATA
+    from hand_fixtures import data_file, leap_data_present, need_data
 
 from palmpick.hand.frame import HandFrame
 from palmpick.hand.intake import FrameIntake
@@ -42,7 +41,7 @@ nasty = st.one_of(
 
 
 def _real_frames() -> list[dict]:
-    if not LEAP_DATA.is_dir():
+    if not leap_data_present():  # the tests that use them say why (need_data)
         return []
     out = []
     for rel in (
@@ -50,7 +49,7 @@ def _real_frames() -> list[dict]:
         "jaanga-gestification/leapmotion-02.json",
         "leapjs-plugins/decoded/finger-tap-54fps.json",
     ):
-        msgs = [m for m in iter_messages(LEAP_DATA / rel) if isinstance(m, dict)]
+        msgs = [m for m in iter_messages(data_file(rel)) if isinstance(m, dict)]
         out += msgs[:: max(1, len(msgs) // 15)]
     return out
 
@@ -102,10 +101,10 @@ def test_random_json_is_counted_and_never_crashes(values):
     assert s.dropped == sum(s.reasons.values())
 
 
-@pytest.mark.skipif(not REAL, reason=f"shared Leap recordings not found at {LEAP_DATA}")
 @SETTINGS
 @given(st.data())
 def test_mutated_real_frames_are_dropped_or_still_valid(data):
+    need_data()
     frame = copy.deepcopy(data.draw(st.sampled_from(REAL)))
     for _ in range(data.draw(st.integers(1, 4))):
         paths = [p for p in _paths(frame) if p]
@@ -155,7 +154,6 @@ def test_garbage_jsonl_files_replay_to_counts(tmp_path_factory, lines):
     assert stats.dropped == sum(stats.reasons.values())
 
 
-@pytest.mark.skipif(not REAL, reason=f"shared Leap recordings not found at {LEAP_DATA}")
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     st.lists(
@@ -169,6 +167,7 @@ def test_garbage_jsonl_files_replay_to_counts(tmp_path_factory, lines):
 def test_garbage_over_the_real_wire_never_crashes_service_or_source(items, profile):
     from palmpick.hand.fake_leap import FakeLeapService, running
 
+    need_data()
     sentinel = dict(REAL[0], id=-7, timestamp=2**64)  # after anything: ends the run
     served = [x for x in items if isinstance(x, str | dict)] + [sentinel]
     seen: list[str] = []

@@ -4,7 +4,6 @@ the original recording replays."""
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pytest
@@ -14,8 +13,7 @@ from palmpick.hmi.drag_hand import DraggedHand
 from palmpick.record.leap_json import FRAME_TOPIC, RecordedSource
 from palmpick.record.mcap_reader import read_session
 from palmpick.record.mcap_writer import SessionRecorder
-
-LEAP = Path(os.environ.get("PALMPICK_LEAP_DATA", Path(__file__).resolve().parents[1] / "../shared/data/leap"))
+from tests.hand_fixtures import data_file
 
 
 def cli(*args: str) -> list[str]:
@@ -40,9 +38,7 @@ def _replay(path: Path) -> list[dict]:
     "name", ["leapjs-plugins/decoded/finger-tap-110fps.json", "jaanga-gestification/leapmotion-03.json"]
 )
 def test_recorded_session_replays_like_the_recording(tmp_path: Path, name: str) -> None:
-    src = LEAP / name
-    if not src.is_file():
-        pytest.fail(f"recording missing: {src} (set PALMPICK_LEAP_DATA)")
+    src = data_file(name)
     session = tmp_path / "s.mcap"
     with SessionRecorder(session) as rec:
         n = sum(1 for _ in RecordedSource(read_recording(src), rec))

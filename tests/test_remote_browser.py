@@ -12,12 +12,13 @@ import signal
 import pytest
 
 from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
+from tests.conftest import need_extra
 from tests.test_hmi_browser import _measured, _text, _until, in_browser, press
 from tests.test_remote_processes import Proc
 
 pytestmark = pytest.mark.browser
-pytest.importorskip("zenoh")
-pytest.importorskip("playwright")
+need_extra("zenoh")
+need_extra("playwright")
 
 
 def test_operator_page_shows_the_remote_arm_and_its_stop_reaches_the_robot():

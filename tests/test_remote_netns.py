@@ -18,11 +18,12 @@ import pytest
 
 from palmpick.remote.pki import make_pki
 from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
+from tests.conftest import need_extra
 from tests.test_remote_processes import EXE, Proc
 
 pytestmark = pytest.mark.netns
-pytest.importorskip("zenoh")
-pytest.importorskip("mujoco")
+need_extra("zenoh")
+need_extra("mujoco")
 
 
 def _ip(*args: str) -> subprocess.CompletedProcess:

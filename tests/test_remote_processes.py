@@ -20,9 +20,10 @@ import pytest
 
 from palmpick.remote.pki import make_pki
 from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
+from tests.conftest import need_extra
 
-pytest.importorskip("zenoh")
-pytest.importorskip("mujoco")
+need_extra("zenoh")
+need_extra("mujoco")
 
 EXE = str(Path(sys.executable).with_name("palmpick"))
 

@@ -20,9 +20,10 @@ from palmpick.remote.messages import Sender
 from palmpick.remote.operator_station import LeaseRefused, OperatorStation
 from palmpick.remote.zsession import ZenohOptions
 from tests._remote_helpers import free_port, recording, wait_for
+from tests.conftest import need_extra
 
-pytest.importorskip("zenoh")
-pytest.importorskip("mujoco")
+need_extra("zenoh")
+need_extra("mujoco")
 
 
 @pytest.fixture

@@ -17,19 +17,17 @@ from palmpick.signal.trigger import PickTrigger
 
 try:
     from tests.conftest import run_cli
-    from tests.hand_fixtures import LEAP_DATA, data_file, need_data
+    from tests.hand_fixtures import data_file, need_data, recordings
 except ImportError:  # pragma: no cover
     from conftest import run_cli
-    from hand_fixtures import LEAP_DATA, data_file, need_data
+    from hand_fixtures import data_file, need_data, recordings
 
 FINGER_TAP = "leapjs-plugins/decoded/finger-tap-54fps.json"
 
 
-def decoded() -> list[Path]:
-    """One copy of each recording (the decoded JSON; the raw .lz hold the same frames)."""
-    if not LEAP_DATA.is_dir():
-        return []
-    return sorted([*LEAP_DATA.glob("*/decoded/*.json"), *LEAP_DATA.glob("jaanga-gestification/*.json")])
+def decoded() -> list[str]:
+    """One copy of each recording (the decoded JSON; the raw .lz hold the same frames), from the manifest."""
+    return recordings("*/decoded/*.json") + recordings("jaanga-gestification/*.json")
 
 
 def run_trigger(frames):
@@ -47,9 +45,9 @@ def test_every_recording_is_there():
     assert len(decoded()) == 15
 
 
-@pytest.mark.parametrize("path", decoded(), ids=lambda p: p.stem)
-def test_no_false_pick_on_any_real_recording(path):
-    taps, picks = run_trigger(read_recording(path))
+@pytest.mark.parametrize("rel", decoded(), ids=lambda p: Path(p).stem)
+def test_no_false_pick_on_any_real_recording(rel):
+    taps, picks = run_trigger(read_recording(data_file(rel)))
     assert picks == [], [p.as_event() for p in picks]
 
 
@@ -57,12 +55,12 @@ def test_the_leaps_own_recogniser_fired_24_false_keytaps_on_them():
     need_data()
     ids = set()
     for name in ("wave", "flapping", "three-claps"):
-        for f in read_recording(LEAP_DATA / "leapjs-playback/decoded" / f"{name}.json"):
+        for f in read_recording(data_file(f"leapjs-playback/decoded/{name}.json")):
             ids |= {(name, g.get("id")) for g in f.gestures if g.get("type") == "keyTap"}
     assert len(ids) == 24
     # palmpick's palm gate finds no tap at all in the waving and flapping hands, and no pick in any of them
     for name in ("wave", "flapping", "three-claps"):
-        taps, picks = run_trigger(read_recording(LEAP_DATA / "leapjs-playback/decoded" / f"{name}.json"))
+        taps, picks = run_trigger(read_recording(data_file(f"leapjs-playback/decoded/{name}.json")))
         assert picks == []
         if name != "three-claps":
             assert taps == []

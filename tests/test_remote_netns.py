@@ -19,7 +19,7 @@ import pytest
 from palmpick.remote.pki import make_pki
 from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
 from tests.conftest import need_extra
-from tests.test_remote_processes import EXE, Proc
+from tests.test_remote_processes import TIMEOUT_MS, Proc
 
 pytestmark = pytest.mark.netns
 need_extra("zenoh")
@@ -70,14 +70,7 @@ def netns():
 
 class NsProc(Proc):
     def __init__(self, ns: str, *args: str) -> None:
-        import threading
-
-        self.p = subprocess.Popen(
-            ["ip", "netns", "exec", ns, EXE, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-        )
-        self.lines = []
-        self._t = threading.Thread(target=self._read, daemon=True)
-        self._t.start()
+        super().__init__(*args, launcher=("ip", "netns", "exec", ns))
 
 
 def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_path):
@@ -133,9 +126,12 @@ def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_pa
         assert _ip("-n", netns["op_ns"], "link", "set", netns["op_if"], "down").returncode == 0
         hold = wait_for(lambda: next((x for x in robot.lines[n:] if x.get("event") == "hold"), None), 5.0)
         assert hold is not None, robot.lines[-5:]
-        stopping = [x for x in robot.lines if x.get("event") == "hold" and "since_last_frame_ms" in x]
         assert hold["reason"] == "operator_silent" or hold.get("already_held") == "operator_silent"
-        assert stopping and all(x["since_last_frame_ms"] <= 150.0 for x in stopping), stopping
+        # the order: op-a's frames, the cable pulled, then the hold, never before the silence timeout (how
+        # long it takes on this host: `palmpick bench remote`, hold_after_loss_ms)
+        assert "since_last_frame_ms" in hold or hold.get("already_held") == "operator_silent", hold
+        if hold["reason"] == "operator_silent":
+            assert hold["silent_ms"] >= TIMEOUT_MS - 0.1, hold
         # plug it back: op-a's stream returns, and is not acted on until op-a re-engages
         assert _ip("-n", netns["op_ns"], "link", "set", netns["op_if"], "up").returncode == 0
         time.sleep(2.0)

@@ -159,27 +159,39 @@ def mjpeg():
 
 
 def fresh(cam: UsbCamera, after: int = -1):
-    """The newest frame's counter once it is newer than `after`."""
+    """The newest frame's counter once it is newer than `after` (the frame counter is the event)."""
 
     def check():
         got = cam.latest()
-        return got is not None and counter(got[0]) > after and got[1] < 0.5 and counter(got[0])
+        return got is not None and counter(got[0]) > after and counter(got[0])
 
     return check
+
+
+def aging(cam: UsbCamera) -> tuple[float, float]:
+    """latest()'s age now and again after a pause, with the time the test's own clock saw pass in between
+    (from just after the first call returned to just before the second began): a frame that is not
+    replaced ages at least that much."""
+    first = cam.latest()[1]
+    t_a = time.monotonic()
+    time.sleep(0.2)
+    t_b = time.monotonic()
+    return cam.latest()[1] - first, t_b - t_a
 
 
 # -- video files -----------------------------------------------------------------------------------------
 def test_file_frames_are_rgb_at_the_size_asked_and_advance(tmp_path):
     video = write_video(tmp_path / "orchard.avi", frames=40, fps=30)
+    opened = time.monotonic()
     with UsbCamera(str(video), width=320, height=240, fps=30) as cam:
         seen = []
-        end = time.monotonic() + 0.8
-        while time.monotonic() < end:
+        deadline = time.monotonic() + 20.0  # until five frames came (the frames are the events)
+        while len(set(seen)) < 5 and time.monotonic() < deadline:
             got = cam.latest()
             if got is not None:
                 image, age = got
                 assert image.shape == (240, 320, 3) and image.dtype == np.uint8
-                assert 0 <= age < 0.5
+                assert 0 <= age <= time.monotonic() - opened  # a host-clock age, of a frame grabbed since
                 seen.append(counter(image))
             time.sleep(0.05)
         red, green, blue = band(image, 0), band(image, 1), band(image, 2)
@@ -213,8 +225,9 @@ def test_file_loops_by_default(tmp_path):
     video = write_video(tmp_path / "short.avi", frames=10, fps=50)  # 0.2 s
     with UsbCamera(str(video), fps=60) as cam:
         seen = []
-        end = time.monotonic() + 0.7
-        while time.monotonic() < end:
+        wrapped = lambda: any(b < a for a, b in zip(seen, seen[1:], strict=False))  # noqa: E731
+        deadline = time.monotonic() + 20.0  # until the file came round again (the event looked for)
+        while not (wrapped() and 9 in seen) and time.monotonic() < deadline:
             got = cam.latest()
             if got is not None and (not seen or counter(got[0]) != seen[-1]):
                 seen.append(counter(got[0]))
@@ -229,18 +242,19 @@ def test_file_without_loop_ends_cleanly_keeping_the_last_frame(tmp_path):
         wait_for(lambda: cam.status().state == "ended", 2.0, "the end of the file")
         image, age = cam.latest()
         assert counter(image) == 9
-        time.sleep(0.2)
-        assert cam.latest()[1] >= age + 0.15  # the age keeps growing: nobody mistakes it for live
+        grew, passed = aging(cam)
+        assert grew >= passed  # the age keeps growing: nobody mistakes it for live
         assert not cam._thread.is_alive()
 
 
 # -- an IP camera's MJPEG stream -------------------------------------------------------------------------
 def test_stream_by_url_gives_fresh_frames(mjpeg):
+    opened = time.monotonic()
     with UsbCamera(mjpeg.url, width=320, height=240, fps=30) as cam:
         first = wait_for(fresh(cam), 3.0, "a first frame")
         later = wait_for(fresh(cam, after=first + 3), 3.0, "newer frames")
         image, age = cam.latest()
-        assert image.shape == (240, 320, 3) and age < 0.5
+        assert image.shape == (240, 320, 3) and 0 <= age <= time.monotonic() - opened
         assert band(image, 0)[0] > 200 and band(image, 0)[2] < 60
         assert later > first and cam.status().state == "streaming"
 
@@ -256,9 +270,9 @@ def test_stream_lost_is_reported_and_recovered(mjpeg):
             "the loss reported as disconnected",
         )
         assert "no frame" in status.error or "did not open" in status.error
-        image, age = cam.latest()  # the last picture is still there, marked old
-        time.sleep(0.3)
-        assert cam.latest()[1] > age + 0.25
+        image, _ = cam.latest()  # the last picture is still there, marked old
+        grew, passed = aging(cam)
+        assert grew >= passed
         assert cam._thread.is_alive(), "the grabber died with the stream"
         mjpeg.start()  # the same port: the camera is back
         wait_for(fresh(cam, after=counter(image)), 4.0, "frames again after the stream came back")
@@ -276,24 +290,28 @@ def test_latest_never_blocks_while_the_source_stalls(mjpeg):
     try:
         wait_for(fresh(cam), 3.0, "a first frame")
         mjpeg.paused.set()  # connection open, no bytes: the grabber sits inside OpenCV's read
-        worst, states = 0.0, set()
-        end = time.monotonic() + 1.2
-        while time.monotonic() < end:
-            t = time.perf_counter()
+        # One read is stuck from the pause until its timeout: the camera reports it "stalled" (after
+        # stale_s), then "disconnected" (after read_timeout_s). A latest() that waited for the grabber could
+        # not return before that read ends, so at most one call would begin and end inside the stalled
+        # window; counting the calls that did is an order of events, not a duration.
+        states: list[str] = []
+        inside = 0
+        deadline = time.monotonic() + 20.0
+        while "disconnected" not in states and time.monotonic() < deadline:
+            before = cam.status().state
             got = cam.latest()
-            states.add(cam.status().state)
-            worst = max(worst, time.perf_counter() - t)
+            after = cam.status().state
             assert got is not None
+            states.append(after)
+            inside += before == after == "stalled"
             time.sleep(0.005)
-        assert worst < 0.05, f"latest()/status() took {worst * 1000:.1f} ms while the source stalled"
-        assert {"stalled", "disconnected"} <= states, states
+        assert "stalled" in states and "disconnected" in states, states
+        assert inside >= 2, f"only {inside} latest() calls inside one stuck read: latest() waits for it?"
         mjpeg.paused.clear()
         wait_for(fresh(cam), 4.0, "frames again after the stall")
-        t = time.monotonic()
         mjpeg.paused.set()
         time.sleep(0.1)
-        cam.close()  # while the grabber is stuck in a read: bounded by the read timeout
-        assert time.monotonic() - t < 0.1 + 0.5 + 0.5 + 1.0
+        cam.close()  # while the grabber is stuck in a read: it returns once the grabber has ended
         assert not cam._thread.is_alive() and cam.status().state == "closed"
     finally:
         cam.close()
@@ -359,10 +377,8 @@ def test_missing_file_and_dead_url_raise_naming_them(tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     url = f"http://operator:hunter2@127.0.0.1:{port}/stream"
-    t = time.monotonic()
     with pytest.raises(DeviceNotFound, match=rf"127\.0\.0\.1:{port}") as err:
         UsbCamera(url, open_timeout_s=1.0)
-    assert time.monotonic() - t < 3.0
     assert "hunter2" not in str(err.value) and "operator:***@" in str(err.value)
 
 

@@ -30,7 +30,8 @@ def test_summary_line_only_without_frames(capsys):
         "dropped": 0,
         "hand_side": "right",
     }
-    assert isinstance(out[-1]["taps"], int) and isinstance(out[-1]["picks"], int)
+    # a waving hand taps nothing (the Leap's own recogniser saw keyTaps in it: test_signal_recordings.py)
+    assert out[-1]["taps"] == 0 and out[-1]["picks"] == 0
     assert all(r["type"] != "frame" for r in out)
 
 

@@ -86,15 +86,12 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     assert _until(lambda: "Palm centre (mm): (0.0, 200.0, 0.0)" in _text(page))
     assert "Hand: right, confidence 1.00" in _text(page) and "Fingers: 5 extended of 5" in _text(page)
 
-    # the dragged hand's double tap is recognised by the loop's own detector and starts the pick. The hand
-    # streams on the wall clock: on a starved host a stall can swallow a 0.14 s dip, so (like an operator,
-    # and like the demo's operator) the test taps again, at most three times; test_hmi_readouts.py checks
-    # the detection itself frame by frame.
-    for _ in range(3):
-        press(page.get_by_role("button", name="Double tap (pick)"))
-        if _until(lambda: "Mode: drop" in _text(page), 6):
-            break
-    assert "Mode: drop" in _text(page), "three double taps did not start a pick"
+    # the dragged hand's double tap is recognised by the loop's own detector and starts the pick: one press.
+    # The dragged hand samples each frame at its own scheduled instant and hands a stalled consumer the
+    # frames it missed (hmi/drag_hand.py), so a busy host delays the tap but cannot cut it out; the pick is
+    # awaited as an event. test_hmi_readouts.py checks the detection itself frame by frame.
+    press(page.get_by_role("button", name="Double tap (pick)"))
+    assert _until(lambda: "Mode: drop" in _text(page), 30), "the double tap did not start a pick"
     assert len(live.loop.picks) == 1 and live.loop.picks[0].accepted
     page.screenshot(path=str(ARTIFACTS / "hmi-picking.png"))
 

@@ -52,5 +52,9 @@ def test_serve_prints_the_url_serves_and_records(tmp_path: Path) -> None:
     assert frames[0].payload["hands"][0]["palmPosition"] == [0.0, 200.0, 0.0]
     states = s.topic("joints/state")  # the measured arm, published by the runner at 20 Hz
     assert len(states) > 40
-    assert states[0].payload["joints_deg"] == pytest.approx([90.0, 90.0, 0.0, 0.0], abs=0.5)  # zero mode
+    # zero mode: the arm starts at the configured zero pose (the config's, not a number copied from a run)
+    from palmpick.config import load_config
+
+    zero = list(load_config().arm.zero_pose_deg)
+    assert states[0].payload["joints_deg"] == pytest.approx(zero, abs=0.5)
     assert s.topic("mode")[0].payload["mode"] == "zero"

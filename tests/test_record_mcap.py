@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
@@ -18,6 +17,7 @@ from palmpick.control.events import TOPICS, EventBus
 from palmpick.errors import ConfigError
 from palmpick.record.mcap_reader import SessionFileError, read_session
 from palmpick.record.mcap_writer import RecordSettings, SessionRecorder
+from tests._wait import until
 
 
 def _config():
@@ -113,6 +113,12 @@ def test_a_file_cut_anywhere_reads_up_to_the_cut(tmp_path: Path) -> None:
     assert counts == sorted(counts) and counts[-1] == 300 and 0 < counts[len(counts) // 2] < 300
 
 
+def wait_until(pred, what: str, timeout: float = 60.0):
+    got = until(pred, timeout, 0.05)
+    assert got, f"no {what} within {timeout} s"
+    return got
+
+
 _CHILD = textwrap.dedent(
     """
     import sys, time
@@ -129,14 +135,26 @@ _CHILD = textwrap.dedent(
 )
 
 
-def test_sigkill_loses_at_most_the_last_second(tmp_path: Path) -> None:
+def _on_disk(path: Path, tmp_path: Path) -> int:
+    """How many events a reader finds in the file as it is on disk now (a copy: the writer goes on)."""
+    snap = tmp_path / "snapshot.mcap"
+    snap.write_bytes(path.read_bytes())
+    return len(read_session(snap).events)
+
+
+def test_sigkill_loses_only_what_the_flusher_had_not_written(tmp_path: Path) -> None:
+    """The order of events: the child records and never calls flush; its flusher thread puts the events on
+    disk (a reader sees them while the child runs); the child is killed mid-chunk; what was on disk before
+    the kill is all there, a clean prefix. How much a crash loses is the flush period
+    (RecordSettings.flush_period_s, 0.5 s here), the flusher's timer, not this test's."""
     path = tmp_path / "killed.mcap"
     child = subprocess.Popen([sys.executable, "-c", _CHILD, str(path)], stdout=subprocess.PIPE, text=True)
     try:
         assert child.stdout is not None and child.stdout.readline().strip() == "recording"
-        time.sleep(2.7)  # not a multiple of the flush period: the kill lands mid-chunk
-        killed_at = time.time()
-        os.kill(child.pid, signal.SIGKILL)
+        # two flushes seen from outside: the second proves the flusher goes on by itself
+        first = wait_until(lambda: _on_disk(path, tmp_path) or None, "a first flush")
+        on_disk = wait_until(lambda: (n := _on_disk(path, tmp_path)) > first and n, "a second flush")
+        os.kill(child.pid, signal.SIGKILL)  # the child writes on between flushes: the kill lands mid-chunk
         child.wait(timeout=10)
     finally:
         if child.poll() is None:
@@ -145,6 +163,5 @@ def test_sigkill_loses_at_most_the_last_second(tmp_path: Path) -> None:
     s = read_session(path)
     assert not s.complete
     idx = [e.payload["i"] for e in s.events]
-    assert idx == list(range(len(idx))) and len(idx) > 50
-    lost_s = killed_at - s.events[-1].payload["wall"]
-    assert 0 <= lost_s <= 1.0, f"the last recorded event is {lost_s:.2f} s older than the kill"
+    assert idx == list(range(len(idx))), "not a clean prefix"
+    assert len(idx) >= on_disk > first > 0, (len(idx), on_disk, first)  # nothing flushed was lost

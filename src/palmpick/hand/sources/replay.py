@@ -71,11 +71,18 @@ class ReplaySource:
         self.path = Path(path)
         self.speed = speed
         self.stats = FrameStats()
+        self._closed = False
         if not self.path.is_file():
             raise RecordingError(f"no such recording: {self.path}")
 
     def __iter__(self) -> Iterator[HandFrame]:
-        return paced(read_recording(self.path, self.stats), self.speed)
+        def until_closed() -> Iterator[HandFrame]:
+            for f in read_recording(self.path, self.stats):
+                if self._closed:  # a stopped source stops, as every HandSource does (sources/base.py)
+                    return
+                yield f
+
+        return paced(until_closed(), self.speed)
 
     def close(self) -> None:
-        pass
+        self._closed = True

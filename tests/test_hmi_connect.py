@@ -245,7 +245,7 @@ def _connect_on_the_page(browser, live, port, artifacts, text, press) -> None:
     page = browser.new_page(viewport={"width": 1200, "height": 1000})
     page.goto(live.interface.url)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=30_000)
-    assert _until(lambda: "connected: sim (MuJoCo)" in text(page) or "Mode:" in text(page), 30)
+    assert _until(lambda: "Mode:" in text(page), 30)  # the page is up and shows the mode
     press(page.get_by_text("Communication", exact=True))
     # viser's text inputs carry no accessible name: the input that follows the "Port" label
     field = (

@@ -145,8 +145,9 @@ def test_stale_reordered_and_malformed_hand_data_is_never_acted_on(rig):
     op = operator()
     _engage(op, st)
     frames = _frames()
+    received = st.stats.hand_received
     _stream(op, frames[:50])
-    time.sleep(0.05)
+    assert wait_for(lambda: st.stats.hand_received == received + 50, 10.0)  # all 50 counted, then
     applied = st.stats.hand_applied
     pub = op._hand_pub
     from palmpick.remote.messages import encode, hand_body
@@ -158,7 +159,7 @@ def test_stale_reordered_and_malformed_hand_data_is_never_acted_on(rig):
         "hand", hand_body(frames[51], frames[51].hands[0], frames[51].hands[0].palm_position)
     )
     pub.put(encode(newer))
-    time.sleep(0.05)
+    assert wait_for(lambda: st.stats.hand_received == received + 51, 10.0)
     q = st.loop.safety.last.copy()  # the command in force after the last good frame
     pub.put(encode(old))  # reordered: an older sequence number after a newer one
     stale = op.sender.envelope("hand", body, t_ns=time.time_ns() - 2_000_000_000)  # 2 s old
@@ -167,7 +168,8 @@ def test_stale_reordered_and_malformed_hand_data_is_never_acted_on(rig):
     pub.put(encode(op.sender.envelope("hand", body | {"palm_mm": [0.0, None, 3.0]})))
     foreign = Sender("op-a")  # same name, another session that holds no lease
     pub.put(foreign.encode("hand", body))
-    time.sleep(0.1)
+    # the station has taken in all six (one link, in order): each was applied or dropped, and counted
+    assert wait_for(lambda: st.stats.hand_received == received + 56, 10.0), st.stats.hand_received
     assert st.stats.hand_applied == applied + 1
     assert st.stats.dropped.get("reordered", 0) >= 1 and st.stats.dropped.get("stale", 0) >= 1
     assert st.stats.dropped.get("malformed", 0) >= 2 and st.stats.dropped.get("no_lease", 0) >= 1

@@ -5,7 +5,9 @@ Measures, over mutual TLS with the generated access control (as a deployment run
   command_joints returned), from the sender's timestamp in the envelope to the robot's clock after the
   command; one host, one clock. A warm-up of `warmup` frames is excluded (and said so in the output).
 - hold_after_loss_ms: the operator falls silent -> the robot has applied the hold: the last hand message's
-  send time to the robot's send time of its `operator_silent` safety message.
+  send time to the robot's send time of its `operator_silent` safety message; the median of `losses`
+  silences (each after re-engaging and 30 frames of streaming), with their max and every value in
+  `hold_after_loss` (the tests assert only the order of these events; the time is measured here).
 - unauthorised_refused: an operator whose certificate is CA-signed but not listed gets no lease, no control
   and moves nothing (the robot received none of its frames).
 Also reported: the transport part (published -> the robot's callback) and the wait for the loop's lock, so a
@@ -21,6 +23,7 @@ import gc
 import json
 import os
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -93,7 +96,9 @@ def start_robot_station(tls_dir: Path, port: int, extra: list[str] | None = None
     return proc
 
 
-def run(cfg: RobotConfig, frames: int = 2000, warmup: int = 200, rate_hz: float = 100.0) -> dict:
+def run(
+    cfg: RobotConfig, frames: int = 2000, warmup: int = 200, rate_hz: float = 100.0, losses: int = 20
+) -> dict:
     if os.geteuid() == 0:
         # both stations ahead of other work, as a deployment runs them (the robot station: --priority high);
         # set before Zenoh starts its threads, which inherit it
@@ -103,7 +108,7 @@ def run(cfg: RobotConfig, frames: int = 2000, warmup: int = 200, rate_hz: float 
         port = free_port()
         proc = start_robot_station(tls_dir, port)
         try:
-            return _measure(cfg, tls_dir, port, frames, warmup, rate_hz) | {
+            return _measure(cfg, tls_dir, port, frames, warmup, rate_hz, losses) | {
                 "robot_priority": proc.ready["priority"]
             }
         finally:
@@ -118,7 +123,7 @@ def _opts(tls_dir: Path, who: str, port: int) -> ZenohOptions:
     return ZenohOptions(connect=(f"tls/127.0.0.1:{port}",), tls=TlsFiles.from_dir(tls_dir, who))
 
 
-def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
+def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz, losses) -> dict:
     op = OperatorStation(OPERATOR, ROBOT, _opts(tls_dir, OPERATOR, port), cfg)
     op.open()
     try:
@@ -148,23 +153,26 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
             time.sleep(max(0.0, t_next - time.monotonic()))
         time.sleep(0.05)
         stats = op.request("control", {"action": "stats"})
-        # fall silent: when does the robot hold? (re-engaged first, in case the run itself held: a stream
+        # fall silent, `losses` times: when does the robot hold? (re-engaged first each time: a stream
         # starved on a busy host is silence too, and stays held until re-engaged)
-        op.control.set_collaborative(True)
-        for f in tail:
-            op.feed(
-                dataclasses.replace(f, timestamp_us=f.timestamp_us + int(1e6 * (n_frames + warmup) / rate_hz))
-            )
-            time.sleep(period)
-        last_sent = op.last_hand_t_ns
+        holds_ms = []
+        t_dev = int(1e6 * (n_frames + warmup) / rate_hz)
+        for _ in range(losses):
+            op.control.set_collaborative(True)
+            for f in tail[:30]:
+                op.feed(dataclasses.replace(f, timestamp_us=f.timestamp_us + t_dev))
+                time.sleep(period)
+            t_dev += int(1e6 * 60 / rate_hz)
+            last_sent = op.last_hand_t_ns
 
-        def silent() -> list[int]:
-            return [t for t, p in list(op.station_holds) if p["hold"] == "operator_silent" and t > last_sent]
+            def silent(after: int = last_sent) -> list[int]:
+                return [t for t, p in list(op.station_holds) if p["hold"] == "operator_silent" and t > after]
 
-        t_end = time.monotonic() + 2.0
-        while time.monotonic() < t_end and not silent():
-            time.sleep(0.005)
-        hold_ms = (silent()[0] - last_sent) / 1e6 if silent() else None
+            t_end = time.monotonic() + 2.0
+            while time.monotonic() < t_end and not silent():
+                time.sleep(0.005)
+            if silent():
+                holds_ms.append(round((silent()[0] - last_sent) / 1e6, 1))
         before = op.request("control", {"action": "stats"})
         refused = _intruder(cfg, tls_dir, port, op, frames[:50])
         after = op.request("control", {"action": "stats"})
@@ -177,7 +185,9 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz) -> dict:
         "max_ms": lat["max"],
         "transport_ms": stats["transport_ms"],
         "lock_wait_ms": stats["lock_wait_ms"],
-        "hold_after_loss_ms": None if hold_ms is None else round(hold_ms, 1),
+        "hold_after_loss_ms": None if not holds_ms else round(statistics.median(holds_ms), 1),
+        "hold_after_loss_max_ms": max(holds_ms, default=None),
+        "hold_after_loss": {"n": len(holds_ms), "of": losses, "values_ms": holds_ms},
         "unauthorised_refused": refused and after["hand_received"] == before["hand_received"],
         "frames": n_frames,
         "frames_applied": lat["n"],  # the rest were lost on the way (Zenoh drops, never queues, hand data)
@@ -217,5 +227,5 @@ def _intruder(cfg, tls_dir, port, op: OperatorStation, frames) -> bool:
 
 def from_cli(cfg: RobotConfig, args) -> dict:
     if getattr(args, "quick", False):
-        return run(cfg, frames=300, warmup=50)
+        return run(cfg, frames=300, warmup=50, losses=3)
     return run(cfg)

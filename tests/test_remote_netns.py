@@ -90,6 +90,8 @@ def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_pa
         "op-a",
         "--fruits",
         "2",
+        "--record",
+        str(tmp_path / "robot.mcap"),
         *PRIORITY,
     )
     procs = [robot]
@@ -139,9 +141,6 @@ def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_pa
         assert a2.wait(30) == 0
         s = a2.find(lambda x: x.get("type") == "summary")
         assert s["frames_sent"] > 100 and s["camera_frames"] >= 3
-        # the arm left the ready pose after the hand (the summary says whether this host starved the
-        # operator's stream: max_send_gap_ms near the 100 ms silence timeout)
-        assert abs(s["robot_state"]["joints_deg"][0] - 90.0) > 3.0, s
     finally:
         for p in procs:
             if p.p.poll() is None:
@@ -153,3 +152,15 @@ def test_stations_in_two_namespaces_drive_and_a_pulled_cable_holds(netns, tmp_pa
     summary = robot.find(lambda x: x.get("type") == "summary")
     assert summary is not None, (robot.p.returncode, robot.lines[-3:], robot.stderr()[-1500:])
     assert summary["limit_violations"] == 0 and summary["sim_violations"] == {"position": 0, "speed": 0}
+    # the arm left the ready pose after the hand: some command the robot applied (its own record) turned the
+    # waist away from 90 deg. Where the arm stands when the cable is pulled depends on when that happens
+    # in the looped recording, so the last pose alone says little
+    from palmpick.record.mcap_reader import read_session
+
+    waist = [
+        m.payload["joints_deg"][0] for m in read_session(tmp_path / "robot.mcap").topic("joints/command")
+    ]
+    assert waist and max(abs(w - 90.0) for w in waist) > 3.0, (
+        min(waist, default=None),
+        max(waist, default=None),
+    )

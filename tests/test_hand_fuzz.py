@@ -115,7 +115,8 @@ def test_mutated_real_frames_are_dropped_or_still_valid(data):
         for k in path[:-1]:
             node = node[k]
         if data.draw(st.booleans()):
-            node[path[-1]] = data.draw(nasty)
+            # a copy: the next mutation may land inside it, and hypothesis hands the same object out again
+            node[path[-1]] = copy.deepcopy(data.draw(nasty))
         elif isinstance(node, dict):
             del node[path[-1]]
         else:

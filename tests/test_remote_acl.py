@@ -171,6 +171,9 @@ def test_a_peer_with_a_certificate_of_another_ca_is_refused(pki, tmp_path):
         assert try_connect(port, TlsFiles.from_dir(pki, "op-a")) is None  # the control: a good one opens
         why = try_connect(port, TlsFiles.from_dir(other, "op-a"))
         assert why is not None and "invalid peer certificate" in why and "BadSignature" in why, why
+        # the same, trusting the robot's CA: now the robot is the one that refuses (mutual TLS), its alert
+        why = try_connect(port, TlsFiles(pki / "ca.pem", other / "op-a.pem", other / "op-a.key"))
+        assert why is not None and "received fatal alert: DecryptError" in why, why  # its signature fails
         assert r.samples == []
     finally:
         r.s.close()

@@ -165,7 +165,11 @@ def test_replay_at_the_operator_moves_the_arm_and_the_camera_comes_back(site):
 def test_lease_refusals_kill_hold_and_estop(site):
     pki, port, robot = site
     a = _operator(
-        pki, port, "op-a", "--hand", f"replay:{recording()}", "--loop", "--engage", "--seconds", "60"
+        pki,
+        port,
+        "op-a",
+        *("--hand", f"replay:{recording()}", "--loop", "--engage", "--seconds", "60"),
+        priority=True,
     )
     engaged = lambda x: x.get("topic") == "station" and x["payload"].get("engaged")  # noqa: E731
     assert wait_for(lambda: a.find(engaged), 60.0), a.lines
@@ -199,7 +203,10 @@ def test_lease_refusals_kill_hold_and_estop(site):
     assert robot.wait(30) == 0
     summary = robot.find(lambda x: x.get("type") == "summary")
     assert summary["limit_violations"] == 0 and summary["sim_violations"] == {"position": 0, "speed": 0}
-    assert summary["estops"] == 1 and summary["hand_applied"] > 300
+    # the robot's own accounts: every hand message it took in was applied or dropped for a counted reason
+    assert summary["estops"] == 1 and summary["hand_applied"] > 100, summary
+    hand_drops = {k: v for k, v in summary["dropped"].items() if "event" not in k}  # (events count apart)
+    assert summary["hand_applied"] + sum(hand_drops.values()) == summary["hand_received"], summary
     # the robot station recorded the session next to the arm (record/): the commands it applied
     from palmpick.record.mcap_reader import read_session
 

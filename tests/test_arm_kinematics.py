@@ -221,3 +221,47 @@ def test_batch_kernel_uses_the_previous_state(arm):
     joints, codes = solve_batch(arm, p, prev)
     assert codes.tolist() == [0, 0]
     assert abs(joints[0, 0]) < 1e-6 and joints[1, 0] == pytest.approx(180.0)
+
+
+def _compare_fast_with_detailed(arm, p, prev):
+    """solve_fast and solve() on one target: the same reason, and the same joints joint by joint."""
+    res = solve(arm, p, prev)
+    q, reason = solve_fast(arm, p, prev)
+    assert reason == res.reason, (arm.a2, p, reason, res.reason)
+    if res.joints_deg is None:
+        assert q is None
+    else:
+        assert np.allclose(q, res.joints_deg, atol=1e-9), (arm.a2, p, q, res.joints_deg)
+    return res.joints_deg
+
+
+def test_fast_path_never_answers_for_another_arm(tmp_path):
+    # Two configs that differ only in a2 (the elbow-wrist link), loaded alternately in one process, each
+    # dropped after use: a new arm may then sit at a freed arm's address, and a cache keyed by id(arm)
+    # would hand it the old link lengths (and its FK check would pass on the same stale numbers).
+    from importlib import resources
+
+    from palmpick.config import load_config
+
+    text = resources.files("palmpick.configs").joinpath("paper.toml").read_text()
+    assert "a = 0.179" in text
+    paths = []
+    for a2 in ("0.179", "0.150"):
+        path = tmp_path / f"a2_{a2}.toml"
+        path.write_text(text.replace("a = 0.179", f"a = {a2}"))
+        paths.append(path)
+    targets = working_region_targets(150, 7)
+    compared = 0
+    differ = 0
+    for i, p in enumerate(targets):
+        answers = []
+        for path in paths[i % 2 :] + paths[: i % 2]:
+            arm = load_config(path).arm
+            answers.append(_compare_fast_with_detailed(arm, p, None))
+            compared += 1
+            del arm
+        if all(a is not None for a in answers) and not np.allclose(answers[0], answers[1], atol=1e-6):
+            differ += 1
+    # the two arms must really answer differently, or the test would not tell them apart
+    assert differ > len(targets) // 2, differ
+    print(f"{compared} solve_fast answers compared with solve(); {differ} targets where the arms differ")

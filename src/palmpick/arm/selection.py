@@ -182,17 +182,31 @@ def solve_batch(arm: ArmModel, targets_m, prev_deg=None, pitch_deg: float = 0.0)
     out = np.empty((n, 4))
     codes = np.empty(n, dtype=np.int8)
     k = _compiled()
-    k.solve_many(t, prev, has_prev, k.params(arm, pitch_deg, FK_TOLERANCE_M), out, codes)
+    k.solve_many(t, prev, has_prev, kernel_params(arm, pitch_deg), out, codes)
     return out, codes
 
 
-def solve_fast(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0, _cache={}):  # noqa: B006
+def kernel_params(arm: ArmModel, pitch_deg: float = 0.0) -> Any:
+    """The kernel's parameter vector for this arm and pitch, kept on the arm itself.
+
+    ArmModel is frozen, so the vector made from its own link lengths and limits stays right for as long as
+    the instance lives and dies with it; a cache keyed by id(arm) handed a new arm at a freed arm's address
+    the old link lengths. dataclasses.replace() makes a new instance with an empty cache.
+    """
+    cache = arm.__dict__.get("_ik_kernel_params")
+    if cache is None:
+        cache = {}
+        object.__setattr__(arm, "_ik_kernel_params", cache)  # frozen: the cache is not a field
+    p = cache.get(pitch_deg)
+    if p is None:
+        p = cache[pitch_deg] = _compiled().params(arm, pitch_deg, FK_TOLERANCE_M)
+    return p
+
+
+def solve_fast(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0):
     """One target per frame through the compiled kernel: (joints_deg (4,) or None, reason or None)."""
     k = _kernel or _compiled()
-    key = (id(arm), pitch_deg)
-    p = _cache.get(key)
-    if p is None:
-        p = _cache[key] = k.params(arm, pitch_deg, FK_TOLERANCE_M)
+    p = kernel_params(arm, pitch_deg)
     out = np.empty(4)
     if prev_deg is None:
         code = k.solve_one(float(target_m[0]), float(target_m[1]), float(target_m[2]), p[-4:], False, p, out)

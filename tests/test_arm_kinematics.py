@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from palmpick.arm.kinematics import fk, fk_matrix, ik_branches, ik_branches_batch, wrap_deg
-from palmpick.arm.selection import REASONS, solve, solve_batch, solve_fast
+from palmpick.arm.selection import REASONS, kernel_params, solve, solve_batch, solve_fast, solve_point
 from palmpick.paper import TABLE2
 
 angles = st.floats(-180.0, 180.0, allow_nan=False)
@@ -265,3 +265,184 @@ def test_fast_path_never_answers_for_another_arm(tmp_path):
     # the two arms must really answer differently, or the test would not tell them apart
     assert differ > len(targets) // 2, differ
     print(f"{compared} solve_fast answers compared with solve(); {differ} targets where the arms differ")
+
+
+# -- the compiled kernel (arm/_ik_c) against the detailed path ---------------------------------------------
+
+
+def _assert_same_as_detailed(arm, targets, prev, pitch, joints, codes, singles):
+    """Every batch row and every single answer equal solve()'s: the reason, and the joints joint by joint.
+    Returns how many of the targets had more than one survivor (the smoothness step chose)."""
+    chose = 0
+    for i, p in enumerate(targets):
+        pv = None if prev is None else prev[i]
+        res = solve(arm, p, pv, pitch)
+        chose += any(r.reason == "not_nearest" for r in res.rejected)
+        assert REASONS[codes[i]] == res.reason, (p, pv, pitch, REASONS[codes[i]], res.reason)
+        q1, why = singles[i]
+        assert why == res.reason, (p, pv, pitch, why, res.reason)
+        if res.joints_deg is None:
+            assert np.all(np.isnan(joints[i])) and q1 is None
+        else:
+            tol = _joint_tolerance_deg(res.joints_deg[2])
+            assert np.all(np.abs(joints[i] - res.joints_deg) <= tol), (p, joints[i], res.joints_deg, tol)
+            assert np.all(np.abs(np.array(q1) - res.joints_deg) <= tol), (p, q1, res.joints_deg, tol)
+            assert np.linalg.norm(fk(arm, joints[i]) - p) < 1e-12  # 1e-9 mm
+    return chose
+
+
+def _joint_tolerance_deg(theta3_deg: float) -> np.ndarray:
+    """How far two correct closed forms may differ joint by joint: 1e-9 deg, except where eq. (13) is
+    ill-conditioned. theta3 = acos(c3) turns an error e in c3 (a few ulp, from the order of the sums) into
+    e / |sin theta3|, and sqrt(2 e) at the stretched or folded arm; theta2 and theta4 shift with it. Both
+    answers then still land on the target (asserted by FK beside this)."""
+    e = 1e-14
+    s3 = abs(math.sin(math.radians(theta3_deg)))
+    d = math.degrees(min(math.sqrt(2 * e), e / s3 if s3 > 0 else math.inf))
+    return np.array([1e-9, 1e-9 + 2 * d, 1e-9 + d, 1e-9 + 2 * d])
+
+
+posture = st.tuples(angles, angles, angles, angles)
+point = st.tuples(*(st.floats(-0.7, 0.7, allow_nan=False) for _ in range(3)))
+
+
+def test_compiled_kernel_equals_the_detailed_path_over_the_workspace(arm, record_property):
+    # targets of the whole workspace: FK of any posture with the requested pitch (reachable or not by the
+    # four steps' rules), points of the box around the arm (most out of reach), and the z0 axis (the free
+    # waist); any previous state or none; the paper's waist snap on or off
+    from dataclasses import replace
+
+    tally = {"targets": 0, "solved": 0}
+
+    @settings(max_examples=150, deadline=None)
+    @given(
+        postures=st.lists(posture, min_size=1, max_size=24),
+        points=st.lists(point, max_size=8),
+        prevs=st.one_of(st.none(), st.lists(posture, min_size=34, max_size=34)),
+        pitch=st.sampled_from([0.0, 0.0, 20.0, -35.0]),
+        snap=st.booleans(),
+    )
+    def check(postures, points, prevs, pitch, snap):
+        a = replace(arm, snap_theta1=True) if snap else arm
+        q = np.array(postures, dtype=float)
+        q[:, 3] = pitch - q[:, 1] - q[:, 2]
+        targets = np.concatenate([fk(a, q), np.array(points).reshape(-1, 3), [[0.0, 0.0, 0.35]]])
+        prev = None if prevs is None else np.array(prevs, dtype=float)[: len(targets)]
+        joints, codes = solve_batch(a, targets, prev, pitch)
+        singles = [
+            solve_point(a, *map(float, p), None if prev is None else tuple(prev[i]), pitch)
+            for i, p in enumerate(targets)
+        ]
+        tally["chose"] = tally.get("chose", 0) + _assert_same_as_detailed(
+            a, targets, prev, pitch, joints, codes, singles
+        )
+        tally["targets"] += len(targets)
+        tally["solved"] += int(np.sum(codes == 0))
+        for c in codes:
+            tally[REASONS[c]] = tally.get(REASONS[c], 0) + 1
+
+    check()
+    record_property("kernel_vs_detailed", tally)
+    print("compiled kernel vs solve():", tally)
+    # the draws reached solved targets and refusals alike, or the comparison proved little
+    assert (
+        tally["solved"] > 0.2 * tally["targets"]
+        and tally["targets"] - tally["solved"] > 0.1 * tally["targets"]
+    )
+
+
+def test_compiled_kernel_exercises_every_reason(arm):
+    # the property test above draws at random: here the kernel is shown to reach each reason and to
+    # choose between survivors (not_nearest) on a grid of the box, all compared with solve()
+    from dataclasses import replace
+
+    g = np.linspace(-0.62, 0.62, 21)
+    targets = np.stack(np.meshgrid(g, g, np.linspace(-0.3, 0.65, 11)), -1).reshape(-1, 3)
+    # beside the y0 axis, where the paper's snap (eq. 6, |py/px| >= t_pi) misses by millimetres
+    near_axis = np.stack(np.broadcast_arrays(0.002, np.linspace(0.25, 0.45, 9)[:, None], [0.0, 0.1]), -1)
+    targets = np.concatenate([targets, near_axis.reshape(-1, 3), [[-0.05, 0.0, 0.30]]])
+    seen = {}
+    chose = 0
+    for a in (arm, replace(arm, snap_theta1=True)):
+        joints, codes = solve_batch(a, targets)
+        singles = [solve_point(a, *map(float, p)) for p in targets]
+        chose += _assert_same_as_detailed(a, targets, None, 0.0, joints, codes, singles)
+        for c in codes:
+            seen[REASONS[c]] = seen.get(REASONS[c], 0) + 1
+    print("reasons over the grid:", seen, "targets with a choice between survivors:", chose)
+    assert chose > 0
+    assert set(seen) >= {None, "out_of_reach", "interference", "fk_mismatch", "theta2_range", "waist_range"}
+
+
+def test_compiled_kernel_on_every_core_equals_one_at_a_time(arm):
+    # 40,000 targets run on every core (batch splits above 8,192 a thread); each row equals the single
+    # path's answer, and a sample of them the detailed path's
+    from palmpick.arm import _ik
+
+    rng = np.random.default_rng(11)
+    targets = np.concatenate([working_region_targets(30_000, 5), rng.uniform(-0.6, 0.6, (10_000, 3))])
+    prev = rng.uniform(-90, 90, (len(targets), 4))
+    joints, codes = solve_batch(arm, targets, prev)
+    threads = _ik.Solver(kernel_params(arm)).batch(targets, prev, np.empty((len(targets), 4)), codes.copy())
+    print(f"batch on {threads} threads, {_ik.simd()}")
+    for i in range(len(targets)):
+        q, why = solve_point(arm, *targets[i], tuple(prev[i]))
+        assert REASONS[codes[i]] == why
+        if q is not None:
+            assert np.array_equal(joints[i], q) or np.allclose(joints[i], q, rtol=0, atol=1e-9)
+    sample = slice(None, None, 200)
+    singles = [solve_point(arm, *p, tuple(v)) for p, v in zip(targets[sample], prev[sample], strict=True)]
+    _assert_same_as_detailed(arm, targets[sample], prev[sample], 0.0, joints[sample], codes[sample], singles)
+
+
+@pytest.mark.parametrize("point", sorted(TABLE2))
+def test_table2_points_through_the_compiled_kernel(arm, point):
+    ref = TABLE2[point]
+    res = solve(arm, ref["p"])
+    q, why = solve_point(arm, *ref["p"])
+    joints, codes = solve_batch(arm, [ref["p"]] * 5)  # the vector pass with four lanes and a spare
+    assert why is None and codes.tolist() == [0] * 5
+    assert np.allclose(q, res.joints_deg, rtol=0, atol=1e-9)
+    assert np.allclose(joints, res.joints_deg, rtol=0, atol=1e-9)
+    # the paper's optimised row (A's theta4 with the printed sign slip corrected, as above)
+    printed = np.array(ref["optimised"])
+    if point == "A":
+        printed[3] = +37.9
+    assert np.allclose(q, printed, atol=0.1)
+
+
+def test_compiled_kernel_refuses_bad_input_like_solve(arm):
+    for target, prev in [
+        ((math.nan, 0.3, 0.1), None),
+        ((math.inf, 0.3, 0.1), None),
+        ((0.0, 0.3, 0.1), (0.0, math.nan, 0.0, 0.0)),
+    ]:
+        assert solve(arm, target, prev).reason == "bad_input"
+        assert solve_point(arm, *target, prev) == (None, "bad_input")
+        joints, codes = solve_batch(arm, [target], None if prev is None else [prev])
+        assert REASONS[codes[0]] == "bad_input" and np.all(np.isnan(joints))
+    with pytest.raises(ValueError):
+        solve_batch(arm, np.zeros((3, 2)))
+
+
+def test_kernel_trig_matches_libm():
+    from palmpick.arm import _ik
+
+    rng = np.random.default_rng(0)
+    ys, xs = rng.normal(size=(2, 20_000)) * rng.choice([1e-9, 1e-3, 1.0, 1e3], size=(2, 20_000))
+    worst = max(abs(_ik.atan2(y, x) - math.atan2(y, x)) for y, x in zip(ys, xs, strict=True))
+    assert worst < 1e-15
+    for y, x in [
+        (0.0, 0.0),
+        (-0.0, 0.0),
+        (0.0, -0.0),
+        (-0.0, -1.0),
+        (1.0, 0.0),
+        (0.0, -1.0),
+        (-1.0, -1e-300),
+    ]:
+        assert _ik.atan2(y, x) == pytest.approx(math.atan2(y, x), abs=5e-16)  # 1 ulp of pi
+        assert math.copysign(1.0, _ik.atan2(y, x)) == math.copysign(1.0, math.atan2(y, x))
+    for a in rng.uniform(-4 * math.pi, 4 * math.pi, 20_000):
+        s, c = _ik.sincos(a)
+        assert abs(s - math.sin(a)) < 1e-15 and abs(c - math.cos(a)) < 1e-15

@@ -1,4 +1,5 @@
-"""Compiled (numba) kernel of IK + the four-step choice: the same steps as selection.solve(), fused per target.
+"""The numba kernel of IK + the four-step choice that palmpick used before its C kernel (arm/_ik_c): kept
+as a reference row of `palmpick bench ik` (how far the C kernel moved), not used by the library.
 
 One loop over targets computes the four branches, rejects by interference, FK check and rationality, and
 keeps the nearest survivor, with no temporary arrays; prange spreads targets over the cores.

@@ -8,6 +8,12 @@
 4. Smoothness: the survivor nearest to the previous joint state (or, with none, to the zero pose).
 
 An unreachable target gives joints_deg None and the reason, never an exception.
+
+solve() is the detailed path (every candidate and every reason). solve_batch, solve_point and solve_fast
+give the same answer and reason through the compiled kernel (arm/_ik_c/ik.c, built at install), which
+applies steps 1 and 3 to all four branches, takes the nearest of those that pass (step 4) and puts it
+through FK (step 2); the nearest such candidate that lands is the nearest survivor of all three, and any
+target where it does not land, or nothing passes, is solved again with the steps in the paper's order.
 """
 
 from __future__ import annotations
@@ -145,74 +151,88 @@ def solve(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0) -> IKR
     return IKResult(tgt, best.copy(), None, name, candidates, rejected)
 
 
-_kernel: Any = None
+def kernel_params(arm: ArmModel, pitch_deg: float = 0.0) -> list[float]:
+    """The compiled kernel's 28 parameters (arm/_ik_c/ik.c's Solver, arm/_kernel.py's layout)."""
+    p = [
+        arm.d1,
+        arm.a1,
+        arm.a2,
+        arm.a3,
+        arm.theta3_max_deg,
+        arm.t_pi,
+        1.0 if arm.snap_theta1 else 0.0,
+        *arm.waist_range_deg,
+        *arm.limits_deg.reshape(-1).tolist(),
+        FK_TOLERANCE_M,
+        math.radians(pitch_deg),
+        float(np.mean(arm.waist_range_deg)),
+        *(r.theta_offset_deg for r in arm.dh),
+        *arm.zero_pose_deg.tolist(),
+    ]
+    return [float(v) for v in p]
 
 
-def _compiled() -> Any:
-    """The numba kernel (arm/_kernel.py), imported at its first use: `palmpick ik`, `map`, `table2` and the
-    detailed solve() never pay numba's import (~0.4 s a process). A loop warms it when it is built
-    (`warm`), so no frame waits for it."""
-    global _kernel
-    if _kernel is None:
-        from palmpick.arm import _kernel as kernel
+def solver(arm: ArmModel, pitch_deg: float = 0.0) -> Any:
+    """The compiled kernel for this arm and pitch (arm/_ik_c), kept on the arm itself.
 
-        _kernel = kernel
-    return _kernel
+    ArmModel is frozen, so a kernel made from its own link lengths and limits stays right for as long as
+    the instance lives and dies with it (a cache keyed by id(arm) handed a new arm at a freed arm's address
+    the old link lengths). dataclasses.replace() makes a new instance with an empty cache.
+    """
+    try:
+        return arm.__dict__["_ik_solvers"][pitch_deg]
+    except KeyError:
+        try:
+            from palmpick.arm._ik import Solver
+        except ImportError as exc:  # an install from before the kernel was compiled, or a failed build
+            raise ImportError(f"palmpick's compiled IK kernel is missing ({exc}): run `make setup`") from exc
+
+        cache = arm.__dict__.get("_ik_solvers")
+        if cache is None:
+            cache = {}
+            object.__setattr__(arm, "_ik_solvers", cache)  # frozen: the cache is not a field
+        s = cache[pitch_deg] = Solver(kernel_params(arm, pitch_deg))
+        return s
 
 
 def warm(arm: ArmModel) -> None:
-    """Import the kernel and load its compiled code (numba's cache) now, not at the first frame."""
-    solve_fast(arm, (0.0, 0.3, 0.1), arm.zero_pose_deg)
+    """Build the arm's kernel now, not at the first frame (it is compiled at install: this is cheap)."""
+    solver(arm)
 
 
 def solve_batch(arm: ArmModel, targets_m, prev_deg=None, pitch_deg: float = 0.0):
-    """Fused kernel over N targets: (joints (N, 4) with NaN rows where none, reason codes (N,) int8).
+    """N targets on every core: (joints (N, 4) with NaN rows where none, reason codes (N,) int8).
 
-    Same branches, checks and choice as solve(); reason code i means REASONS[i] (0: solved).
+    Same branches, checks and choice as solve(); reason code i means REASONS[i] (0: solved). prev_deg is
+    one state for every target ((4,)) or one per target ((N, 4)); it must be finite (ValueError).
     """
     t = np.ascontiguousarray(np.atleast_2d(np.asarray(targets_m, dtype=np.float64)))
+    if t.ndim != 2 or t.shape[1] != 3:
+        raise ValueError(f"targets must be (N, 3), got {t.shape}")
     n = t.shape[0]
-    if prev_deg is None:
-        prev = np.empty((n, 4))
-        prev[:] = arm.zero_pose_deg
-        has_prev = False
-    else:
-        prev = np.ascontiguousarray(np.broadcast_to(np.asarray(prev_deg, dtype=np.float64), (n, 4)))
-        has_prev = True
+    prev = None
+    if prev_deg is not None:
+        prev = np.ascontiguousarray(np.asarray(prev_deg, dtype=np.float64))
+        if prev.shape not in ((4,), (n, 4)):
+            prev = np.ascontiguousarray(np.broadcast_to(prev, (n, 4)))
     out = np.empty((n, 4))
     codes = np.empty(n, dtype=np.int8)
-    k = _compiled()
-    k.solve_many(t, prev, has_prev, kernel_params(arm, pitch_deg), out, codes)
+    solver(arm, pitch_deg).batch(t, prev, out, codes)
     return out, codes
 
 
-def kernel_params(arm: ArmModel, pitch_deg: float = 0.0) -> Any:
-    """The kernel's parameter vector for this arm and pitch, kept on the arm itself.
+def solve_point(arm: ArmModel, x: float, y: float, z: float, prev=None, pitch_deg: float = 0.0):
+    """One target from plain floats, no numpy on the way: (joints_deg 4-tuple or None, reason or None).
 
-    ArmModel is frozen, so the vector made from its own link lengths and limits stays right for as long as
-    the instance lives and dies with it; a cache keyed by id(arm) handed a new arm at a freed arm's address
-    the old link lengths. dataclasses.replace() makes a new instance with an empty cache.
+    prev: the previous joints (a 4-tuple is the fast form; any 4 numbers will do) or None.
     """
-    cache = arm.__dict__.get("_ik_kernel_params")
-    if cache is None:
-        cache = {}
-        object.__setattr__(arm, "_ik_kernel_params", cache)  # frozen: the cache is not a field
-    p = cache.get(pitch_deg)
-    if p is None:
-        p = cache[pitch_deg] = _compiled().params(arm, pitch_deg, FK_TOLERANCE_M)
-    return p
+    r = solver(arm, pitch_deg).solve(x, y, z, prev)
+    if r.__class__ is tuple:
+        return r, None
+    return None, REASONS[r]
 
 
 def solve_fast(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0):
     """One target per frame through the compiled kernel: (joints_deg (4,) or None, reason or None)."""
-    k = _kernel or _compiled()
-    p = kernel_params(arm, pitch_deg)
-    out = np.empty(4)
-    if prev_deg is None:
-        code = k.solve_one(float(target_m[0]), float(target_m[1]), float(target_m[2]), p[-4:], False, p, out)
-    else:
-        pv = np.asarray(prev_deg, dtype=np.float64)
-        code = k.solve_one(float(target_m[0]), float(target_m[1]), float(target_m[2]), pv, True, p, out)
-    if code:
-        return None, REASONS[code]
-    return out, None
+    q, why = solve_point(arm, float(target_m[0]), float(target_m[1]), float(target_m[2]), prev_deg, pitch_deg)
+    return (None, why) if q is None else (np.array(q), None)

@@ -234,5 +234,8 @@ def solve_point(arm: ArmModel, x: float, y: float, z: float, prev=None, pitch_de
 
 def solve_fast(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0):
     """One target per frame through the compiled kernel: (joints_deg (4,) or None, reason or None)."""
-    q, why = solve_point(arm, float(target_m[0]), float(target_m[1]), float(target_m[2]), prev_deg, pitch_deg)
-    return (None, why) if q is None else (np.array(q), None)
+    x, y, z = target_m  # numpy's float64 is a float: the kernel reads it as it is
+    r = solver(arm, pitch_deg).solve(x, y, z, prev_deg)
+    if r.__class__ is tuple:
+        return np.array(r), None
+    return None, REASONS[r]

@@ -1,26 +1,76 @@
 """IK speed and accuracy: palmpick (batch and one target at a time, with every branch, the FK check and the
 four-step choice) against roboticstoolbox-python's ik_LM (C++) and ikine_LM, and ikpy, on the same random
-reachable targets, position only.
+reachable targets.
+
+The rules every row follows (docs/results.md):
+- every solver is warmed up on the targets it is then timed on, and timed best-of-N with the same N; the
+  spread (min / median / max of the N runs, per target) is reported beside the best;
+- the peers are configured as their users call them in a loop: roboticstoolbox's chain is built once
+  (`ets = robot.ets()`, then `ets.ik_LM`, `ets.ikine_LM`), ikpy's Chain once; each starts from the ready
+  pose (the IK of the interaction box's centre, paper 2.8.2), not the straight-up zero pose;
+- every peer runs on the same peer targets: the first n_peer of palmpick's batch (n_slow of them, the same
+  ones, for the Python-speed peers); palmpick's batch runs on all of them;
+- position-only rows (mask [1, 1, 1, 0, 0, 0]) and full-pose rows (the pose of the posture that made the
+  target: the level gripper as well, palmpick's whole problem) where the peer can solve a full pose;
+- a peer succeeds on a target when FK of its answer lands within SUCCESS_MM (and, for a full pose, turns
+  the gripper within SUCCESS_DEG); the reference peer is the fastest row with 100 % success.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import os
+import platform
+import statistics
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from palmpick.arm.kinematics import fk
+from palmpick.arm.kinematics import fk, fk_matrix
 from palmpick.arm.model import ArmModel
-from palmpick.arm.selection import solve_batch, solve_fast
+from palmpick.arm.selection import solve_batch, solve_fast, solve_point, solver
 
 log = logging.getLogger(__name__)
 SUCCESS_MM = 0.01  # a peer's answer counts as a success when FK lands within 10 um of the target
+SUCCESS_DEG = 1e-3  # ... and, for a full-pose target, turns frame {4} within this angle of the target's
+RTB_TOL = (
+    1e-12  # bounds rtb's residual to ~1.4 um so an answer can meet SUCCESS_MM (its default 1e-6: ~1.4 mm)
+)
 
 
-def random_reachable_targets(arm: ArmModel, n: int, seed: int = 1) -> np.ndarray:
-    """Targets that the paper's rules can reach: FK of random level-gripper postures inside every limit."""
+@dataclass
+class Timing:
+    """best-of-N of one solver over its targets: microseconds per target, and the N runs' spread."""
+
+    runs_s: list[float]
+    per: int  # targets a run
+
+    @property
+    def us(self) -> float:
+        return min(self.runs_s) / self.per * 1e6
+
+    def spread(self) -> dict[str, float]:
+        us = sorted(r / self.per * 1e6 for r in self.runs_s)
+        return {"min": us[0], "median": statistics.median(us), "max": us[-1], "n": len(us)}
+
+
+def best_of(fn: Callable[[], Any], repeat: int, per: int) -> Timing:
+    """One untimed warm-up call, then `repeat` timed calls."""
+    fn()
+    runs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        runs.append(time.perf_counter() - t0)
+    return Timing(runs, per)
+
+
+def random_reachable_postures(arm: ArmModel, n: int, seed: int = 1) -> np.ndarray:
+    """(n, 4) random level-gripper postures inside every limit and the paper's rules (eqs. 20-22)."""
     rng = np.random.default_rng(seed)
     out = []
     lim = arm.limits_deg
@@ -34,86 +84,127 @@ def random_reachable_targets(arm: ArmModel, n: int, seed: int = 1) -> np.ndarray
             ]
         )
         q[:, 3] = -q[:, 1] - q[:, 2]
-        q = q[(q[:, 3] > lim[3, 0] + 1) & (q[:, 3] < lim[3, 1] - 1)]
-        out.append(fk(arm, q))
+        out.append(q[(q[:, 3] > lim[3, 0] + 1) & (q[:, 3] < lim[3, 1] - 1)])
     return np.concatenate(out)[:n]
 
 
-def _timeit(fn, repeat: int = 5) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+def random_reachable_targets(arm: ArmModel, n: int, seed: int = 1) -> np.ndarray:
+    """Targets that the paper's rules can reach: FK of random_reachable_postures."""
+    return fk(arm, random_reachable_postures(arm, n, seed))
 
 
-def bench_palmpick(arm: ArmModel, targets: np.ndarray, n_single: int) -> dict:
-    solve_batch(arm, targets[:10])  # compile / load the cached kernel
-    solve_fast(arm, targets[0])
-    batch_s = _timeit(lambda: solve_batch(arm, targets))
+def ready_pose_deg(config) -> np.ndarray:  # noqa: ANN001 (a RobotConfig; imported lazily by the caller)
+    """The ready pose (paper 2.8.2) as the control loop makes it: IK of the mapped interaction box's centre."""
+    from palmpick.mapping import Mapper
+
+    if config.pick.ready_rule == "pose":
+        return np.asarray(config.pick.ready_pose_deg, dtype=float)
+    q, why = solve_fast(config.arm, Mapper(config.mapping).centre_target(), config.arm.zero_pose_deg)
+    if q is None:
+        raise ValueError(f"the interaction box's centre has no IK solution ({why})")
+    return q
+
+
+# -- palmpick ---------------------------------------------------------------------------------------------
+
+
+def bench_palmpick(arm: ArmModel, targets: np.ndarray, n_single: int, repeat: int, start_deg) -> dict:
+    from palmpick.arm import _ik
+
+    k = solver(arm)
+    out = np.empty((len(targets), 4))
+    codes = np.empty(len(targets), dtype=np.int8)
+    batch = best_of(lambda: k.batch(targets, None, out, codes), repeat, len(targets))
+    floor = best_of(lambda: k.floor(targets, out, codes), repeat, len(targets))
+    api = best_of(lambda: solve_batch(arm, targets), repeat, len(targets))  # with its array allocations
     joints, codes = solve_batch(arm, targets)
     err = np.linalg.norm(fk(arm, joints) - targets, axis=1)
-    singles = targets[:n_single]
+    singles = [tuple(float(v) for v in t) for t in targets[:n_single]]
+    start = tuple(float(v) for v in start_deg)
 
-    def one_by_one():
-        prev = None
-        for t in singles:
+    def one_by_one() -> None:
+        # a frame's call: plain floats in, a tuple out, the previous answer as the smoothness reference
+        prev = start
+        for x, y, z in singles:
+            q, _ = solve_point(arm, x, y, z, prev)
+            if q is not None:
+                prev = q
+
+    def one_by_one_arrays() -> None:
+        prev = np.asarray(start_deg, dtype=float)
+        for t in targets[:n_single]:
             q, _ = solve_fast(arm, t, prev)
-            prev = q
+            if q is not None:
+                prev = q
 
-    single_s = _timeit(one_by_one, 3)
+    single = best_of(one_by_one, repeat, len(singles))
+    single_arrays = best_of(one_by_one_arrays, repeat, len(singles))
     return {
-        "batch_us": batch_s / len(targets) * 1e6,
-        "single_us": single_s / len(singles) * 1e6,
+        "batch_us": batch.us,
+        "batch_spread_us": batch.spread(),
+        "floor_us": floor.us,
+        "floor_spread_us": floor.spread(),
+        "floor_fraction": floor.us / batch.us,  # of the batch's time, what reading and writing alone costs
+        "batch_api_us": api.us,  # solve_batch() with its numpy allocations
+        "single_us": single.us,
+        "single_spread_us": single.spread(),
+        "single_ndarray_us": single_arrays.us,  # solve_fast(): an ndarray in and out
         "max_err_mm": float(np.nanmax(err) * 1000.0),
         "solved": float(np.mean(codes == 0)),
+        "targets": len(targets),
+        "single_targets": len(singles),
+        "simd": _ik.simd(),
+        "threads": int(k.batch(targets, None, out, codes)),
     }
 
 
-def _peer_result(errors_m: list[float], seconds: float) -> dict:
-    e = np.array(errors_m)
-    return {
-        "us": seconds / len(e) * 1e6,
-        "success": float(np.mean(e * 1000.0 <= SUCCESS_MM)),
-        "max_err_mm": float(np.max(e) * 1000.0),
-        "targets": len(e),
-    }
+def bench_numba_kernel(arm: ArmModel, targets: np.ndarray, repeat: int) -> dict:
+    """The numba kernel palmpick used before its C kernel (arm/_kernel.py), on the same batch."""
+    from palmpick.arm import _kernel
+    from palmpick.arm.selection import FK_TOLERANCE_M
+
+    p = _kernel.params(arm, 0.0, FK_TOLERANCE_M)
+    prev = np.empty((len(targets), 4))
+    prev[:] = arm.zero_pose_deg
+    out = np.empty((len(targets), 4))
+    codes = np.empty(len(targets), dtype=np.int8)
+    t = best_of(lambda: _kernel.solve_many(targets, prev, False, p, out, codes), repeat, len(targets))
+    return {"batch_us": t.us, "batch_spread_us": t.spread(), "solved": float(np.mean(codes == 0))}
 
 
-def _rtb_robot(arm: ArmModel):
+# -- peers ------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class PeerRun:
+    """One peer row: how it is configured, the targets it solves and its per-target solve call."""
+
+    name: str
+    config: str
+    solve: Callable[[int], np.ndarray]  # target index -> joints (rad)
+    indices: range
+    full_pose: bool
+    dh_angles: bool = False  # its joint values are the D-H angles theta (palmpick's q plus the offsets)
+    calls: list[int] = field(default_factory=list)
+
+
+def _rtb_robot(arm: ArmModel, limits: bool = False):
+    """The arm as roboticstoolbox's DHRobot; limits: qlim = the arm's limits (its default: +-pi)."""
     from roboticstoolbox import DHRobot, RevoluteDH
 
     return DHRobot(
         [
-            RevoluteDH(d=r.d, a=r.a, alpha=math.radians(r.alpha_deg), offset=math.radians(r.theta_offset_deg))
-            for r in arm.dh
+            RevoluteDH(
+                d=r.d,
+                a=r.a,
+                alpha=math.radians(r.alpha_deg),
+                offset=math.radians(r.theta_offset_deg),
+                **({"qlim": np.radians(j.limits_deg)} if limits else {}),
+            )
+            for r, j in zip(arm.dh, arm.joints, strict=True)
         ],
         name="palmpick-arm",
     )
-
-
-def bench_rtb(arm: ArmModel, targets: np.ndarray, method: str, tol: float | None = 1e-12) -> dict:
-    """tol=1e-12 bounds the residual to ~1.4 um so an answer can meet SUCCESS_MM; rtb's default (1e-6) stops
-    at ~1.4 mm. tol=None runs the default, reported beside it."""
-    from spatialmath import SE3
-
-    robot = _rtb_robot(arm)
-    q0 = np.radians(arm.zero_pose_deg)
-    mask = [1, 1, 1, 0, 0, 0]  # position only
-    poses = [SE3(*t) for t in targets]
-    arrays = [p.A for p in poses]
-    kw = {} if tol is None else {"tol": tol}
-    errs = []
-    t0 = time.perf_counter()
-    if method == "ik_LM":
-        sols = [robot.ik_LM(T, q0=q0, mask=mask, **kw).q for T in arrays]
-    else:
-        sols = [robot.ikine_LM(p, q0=q0, mask=mask, **kw).q for p in poses]
-    seconds = time.perf_counter() - t0
-    for q, t in zip(sols, targets, strict=True):
-        errs.append(float(np.linalg.norm(fk(arm, np.degrees(q)) - t)))
-    return _peer_result(errs, seconds)
 
 
 def _ikpy_chain(arm: ArmModel):
@@ -127,7 +218,12 @@ def _ikpy_chain(arm: ArmModel):
         trans = [0.0, 0.0, 0.0] if prev is None else [prev.a, 0.0, prev.d]
         rpy = [0.0, 0.0, 0.0] if prev is None else [math.radians(prev.alpha_deg), 0.0, 0.0]
         links.append(
-            URDFLink(name=f"j{i + 1}", origin_translation=trans, origin_orientation=rpy, rotation=[0, 0, 1])
+            URDFLink(
+                name=f"j{i + 1}",
+                origin_translation=trans,
+                origin_orientation=rpy,
+                rotation=[0, 0, 1],
+            )
         )
         prev = row
     links.append(
@@ -141,40 +237,227 @@ def _ikpy_chain(arm: ArmModel):
     return Chain(links, active_links_mask=[False, True, True, True, True, False])
 
 
-def bench_ikpy(arm: ArmModel, targets: np.ndarray) -> dict:
-    chain = _ikpy_chain(arm)
-    q0 = np.concatenate([[0.0], np.radians(arm.zero_pose_deg), [0.0]])
-    errs = []
-    t0 = time.perf_counter()
-    sols = [chain.inverse_kinematics(target_position=t, initial_position=q0) for t in targets]
-    seconds = time.perf_counter() - t0
-    for q, t in zip(sols, targets, strict=True):
-        errs.append(float(np.linalg.norm(fk(arm, np.degrees(q[1:5])) - t)))
-    return _peer_result(errs, seconds)
+def rtb_peers(arm: ArmModel, poses: np.ndarray, start_deg, n_peer: int, n_slow: int) -> list[PeerRun]:
+    """roboticstoolbox's chain built once; ik_LM (C++) and ikine_LM (Python) through it."""
+    ets = _rtb_robot(arm).ets()  # the chain its users build once and solve through in a loop
+    ets_lim = _rtb_robot(arm, limits=True).ets()
+    q0 = np.radians(np.asarray(start_deg, dtype=float))  # RevoluteDH(offset=...): rtb's q is palmpick's
+    xyz = np.array([1.0, 1, 1, 0, 0, 0])
+    once = "ets = robot.ets() once; "
+    tol = f"tol {RTB_TOL:g}"
+
+    def ik_lm(e, mask, **kw):
+        return lambda i: e.ik_LM(poses[i], q0=q0, mask=mask, **kw).q
+
+    def ikine_lm(mask):
+        return lambda i: ets.ikine_LM(poses[i], q0=q0, mask=mask, tol=RTB_TOL).q
+
+    return [
+        PeerRun(
+            "roboticstoolbox.ik_LM",
+            once + f"ets.ik_LM(T, q0=ready, mask=xyz, {tol}); qlim its default +-pi; C++",
+            ik_lm(ets, xyz, tol=RTB_TOL),
+            range(n_peer),
+            False,
+        ),
+        PeerRun(
+            "roboticstoolbox.ik_LM full pose",
+            once + f"ets.ik_LM(T, q0=ready, {tol}) on the full pose (no mask); qlim +-pi; C++",
+            ik_lm(ets, None, tol=RTB_TOL),
+            range(n_peer),
+            True,
+        ),
+        PeerRun(
+            "roboticstoolbox.ik_LM joint limits",
+            once + f"ets.ik_LM(T, q0=ready, mask=xyz, {tol}); qlim = the arm's limits; C++",
+            ik_lm(ets_lim, xyz, tol=RTB_TOL),
+            range(n_peer),
+            False,
+        ),
+        PeerRun(
+            "roboticstoolbox.ik_LM default tol",
+            once + "ets.ik_LM(T, q0=ready, mask=xyz) with its default tol 1e-6; qlim +-pi; C++",
+            ik_lm(ets, xyz),
+            range(n_peer),
+            False,
+        ),
+        PeerRun(
+            "roboticstoolbox.ikine_LM",
+            once + f"ets.ikine_LM(T, q0=ready, mask=xyz, {tol}); qlim +-pi; Python + numpy",
+            ikine_lm(xyz),
+            range(n_slow),
+            False,
+        ),
+        PeerRun(
+            "roboticstoolbox.ikine_LM full pose",
+            once + f"ets.ikine_LM(T, q0=ready, {tol}) on the full pose; qlim +-pi; Python + numpy",
+            ikine_lm(None),
+            range(n_slow),
+            True,
+        ),
+    ]
 
 
-def run(arm: ArmModel, n_batch: int = 200_000, n_single: int = 20_000, n_peer: int = 200) -> dict:
-    targets = random_reachable_targets(arm, n_batch)
-    result = {"targets": n_batch, "palmpick": bench_palmpick(arm, targets, n_single), "peers": {}}
-    peer_targets = targets[:n_peer]
-    for name, fn, n in [
-        ("roboticstoolbox.ik_LM", lambda t: bench_rtb(arm, t, "ik_LM"), n_peer),
-        ("roboticstoolbox.ik_LM(default tol)", lambda t: bench_rtb(arm, t, "ik_LM", None), n_peer),
-        ("roboticstoolbox.ikine_LM", lambda t: bench_rtb(arm, t, "ikine_LM"), max(20, n_peer // 4)),
-        ("ikpy", lambda t: bench_ikpy(arm, t), max(20, n_peer // 8)),
-    ]:
+def ikpy_peers(arm: ArmModel, poses: np.ndarray, start_deg, n_slow: int) -> list[PeerRun]:
+    chain = _ikpy_chain(arm)  # built once
+    q0 = np.concatenate(
+        [[0.0], np.radians(np.asarray(start_deg) + [r.theta_offset_deg for r in arm.dh]), [0.0]]
+    )
+    return [
+        PeerRun(
+            "ikpy",
+            "Chain built once, no bounds (3x faster than with the arm's limits); "
+            "chain.inverse_kinematics(position, initial_position=ready), its default optimizer (scipy least_squares)",
+            lambda i: chain.inverse_kinematics(target_position=poses[i][:3, 3], initial_position=q0)[1:5],
+            range(n_slow),
+            False,
+            dh_angles=True,
+        ),
+        PeerRun(
+            "ikpy full pose",
+            "the same Chain; inverse_kinematics(position, target_orientation=R, orientation_mode='all', "
+            "initial_position=ready)",
+            lambda i: chain.inverse_kinematics(
+                target_position=poses[i][:3, 3],
+                target_orientation=poses[i][:3, :3],
+                orientation_mode="all",
+                initial_position=q0,
+            )[1:5],
+            range(n_slow),
+            True,
+            dh_angles=True,
+        ),
+    ]
+
+
+def _rotation_deg(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    c = (np.trace(Ra.T @ Rb) - 1.0) / 2.0
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def run_peer(arm: ArmModel, peer: PeerRun, poses: np.ndarray, repeat: int) -> dict:
+    offsets = np.array([r.theta_offset_deg for r in arm.dh]) if peer.dh_angles else np.zeros(4)
+    answers: list[np.ndarray] = [None] * len(peer.indices)  # type: ignore[list-item]
+
+    def all_targets() -> None:
+        for k, i in enumerate(peer.indices):
+            answers[k] = peer.solve(i)
+            peer.calls.append(i)
+
+    t = best_of(all_targets, repeat, len(peer.indices))
+    q_deg = np.degrees(np.array(answers, dtype=float)) - offsets
+    pos_err = np.linalg.norm(fk(arm, q_deg) - poses[list(peer.indices), :3, 3], axis=1)
+    ok = pos_err * 1000.0 <= SUCCESS_MM
+    row: dict[str, Any] = {
+        "us": t.us,
+        "spread_us": t.spread(),
+        "success": None,
+        "max_err_mm": float(np.max(pos_err) * 1000.0),
+        "within_limits": float(np.mean([arm.within_limits(q, 1e-6) for q in q_deg])),
+        "targets": len(peer.indices),
+        "full_pose": peer.full_pose,
+        "config": peer.config,
+    }
+    if peer.full_pose:
+        rot = np.array(
+            [
+                _rotation_deg(fk_matrix(arm, q)[:3, :3], poses[i][:3, :3])
+                for q, i in zip(q_deg, peer.indices, strict=True)
+            ]
+        )
+        ok &= rot <= SUCCESS_DEG
+        row["max_rot_err_deg"] = float(np.max(rot))
+    row["success"] = float(np.mean(ok))
+    return row
+
+
+def machine() -> dict[str, Any]:
+    cpu = "unknown"
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    versions = {}
+    for mod in ("numpy", "roboticstoolbox", "ikpy", "numba"):
         try:
-            result["peers"][name] = fn(peer_targets[:n])
+            versions[mod] = __import__(mod).__version__
+        except ImportError:
+            versions[mod] = None
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "load_average": list(os.getloadavg()),
+        "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE"),
+        "versions": versions,
+    }
+
+
+def run(
+    arm: ArmModel,
+    n_batch: int = 200_000,
+    n_single: int = 20_000,
+    n_peer: int = 2_000,
+    n_slow: int = 200,
+    repeat: int = 7,
+    start_deg=None,
+    peers: tuple[str, ...] = ("roboticstoolbox", "ikpy"),
+) -> dict:
+    """start_deg: where every solver starts (the ready pose; the zero pose if None)."""
+    start = np.asarray(arm.zero_pose_deg if start_deg is None else start_deg, dtype=float)
+    postures = random_reachable_postures(arm, n_batch)
+    targets = np.ascontiguousarray(fk(arm, postures))
+    n_peer, n_slow = min(n_peer, n_batch), min(n_slow, n_peer)
+    poses = np.array([fk_matrix(arm, q) for q in postures[:n_peer]])  # full-pose targets (level gripper)
+    result: dict[str, Any] = {
+        "machine": machine(),
+        "repeat": repeat,
+        "start_deg": [float(v) for v in start],
+        "targets": n_batch,
+        "peer_targets": n_peer,
+        "slow_peer_targets": n_slow,
+        "palmpick": bench_palmpick(arm, targets, n_single, repeat, start),
+        "peers": {},
+    }
+    try:
+        result["palmpick_numba_before"] = bench_numba_kernel(arm, targets, repeat)
+    except ImportError as exc:
+        result["palmpick_numba_before"] = {"error": f"not installed: {exc}"}
+    makers = {
+        "roboticstoolbox": lambda: rtb_peers(arm, poses, start, n_peer, n_slow),
+        "ikpy": lambda: ikpy_peers(arm, poses, start, n_slow),
+    }
+    for family in peers:
+        try:
+            runs = makers[family]()
         except ImportError as exc:
             # a missing peer is reported as missing, never as a number
-            result["peers"][name] = {"error": f"not installed: {exc}"}
-    timed = {k: v["us"] for k, v in result["peers"].items() if "us" in v}
-    if timed:
-        # against the fastest peer whatever its accuracy (the conservative ratio)
-        fastest = min(timed, key=timed.get)
+            result["peers"][family] = {"error": f"not installed: {exc}"}
+            continue
+        for peer in runs:
+            log.info("bench ik: %s on %d targets", peer.name, len(peer.indices))
+            result["peers"][peer.name] = run_peer(arm, peer, poses, repeat)
+    result["machine"]["load_average_end"] = list(os.getloadavg())
+    timed = {k: v for k, v in result["peers"].items() if "us" in v}
+    solved_all = {k: v["us"] for k, v in timed.items() if v["success"] == 1.0}
+    if solved_all:
+        ref = min(solved_all, key=solved_all.get)
+        pp = result["palmpick"]
         result["ratios"] = {
-            "fastest_peer": fastest,
-            "batch_vs_fastest_peer": timed[fastest] / result["palmpick"]["batch_us"],
-            "single_vs_fastest_peer": timed[fastest] / result["palmpick"]["single_us"],
+            "reference_peer": ref,
+            "rule": f"the fastest peer that solves 100 % of its targets within {SUCCESS_MM * 1000:g} um",
+            "batch_vs_reference": solved_all[ref] / pp["batch_us"],
+            "single_vs_reference": solved_all[ref] / pp["single_us"],
         }
     return result
+
+
+def from_cli(config, args) -> dict:  # noqa: ANN001 (RobotConfig, argparse.Namespace)
+    """`palmpick bench ik [--quick]`: every solver from the ready pose of the config."""
+    start = ready_pose_deg(config)
+    if getattr(args, "quick", False):
+        return run(
+            config.arm, n_batch=20_000, n_single=2_000, n_peer=200, n_slow=10, repeat=3, start_deg=start
+        )
+    return run(config.arm, start_deg=start)

@@ -10,20 +10,12 @@ from palmpick.config import load_config
 
 # kind -> "module:function(config, args) -> dict"
 KINDS = {
-    "ik": "palmpick.commands.bench:_ik",
+    "ik": "palmpick.benchmarks.ik:from_cli",
     "signal": "palmpick.benchmarks.signal:from_cli",
     "latency": "palmpick.commands.bench_latency:from_cli",
     "remote": "palmpick.benchmarks.remote:from_cli",
     "loop": "palmpick.commands.bench_loop:from_cli",
 }
-
-
-def _ik(config, args) -> dict:
-    from palmpick.benchmarks.ik import run
-
-    if args.quick:
-        return run(config.arm, n_batch=20_000, n_single=2_000, n_peer=40)
-    return run(config.arm)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -148,13 +148,16 @@ static void chunk_lanes(const chunk* c) {
   int code[BLOCK];
   const double* pv = c->has_prev ? c->prev : P.zero;
   Py_ssize_t ps = c->has_prev ? c->prev_stride : 0;
+  if (ps == 0) /* one reference for every target: filled once */
+    for (int i = 0; i < BLOCK; ++i) r[0][i] = pv[0], r[1][i] = pv[1], r[2][i] = pv[2], r[3][i] = pv[3];
   for (Py_ssize_t lo = c->lo; lo < c->hi; lo += BLOCK) {
     int n = (int)(c->hi - lo < BLOCK ? c->hi - lo : BLOCK);
     const double* t = c->t + 3 * lo;
-    for (int i = 0; i < n; ++i) {
-      x[i] = t[3 * i], y[i] = t[3 * i + 1], z[i] = t[3 * i + 2];
-      const double* ref = pv + ps * (lo + i);
-      r[0][i] = ref[0], r[1][i] = ref[1], r[2][i] = ref[2], r[3][i] = ref[3];
+    for (int i = 0; i < n; ++i) x[i] = t[3 * i], y[i] = t[3 * i + 1], z[i] = t[3 * i + 2];
+    if (ps) {
+      const double* ref = pv + ps * lo;
+      for (int i = 0; i < n; ++i)
+        r[0][i] = ref[4 * i], r[1][i] = ref[4 * i + 1], r[2][i] = ref[4 * i + 2], r[3][i] = ref[4 * i + 3];
     }
     for (int i = n; i < ((n + 3) & ~3); ++i) { /* the last vector's spare lanes: a copy, results unused */
       x[i] = x[0], y[i] = y[0], z[i] = z[0];
@@ -173,14 +176,17 @@ static void chunk_lanes(const chunk* c) {
 static void* run_chunk(void* arg) {
   const chunk* c = arg;
   chunk_lanes(c);
+  /* a non-finite target or reference never passes the fast pass (its comparisons are false): only the
+     targets it left need looking at */
   for (Py_ssize_t i = c->lo; i < c->hi; ++i) {
+    if (c->codes[i] != IK_EXACT) continue;
     double px = c->t[3 * i], py = c->t[3 * i + 1], pz = c->t[3 * i + 2];
     const double* ref = c->has_prev ? c->prev + c->prev_stride * i : c->P->zero;
     int finite_ref = isfinite(ref[0]) && isfinite(ref[1]) && isfinite(ref[2]) && isfinite(ref[3]);
     if (!(isfinite(px) && isfinite(py) && isfinite(pz) && finite_ref)) {
       c->out[4 * i] = c->out[4 * i + 1] = c->out[4 * i + 2] = c->out[4 * i + 3] = NAN;
       c->codes[i] = 8; /* bad_input */
-    } else if (c->codes[i] == IK_EXACT) {
+    } else {
       c->codes[i] = (int8_t)ik_exact(px, py, pz, ref, c->has_prev, c->P, c->out + 4 * i);
     }
   }

@@ -150,64 +150,60 @@ IK_INLINE double ik_fk_err2(double q0, double q1, double q2, double q3, double p
   return ex * ex + ey * ey + ez * ez;
 }
 
-/* The branch-free pass for one target: 0 with the joints in q[0..3], or IK_EXACT.
+/* The fast pass for one target: 0 with the joints in q[0..3], or IK_EXACT.
  *
  * All four branches get steps 1 (interference) and 3 (rationality); the nearest of those that pass
  * (step 4) then gets step 2, FK of its own reported angles. That is the detailed path's answer: a target
  * whose nearest interference-free rational candidate lands on it has that candidate as the nearest
  * survivor of all three steps, since every survivor is among those candidates. Every other target (its
  * candidate missed, or nothing passed, when the reasons must be told in the paper's order; the waist snap
- * of eq. 6 or the z0 axis) is left to ik_exact.
+ * of eq. 6 or the z0 axis) is left to ik_exact. A branch whose waist angle (eq. 6) or elbow (eq. 13)
+ * already fails step 3 is rejected before its theta2 is computed: the atan2 it would cost decides nothing.
  */
 IK_INLINE int ik_lane(double px, double py, double pz, double ref0, double ref1, double ref2, double ref3,
                       const ik_params* P, double* q) {
+  if (((fabs(px) < 1e-15) & (fabs(py) < 1e-15)) |
+      ((P->snap > 0.5) & ((px == 0.0) | (fabs(py) >= P->tpi * fabs(px)))))
+    return IK_EXACT;
   double r = sqrt(px * px + py * py);
-  int special = (fabs(px) < 1e-15) & (fabs(py) < 1e-15);
-  special |= (P->snap > 0.5) & ((px == 0.0) | (fabs(py) >= P->tpi * fabs(px)));
   double base = ik_atan2(py, px) * IK_DEG; /* eq. (6) */
   double B = P->Bconst + pz;               /* pz - d1 - a3 sin(phi) */
   double best = 1e300, b0 = NAN, b1 = NAN, b2 = NAN, b3 = NAN;
-#pragma GCC unroll 2
   for (int k = 0; k < 2; ++k) {
+    double q0 = ik_wrap(base + 180.0 * k) - P->off[0];
+    if (!(ik_inside(q0, P->wlo, P->whi) & ik_inside(q0, P->lim[0], P->lim[1]))) continue; /* (3) waist */
     double A = (k ? -r : r) - P->a3 * P->cphi;                /* eq. (7): px c1 + py s1 = +-r */
     double c3 = (A * A + B * B - P->a1sq_a2sq) * P->inv2a1a2; /* eq. (11) */
-    int reach = (c3 >= -1.0 - IK_C3_ROUNDING) & (c3 <= 1.0 + IK_C3_ROUNDING);
+    if (!((c3 >= -1.0 - IK_C3_ROUNDING) & (c3 <= 1.0 + IK_C3_ROUNDING))) continue; /* out of reach */
     c3 = c3 > 1.0 ? 1.0 : (c3 < -1.0 ? -1.0 : c3);
     double s3abs = sqrt(fmax(0.0, 1.0 - c3 * c3)); /* eq. (12) */
     double t3abs = ik_atan2(s3abs, c3);
-    double theta1 = base + 180.0 * k;
-    double q0 = ik_wrap(theta1) - P->off[0];
     double k1 = P->a2 * c3 + P->a1;
-#pragma GCC unroll 2
     for (int j = 0; j < 2; ++j) {
+      double t3 = j ? t3abs : -t3abs;
+      double q2 = t3 * IK_DEG - P->off[2];
+      /* (1) the elbow's interference and (3) its range, before theta2 is known */
+      if (!((fabs(q2) <= P->t3max + IK_EPS) & ik_inside(q2, -P->t3max, 0.0) &
+            ik_inside(q2, P->lim[4], P->lim[5])))
+        continue;
       double s3 = j ? s3abs : -s3abs;
       double k2 = P->a2 * s3;
       double t2 = ik_atan2(k1 * B - k2 * A, k1 * A + k2 * B); /* eqs. (15)-(16), corrected */
-      double t3 = j ? t3abs : -t3abs;
       double q1 = t2 * IK_DEG - P->off[1];
-      double q2 = t3 * IK_DEG - P->off[2];
       double q3 = ik_wrap((P->phi - t2 - t3) * IK_DEG) - P->off[3];
-      int ok = reach & !(fabs(q2) > P->t3max + IK_EPS) & ik_inside(q3, P->lim[6], P->lim[7]);
-      ok &= ik_rationality(q0, q1, q2, P) == 0;
+      int ok = ik_inside(q3, P->lim[6], P->lim[7]) & (ik_rationality(q0, q1, q2, P) == 0);
       double dw = ik_wrap(q0 - ref0);
       double d = dw * dw + (q1 - ref1) * (q1 - ref1) + (q2 - ref2) * (q2 - ref2) + (q3 - ref3) * (q3 - ref3);
-      int take = ok & (d < best);
-      best = take ? d : best;
-      b0 = take ? q0 : b0;
-      b1 = take ? q1 : b1;
-      b2 = take ? q2 : b2;
-      b3 = take ? q3 : b3;
+      if (ok & (d < best)) {
+        best = d;
+        b0 = q0, b1 = q1, b2 = q2, b3 = q3;
+      }
     }
   }
-  int found = best < 1e300;
-  double e2 =
-      ik_fk_err2(found ? b0 : 0.0, found ? b1 : 0.0, found ? b2 : 0.0, found ? b3 : 0.0, px, py, pz, P);
-  int done = found & (e2 <= P->fktol * P->fktol) & !special;
-  q[0] = b0;
-  q[1] = b1;
-  q[2] = b2;
-  q[3] = b3;
-  return done ? 0 : IK_EXACT;
+  if (!(best < 1e300)) return IK_EXACT;
+  if (!(ik_fk_err2(b0, b1, b2, b3, px, py, pz, P) <= P->fktol * P->fktol)) return IK_EXACT; /* (2) */
+  q[0] = b0, q[1] = b1, q[2] = b2, q[3] = b3;
+  return 0;
 }
 
 #endif

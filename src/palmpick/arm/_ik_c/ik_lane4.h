@@ -108,7 +108,12 @@ IK_INLINE v4m v4_inside(v4d v, double lo, double hi) {
   return (v >= lo - IK_EPS) & (v <= hi + IK_EPS);
 }
 
-/* ik_lane for four targets: a mask of the lanes done (q0..q3 hold their joints); the rest need ik_exact */
+IK_INLINE int v4_any(v4m m) {
+  return (m[0] | m[1] | m[2] | m[3]) != 0;
+}
+
+/* ik_lane for four targets: a mask of the lanes done (q0..q3 hold their joints); the rest need ik_exact.
+ * A branch is skipped, as in ik_lane, only when it is rejected in all four lanes. */
 IK_INLINE v4m ik_lane4(v4d px, v4d py, v4d pz, v4d ref0, v4d ref1, v4d ref2, v4d ref3, const ik_params* P,
                        v4d* q0o, v4d* q1o, v4d* q2o, v4d* q3o) {
   v4d r = v4_sqrt(px * px + py * py);
@@ -118,27 +123,31 @@ IK_INLINE v4m ik_lane4(v4d px, v4d py, v4d pz, v4d ref0, v4d ref1, v4d ref2, v4d
   v4d B = P->Bconst + pz;
   v4d best = V4(1e300), nan = V4(NAN), b0 = nan, b1 = nan, b2 = nan, b3 = nan;
   for (int k = 0; k < 2; ++k) {
+    v4d q0 = v4_wrap(base + 180.0 * k) - P->off[0];
+    v4m waist = v4_inside(q0, P->wlo, P->whi) & v4_inside(q0, P->lim[0], P->lim[1]);
+    if (!v4_any(waist)) continue;
     v4d A = (k ? -r : r) - P->a3 * P->cphi;
     v4d c3 = (A * A + B * B - P->a1sq_a2sq) * P->inv2a1a2;
-    v4m reach = (c3 >= -1.0 - IK_C3_ROUNDING) & (c3 <= 1.0 + IK_C3_ROUNDING);
+    v4m reach = waist & (c3 >= -1.0 - IK_C3_ROUNDING) & (c3 <= 1.0 + IK_C3_ROUNDING);
+    if (!v4_any(reach)) continue;
     c3 = SEL(c3 > 1.0, V4(1.0), SEL(c3 < -1.0, V4(-1.0), c3));
     v4d one_c = 1.0 - c3 * c3;
     v4d s3abs = v4_sqrt(SEL(one_c > 0.0, one_c, V4(0.0)));
     v4d t3abs = v4_atan2(s3abs, c3);
-    v4d q0 = v4_wrap(base + 180.0 * k) - P->off[0];
     v4d k1 = P->a2 * c3 + P->a1;
     for (int j = 0; j < 2; ++j) {
+      v4d t3 = j ? t3abs : -t3abs;
+      v4d q2 = t3 * IK_DEG - P->off[2];
+      v4m ok = reach & (v4_abs(q2) <= P->t3max + IK_EPS) & v4_inside(q2, -P->t3max, 0.0) &
+               v4_inside(q2, P->lim[4], P->lim[5]);
+      if (!v4_any(ok)) continue;
       v4d s3 = j ? s3abs : -s3abs;
       v4d k2 = P->a2 * s3;
       v4d t2 = v4_atan2(k1 * B - k2 * A, k1 * A + k2 * B);
-      v4d t3 = j ? t3abs : -t3abs;
       v4d q1 = t2 * IK_DEG - P->off[1];
-      v4d q2 = t3 * IK_DEG - P->off[2];
       v4d q3 = v4_wrap((P->phi - t2 - t3) * IK_DEG) - P->off[3];
-      v4m ok = reach & (v4_abs(q2) <= P->t3max + IK_EPS) & v4_inside(q3, P->lim[6], P->lim[7]);
+      ok &= v4_inside(q3, P->lim[6], P->lim[7]);
       ok &= v4_inside(q1, 0.0, 180.0) & v4_inside(q1, P->lim[2], P->lim[3]);
-      ok &= v4_inside(q2, -P->t3max, 0.0) & v4_inside(q2, P->lim[4], P->lim[5]);
-      ok &= v4_inside(q0, P->wlo, P->whi) & v4_inside(q0, P->lim[0], P->lim[1]);
       v4d dw = v4_wrap(q0 - ref0);
       v4d d = dw * dw + (q1 - ref1) * (q1 - ref1) + (q2 - ref2) * (q2 - ref2) + (q3 - ref3) * (q3 - ref3);
       v4m take = ok & (d < best);
@@ -149,7 +158,9 @@ IK_INLINE v4m ik_lane4(v4d px, v4d py, v4d pz, v4d ref0, v4d ref1, v4d ref2, v4d
       b3 = SEL(take, q3, b3);
     }
   }
-  v4m found = best < 1e300;
+  v4m found = (best < 1e300) & ~special;
+  *q0o = b0, *q1o = b1, *q2o = b2, *q3o = b3;
+  if (!v4_any(found)) return found;
   v4d zero = V4(0.0);
   v4d f0 = SEL(found, b0, zero), f1 = SEL(found, b1, zero), f2 = SEL(found, b2, zero),
       f3 = SEL(found, b3, zero);
@@ -167,8 +178,7 @@ IK_INLINE v4m ik_lane4(v4d px, v4d py, v4d pz, v4d ref0, v4d ref1, v4d ref2, v4d
   v4d ex = c1 * reachv - px, ey = s1 * reachv - py;
   v4d ez = P->a3 * s234 + P->a2 * s23 + P->a1 * s2 + P->d1 - pz;
   v4d e2 = ex * ex + ey * ey + ez * ez;
-  *q0o = b0, *q1o = b1, *q2o = b2, *q3o = b3;
-  return found & (e2 <= P->fktol * P->fktol) & ~special;
+  return found & (e2 <= P->fktol * P->fktol);
 }
 
 #endif

@@ -111,6 +111,7 @@ class ControlLoop:
         self.stats = LoopStats()
         self.picks: list[PickRecord] = []
         warm(cfg.arm)  # the compiled IK is loaded here, not on the first frame
+        self.safety.keepout.violation(cfg.arm.zero_pose_deg)  # and numba's keep-out kernel (and its imports)
         self.ready_deg = self._ready_pose()
         self.tracking = False  # in ready: the arm reached the ready pose and follows the hand
         self.clutch = False

@@ -234,7 +234,10 @@ def solve_point(arm: ArmModel, x: float, y: float, z: float, prev=None, pitch_de
 
 def solve_fast(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0):
     """One target per frame through the compiled kernel: (joints_deg (4,) or None, reason or None)."""
-    x, y, z = target_m  # numpy's float64 is a float: the kernel reads it as it is
+    # tolist(): a numpy row is read element by element far slower than a list of floats
+    x, y, z = target_m.tolist() if isinstance(target_m, np.ndarray) else target_m
+    if isinstance(prev_deg, np.ndarray):
+        prev_deg = prev_deg.tolist()
     r = solver(arm, pitch_deg).solve(x, y, z, prev_deg)
     if r.__class__ is tuple:
         return np.array(r), None

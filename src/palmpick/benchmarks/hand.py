@@ -1,6 +1,9 @@
 """Hand input speed: LZ-string decoding against the `lzstring` package, frame parsing against bare
 json.loads, the synthetic operator's frame rate, and the WebSocket loopback latency from a server's send
-to the HandFrame leaving LeapWebSocketSource. Measured here, never asserted in tests."""
+to the HandFrame leaving LeapWebSocketSource. Measured here, never asserted in tests.
+
+palmpick and each peer are timed the same way (one warm-up, then best-of-N with the same N), and each
+peer's row says how it was configured."""
 
 from __future__ import annotations
 
@@ -17,30 +20,48 @@ from palmpick.hand.sources.formats import iter_messages
 from palmpick.hand.sources.lz import decompress_from_base64
 
 
+def _best_of(fn, repeat: int) -> tuple[float, list[float]]:
+    """One untimed warm-up call, then the best of `repeat` timed calls (seconds) and all of them."""
+    fn()
+    runs = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        runs.append(time.perf_counter() - t)
+    return min(runs), runs
+
+
 def _lz(data: Path, repeat: int) -> dict[str, Any]:
+    """palmpick's LZ-string decoder and the lzstring package on the same files, each warmed up once and
+    timed best-of-`repeat`."""
     import lzstring
 
     files = sorted(data.rglob("*.lz"))
     mb = sum(p.stat().st_size for p in files) / 1e6
     texts = [p.read_text() for p in files]
-    t = time.perf_counter()
-    for _ in range(repeat):
-        ours = [decompress_from_base64(x) for x in texts]
-    t_ours = (time.perf_counter() - t) / repeat
-    t = time.perf_counter()
-    peer = [lzstring.LZString().decompressFromBase64(x) for x in texts]
-    t_peer = time.perf_counter() - t
+    peer_decoder = lzstring.LZString()  # made once, as a loop over files would
+    t_ours, runs_ours = _best_of(lambda: [decompress_from_base64(x) for x in texts], repeat)
+    t_peer, runs_peer = _best_of(lambda: [peer_decoder.decompressFromBase64(x) for x in texts], repeat)
+    ours = [decompress_from_base64(x) for x in texts]
+    peer = [peer_decoder.decompressFromBase64(x) for x in texts]
     return {
         "files": len(files),
         "mb": round(mb, 2),
+        "repeat": repeat,
         "palmpick_s_per_mb": round(t_ours / mb, 4),
+        "palmpick_spread_s_per_mb": [round(r / mb, 4) for r in sorted(runs_ours)],
         "lzstring_s_per_mb": round(t_peer / mb, 4),
+        "lzstring_spread_s_per_mb": [round(r / mb, 4) for r in sorted(runs_peer)],
+        "lzstring_config": f"lzstring {getattr(lzstring, '__version__', '1.0.4')} (pure Python), one "
+        "LZString() for all files, decompressFromBase64 per file; warm-up + best-of-N as palmpick",
         "speedup": round(t_peer / t_ours, 1),
         "identical": ours == peer,
     }
 
 
-def _parse(data: Path) -> dict[str, Any]:
+def _parse(data: Path, repeat: int = 3) -> dict[str, Any]:
+    """Frame parsing: bare json.loads (the stdlib's C decoder) against json.loads + FrameIntake's parse and
+    checks, the same frames, each warmed up once and timed best-of-`repeat`."""
     out = {}
     for label, rel in (
         ("v6_two_hands", "leapjs-playback/decoded/three-claps.json"),
@@ -48,19 +69,23 @@ def _parse(data: Path) -> dict[str, Any]:
     ):
         msgs = [m for m in iter_messages(data / rel) if isinstance(m, dict)]
         texts = [json.dumps(m) for m in msgs]
-        t = time.perf_counter()
-        for s in texts:
-            json.loads(s)
-        t_json = time.perf_counter() - t
-        intake = FrameIntake()
-        t = time.perf_counter()
-        for s in texts:
-            intake.accept(json.loads(s))
-        t_all = time.perf_counter() - t
+
+        def loads_only(texts: list[str] = texts) -> None:
+            for s in texts:
+                json.loads(s)
+
+        def loads_parse_check(texts: list[str] = texts) -> None:
+            intake = FrameIntake()
+            for s in texts:
+                intake.accept(json.loads(s))
+
+        t_json, _ = _best_of(loads_only, repeat)
+        t_all, _ = _best_of(loads_parse_check, repeat)
         out[label] = {
             "frames": len(texts),
             "json_loads_us": round(t_json / len(texts) * 1e6, 1),
             "loads_parse_check_us": round(t_all / len(texts) * 1e6, 1),
+            "json_config": "stdlib json.loads (its C decoder) on each frame's text",
         }
     return out
 
@@ -130,8 +155,8 @@ def _ws_latency(data: Path, n: int) -> dict[str, Any]:
 
 def run(data: Path, quick: bool = False) -> dict[str, Any]:
     return {
-        "lz": _lz(data, repeat=1 if quick else 3),
-        "parse": _parse(data),
+        "lz": _lz(data, repeat=2 if quick else 5),
+        "parse": _parse(data, repeat=2 if quick else 5),
         "synthetic": _synthetic(2.0 if quick else 20.0),
         "ws_loopback": _ws_latency(data, 200 if quick else 1100),
     }

@@ -48,10 +48,17 @@ class Timing:
 
     runs_s: list[float]
     per: int  # targets a run
+    cpu_s: list[float] = field(default_factory=list)  # the process's CPU time of each run, all threads
 
     @property
     def us(self) -> float:
         return min(self.runs_s) / self.per * 1e6
+
+    @property
+    def cpu_us(self) -> float:
+        """CPU time a target (best run), every thread counted: on a shared machine, where other processes
+        take the cores, this is what the work itself costs (wall time on idle cores = cpu_us / threads)."""
+        return min(self.cpu_s) / self.per * 1e6
 
     def spread(self) -> dict[str, float]:
         us = sorted(r / self.per * 1e6 for r in self.runs_s)
@@ -59,14 +66,16 @@ class Timing:
 
 
 def best_of(fn: Callable[[], Any], repeat: int, per: int) -> Timing:
-    """One untimed warm-up call, then `repeat` timed calls."""
+    """One untimed warm-up call, then `repeat` timed calls (wall and process CPU time)."""
     fn()
-    runs = []
+    runs, cpu = [], []
     for _ in range(repeat):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         fn()
         runs.append(time.perf_counter() - t0)
-    return Timing(runs, per)
+        cpu.append(time.process_time() - c0)
+    return Timing(runs, per, cpu)
 
 
 def random_reachable_postures(arm: ArmModel, n: int, seed: int = 1) -> np.ndarray:
@@ -142,12 +151,14 @@ def bench_palmpick(arm: ArmModel, targets: np.ndarray, n_single: int, repeat: in
     return {
         "batch_us": batch.us,
         "batch_spread_us": batch.spread(),
+        "batch_cpu_us": batch.cpu_us,
         "floor_us": floor.us,
         "floor_spread_us": floor.spread(),
         "floor_fraction": floor.us / batch.us,  # of the batch's time, what reading and writing alone costs
         "batch_api_us": api.us,  # solve_batch() with its numpy allocations
         "single_us": single.us,
         "single_spread_us": single.spread(),
+        "single_cpu_us": single.cpu_us,
         "single_ndarray_us": single_arrays.us,  # solve_fast(): an ndarray in and out
         "max_err_mm": float(np.nanmax(err) * 1000.0),
         "solved": float(np.mean(codes == 0)),
@@ -169,7 +180,12 @@ def bench_numba_kernel(arm: ArmModel, targets: np.ndarray, repeat: int) -> dict:
     out = np.empty((len(targets), 4))
     codes = np.empty(len(targets), dtype=np.int8)
     t = best_of(lambda: _kernel.solve_many(targets, prev, False, p, out, codes), repeat, len(targets))
-    return {"batch_us": t.us, "batch_spread_us": t.spread(), "solved": float(np.mean(codes == 0))}
+    return {
+        "batch_us": t.us,
+        "batch_spread_us": t.spread(),
+        "batch_cpu_us": t.cpu_us,
+        "solved": float(np.mean(codes == 0)),
+    }
 
 
 # -- peers ------------------------------------------------------------------------------------------------
@@ -351,6 +367,7 @@ def run_peer(arm: ArmModel, peer: PeerRun, poses: np.ndarray, repeat: int) -> di
     row: dict[str, Any] = {
         "us": t.us,
         "spread_us": t.spread(),
+        "cpu_us": t.cpu_us,
         "success": None,
         "max_err_mm": float(np.max(pos_err) * 1000.0),
         "within_limits": float(np.mean([arm.within_limits(q, 1e-6) for q in q_deg])),
@@ -449,6 +466,10 @@ def run(
             "rule": f"the fastest peer that solves 100 % of its targets within {SUCCESS_MM * 1000:g} um",
             "batch_vs_reference": solved_all[ref] / pp["batch_us"],
             "single_vs_reference": solved_all[ref] / pp["single_us"],
+            # the same ratios in CPU time (every thread counted, so the batch's is per core): what the
+            # work costs whatever else runs on the machine
+            "batch_cpu_vs_reference_cpu": timed[ref]["cpu_us"] / pp["batch_cpu_us"],
+            "single_cpu_vs_reference_cpu": timed[ref]["cpu_us"] / pp["single_cpu_us"],
         }
     return result
 

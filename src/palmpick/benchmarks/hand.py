@@ -20,9 +20,10 @@ from palmpick.hand.sources.formats import iter_messages
 from palmpick.hand.sources.lz import decompress_from_base64
 
 
-def _best_of(fn, repeat: int) -> tuple[float, list[float]]:
-    """One untimed warm-up call, then the best of `repeat` timed calls (seconds) and all of them."""
-    fn()
+def _best_of(fn, repeat: int, warm=None) -> tuple[float, list[float]]:
+    """One untimed warm-up call (of `warm` if given, else of fn), then the best of `repeat` timed calls
+    (seconds) and all of them."""
+    (warm or fn)()
     runs = []
     for _ in range(repeat):
         t = time.perf_counter()
@@ -40,10 +41,18 @@ def _lz(data: Path, repeat: int) -> dict[str, Any]:
     mb = sum(p.stat().st_size for p in files) / 1e6
     texts = [p.read_text() for p in files]
     peer_decoder = lzstring.LZString()  # made once, as a loop over files would
-    t_ours, runs_ours = _best_of(lambda: [decompress_from_base64(x) for x in texts], repeat)
-    t_peer, runs_peer = _best_of(lambda: [peer_decoder.decompressFromBase64(x) for x in texts], repeat)
-    ours = [decompress_from_base64(x) for x in texts]
-    peer = [peer_decoder.decompressFromBase64(x) for x in texts]
+    smallest = min(texts, key=len)  # both warmed up on the same file (a whole pass of lzstring takes minutes)
+    ours, peer = [], []
+    t_ours, runs_ours = _best_of(
+        lambda: ours.__setitem__(slice(None), [decompress_from_base64(x) for x in texts]),
+        repeat,
+        lambda: decompress_from_base64(smallest),
+    )
+    t_peer, runs_peer = _best_of(
+        lambda: peer.__setitem__(slice(None), [peer_decoder.decompressFromBase64(x) for x in texts]),
+        repeat,
+        lambda: peer_decoder.decompressFromBase64(smallest),
+    )
     return {
         "files": len(files),
         "mb": round(mb, 2),
@@ -53,7 +62,8 @@ def _lz(data: Path, repeat: int) -> dict[str, Any]:
         "lzstring_s_per_mb": round(t_peer / mb, 4),
         "lzstring_spread_s_per_mb": [round(r / mb, 4) for r in sorted(runs_peer)],
         "lzstring_config": f"lzstring {getattr(lzstring, '__version__', '1.0.4')} (pure Python), one "
-        "LZString() for all files, decompressFromBase64 per file; warm-up + best-of-N as palmpick",
+        "LZString() for all files, decompressFromBase64 per file; the same warm-up (the smallest file) and "
+        "best-of-N as palmpick",
         "speedup": round(t_peer / t_ours, 1),
         "identical": ours == peer,
     }
@@ -155,7 +165,7 @@ def _ws_latency(data: Path, n: int) -> dict[str, Any]:
 
 def run(data: Path, quick: bool = False) -> dict[str, Any]:
     return {
-        "lz": _lz(data, repeat=2 if quick else 5),
+        "lz": _lz(data, repeat=1 if quick else 3),
         "parse": _parse(data, repeat=2 if quick else 5),
         "synthetic": _synthetic(2.0 if quick else 20.0),
         "ws_loopback": _ws_latency(data, 200 if quick else 1100),

@@ -482,3 +482,65 @@ def from_cli(config, args) -> dict:  # noqa: ANN001 (RobotConfig, argparse.Names
             config.arm, n_batch=20_000, n_single=2_000, n_peer=200, n_slow=10, repeat=3, start_deg=start
         )
     return run(config.arm, start_deg=start)
+
+
+def _num(v: float) -> str:
+    return f"{v:,.0f}" if v >= 100 else f"{v:.3g}"
+
+
+def render_markdown(result: dict) -> str:
+    """The results document's IK table from one run's JSON (docs/results.md), nothing typed by hand."""
+    pp, m, ratios = result["palmpick"], result["machine"], result.get("ratios", {})
+    ref = ratios.get("reference_peer")
+    ref_us = result["peers"][ref]["us"] if ref else None
+    ref_cpu = result["peers"][ref]["cpu_us"] if ref else None
+
+    def spread(s: dict) -> str:
+        return f"{_num(s['min'])} / {_num(s['median'])} / {_num(s['max'])}"
+
+    def ratio(us: float, cpu: float) -> str:
+        if not ref:
+            return ""
+        return f"{ref_us / us:,.0f}x ({ref_cpu / cpu:,.0f}x)"
+
+    rows = [
+        "| solver (how configured) | targets | us per target, best of N | min / median / max of N | CPU us | "
+        "success (within 10 um) | worst error (mm) | palmpick's ratio: wall (CPU) |",
+        "|---|---|---|---|---|---|---|---|",
+        f"| palmpick batch (`solve_batch`: C kernel, {pp['simd']}, {pp['threads']} threads) | {pp['targets']:,} | "
+        f"{pp['batch_us']:.4f} | {spread(pp['batch_spread_us'])} | {pp['batch_cpu_us']:.4f} | "
+        f"{pp['solved'] * 100:.0f} % | {pp['max_err_mm']:.1e} | {ratio(pp['batch_us'], pp['batch_cpu_us'])} |",
+        f"| palmpick one target per call (`solve_point`, plain floats, previous answer as reference) | "
+        f"{pp['single_targets']:,} | {pp['single_us']:.3f} | {spread(pp['single_spread_us'])} | "
+        f"{pp['single_cpu_us']:.3f} | 100 % | {pp['max_err_mm']:.1e} | "
+        f"{ratio(pp['single_us'], pp['single_cpu_us'])} |",
+        f"| floor: the batch's reads and writes, no arithmetic | {pp['targets']:,} | {pp['floor_us']:.4f} | "
+        f"{spread(pp['floor_spread_us'])} | | | | palmpick's batch = {1 / pp['floor_fraction']:.0f}x the floor |",
+    ]
+    before = result.get("palmpick_numba_before", {})
+    if "batch_us" in before:
+        rows.append(
+            f"| palmpick's previous numba kernel, batch | {pp['targets']:,} | {before['batch_us']:.4f} | "
+            f"{spread(before['batch_spread_us'])} | {before['batch_cpu_us']:.4f} | "
+            f"{before['solved'] * 100:.0f} % | | the C kernel is {before['batch_us'] / pp['batch_us']:.1f}x it |"
+        )
+    for name, row in result["peers"].items():
+        if "us" not in row:
+            rows.append(f"| {name} | | {row.get('error', '')} | | | | | |")
+            continue
+        mark = " **(reference)**" if name == ref else ""
+        rows.append(
+            f"| {name}{mark} ({row['config']}) | {row['targets']:,} | {_num(row['us'])} | "
+            f"{spread(row['spread_us'])} | {_num(row['cpu_us'])} | {row['success'] * 100:.1f} % | "
+            f"{row['max_err_mm']:.2g} | |"
+        )
+    la, lb = m["load_average"], m.get("load_average_end", m["load_average"])
+    rows.append("")
+    rows.append(
+        f"One run, N = {result['repeat']} timed runs after one warm-up for every row, on {m['cpu']} "
+        f"({m['cores']} cores), Python {m['python']}, numpy {m['versions']['numpy']}, roboticstoolbox "
+        f"{m['versions']['roboticstoolbox']}, ikpy {m['versions']['ikpy']}; load average {la[0]:.2f} at the "
+        f"start, {lb[0]:.2f} at the end; OPENBLAS_CORETYPE {m['openblas_coretype'] or 'unset'}. Every solver "
+        f"starts from the ready pose {[round(v, 1) for v in result['start_deg']]} deg."
+    )
+    return "\n".join(rows)

@@ -446,3 +446,31 @@ def test_kernel_trig_matches_libm():
     for a in rng.uniform(-4 * math.pi, 4 * math.pi, 20_000):
         s, c = _ik.sincos(a)
         assert abs(s - math.sin(a)) < 1e-15 and abs(c - math.cos(a)) < 1e-15
+
+
+def test_the_plain_x86_64_build_answers_as_the_avx2_one(arm, tmp_path):
+    # a CPU without AVX2+FMA runs the same kernel compiled for plain x86-64: the same answers
+    import subprocess
+    import sys
+
+    from palmpick.arm import _ik
+
+    rng = np.random.default_rng(4)
+    targets = np.concatenate([working_region_targets(3000, 9), rng.uniform(-0.6, 0.6, (1000, 3))])
+    np.save(tmp_path / "t.npy", targets)
+    code = (
+        "import sys, numpy as np; from palmpick.config import load_config; from palmpick.arm import _ik;"
+        "from palmpick.arm.selection import solve_batch;"
+        f"t = np.load({str(tmp_path / 't.npy')!r}); j, c = solve_batch(load_config().arm, t);"
+        f"np.save({str(tmp_path / 'j.npy')!r}, j); np.save({str(tmp_path / 'c.npy')!r}, c); print(_ik.simd())"
+    )
+    env = {**__import__("os").environ, "PALMPICK_IK_NO_AVX2": "1"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "x86-64"
+    joints, codes = solve_batch(arm, targets)
+    print("in-process build:", _ik.simd())
+    assert np.array_equal(np.load(tmp_path / "c.npy"), codes)
+    other = np.load(tmp_path / "j.npy")
+    assert np.array_equal(np.isnan(other), np.isnan(joints))
+    assert np.nanmax(np.abs(other - joints)) < 1e-9

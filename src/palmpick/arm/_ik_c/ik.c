@@ -10,6 +10,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <pthread.h>
+#include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
@@ -133,7 +134,10 @@ static int use_avx2(void) {
   static int known = -1;
   if (known < 0) {
     __builtin_cpu_init();
-    known = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    /* PALMPICK_IK_NO_AVX2=1 runs the plain x86-64 build (tests compare it with the AVX2 one) */
+    const char* off = getenv("PALMPICK_IK_NO_AVX2");
+    known =
+        !(off && off[0] && off[0] != '0') && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   }
   return known;
 }

@@ -3,7 +3,8 @@
  *
  * Trig: the waist's cos/sin are px/r, py/r (no call); every output angle is one atan2 of an algebraic pair
  * (eqs. 11-16: theta3 = atan2(|s3|, c3) for both elbows, theta2 = atan2(k1 B - k2 A, k1 A + k2 B)), so a
- * target costs 7 atan2, each with two divisions and no libm call. The FK check (eq. 1) evaluates sin/cos
+ * target costs at most 7 atan2 (3 where one waist branch and one elbow are rational), each with two divisions
+ * and no libm call. The FK check (eq. 1) evaluates sin/cos
  * of the reported angles themselves. Every helper here is correct to ~1 ulp in the range the kernel uses
  * (tests/test_arm_kinematics.py compares the kernel with the detailed path joint by joint).
  */

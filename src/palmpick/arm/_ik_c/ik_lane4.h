@@ -1,6 +1,6 @@
 /* ik_lane (ik_kernel.h) for four targets at once, in GCC's vector extensions: the same operations in the
  * same order, lane by lane, with masks for its conditions. Compiled for AVX2+FMA (one ymm register per
- * vector) and for plain x86-64 (two xmm registers) by target_clones in ik.c. */
+ * vector) and for plain x86-64 (two xmm registers) in ik.c, chosen by the CPU's features. */
 #ifndef PALMPICK_IK_LANE4_H
 #define PALMPICK_IK_LANE4_H
 

@@ -66,7 +66,12 @@ fi
 stamp_all=.venv/.palmpick-installed  # the full set (the name older checkouts used)
 stamp=$stamp_all
 [ "$set_name" = demo ] && stamp=.venv/.palmpick-installed-demo
-fresh() { [ -f "$1" ] && ! [ pyproject.toml -nt "$1" ]; }
+# fresh: the set was installed after the last change to what the install builds (the metadata, and the IK's C
+# extension, which setup.py compiles) and the extension is there
+fresh() {
+  [ -f "$1" ] && [ -z "$(find pyproject.toml setup.py src/palmpick/arm/_ik_c -newer "$1" -print -quit)" ] \
+    && ls src/palmpick/arm/_ik.*.so >/dev/null 2>&1
+}
 # the full set holds the demo's: a checkout set up for `make test` needs nothing more for `make demo`
 if fresh "$stamp" || fresh "$stamp_all"; then
   exit 0

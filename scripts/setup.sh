@@ -10,9 +10,11 @@ export UV_PYTHON_DOWNLOADS=never
 set_name=${1:-all}
 
 # Debian packages and why palmpick needs each one. The demo's set is small: the user's own browser opens
-# the interface's page, so no chromium; nothing is compiled, so no toolchain.
+# the interface's page, so no chromium; only the IK's small C extension is compiled.
 declare -A WHY_DEMO=(
   [python3-venv]="creates palmpick's local environment (.venv)"
+  [gcc]="compiles the inverse kinematics' C extension (src/palmpick/arm/_ik_c) at install"
+  [python3-dev]="the Python headers that C extension is built against"
   [libegl1]="the simulator's camera renders off-screen through EGL (MUJOCO_GL=egl)"
   [libgl1-mesa-dri]="Mesa's software OpenGL for that camera on a machine without a GPU driver"
 )

@@ -64,6 +64,9 @@ def test_report_matches_the_demos_own_figures(demo) -> None:
     picked = [f for f in report["per_fruit"] if f["picked"]]
     assert len(picked) == report["picked"] >= 2
     assert t.picks_done == report["picked"] and len([r for r in t.rows if r.picked]) == report["picked"]
+    # a sequence that ran to its end with an empty gripper is no picked fruit, in the demo and the table alike
+    empty = [f for f in report["per_fruit"] if (f["note"] or "").startswith("pick done, fruit held: False")]
+    assert t.picks_empty == len(empty) == len([r for r in t.rows if r.empty])
     # per_fruit is listed by fruit, the table by time: pair them by their double-tap duration
     rows = sorted((r for r in t.rows if r.picked), key=lambda r: r.double_tap_ms)
     figs = sorted(picked, key=lambda f: f["double_tap_ms"])

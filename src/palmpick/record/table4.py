@@ -36,6 +36,7 @@ class PickRow:
     targeting_s: float | None
     picked: bool | None  # None: the session ended before the pick reported its result
     acks: int
+    empty: bool = False  # the sequence ran to its end but the gripper held no fruit (where the robot knows)
     refusal: str | None = None  # the safety layer refused the trigger (no pick sequence ran)
 
 
@@ -46,6 +47,7 @@ class Table4:
     picks_done: int = 0
     picks_aborted: int = 0
     picks_refused: int = 0
+    picks_empty: int = 0  # sequences done with an empty gripper: not picked (counted apart, not as done)
     session_s: float | None = None
     complete_file: bool = True
 
@@ -61,6 +63,7 @@ class Table4:
                     "picked": r.picked,
                     "acks": r.acks,
                     "refusal": r.refusal,
+                    "empty": r.empty,
                 }
                 for r in self.rows
             ],
@@ -69,6 +72,7 @@ class Table4:
             "picks_done": self.picks_done,
             "picks_aborted": self.picks_aborted,
             "picks_refused": self.picks_refused,
+            "picks_empty": self.picks_empty,
             "session_s": self.session_s,
             "complete_file": self.complete_file,
         }
@@ -134,7 +138,7 @@ def table4(session: Session) -> Table4:
     tap_onsets: list[int] = []
     acks: list[float] = []
     pending: dict[str, Any] | None = None  # a triggered pick waiting for its result
-    done = aborted = refused = 0
+    done = aborted = refused = n_empty = 0
     sent_at: dict[str, int] = {}
     for ev in session.events:
         if ev.topic == "mode":
@@ -177,10 +181,14 @@ def table4(session: Session) -> Table4:
                 else:
                     pending = row
             elif result is not None and pending is not None:
-                picked = result == "done"
+                # a fruit is picked when the sequence finished holding it; a robot that cannot tell
+                # (fruit_held None: the real arm has no sensor for it) is taken at its word
+                empty = result == "done" and ev.payload.get("fruit_held") is False
+                picked = result == "done" and not empty
                 done += picked
-                aborted += not picked
-                rows.append(PickRow(no=len(rows) + 1, picked=picked, **pending))
+                aborted += result != "done"
+                n_empty += empty
+                rows.append(PickRow(no=len(rows) + 1, picked=picked, empty=empty, **pending))
                 pending = None
                 # the next fruit's targeting starts at this pick's end (DESIGN.md: targeting_s)
                 window_start, tap_onsets, acks = ev.timestamp_us, [], []
@@ -193,7 +201,7 @@ def table4(session: Session) -> Table4:
     # control/loop.py stamps operator requests (mode changes, settings) 0: they belong to no frame
     stamps = [e.timestamp_us for e in session.events if e.timestamp_us > 0]
     span = (max(stamps) - min(stamps)) / 1e6 if stamps else None
-    return Table4(tuple(rows), averages, done, aborted, refused, span, session.complete)
+    return Table4(tuple(rows), averages, done, aborted, refused, n_empty, span, session.complete)
 
 
 def format_table(t: Table4) -> str:
@@ -207,7 +215,7 @@ def format_table(t: Table4) -> str:
         f"{'No.':>4}  {'response (ms)':>13}  {'double tap (ms)':>15}  {'targeting (s)':>13}  picked",
     ]
     for r in t.rows:
-        picked = {True: "yes", False: "no", None: "?"}[r.picked]
+        picked = "empty" if r.empty else {True: "yes", False: "no", None: "?"}[r.picked]
         lines.append(
             f"{r.no:>4}  {f(r.response_ms, '.1f'):>13}  {f(r.double_tap_ms, '.0f'):>15}  "
             f"{f(r.targeting_s, '.1f'):>13}  {picked}"
@@ -223,7 +231,7 @@ def format_table(t: Table4) -> str:
     )
     lines.append(
         f"picks: {len(t.rows)} triggered, {t.picks_done} done, {t.picks_aborted} aborted, "
-        f"{t.picks_refused} refused; "
+        f"{t.picks_refused} refused, {t.picks_empty} done empty; "
         f"session {f(t.session_s, '.1f')} s{'' if t.complete_file else ' (file cut short: crash or kill)'}"
     )
     return "\n".join(lines)

@@ -1,0 +1,94 @@
+"""The pick trigger under a real tracker's artifacts, on the real double tap spliced from finger-tap-54fps.
+
+The Leap re-fits its hand model now and then and reports the whole hand 10-30 mm away for one frame; the
+fingertips' dips relative to the palm do not change, but a palm gate that reads the raw palm saw a 20 mm
+jump in one 18 ms frame (~1 m/s over its 60 ms span) and vetoed the tap: the double tap was missed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from palmpick.hand.sources.replay import read_recording
+from palmpick.signal.splice import splice_double_tap
+from palmpick.signal.trigger import PickTrigger
+
+try:
+    from tests.hand_fixtures import data_file
+except ImportError:  # pragma: no cover
+    from hand_fixtures import data_file
+
+FINGER_TAP = "leapjs-plugins/decoded/finger-tap-54fps.json"
+
+
+def spliced(gap_s: float = 0.3):
+    frames, low1, low2 = splice_double_tap(list(read_recording(data_file(FINGER_TAP))), gap_s)
+    return frames, low1, low2
+
+
+def moved(frame, palm=(0.0, 0.0, 0.0), tips=(0.0, 0.0, 0.0), only_finger: int | None = None):
+    """The frame with its palm moved by `palm` and its fingertips (or one of them) by `tips`, in mm."""
+    dp, dt = np.asarray(palm, float), np.asarray(tips, float)
+
+    def tip(f):
+        if only_finger is not None and f.type != only_finger:
+            return f
+        return replace(f, tip_position=tuple(float(v) for v in np.asarray(f.tip_position) + dt))
+
+    hands = tuple(
+        replace(
+            h,
+            palm_position=tuple(float(v) for v in np.asarray(h.palm_position) + dp),
+            fingers=tuple(tip(f) for f in h.fingers),
+        )
+        for h in frame.hands
+    )
+    return replace(frame, hands=hands)
+
+
+def run(frames, trig: PickTrigger | None = None):
+    trig = trig or PickTrigger()
+    picks = []
+    for f in frames:
+        _, p = trig.update(f)
+        if p is not None:
+            picks.append(p)
+    return picks, trig
+
+
+def tap_frames(frames, low1, low2):
+    """Indices of the frames from the first tap's descent to the second tap's lowest point."""
+    ts = [f.timestamp_us for f in frames]
+    return list(range(ts.index(low1) - 6, ts.index(low2) + 1))
+
+
+@pytest.mark.parametrize("mm", [10.0, 20.0, 30.0])
+def test_one_whole_hand_jump_frame_inside_a_real_tap_still_picks_once(mm):
+    frames, low1, low2 = spliced()
+    assert len(run(frames)[0]) == 1  # the clean splice picks
+    wrong = {}  # jump frame -> picks, latency ms
+    idx = tap_frames(frames, low1, low2)
+    for i in idx:
+        jumped = list(frames)
+        jumped[i] = moved(frames[i], palm=(mm, 0.0, 0.0), tips=(mm, 0.0, 0.0))  # the whole hand, rigidly
+        picks, trig = run(jumped)
+        late = [round((p.timestamp_us - low2) / 1e3) for p in picks]
+        if len(picks) != 1 or not 0 < late[0] <= 120:
+            wrong[i] = late
+    print(f"{len(idx)} frames each jumped {mm} mm in turn; wrong: {wrong}")
+    assert wrong == {}
+
+
+def test_a_rejected_frame_is_counted():
+    frames, low1, low2 = spliced()
+    i = tap_frames(frames, low1, low2)[10]
+    jumped = list(frames)
+    jumped[i] = moved(frames[i], palm=(25.0, 0.0, 0.0), tips=(25.0, 0.0, 0.0))
+    picks, trig = run(jumped)
+    assert len(picks) == 1
+    assert trig.taps.rejected_frames == 1
+    _, clean = run(frames)
+    assert clean.taps.rejected_frames == 0

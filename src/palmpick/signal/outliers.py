@@ -11,6 +11,7 @@ real displacement (the hand re-entered, tracking jumped back) and the stage acce
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -61,3 +62,56 @@ class SpikeRejector:
         self._v = 0.5 * self._v + 0.5 * (x - self._x) / dt
         self._x, self._held, self.last_rejected = x, 0, False
         return x.copy()
+
+
+class HandOutliers:
+    """The tap detector's own outlier stage: per hand, its palm through a SpikeRejector; a rejected palm
+    rejects the whole hand's frame (its fingertips' dips and its palm-speed sample alike), so one frame in
+    which the tracker re-fits its hand model elsewhere cannot veto a tap or fake one.
+
+    It sits outside the configurable [filter] stages (those steer the arm; the paper's chain has no spike
+    stage), so the detector's input is cleaned whatever the chain. Every rejection is counted and dated:
+    `rejected_frames` since the start and `per_s(t_us)` over the last second, for the hand panel and the
+    session report.
+    """
+
+    def __init__(self, max_jump_mm: float = 8.0, max_accel_mm_s2: float = 10_000.0, max_hold: int = 3):
+        self.max_jump_mm = max_jump_mm
+        self.max_accel_mm_s2 = max_accel_mm_s2
+        self.max_hold = max_hold
+        SpikeRejector(max_jump_mm, max_accel_mm_s2, max_hold)  # validates the numbers
+        # counts since construction (a reset restarts the tracks, not the session's tally)
+        self.rejected_frames = 0  # hand frames whose palm was an outlier
+        self.clipped_tips = 0  # single fingertip samples clipped by the detector (TapDetector._clip)
+        self._dates: deque[int] = deque(maxlen=1024)
+        self.reset()
+
+    def reset(self) -> None:
+        self._palms: dict[str, SpikeRejector] = {}
+
+    def accept(self, hand: str, t_us: int, palm: np.ndarray) -> bool:
+        """True when this hand's frame is fit for the detector; False (counted) when its palm is an outlier."""
+        rej = self._palms.get(hand)
+        if rej is None:
+            rej = self._palms[hand] = SpikeRejector(self.max_jump_mm, self.max_accel_mm_s2, self.max_hold)
+        rej.update(t_us, palm)
+        if rej.last_rejected:
+            self.rejected_frames += 1
+            self._dates.append(int(t_us))
+            return False
+        return True
+
+    def note_tip(self, t_us: int) -> None:
+        self.clipped_tips += 1
+        self._dates.append(int(t_us))
+
+    def forget(self, hand: str) -> None:
+        """The hand left view: its next frame starts a new track (no prediction from stale motion)."""
+        self._palms.pop(hand, None)
+
+    def per_s(self, t_us: int, span_s: float = 1.0) -> float:
+        """Rejections (hand frames and fingertip samples) per second over the last `span_s` up to t_us."""
+        lo = int(t_us) - int(span_s * 1e6)
+        while self._dates and self._dates[0] < lo:
+            self._dates.popleft()
+        return sum(1 for d in self._dates if d <= t_us) / span_s

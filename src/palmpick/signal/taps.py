@@ -16,7 +16,22 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   It starts the double-tap duration of Table 4 and the palm gate's window; the 20 % level it replaced
   dated every onset 1-9 frames late (later for slower strokes).
 - The palm must stay slow during the tap (`max_palm_speed_mm_s` over onset..recognition): a sweeping,
-  waving or clapping hand produces dips but not taps.
+  waving or clapping hand produces dips but not taps. The gate is the maximum over the window of a running
+  median of the palm's speed over `palm_gate_median` successive spans: a bad palm sample spoils the span that
+  ends at it and the one that starts there, a span apart; two adjacent bad ones two neighbouring spans. A
+  median of 5 outvotes both, so one or two bad frames the outlier stage let through cannot veto a tap, while
+  a sweep, a wave or a flap stays fast over several spans and still vetoes it (flapping.json's fastest
+  median is 157 mm/s against the 150 gate: the thinnest margin in the recordings).
+- The detector sees a cleaned hand (palmpick.signal.outliers.HandOutliers, its own stage, whatever the
+  configurable [filter] stages are): a frame whose palm departs from its constant-velocity prediction by
+  more than `outlier_jump_mm` + 0.5 `outlier_accel_mm_s2` dt^2 (the tracker re-fitting its hand model
+  10-30 mm away) is rejected for that hand, for the fingertips' dips and the palm gate alike, up to
+  `outlier_max_hold` frames in a row (then it is a real displacement). A single fingertip sample whose dip
+  stands more than `tip_spike_mm` above (or below) both its neighbours is clipped to the nearer neighbour
+  when the next sample arrives (no latency: a tap is judged only on its way back up): a one-frame spike is no
+  tap, while a real tap's lowest point sits within ~1 mm of its neighbours in the recordings (5-9 mm only for
+  a 30 mm, 50 ms stroke at 54 fps, which the clip then measures a few mm shallower). Both are counted
+  (`rejected_frames`, `clipped_tips`, `rejected_per_s`), never dropped silently.
 - Dips of several fingers of one hand are one tap (fingers merged) when each bottoms out within `group_s` of
   another finger of the tap and the whole tap spans at most 2 `group_s`: in finger-tap-54fps's second tap the
   index, middle, ring and pinky bottom out in turn over 0.36 s. A finger already in a tap that dips again
@@ -39,9 +54,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from palmpick.errors import ConfigError
-from palmpick.fields import number, reject_unknown, table
+from palmpick.fields import integer, number, reject_unknown, table
 from palmpick.hand.frame import Hand, HandFrame
 from palmpick.signal.base import SignalError
+from palmpick.signal.outliers import HandOutliers
 
 
 @dataclass(frozen=True)
@@ -58,6 +74,16 @@ class TapConfig:
     group_s: float = 0.25
     window_s: float = 0.40
     min_gap_s: float = 0.08
+    # the detector's own outlier stage: a palm within 8 mm of its constant-velocity prediction plus
+    # 0.5 a dt^2 at 1 g is a hand's palm. 1 g, not the filter's 3 g: a reach's peak is ~5.8 A / T^2, 5.4 m/s^2
+    # for 150 mm in 0.4 s, and at 3 g a frame the tracker dropped (36 ms) lets a 20 mm jump through (19 mm of
+    # allowance) and its velocity then rejects the good frames after it. In ../shared/data/leap 1 g rejects
+    # no more than 3 frames of any recording beyond the glitches 3 g rejects (docs/hand-input.md).
+    outlier_jump_mm: float = 8.0
+    outlier_accel_mm_s2: float = 10_000.0
+    outlier_max_hold: int = 3
+    tip_spike_mm: float = 5.0
+    palm_gate_median: int = 5  # odd; 1 = the plain maximum
 
     def __post_init__(self) -> None:
         f = "trigger.tap."
@@ -73,6 +99,13 @@ class TapConfig:
         number(self.group_s, f + "group_s", lo=0.0, hi=1.0)
         number(self.window_s, f + "window_s", lo=0.0, lo_open=True, hi=2.0)
         number(self.min_gap_s, f + "min_gap_s", lo=0.0)
+        number(self.outlier_jump_mm, f + "outlier_jump_mm", lo=0.0, lo_open=True)
+        number(self.outlier_accel_mm_s2, f + "outlier_accel_mm_s2", lo=0.0)
+        integer(self.outlier_max_hold, f + "outlier_max_hold", lo=0, hi=100)
+        number(self.tip_spike_mm, f + "tip_spike_mm", lo=0.0, lo_open=True)
+        integer(self.palm_gate_median, f + "palm_gate_median", lo=1, hi=21)
+        if self.palm_gate_median % 2 == 0:
+            raise ConfigError(f + "palm_gate_median", f"must be odd, got {self.palm_gate_median}")
         if self.min_gap_s >= self.window_s:
             raise ConfigError(
                 f + "min_gap_s", f"must be below window_s {self.window_s}, got {self.min_gap_s}"
@@ -185,6 +218,9 @@ class TapDetector:
 
     def __init__(self, cfg: TapConfig | None = None):
         self.cfg = cfg or TapConfig()
+        c = self.cfg
+        self.outliers = HandOutliers(c.outlier_jump_mm, c.outlier_accel_mm_s2, c.outlier_max_hold)
+        self._frame_ts: deque[int] = deque(maxlen=512)  # device timestamps of the last second's frames
         self.reset()
 
     def reset(self) -> None:
@@ -192,9 +228,30 @@ class TapDetector:
         self._palms: dict[str, deque] = {}
         self._taps: dict[str, list[Tap]] = {}
         self._last_t: int | None = None
+        self.outliers.reset()
+
+    @property
+    def rejected_frames(self) -> int:
+        """Hand frames the outlier stage kept from the detector, since construction."""
+        return self.outliers.rejected_frames
+
+    @property
+    def clipped_tips(self) -> int:
+        return self.outliers.clipped_tips
+
+    def rejected_per_s(self) -> float:
+        """Rejected hand frames and clipped fingertip samples over the last second of device time."""
+        return self.outliers.per_s(self._last_t) if self._last_t is not None else 0.0
+
+    def frame_rate_hz(self) -> float:
+        """The tracker's frame rate over the last second of device time (0 until two frames came)."""
+        ts = self._frame_ts
+        if len(ts) < 2 or ts[-1] <= ts[0]:
+            return 0.0
+        return (len(ts) - 1) / ((ts[-1] - ts[0]) * 1e-6)
 
     def palm_speed(self, hk: str, t_from_us: int) -> float:
-        """Max palm speed (mm/s) since t_from_us, each over >= `speed_span_s`.
+        """Palm speed (mm/s) since t_from_us: the max of the running median of speeds over >= `speed_span_s`.
 
         The span keeps sensor noise out of the gate: 1 mm of palm noise over 60 ms reads as ~25 mm/s per axis,
         while a wave or a flap (>= 500 mm/s at its middle) stays far above the gate over any span this short.
@@ -205,7 +262,7 @@ class TapDetector:
             return 0.0
         ts = np.fromiter((h[0] for h in hist), dtype=np.int64, count=len(hist))
         ps = np.array([h[1] for h in hist])
-        best = 0.0
+        speeds: list[float] = []
         j = 0
         for i in range(len(ts)):
             if ts[i] < t_from_us:
@@ -213,7 +270,13 @@ class TapDetector:
             while j < i and ts[i] - ts[j + 1] >= span:
                 j += 1
             if j < i and ts[i] - ts[j] >= span:
-                best = max(best, float(np.linalg.norm(ps[i] - ps[j])) / ((ts[i] - ts[j]) * 1e-6))
+                speeds.append(float(np.linalg.norm(ps[i] - ps[j])) / ((ts[i] - ts[j]) * 1e-6))
+        if not speeds:
+            return 0.0
+        m = min(self.cfg.palm_gate_median, len(speeds) - (1 - len(speeds) % 2))  # odd, at most all of them
+        best = 0.0
+        for a in range(len(speeds) - m + 1):
+            best = max(best, sorted(speeds[a : a + m])[m // 2])
         return best
 
     @staticmethod
@@ -232,6 +295,10 @@ class TapDetector:
         self._check(frame, self._last_t)  # before any state changes
         t = frame.timestamp_us
         self._last_t = t
+        fts = self._frame_ts
+        fts.append(t)
+        while t - fts[0] > 1_000_000:
+            fts.popleft()
         new_taps: list[Tap] = []
         doubles: list[DoubleTap] = []
         horizon = int((cfg.max_down_s + cfg.max_up_s + 0.3) * 1e6)
@@ -243,6 +310,9 @@ class TapDetector:
             ph = self._palms.setdefault(hk, deque(maxlen=512))
             if ph and t - ph[-1][0] > horizon:
                 ph.clear()  # the hand was gone: its old motion says nothing about now
+                self.outliers.forget(hk)
+            if not self.outliers.accept(hk, t, palm):
+                continue  # counted there: neither this palm nor these fingertips' dips reach the detector
             ph.append((t, palm))
             while ph and t - ph[0][0] > horizon:
                 ph.popleft()
@@ -266,6 +336,8 @@ class TapDetector:
                 while tr.t and t - tr.t[0] > horizon:
                     tr.t.popleft()
                     tr.d.popleft()
+                if len(tr.d) >= 3:
+                    self._clip(tr.d, t)
                 # nothing to judge until the dip has come back by min_return_mm from its deepest point
                 if max(tr.d) - d < cfg.min_return_mm:
                     continue
@@ -285,6 +357,20 @@ class TapDetector:
         for key in [k for k, tr in self._fingers.items() if tr.t and t - tr.t[-1] > horizon]:
             del self._fingers[key]
         return new_taps, doubles
+
+    def _clip(self, dq: deque, t: int) -> None:
+        """Clip the previous dip sample to its neighbours when it stands alone more than tip_spike_mm away."""
+        a, b, c = dq[-3], dq[-2], dq[-1]
+        lim = self.cfg.tip_spike_mm
+        hi = a if a > c else c
+        lo = c if a > c else a
+        if b > hi + lim:
+            dq[-2] = hi
+        elif b < lo - lim:
+            dq[-2] = lo
+        else:
+            return
+        self.outliers.note_tip(t)
 
     def _finger_tap(self, key: tuple[str, str], tr: _FingerTrack, t: int) -> Tap | None:
         cfg = self.cfg

@@ -91,4 +91,45 @@ def test_a_rejected_frame_is_counted():
     assert len(picks) == 1
     assert trig.taps.rejected_frames == 1
     _, clean = run(frames)
-    assert clean.taps.rejected_frames == 0
+    assert clean.taps.rejected_frames == 0 and clean.taps.clipped_tips == 0
+
+
+@pytest.mark.parametrize("kind", ["palm", "middle_tip"])
+@pytest.mark.parametrize("mm", [10.0, 20.0, 30.0])
+def test_a_palm_or_fingertip_alone_jumping_for_one_frame_changes_nothing(kind, mm):
+    """A palm alone jumping along its normal shifts every dip by the jump; the tapping fingertip alone, its
+    own dip: one frame of either, anywhere in the double tap, neither vetoes it nor adds a pick."""
+    frames, low1, low2 = spliced()
+    n = np.asarray(frames[0].hands[0].palm_normal)
+    wrong, counted = {}, 0
+    idx = tap_frames(frames, low1, low2)
+    for i in idx:
+        for sign in (1.0, -1.0):
+            jumped = list(frames)
+            if kind == "palm":
+                jumped[i] = moved(frames[i], palm=sign * mm * n)
+            else:
+                jumped[i] = moved(frames[i], tips=sign * mm * n, only_finger=2)
+            picks, trig = run(jumped)
+            late = [round((p.timestamp_us - low2) / 1e3) for p in picks]
+            counted += trig.taps.rejected_frames + trig.taps.clipped_tips
+            if len(picks) != 1 or not 0 < late[0] <= 120:
+                wrong[(i, sign)] = late
+    print(f"{kind} {mm} mm at {len(idx)} frames x 2 signs: wrong {wrong}, {counted} rejections counted")
+    assert wrong == {}
+    assert counted >= len(idx)  # every such frame shows up as a rejected frame or a clipped tip
+
+
+def test_fingertip_spikes_on_one_real_tap_make_no_double_tap():
+    """finger-tap-54fps as recorded: two taps ~1 s apart. A one-frame 20 mm dip spike of the middle finger
+    0.1-0.3 s before or after either lowest point would pair with it as a double tap if it passed as a tap."""
+    frames = list(read_recording(data_file(FINGER_TAP)))
+    n = np.asarray(frames[0].hands[0].palm_normal)
+    false = []
+    for i in range(2, len(frames) - 2):
+        spiked = list(frames)
+        spiked[i] = moved(frames[i], tips=20.0 * n, only_finger=2)
+        picks, _ = run(spiked)
+        if picks:
+            false.append(i)
+    assert false == []

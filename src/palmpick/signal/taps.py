@@ -338,6 +338,11 @@ class TapDetector:
                     tr.d.popleft()
                 if len(tr.d) >= 3:
                     self._clip(tr.d, t)
+                    # a sample that breaks away from the last two by more than tip_spike_mm toward the palm may
+                    # be a spike: the next sample says (the clip above); judging the return on it would cut a
+                    # tap in the middle of its stroke into two
+                    if 2.0 * tr.d[-2] - tr.d[-3] - d > cfg.tip_spike_mm:
+                        continue
                 # nothing to judge until the dip has come back by min_return_mm from its deepest point
                 if max(tr.d) - d < cfg.min_return_mm:
                     continue

@@ -1,10 +1,18 @@
-"""Issue 4's evaluation: the filter figures beside the paper's LWLR and a plain One Euro, and the trigger's
-detection rate, false picks per minute and latency, on generated data and on the real Leap recordings.
+"""`palmpick bench signal`: the filter figures beside the paper's LWLR and a plain One Euro, and the
+trigger's detection rate, false picks and latency, per scenario, on generated data and on the real Leap
+recordings.
 
 Filters are measured on reach_path() data (palmpick.signal.paths: minimum-jerk reaches and rests with the
-paper's noise level) against the noise-free path; the trigger on tap_operator sessions (labelled double taps
-and distractors), on every real recording in ../shared/data/leap (none holds a double tap: any pick is
-false), and on real double taps spliced from finger-tap-54fps's two real taps.
+paper's noise level) against the noise-free path, at the Leap's frame rates, clean and with the tracker's
+artifacts (single-frame jumps of the palm, timestamp jitter and dropped frames); and at rest on the
+SyntheticOperator's noise profiles. The trigger is scored on tap_operator sessions whose human numbers come
+from benchmarks/operator_ranges.py (never from the detector's config), at 60, 90, 115 and 200 fps, clean and
+with each artifact of benchmarks/tracker_artifacts.py; on every real recording in ../shared/data/leap (none
+holds a double tap: any pick is false); and on the real double tap spliced from finger-tap-54fps's two real
+taps, clean and with each artifact injected. Every scenario is scored against the same goals (GOALS).
+
+Every peer row says how it is configured; the tuned rows' numbers come from bench/tune_signal.py, which
+tunes on TUNE_SEEDS and is scored here on the evaluation's own seeds (never the same paths).
 """
 
 from __future__ import annotations
@@ -16,12 +24,31 @@ from typing import Any
 
 import numpy as np
 
+from palmpick.benchmarks.operator_ranges import RANGES
 from palmpick.benchmarks.tap_operator import session
+from palmpick.benchmarks.tracker_artifacts import ARTIFACTS
 from palmpick.config import RobotConfig
 from palmpick.signal.chain import FilterChain, FilterConfig, LWLRConfig, OneEuroConfig
 from palmpick.signal.metrics import figures
-from palmpick.signal.paths import reach_path
+from palmpick.signal.paths import LabelledPath, reach_path
 from palmpick.signal.trigger import PickTrigger
+
+# the goals every trigger scenario and the filter figures are held to
+GOALS = {
+    "detection_rate_min": 0.99,
+    "false_picks_real": 0,
+    "false_per_100_distractors_max": 1.0,
+    "latency_ms_median_max": 60.0,
+    "filter_rest_mm_per_s_max": 2.0,
+    "filter_lag_ms_max": 10.0,
+    "filter_settle_p95_mm_max": 1.0,
+}
+FIGURE_KEYS = ("rest_mm_per_s", "lag_ms", "settle_error_mm", "settle_p95_mm", "reach_rms_mm")
+EVAL_SEEDS = tuple(range(5))  # the evaluation's paths; bench/tune_signal.py tunes on TUNE_SEEDS
+TUNE_SEEDS = tuple(range(100, 105))
+# a pick belongs to a double tap when it comes at most 50 ms before its second lowest point (a pick on a
+# deep tap's way up may come a frame early of the labelled low) and at most 300 ms after
+MATCH_BEFORE_US, MATCH_AFTER_US = 50_000, 300_000
 
 DEFAULT_LEAP_DATA = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "leap"
 
@@ -31,30 +58,73 @@ def leap_data() -> Path:
 
 
 def filter_variants(cfg: FilterConfig) -> dict[str, FilterConfig]:
+    """Every row, named with how it is configured. One Euro's beta and min cutoff and the paper's LWLR window
+    and tau were each tuned by bench/tune_signal.py with the same budget on TUNE_SEEDS; "untuned" rows keep
+    their authors' defaults."""
+    oe, lw = cfg.one_euro, cfg.lwlr
+    oe_s = f"min cutoff {oe.min_cutoff_hz:g} Hz, beta {oe.beta:g}"
+    lw_s = f"window {lw.window}, tau {lw.tau_s * 1e3:g} ms"
     return {
-        "palmpick (spikes + One Euro + dead zone)": cfg,
-        "paper: dead zone + centred LWLR (11)": cfg.with_stages("deadzone", "lwlr"),
-        "paper LWLR alone (centred, 11)": cfg.with_stages("lwlr"),
-        "causal LWLR (11)": FilterConfig(
-            stages=("lwlr",), lwlr=LWLRConfig(window=11, tau_s=0.03, centred=False)
+        f"palmpick: spikes + One Euro ({oe_s}) + dead zone": cfg,
+        f"paper: dead zone + centred LWLR ({lw_s})": cfg.with_stages("deadzone", "lwlr"),
+        f"paper LWLR alone (centred, {lw_s})": cfg.with_stages("lwlr"),
+        "paper LWLR as printed, untuned (centred, window 11, tau 30 ms)": FilterConfig(
+            stages=("deadzone", "lwlr"), lwlr=LWLRConfig(window=11, tau_s=0.03, centred=True)
         ),
-        "plain One Euro (Casiez defaults 1 Hz, beta 0)": FilterConfig(
+        f"causal LWLR ({lw_s})": FilterConfig(
+            stages=("lwlr",), lwlr=LWLRConfig(window=lw.window, tau_s=lw.tau_s, centred=False)
+        ),
+        "One Euro untuned (Casiez defaults: 1 Hz, beta 0)": FilterConfig(
             stages=("one_euro",), one_euro=OneEuroConfig(1.0, 0.0, 1.0)
         ),
-        "One Euro as tuned, alone": cfg.with_stages("one_euro"),
+        f"One Euro alone ({oe_s})": cfg.with_stages("one_euro"),
     }
 
 
-def filter_figures(cfg: FilterConfig, seeds: int = 5, fps: float = 110.0) -> dict[str, dict[str, float]]:
-    paths = [reach_path(seed, fps=fps) for seed in range(seeds)]
-    out = {}
-    for name, vcfg in filter_variants(cfg).items():
-        figs = [figures(p, FilterChain(vcfg).run(p.t_us, p.measured)) for p in paths]
-        out[name] = {
-            k: round(float(np.mean([getattr(f, k) for f in figs])), 2)
-            for k in ("rest_mm_per_s", "lag_ms", "settle_error_mm", "reach_rms_mm")
-        }
-    return out
+def _mean_figures(paths: list[LabelledPath], vcfg: FilterConfig) -> dict[str, float]:
+    figs = [figures(p, FilterChain(vcfg).run(p.t_us, p.measured)) for p in paths]
+    return {k: round(float(np.mean([getattr(f, k) for f in figs])), 2) for k in FIGURE_KEYS}
+
+
+def with_artifacts(path: LabelledPath, seed: int) -> LabelledPath:
+    """The tracker's artifacts on a palm path: single-frame jumps of 10-30 mm (0.3 per s), each timestamp off
+    by up to +-15 % of an interval, and 10 % of the frames dropped (the truth stays where the palm was)."""
+    rng = np.random.default_rng(10_000 + seed)
+    n = len(path.t_us)
+    keep = np.ones(n, dtype=bool)
+    keep[1:] = rng.uniform(size=n - 1) >= 0.1
+    measured = path.measured.copy()
+    dur = (path.t_us[-1] - path.t_us[0]) * 1e-6
+    idx = rng.choice(n, size=min(n, rng.poisson(0.3 * dur)), replace=False)
+    dirs = rng.normal(size=(len(idx), 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    measured[idx] += dirs * rng.uniform(*RANGES.jump_mm, size=(len(idx), 1))
+    dt = float(np.median(np.diff(path.t_us)))
+    t_us = path.t_us + np.round(0.15 * dt * rng.uniform(-1, 1, n)).astype(np.int64)
+    return LabelledPath(
+        t_us=t_us[keep],
+        truth=path.truth[keep],
+        measured=measured[keep],
+        reaching=path.reaching[keep],
+        rest_age_s=path.rest_age_s[keep],
+    )
+
+
+def filter_figures(
+    cfg: FilterConfig, seeds: tuple[int, ...] = EVAL_SEEDS, fps: float = 110.0, artifacts: bool = False
+) -> dict[str, dict[str, float]]:
+    paths = [reach_path(seed, fps=fps) for seed in seeds]
+    if artifacts:
+        paths = [with_artifacts(p, seed) for p, seed in zip(paths, seeds, strict=True)]
+    return {name: _mean_figures(paths, vcfg) for name, vcfg in filter_variants(cfg).items()}
+
+
+def filter_goals(figs: dict[str, float]) -> dict[str, bool]:
+    return {
+        "rest": figs["rest_mm_per_s"] <= GOALS["filter_rest_mm_per_s_max"],
+        "lag": figs["lag_ms"] <= GOALS["filter_lag_ms_max"],
+        "settle_p95": figs["settle_p95_mm"] <= GOALS["filter_settle_p95_mm_max"],
+    }
 
 
 def operator_path(seed: int, noise: str = "paper", rate_hz: float = 110.0):
@@ -94,48 +164,8 @@ def operator_filter_figures(cfg: FilterConfig, seeds: int = 3) -> dict[str, Any]
         paths = [operator_path(seed, noise) for seed in range(seeds)]
         out[noise] = {}
         for name, vcfg in filter_variants(cfg).items():
-            figs = [figures(p, FilterChain(vcfg).run(p.t_us, p.measured)) for p in paths]
-            out[noise][name] = {
-                k: round(float(np.mean([getattr(f, k) for f in figs])), 2)
-                for k in ("rest_mm_per_s", "lag_ms", "settle_error_mm", "reach_rms_mm")
-            }
+            out[noise][name] = _mean_figures(paths, vcfg)
     return out
-
-
-def operator_trigger(config: RobotConfig, sessions: int = 20) -> dict[str, Any]:
-    """Double taps by the SyntheticOperator (tap(2, interval 0.15-0.38 s), index or middle) after reaches."""
-    try:
-        from palmpick.hand.sources.synthetic.operator import SyntheticOperator
-    except ImportError as exc:
-        return {"error": f"no synthetic operator: {exc}"}
-    labelled = detected = false = 0
-    latencies: list[float] = []
-    minutes = 0.0
-    for seed in range(sessions):
-        for noise in ("paper", "recorded"):
-            op = SyntheticOperator(seed=seed, noise=noise, rate_hz=110.0 if seed % 2 == 0 else 54.0)
-            rng = np.random.default_rng(seed)
-            frames = list(op.dwell(1.0))
-            lows = []
-            for _ in range(8):
-                frames += list(op.reach((rng.uniform(-90, 90), rng.uniform(130, 270), rng.uniform(-55, 55))))
-                frames += list(op.dwell(rng.uniform(0.3, 0.8)))
-                n0 = len(op.taps)
-                frames += list(op.tap(2, rng.uniform(0.15, 0.38), str(rng.choice(["index", "middle"]))))
-                lows.append(op.taps[n0 + 1].lowest_us)
-                frames += list(op.dwell(1.3))
-            minutes += (frames[-1].timestamp_us - frames[0].timestamp_us) / 60e6
-            _, picks = _run_trigger(frames, config.trigger)
-            matched: set[int] = set()
-            for low in lows:
-                labelled += 1
-                hit = [p for p in picks if low - 50_000 <= p.timestamp_us <= low + 300_000]
-                if hit:
-                    detected += 1
-                    matched.add(id(hit[0]))
-                    latencies.append((hit[0].timestamp_us - low) / 1e3)
-            false += sum(1 for p in picks if id(p) not in matched)
-    return _trigger_summary(labelled, detected, false, minutes, latencies)
 
 
 def real_hover(cfg: FilterConfig) -> dict[str, Any]:
@@ -166,20 +196,72 @@ def real_hover(cfg: FilterConfig) -> dict[str, Any]:
     return out
 
 
-def _trigger_summary(labelled, detected, false, minutes, latencies) -> dict[str, Any]:
-    return {
-        "double_taps": labelled,
-        "detected": detected,
-        "detection_rate": round(detected / labelled, 4) if labelled else None,
-        "false_picks": false,
-        "minutes": round(minutes, 2),
-        "false_picks_per_min": round(false / minutes, 3) if minutes else None,
-        "latency_ms_median": round(float(np.median(latencies)), 1) if latencies else None,
-        "latency_ms_p95": round(float(np.percentile(latencies, 95)), 1) if latencies else None,
-    }
+class Tally:
+    """One scenario's trigger figures: labelled double taps against picks, the one matching rule for all."""
+
+    def __init__(self) -> None:
+        self.double_taps = self.detected = self.false_picks = self.distractors = 0
+        self.latencies_ms: list[float] = []
+        self.minutes = 0.0
+        self.rejected = 0
+
+    def add(self, frames, picks, second_lows_us, distractors: int = 0, rejected: int = 0) -> None:
+        """Each labelled double tap is detected by the first pick not yet matched in its window; every pick
+        left over is false."""
+        matched: set[int] = set()
+        for low in second_lows_us:
+            self.double_taps += 1
+            hit = next(
+                (
+                    p
+                    for p in picks
+                    if id(p) not in matched
+                    and low - MATCH_BEFORE_US <= p.timestamp_us <= low + MATCH_AFTER_US
+                ),
+                None,
+            )
+            if hit is not None:
+                self.detected += 1
+                matched.add(id(hit))
+                self.latencies_ms.append((hit.timestamp_us - low) / 1e3)
+        self.false_picks += sum(1 for p in picks if id(p) not in matched)
+        self.distractors += distractors
+        self.rejected += rejected
+        if frames:
+            self.minutes += (frames[-1].timestamp_us - frames[0].timestamp_us) / 60e6
+
+    def summary(self, real: bool = False) -> dict[str, Any]:
+        lat = self.latencies_ms
+        rate = self.detected / self.double_taps if self.double_taps else None
+        per100 = 100.0 * self.false_picks / self.distractors if self.distractors else None
+        med = round(float(np.median(lat)), 1) if lat else None
+        if real:
+            false_ok = self.false_picks == GOALS["false_picks_real"]
+        else:
+            false_ok = per100 is None or per100 <= GOALS["false_per_100_distractors_max"]
+        goals = {
+            "detection": rate is None or rate >= GOALS["detection_rate_min"],
+            "false_picks": false_ok,
+            "latency": med is None or med <= GOALS["latency_ms_median_max"],
+        }
+        return {
+            "double_taps": self.double_taps,
+            "detected": self.detected,
+            "detection_rate": round(rate, 4) if rate is not None else None,
+            "false_picks": self.false_picks,
+            "distractors": self.distractors,
+            "false_per_100_distractors": round(per100, 2) if per100 is not None else None,
+            "minutes": round(self.minutes, 2),
+            "false_picks_per_min": round(self.false_picks / self.minutes, 3) if self.minutes else None,
+            "latency_ms_median": med,
+            "latency_ms_p95": round(float(np.percentile(lat, 95)), 1) if lat else None,
+            "rejected_per_min": round(self.rejected / self.minutes, 1) if self.minutes else None,
+            "goals_met": goals,
+        }
 
 
-def _run_trigger(frames, cfg) -> tuple[list, list]:
+def _run_trigger(frames, cfg) -> tuple[list, list, int]:
+    """(taps, picks, outlier rejections: hand frames and clipped fingertip samples)."""
     trig = PickTrigger(cfg)
     taps, picks = [], []
     for f in frames:
@@ -187,30 +269,96 @@ def _run_trigger(frames, cfg) -> tuple[list, list]:
         taps += t
         if p is not None:
             picks.append(p)
-    return taps, picks
+    return taps, picks, trig.taps.rejected_frames + trig.taps.clipped_tips
 
 
-def synthetic_trigger(config: RobotConfig, sessions: int = 20, trials: int = 10) -> dict[str, Any]:
-    labelled = detected = false = 0
-    latencies: list[float] = []
-    minutes = 0.0
+def operator_trigger(config: RobotConfig, sessions: int = 20) -> dict[str, Any]:
+    """Double taps by the hand engineer's SyntheticOperator (tap(2, interval 0.15-0.38 s), index or middle)
+    after reaches, at 110 and 54 fps, with its 'paper' and 'recorded' noise."""
+    try:
+        from palmpick.hand.sources.synthetic.operator import SyntheticOperator
+    except ImportError as exc:
+        return {"error": f"no synthetic operator: {exc}"}
+    tally = Tally()
     for seed in range(sessions):
-        s = session(seed, trials)
-        minutes += s.duration_s / 60
-        _, picks = _run_trigger(s.frames, config.trigger)
-        matched: set[int] = set()
-        for _first, second in s.double_taps:
-            labelled += 1
-            hit = [p for p in picks if second - 50_000 <= p.timestamp_us <= second + 300_000]
-            if hit:
-                detected += 1
-                matched.add(id(hit[0]))
-                latencies.append((hit[0].timestamp_us - second) / 1e3)
-        false += sum(1 for p in picks if id(p) not in matched)
-    return _trigger_summary(labelled, detected, false, minutes, latencies)
+        for noise in ("paper", "recorded"):
+            op = SyntheticOperator(seed=seed, noise=noise, rate_hz=110.0 if seed % 2 == 0 else 54.0)
+            rng = np.random.default_rng(seed)
+            frames = list(op.dwell(1.0))
+            lows = []
+            for _ in range(8):
+                frames += list(op.reach((rng.uniform(-90, 90), rng.uniform(130, 270), rng.uniform(-55, 55))))
+                frames += list(op.dwell(rng.uniform(0.3, 0.8)))
+                n0 = len(op.taps)
+                frames += list(op.tap(2, rng.uniform(0.15, 0.38), str(rng.choice(["index", "middle"]))))
+                lows.append(op.taps[n0 + 1].lowest_us)
+                frames += list(op.dwell(1.3))
+            _, picks, rej = _run_trigger(frames, config.trigger)
+            tally.add(frames, picks, lows, rejected=rej)
+    return tally.summary()
+
+
+def synthetic_trigger(
+    config: RobotConfig,
+    sessions: int = 20,
+    trials: int = 10,
+    fps: float | None = None,
+    artifact: str | None = None,
+) -> dict[str, Any]:
+    """tap_operator sessions (operator_ranges' human numbers) at `fps` (None: 54 or 110 by seed), with one
+    tracker artifact injected (tracker_artifacts.ARTIFACTS) or none."""
+    tally = Tally()
+    for seed in range(sessions):
+        s = session(seed, trials, fps=fps)
+        frames = s.frames
+        if artifact is not None:
+            frames = ARTIFACTS[artifact](frames, s.double_taps, np.random.default_rng(50_000 + seed))
+        _, picks, rej = _run_trigger(frames, config.trigger)
+        tally.add(frames, picks, [second for _first, second in s.double_taps], len(s.distractors), rej)
+    return tally.summary()
+
+
+def trigger_scenarios(config: RobotConfig, sessions: int = 10) -> dict[str, Any]:
+    """Every frame rate clean, then every artifact at every frame rate: one scenario each."""
+    out: dict[str, Any] = {}
+    for fps in RANGES.frame_rates:
+        out[f"clean@{fps:g}fps"] = synthetic_trigger(config, sessions, fps=fps)
+    for name in ARTIFACTS:
+        for fps in RANGES.frame_rates:
+            out[f"{name}@{fps:g}fps"] = synthetic_trigger(config, sessions, fps=fps, artifact=name)
+    return out
+
+
+def real_double_tap(config: RobotConfig, placements: int = 10) -> dict[str, Any]:
+    """finger-tap-54fps's two real taps spliced 0.2, 0.3 and 0.4 s apart: clean, then with each artifact
+    injected at `placements` seeded places (the recording's own 54 fps: no frame-rate scenario here)."""
+    from palmpick.hand.sources.replay import read_recording
+    from palmpick.signal.splice import splice_double_tap
+
+    path = leap_data() / "leapjs-plugins/decoded/finger-tap-54fps.json"
+    if not path.is_file():
+        return {"error": f"missing {path}"}
+    frames = list(read_recording(path))
+    spliced = [splice_double_tap(frames, gap) for gap in (0.2, 0.3, 0.4)]
+    out: dict[str, Any] = {}
+    clean = Tally()
+    for sp, _low1, low2 in spliced:
+        _, picks, rej = _run_trigger(sp, config.trigger)
+        clean.add(sp, picks, [low2], rejected=rej)
+    out["clean"] = clean.summary(real=True)
+    for name, art in ARTIFACTS.items():
+        tally = Tally()
+        for k in range(placements):
+            for sp, low1, low2 in spliced:
+                fr = art(sp, [(low1, low2)], np.random.default_rng(70_000 + k))
+                _, picks, rej = _run_trigger(fr, config.trigger)
+                tally.add(fr, picks, [low2], rejected=rej)
+        out[name] = tally.summary(real=True)
+    return out
 
 
 def real_trigger(config: RobotConfig) -> dict[str, Any]:
+    """Every real recording as recorded (no double tap in any: every pick is false)."""
     from palmpick.hand.sources.replay import read_recording
     from palmpick.signal.splice import splice_double_tap
 
@@ -219,36 +367,67 @@ def real_trigger(config: RobotConfig) -> dict[str, Any]:
         return {"error": f"no recordings at {root} (set PALMPICK_LEAP_DATA)"}
     files = sorted([*root.glob("*/decoded/*.json"), *root.glob("jaanga-gestification/*.json")])
     per_file = {}
-    minutes = 0.0
-    false = leap_keytaps = 0
+    tally = Tally()
+    leap_keytaps = 0
     for path in files:
         frames = list(read_recording(path))
-        dur = (frames[-1].timestamp_us - frames[0].timestamp_us) / 60e6
-        minutes += dur
-        taps, picks = _run_trigger(frames, config.trigger)
+        taps, picks, rej = _run_trigger(frames, config.trigger)
+        tally.add(frames, picks, [], rejected=rej)
         keytaps = {g.get("id") for f in frames for g in f.gestures if g.get("type") == "keyTap"}
         leap_keytaps += len(keytaps)
-        false += len(picks)
-        per_file[path.stem] = {"taps": len(taps), "picks": len(picks), "leap_keytaps": len(keytaps)}
-    tap_file = root / "leapjs-plugins/decoded/finger-tap-54fps.json"
-    frames = list(read_recording(tap_file))
+        per_file[path.stem] = {
+            "taps": len(taps),
+            "picks": len(picks),
+            "rejected": rej,
+            "leap_keytaps": len(keytaps),
+        }
+    frames = list(read_recording(root / "leapjs-plugins/decoded/finger-tap-54fps.json"))
     spliced = {}
     for gap in (0.2, 0.3, 0.4):
         sp, _, low2 = splice_double_tap(frames, gap)
-        _, picks = _run_trigger(sp, config.trigger)
+        _, picks, _ = _run_trigger(sp, config.trigger)
         spliced[f"{gap:.1f}s"] = {
             "picks": len(picks),
             "latency_ms": round((picks[0].timestamp_us - low2) / 1e3, 1) if picks else None,
         }
+    summary = tally.summary(real=True)
     return {
         "recordings": len(files),
-        "minutes": round(minutes, 3),
-        "false_picks": false,
-        "false_picks_per_min": round(false / minutes, 3),
+        "minutes": summary["minutes"],
+        "false_picks": summary["false_picks"],
+        "false_picks_per_min": summary["false_picks_per_min"],
+        "rejected_per_min": summary["rejected_per_min"],
+        "goals_met": {"false_picks": summary["goals_met"]["false_picks"]},
         "leap_false_keytaps": leap_keytaps,
         "finger_tap_54fps_taps": per_file.get("finger-tap-54fps", {}).get("taps"),
         "spliced_double_tap": spliced,
         "per_file": per_file,
+    }
+
+
+def overall(scenarios: dict[str, Any], real_dt: dict[str, Any], real: dict[str, Any]) -> dict[str, Any]:
+    """The goals over all scenarios together, and which scenarios miss which goal."""
+    named = [*scenarios.items(), *(("real_double_tap:" + k, v) for k, v in real_dt.items())]
+    rows = [(k, r) for k, r in named if isinstance(r, dict) and "double_taps" in r]
+    n = sum(r["double_taps"] for _, r in rows)
+    det = sum(r["detected"] for _, r in rows)
+    dis = sum(r["distractors"] for _, r in rows)
+    false_syn = sum(r["false_picks"] for k, r in rows if not k.startswith("real_double_tap:"))
+    false_real_dt = sum(r["false_picks"] for k, r in rows if k.startswith("real_double_tap:"))
+    lat = [x for _, r in rows for x in [r["latency_ms_median"]] if x is not None]
+    return {
+        "double_taps": n,
+        "detection_rate": round(det / n, 4) if n else None,
+        "false_per_100_distractors": round(100.0 * false_syn / dis, 2) if dis else None,
+        "false_picks_real_recordings": real.get("false_picks"),
+        "extra_picks_real_double_tap": false_real_dt,
+        "worst_scenario_latency_ms_median": max(lat) if lat else None,
+        "scenarios": len(rows),
+        "scenarios_missing_a_goal": {
+            k: [g for g, ok in r["goals_met"].items() if not ok]
+            for k, r in rows
+            if not all(r["goals_met"].values())
+        },
     }
 
 
@@ -280,14 +459,28 @@ def host_cost(config: RobotConfig) -> dict[str, Any]:
 
 
 def run(config: RobotConfig, quick: bool = False) -> dict[str, Any]:
+    seeds = EVAL_SEEDS[:2] if quick else EVAL_SEEDS
+    filt = {}
+    for fps in RANGES.frame_rates:
+        for art in (False, True):
+            filt[f"{'artifacts' if art else 'clean'}@{fps:g}fps"] = filter_figures(
+                config.filter, seeds, fps=fps, artifacts=art
+            )
+    palmpick_row = next(iter(filter_variants(config.filter)))
+    scenarios = trigger_scenarios(config, sessions=2 if quick else 10)
+    real_dt = real_double_tap(config, placements=3 if quick else 10)
+    real = real_trigger(config)
     return {
-        "filter_110fps": filter_figures(config.filter, seeds=2 if quick else 5, fps=110.0),
-        "filter_57fps": filter_figures(config.filter, seeds=2 if quick else 5, fps=57.5),
+        "goals": GOALS,
+        "filter": filt,
+        "filter_goals_met": {k: filter_goals(v[palmpick_row]) for k, v in filt.items()},
         "filter_operator": operator_filter_figures(config.filter, seeds=1 if quick else 3),
         "filter_real_still": real_hover(config.filter),
-        "trigger_synthetic": synthetic_trigger(config, sessions=4 if quick else 20),
+        "trigger_scenarios": scenarios,
+        "trigger_real_double_tap": real_dt,
+        "trigger_real": real,
         "trigger_operator": operator_trigger(config, sessions=3 if quick else 20),
-        "trigger_real": real_trigger(config),
+        "trigger_overall": overall(scenarios, real_dt, real),
         "host_per_frame": host_cost(config),
     }
 

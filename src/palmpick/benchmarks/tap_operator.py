@@ -1,12 +1,14 @@
 """A labelled operator for the trigger benchmark: reaches, rests and double taps, with the ground truth.
 
-Every trial: a minimum-jerk reach of the palm, a short rest, a double tap by one finger (or two together), a
-rest longer than the refractory time. Between trials come distractors that must not pick: a single tap, a
-slow finger curl, a double tap made while the palm sweeps. What varies from trial to trial (seeded): the
-frame rate (54 or 110 fps, the recordings' two rates), tap depth 15-40 mm, the gap between the two lowest
-points 0.15-0.38 s, down and up times 0.05-0.16 s (each at most half the gap: the finger comes back up before
-it goes down again), the finger, sympathetic motion of the neighbours (they
-follow the tapping finger by 10-35 %), palm tremor and sensor noise (1 mm palm, 0.8 mm tips).
+Every trial: a minimum-jerk reach of the palm, a short rest, a double tap by the index or the middle finger
+(or both together), a rest longer than the refractory time. Between trials come distractors that must not
+pick: a single tap, a slow finger curl, a double tap made while the palm sweeps. Every human number comes
+from benchmarks/operator_ranges.py (Table 4's double-tap durations, the real taps' depth, stroke times and
+followers, the recording's palm drift and frame drops), none from the detector's config: the double tap's
+duration 312-367 ms fixes its strokes (down 64-100 ms) and the gap between its lowest points (0.16-0.20 s).
+The palm drifts slowly (0-45 mm/s) through each rest and tap, plus tremor and sensor noise (1 mm palm,
+0.8 mm tips). The frame rate is the caller's (the Leap's 60, 90, 115, 200 fps modes) or 54 / 110 fps (the
+recordings'); frame intervals jitter by `jitter` and a share of frames is dropped as the recording drops them.
 
 The labels are what the benchmark needs: each double tap's two lowest points, and the distractors' times.
 (palmpick's hand engineer builds a general synthetic operator in hand/sources; this one only serves the
@@ -20,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from palmpick.benchmarks.operator_ranges import RANGES, OperatorRanges, strokes
 from palmpick.hand.frame import Finger, Hand, HandFrame, InteractionBox
 from palmpick.signal.paths import min_jerk
 
@@ -51,26 +54,41 @@ class Session:
         return (self.frames[-1].timestamp_us - self.frames[0].timestamp_us) * 1e-6
 
 
-def session(seed: int, trials: int = 10, fps: float | None = None, t0_us: int = 2_000_000_000) -> Session:
+def session(
+    seed: int,
+    trials: int = 10,
+    fps: float | None = None,
+    t0_us: int = 2_000_000_000,
+    jitter: float = 0.05,
+    drop: float | None = None,
+    ranges: OperatorRanges = RANGES,
+) -> Session:
     rng = np.random.default_rng(seed)
     fps = float(fps if fps is not None else rng.choice([54.0, 110.0]))
+    drop = ranges.frame_drop if drop is None else drop
     palm_keys: list[tuple[float, np.ndarray]] = []  # (time, palm) knots of the palm path
     dips: list[tuple[int, float, float, float, float]] = []  # (finger, t_low, depth, down, up)
     sweeps: list[tuple[float, float, np.ndarray]] = []  # (start, end, velocity) of sweeping palm moves
+    drifts: list[tuple[float, float, np.ndarray]] = []  # slow drift of the palm through rests and taps
     labels: list[tuple[float, float]] = []
     distractors: list[tuple[str, float]] = []
     t = 0.5
     p = np.array([0.0, 200.0, 0.0])
     palm_keys.append((0.0, p.copy()))
+    finger_ids = {"index": 1, "middle": 2}
 
-    def tap(t_low: float, fingers: list[int], longest: float = 0.16) -> None:
-        depth = rng.uniform(15.0, 40.0)
-        down, up = rng.uniform(0.05, longest), rng.uniform(0.05, longest)
+    def tap(t_low: float, fingers: list[int], depth: float, down: float, up: float) -> None:
         for k, f in enumerate(fingers):
             dips.append((f, t_low + 0.01 * k, depth * (1.0 if k == 0 else rng.uniform(0.7, 1.0)), down, up))
-        for f in range(1, 5):  # neighbours follow a little (the ring finger cannot move alone)
-            if f not in fingers and any(abs(f - g) == 1 for g in fingers):
-                dips.append((f, t_low + 0.02, depth * rng.uniform(0.10, 0.35), down, up))
+        for f in range(5):  # the fingers on the little finger's side follow; thumb and index hardly move
+            if f in fingers:
+                continue
+            share = ranges.neighbour_follow if f > max(fingers) else ranges.far_follow
+            dips.append((f, t_low + 0.02, depth * rng.uniform(*share), down, up))
+
+    def drift(a: float, b: float) -> None:
+        v = rng.normal(size=3)
+        drifts.append((a, b, v / np.linalg.norm(v) * rng.uniform(*ranges.palm_drift_mm_s)))
 
     for _ in range(trials):
         # reach somewhere in the box
@@ -80,21 +98,24 @@ def session(seed: int, trials: int = 10, fps: float | None = None, t0_us: int = 
         palm_keys.append((t + dur, q.copy()))
         t += dur + rng.uniform(0.3, 0.8)
         p = q
-        fingers = [int(rng.choice([1, 2]))] if rng.uniform() < 0.7 else [1, 2]
-        gap = rng.uniform(0.15, 0.38)
-        # a finger comes up before it goes down again: each half-stroke fits in half the gap
-        longest = min(0.16, 0.48 * gap)
-        tap(t, fingers, longest)
-        tap(t + gap, fingers, longest)
-        labels.append((t, t + gap))
-        t += gap + 1.3
+        names = [str(rng.choice(ranges.fingers))] if rng.uniform() < 0.7 else list(ranges.fingers)
+        fingers = [finger_ids[n] for n in names]
+        st = strokes(rng, ranges)
+        low1 = t + st["down_s"]
+        tap(low1, fingers, st["depth_mm"], st["down_s"], st["up_s"])
+        tap(low1 + st["gap_s"], fingers, st["depth_mm"] * rng.uniform(0.85, 1.0), st["down_s"], st["up_s"])
+        drift(t - 0.3, t + st["total_s"] + 0.3)
+        labels.append((low1, low1 + st["gap_s"]))
+        t += st["total_s"] + 1.3
         kind = rng.choice(["single", "curl", "sweep"])
         if kind == "single":
-            tap(t, [int(rng.choice([1, 2, 3]))])
+            s1 = strokes(rng, ranges)
+            tap(t, [int(rng.choice([1, 2, 3]))], s1["depth_mm"], s1["down_s"], s1["up_s"])
+            drift(t - 0.3, t + 0.5)
             distractors.append(("single", t))
             t += 1.2
         elif kind == "curl":  # a slow curl and back, 0.8 s each way
-            dips.append((int(rng.choice([1, 2, 3])), t + 0.8, rng.uniform(20, 40), 0.8, 0.8))
+            dips.append((int(rng.choice([1, 2, 3])), t + 0.8, rng.uniform(*ranges.depth_mm), 0.8, 0.8))
             distractors.append(("curl", t + 0.8))
             t += 2.0
         else:  # a double tap while the palm sweeps at 250-400 mm/s: not a request
@@ -102,15 +123,19 @@ def session(seed: int, trials: int = 10, fps: float | None = None, t0_us: int = 
             v[1] *= 0.3
             v *= rng.uniform(250, 400) / np.linalg.norm(v)
             sweeps.append((t - 0.3, t + 0.6, v))
+            s2 = strokes(rng, ranges)
             f = [int(rng.choice([1, 2]))]
-            tap(t, f, 0.12)
-            tap(t + 0.25, f, 0.12)
+            tap(t, f, s2["depth_mm"], s2["down_s"], s2["up_s"])
+            tap(t + s2["gap_s"], f, s2["depth_mm"], s2["down_s"], s2["up_s"])
             distractors.append(("sweep", t))
             t += 1.6
     t_end = t + 0.5
     n = int(t_end * fps)
-    # frame intervals jitter by +-5 %, as a real service's do
-    ts = np.concatenate([[0.0], np.cumsum((1.0 + 0.05 * rng.uniform(-1, 1, n - 1)) / fps)])
+    # frame intervals jitter, as a real service's do, and a few frames are dropped (1.5-2 intervals long)
+    steps = (1.0 + jitter * rng.uniform(-1, 1, n - 1)) / fps
+    dropped = rng.uniform(size=n - 1) < drop
+    steps[dropped] *= rng.choice([1.5, 2.0], size=int(dropped.sum()))
+    ts = np.concatenate([[0.0], np.cumsum(steps)])
     # palm: piecewise minimum-jerk between knots, holding between them, plus sweeps and tremor
     palm = np.empty((n, 3))
     knots = sorted(palm_keys, key=lambda k: k[0])
@@ -122,11 +147,12 @@ def session(seed: int, trials: int = 10, fps: float | None = None, t0_us: int = 
         m = ts >= ta
         s = np.clip((ts[m] - ta) / (tb - ta), 0, 1)
         palm[m] = pa + (pb - pa) * min_jerk(s)[:, None]
-    for a, b, v in sweeps:
-        m = ts >= a
-        dt = np.clip(ts[m] - a, 0, b - a)
-        back = np.clip(ts[m] - b, 0, b - a)  # sweep out then back, so the hand stays in the box
-        palm[m] += (dt - back)[:, None] * v
+    for a, b, v in sweeps:  # out and back (sin^2), so the hand stays in the box; peak speed |v|
+        m = (ts >= a) & (ts <= 2 * b - a)
+        palm[m] += (2.0 * (b - a) / np.pi * np.sin(np.pi * (ts[m] - a) / (2.0 * (b - a))) ** 2)[:, None] * v
+    for a, b, v in drifts:  # drift out and back (sin^2, peak speed |v|): the next reach starts where it was
+        m = (ts >= a) & (ts <= b)
+        palm[m] += ((b - a) / np.pi * np.sin(np.pi * (ts[m] - a) / (b - a)) ** 2)[:, None] * v
     tremor = 0.4 * np.sin(2 * np.pi * 9.0 * ts + rng.uniform(0, 6.28))[:, None] * rng.normal(size=3)
     truth_palm = palm + tremor
     dip = np.zeros((n, 5))
@@ -134,8 +160,8 @@ def session(seed: int, trials: int = 10, fps: float | None = None, t0_us: int = 
         dip[:, f] += _dip(ts, tl, depth, down, up)
     frames = []
     box = InteractionBox((0.0, 200.0, 0.0), (235.247, 235.247, 147.751))
-    palm_noise = rng.normal(0, 1.0, (n, 3))
-    tip_noise = rng.normal(0, 0.8, (n, 5, 3))
+    palm_noise = rng.normal(0, ranges.palm_noise_mm, (n, 3))
+    tip_noise = rng.normal(0, ranges.tip_noise_mm, (n, 5, 3))
     for i in range(n):
         pp = truth_palm[i] + palm_noise[i]
         tips = truth_palm[i] + REST_TIPS + np.column_stack([np.zeros(5), -dip[i], np.zeros(5)]) + tip_noise[i]

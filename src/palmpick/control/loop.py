@@ -379,7 +379,8 @@ class ControlLoop:
             self._publish(
                 "hand/raw",
                 t_us,
-                {"palm": list(hand.palm_position), "side": hand.side, "confidence": hand.confidence},
+                {"palm": list(hand.palm_position), "side": hand.side, "confidence": hand.confidence}
+                | self.trigger.tracker_stats(),
             )
         if why is not None:
             return None, why

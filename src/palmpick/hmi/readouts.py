@@ -72,7 +72,22 @@ def hand_from_leap_frame(frame: dict[str, Any] | None, side: str = "right") -> d
     }
 
 
-def hand_monitor(raw: dict[str, Any] | None, last_gesture: str | None = None) -> str:
+def tracker_line(stats: dict[str, Any] | None) -> str | None:
+    """The tracker's frame rate and what the tap detector's outlier stage rejected (control/loop.py puts
+    them on "hand/raw", from PickTrigger.tracker_stats)."""
+    if not stats or not isinstance(stats.get("tracker_hz"), int | float):
+        return None
+    rej = stats.get("rejected_per_s")
+    total = stats.get("rejected")
+    return (
+        f"**Tracker**: {stats['tracker_hz']:.0f} fps · rejected {rej if rej is not None else '—'} frames/s"
+        + (f" ({total} in all)" if isinstance(total, int) else "")
+    )
+
+
+def hand_monitor(
+    raw: dict[str, Any] | None, last_gesture: str | None = None, tracker: dict[str, Any] | None = None
+) -> str:
     """The hand monitoring area as markdown."""
     if not raw or _vec(_first(raw, "palm", "palm_mm", "palm_position", "palmPosition")) is None:
         return "**Hand**: none in view" + (f"  \n**Gesture**: {last_gesture}" if last_gesture else "")
@@ -88,14 +103,18 @@ def hand_monitor(raw: dict[str, Any] | None, last_gesture: str | None = None) ->
         f"**Fingers**: {len(extended)} extended of {len(fingers)}",
         f"**Gesture**: {last_gesture or 'none'}",
     ]
+    tl = tracker_line(tracker)
+    if tl:
+        lines.insert(4, tl)
     for f in fingers:
         if not isinstance(f, dict):
             continue
         t = f.get("type", -1)
         name = FINGER_NAMES[t] if isinstance(t, int) and 0 <= t < 5 else f"id {f.get('id', '?')}"
         lines.append(f"- {name}: {_fmt3(_vec(_first(f, 'tip', 'tip_mm', 'tip_position', 'tipPosition')))}")
-    return "  \n".join(lines[:5]) + (
-        "\n\n**Fingertips** (mm)\n\n" + "\n".join(lines[5:]) if lines[5:] else ""
+    head = 6 if tl else 5
+    return "  \n".join(lines[:head]) + (
+        "\n\n**Fingertips** (mm)\n\n" + "\n".join(lines[head:]) if lines[head:] else ""
     )
 
 

@@ -435,7 +435,7 @@ class OperatorInterface:
         if view.age_s("hand/frame", time.monotonic()) is not None and view.payload("hand/frame") is not None:
             if not view.payload("hand/frame").get("hands"):
                 raw = None  # the newest frame has no hand: say so, not the last hand seen
-        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture))
+        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture, view.payload("hand/raw")))
         _show(self.tx_md, readouts.serial_log(view.tx))
         _show(self.rx_md, readouts.serial_log(view.rx))
         if mode is not None and "collaborative" in mode and bool(mode["collaborative"]) != self.collab.value:

@@ -48,6 +48,10 @@ class Table4:
     picks_refused: int = 0
     session_s: float | None = None
     complete_file: bool = True
+    # the tracker as the tap detector saw it ("hand/raw" events, PickTrigger.tracker_stats): its median frame
+    # rate, and the hand frames and fingertip samples its outlier stage rejected (None: not recorded)
+    tracker_hz: float | None = None
+    rejected: int | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -71,6 +75,8 @@ class Table4:
             "picks_refused": self.picks_refused,
             "session_s": self.session_s,
             "complete_file": self.complete_file,
+            "tracker_hz": self.tracker_hz,
+            "rejected": self.rejected,
         }
 
 
@@ -193,7 +199,32 @@ def table4(session: Session) -> Table4:
     # control/loop.py stamps operator requests (mode changes, settings) 0: they belong to no frame
     stamps = [e.timestamp_us for e in session.events if e.timestamp_us > 0]
     span = (max(stamps) - min(stamps)) / 1e6 if stamps else None
-    return Table4(tuple(rows), averages, done, aborted, refused, span, session.complete)
+    hz = sorted(
+        float(e.payload["tracker_hz"])
+        for e in session.events
+        if e.topic == "hand/raw"
+        and isinstance(e.payload.get("tracker_hz"), int | float)
+        and e.payload["tracker_hz"] > 0
+    )
+    # the count is cumulative per detector; a new detector (the gesture changed) starts again: add the drops
+    rejected: int | None = None
+    last = 0
+    for e in session.events:
+        n = e.payload.get("rejected") if e.topic == "hand/raw" else None
+        if isinstance(n, int):
+            rejected = (rejected or 0) + (n - last if n >= last else n)
+            last = n
+    return Table4(
+        tuple(rows),
+        averages,
+        done,
+        aborted,
+        refused,
+        span,
+        session.complete,
+        tracker_hz=hz[len(hz) // 2] if hz else None,
+        rejected=rejected,
+    )
 
 
 def format_table(t: Table4) -> str:
@@ -226,4 +257,9 @@ def format_table(t: Table4) -> str:
         f"{t.picks_refused} refused; "
         f"session {f(t.session_s, '.1f')} s{'' if t.complete_file else ' (file cut short: crash or kill)'}"
     )
+    if t.tracker_hz is not None or t.rejected is not None:
+        lines.append(
+            f"tracker: {f(t.tracker_hz, '.0f')} fps (median); outlier frames and fingertip samples rejected by "
+            f"the tap detector: {t.rejected if t.rejected is not None else '-'}"
+        )
     return "\n".join(lines)

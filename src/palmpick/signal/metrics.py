@@ -3,7 +3,8 @@
 - rest path length per second: how far the output wanders while the true palm is still (after `settle_s`);
 - lag: the shift of the true path that best explains the output during reaches (least squares over shifts
   in 1 ms steps);
-- settle error: the mean distance output-truth at rest once `settle_s` has passed since the reach ended.
+- settle error: the mean distance output-truth at rest once `settle_s` has passed since the reach ended, and
+  its 95th percentile.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ class FilterFigures:
     lag_ms: float
     settle_error_mm: float
     reach_rms_mm: float  # RMS error during reaches at the best lag
+    settle_p95_mm: float = float("nan")  # 95th percentile of the distance at rest after settle_s
 
     def as_dict(self) -> dict[str, float]:
         return {
@@ -28,6 +30,7 @@ class FilterFigures:
             "lag_ms": round(self.lag_ms, 1),
             "settle_error_mm": round(self.settle_error_mm, 3),
             "reach_rms_mm": round(self.reach_rms_mm, 3),
+            "settle_p95_mm": round(self.settle_p95_mm, 3),
         }
 
 
@@ -64,4 +67,5 @@ def figures(path: LabelledPath, out: np.ndarray, settle_s: float = 0.5) -> Filte
         lag_ms=lag,
         settle_error_mm=float(err[settled].mean()),
         reach_rms_mm=rms,
+        settle_p95_mm=float(np.percentile(err[settled], 95)),
     )

@@ -84,6 +84,7 @@ class TapConfig:
     outlier_max_hold: int = 3
     tip_spike_mm: float = 5.0
     palm_gate_median: int = 5  # odd; 1 = the plain maximum
+    level_span_s: float = 0.02  # a tap's depth between medians over this span (see _finger_tap)
 
     def __post_init__(self) -> None:
         f = "trigger.tap."
@@ -104,6 +105,7 @@ class TapConfig:
         integer(self.outlier_max_hold, f + "outlier_max_hold", lo=0, hi=100)
         number(self.tip_spike_mm, f + "tip_spike_mm", lo=0.0, lo_open=True)
         integer(self.palm_gate_median, f + "palm_gate_median", lo=1, hi=21)
+        number(self.level_span_s, f + "level_span_s", lo=0.0, hi=0.1)
         if self.palm_gate_median % 2 == 0:
             raise ConfigError(f + "palm_gate_median", f"must be odd, got {self.palm_gate_median}")
         if self.min_gap_s >= self.window_s:
@@ -363,6 +365,11 @@ class TapDetector:
             del self._fingers[key]
         return new_taps, doubles
 
+    @staticmethod
+    def _level(d: np.ndarray, ts: np.ndarray, i: int, half_us: int) -> float:
+        near = d[(ts >= ts[i] - half_us) & (ts <= ts[i] + half_us)]
+        return _median(near) if len(near) > 1 else float(d[i])
+
     def _clip(self, dq: deque, t: int) -> None:
         """Clip the previous dip sample to its neighbours when it stands alone more than tip_spike_mm away."""
         a, b, c = dq[-3], dq[-2], dq[-1]
@@ -399,12 +406,19 @@ class TapDetector:
         for _ in range(k + 1):
             tr.t.popleft()
             tr.d.popleft()
+        # Depth between levels, not single samples: the median of the samples within level_span_s / 2 of the
+        # lowest point and of the window's minimum. At 200 fps the extremes of 100 noisy samples at rest lie
+        # ~8 mm apart (dip noise ~1.3 mm): single samples there made taps of noise. Below 1 / level_span_s
+        # fps (50 fps) each level is its one sample, as before.
+        half = int(cfg.level_span_s * 5e5)
+        base, peak = self._level(d, ts, j, half), self._level(d, ts, k, half)
+        depth = peak - base
         if not (cfg.min_depth_mm <= depth <= cfg.max_depth_mm):
             return None
         # Speed of the stroke from its 20 % to its 80 % level: the window's minimum alone would date the onset
         # by whichever noisy sample happened to be lowest and make a quick tap look slow, and a 10 % level of
         # a 12 mm tap lies inside the tip's ~0.5 mm noise.
-        l20, l80 = d[j] + 0.2 * depth, d[j] + 0.8 * depth
+        l20, l80 = base + 0.2 * depth, base + 0.8 * depth
         lo = j + int(np.flatnonzero(d[j : k + 1] <= l20)[-1])
         hi = lo + int(np.flatnonzero(d[lo : k + 1] >= l80)[0])
         # crossing times interpolated between samples: at 54 fps whole frames would add up to 37 ms to a

@@ -83,6 +83,16 @@ class PickTrigger:
         self._strength_since: dict[str, int] = {}
         self._armed: dict[str, bool] = {}
 
+    def tracker_stats(self) -> dict[str, Any]:
+        """What the hand panel and the session report show of the tracker: its frame rate over the last second
+        of device time, and the frames and fingertip samples the detector's outlier stage rejected."""
+        d = self.taps
+        return {
+            "tracker_hz": round(d.frame_rate_hz(), 1),
+            "rejected_per_s": round(d.rejected_per_s(), 1),
+            "rejected": d.rejected_frames + d.clipped_tips,
+        }
+
     def _refractory(self, t_us: int) -> bool:
         return self._last_pick_us is not None and t_us - self._last_pick_us < self.cfg.refractory_s * 1e6
 

@@ -1,4 +1,5 @@
-"""Issue 4's evaluation as Markdown tables (the README's): `python bench/eval_signal.py [--quick] [--json F]`.
+"""`palmpick bench signal` as Markdown tables (docs/results.md's Signal section):
+`python bench/eval_signal.py [--quick] [--json F]`. The filters' tuning is bench/tune_signal.py's.
 
 Runs palmpick.benchmarks.signal (what `palmpick bench signal --json` prints) and formats it; with --json it
 reads a result saved earlier instead of running again.
@@ -15,51 +16,90 @@ def filter_table(figs: dict, title: str) -> str:
     rows = [
         f"**{title}**",
         "",
-        "| filter | at rest (mm/s) | lag (ms) | settle error (mm) | RMS in reaches (mm) |",
+        "| filter (as configured) | at rest (mm/s) | lag (ms) | settle error mean / p95 (mm) | RMS in reaches (mm) |",
         "|---|---|---|---|---|",
     ]
     for name, f in figs.items():
         rows.append(
-            f"| {name} | {f['rest_mm_per_s']:.2f} | {f['lag_ms']:.1f} | {f['settle_error_mm']:.2f} | "
-            f"{f['reach_rms_mm']:.2f} |"
+            f"| {name} | {f['rest_mm_per_s']:.2f} | {f['lag_ms']:.1f} | {f['settle_error_mm']:.2f} / "
+            f"{f.get('settle_p95_mm', float('nan')):.2f} | {f['reach_rms_mm']:.2f} |"
         )
     return "\n".join(rows)
+
+
+def filter_rates_table(r: dict) -> str:
+    """palmpick's chain and its two tuned peers at every frame rate, clean and with the artifacts."""
+    rows = [
+        "| condition | filter | at rest (mm/s) | lag (ms) | settle p95 (mm) | goals met (rest, lag, p95) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for cond, figs in r["filter"].items():
+        names = list(figs)
+        for name in (names[0], names[1], names[3], names[5]):
+            f = figs[name]
+            ok = (
+                ""
+                if name != names[0]
+                else " / ".join("yes" if v else "no" for v in r["filter_goals_met"][cond].values())
+            )
+            rows.append(
+                f"| {cond} | {name} | {f['rest_mm_per_s']:.2f} | {f['lag_ms']:.1f} | {f['settle_p95_mm']:.2f} | {ok} |"
+            )
+    return "\n".join(rows)
+
+
+def _trow(label: str, t: dict) -> str:
+    if "error" in t:
+        return f"| {label} | n/a: {t['error']} | | | | | |"
+    g = t["goals_met"]
+    missed = [k for k, ok in g.items() if not ok]
+    per100 = t["false_per_100_distractors"]
+    false = f"{t['false_picks']}" + (
+        f" / {t['distractors']} distractors ({per100})" if t["distractors"] else ""
+    )
+    return (
+        f"| {label} | {t['double_taps']} | {t['detection_rate'] * 100:.1f} % | {false} | "
+        f"{t['latency_ms_median']} / {t['latency_ms_p95']} | {t['rejected_per_min']} | "
+        f"{'all' if not missed else 'misses ' + ', '.join(missed)} |"
+    )
 
 
 def trigger_table(r: dict) -> str:
     rows = [
-        "| data | double taps | detected | false picks | minutes | false picks/min | latency median / p95 (ms) |",
+        "| scenario | double taps | detected | false picks (per 100 distractors) | latency median / p95 (ms) "
+        "| rejected / min | goals |",
         "|---|---|---|---|---|---|---|",
     ]
-    for label, key in (
-        ("tap operator (bench)", "trigger_synthetic"),
-        ("SyntheticOperator", "trigger_operator"),
-    ):
-        t = r.get(key, {})
-        if "error" in t or not t:
-            rows.append(f"| {label} | n/a: {t.get('error', 'not run')} | | | | | |")
-            continue
-        rows.append(
-            f"| {label} | {t['double_taps']} | {t['detection_rate'] * 100:.1f} % | {t['false_picks']} | "
-            f"{t['minutes']} | {t['false_picks_per_min']} | {t['latency_ms_median']} / {t['latency_ms_p95']} |"
-        )
+    for name, t in r["trigger_scenarios"].items():
+        rows.append(_trow(f"tap operator, {name}", t))
+    for name, t in r["trigger_real_double_tap"].items():
+        if isinstance(t, dict) and "double_taps" in t:
+            rows.append(_trow(f"real double tap (finger-tap-54fps spliced 0.2/0.3/0.4 s), {name}", t))
+    op = r.get("trigger_operator", {})
+    rows.append(_trow("SyntheticOperator (its own taps), 54/110 fps", op))
     real = r["trigger_real"]
     if "error" not in real:
         rows.append(
-            f"| {real['recordings']} real recordings (no double tap in them) | 0 | - | {real['false_picks']} "
-            f"| {real['minutes']} | {real['false_picks_per_min']} (Leap's own recogniser: "
-            f"{real['leap_false_keytaps']} false keyTaps) | - |"
-        )
-        for gap, s in real["spliced_double_tap"].items():
-            rows.append(
-                f"| finger-tap-54fps, real taps spliced {gap} apart | 1 | {s['picks']} pick | "
-                f"{max(0, s['picks'] - 1)} | - | - | {s['latency_ms']} |"
-            )
-        rows.append(
-            f"| finger-tap-54fps as recorded (two taps ~1 s apart) | 0 | "
-            f"{real['finger_tap_54fps_taps']} taps found | 0 | - | - | - |"
+            f"| {real['recordings']} real recordings as recorded (no double tap in them) | 0 | - | "
+            f"{real['false_picks']} in {real['minutes']} min (Leap's own recogniser: {real['leap_false_keytaps']} "
+            f"false keyTaps) | - | {real['rejected_per_min']} | "
+            f"{'all' if real['goals_met']['false_picks'] else 'misses false_picks'} |"
         )
     return "\n".join(rows)
+
+
+def overall_line(r: dict) -> str:
+    o = r["trigger_overall"]
+    missing = o["scenarios_missing_a_goal"]
+    return (
+        f"Over all {o['scenarios']} trigger scenarios: {o['double_taps']} double taps, "
+        f"{o['detection_rate'] * 100:.2f} % detected, {o['false_per_100_distractors']} false picks per 100 "
+        f"distractors, {o['false_picks_real_recordings']} false picks on the real recordings, "
+        f"{o['extra_picks_real_double_tap']} extra picks on the real double tap, worst scenario median latency "
+        f"{o['worst_scenario_latency_ms_median']} ms. Scenarios missing a goal: "
+        + ("none" if not missing else "; ".join(f"{k} ({', '.join(v)})" for k, v in missing.items()))
+        + "."
+    )
 
 
 def main() -> int:
@@ -69,22 +109,33 @@ def main() -> int:
     args = ap.parse_args()
     if args.json:
         with open(args.json) as fh:
-            r = json.loads(fh.readline())
+            r = json.loads(fh.readlines()[-1])
     else:
         from palmpick.benchmarks.signal import run
         from palmpick.config import load_config
 
         r = run(load_config(), quick=args.quick)
+    g = r["goals"]
     out = [
-        filter_table(r["filter_110fps"], "reach_path(), paper noise, 110 fps (5 seeds)"),
+        f"Goals: >= {g['detection_rate_min'] * 100:g} % of double taps detected, {g['false_picks_real']} false "
+        f"picks on the real recordings, <= {g['false_per_100_distractors_max']:g} per 100 distractors, median "
+        f"latency after the second lowest point <= {g['latency_ms_median_max']:g} ms; filter at rest <= "
+        f"{g['filter_rest_mm_per_s_max']:g} mm/s, lag <= {g['filter_lag_ms_max']:g} ms, settle p95 <= "
+        f"{g['filter_settle_p95_mm_max']:g} mm.",
         "",
-        filter_table(r["filter_57fps"], "reach_path(), paper noise, 57.5 fps (5 seeds)"),
+        overall_line(r),
+        "",
+        trigger_table(r),
+        "",
+        filter_rates_table(r),
         "",
     ]
+    key = next((k for k in r["filter"] if k.startswith("artifacts@115")), next(iter(r["filter"])))
+    out += [filter_table(r["filter"][key], f"reach_path(), paper noise, {key} (every row)"), ""]
     op = r.get("filter_operator", {})
     if "error" not in op:
         for noise, figs in op.items():
-            out += [filter_table(figs, f"SyntheticOperator, noise profile '{noise}', 110 fps (3 seeds)"), ""]
+            out += [filter_table(figs, f"SyntheticOperator, noise profile '{noise}', 110 fps"), ""]
     still = r.get("filter_real_still", {})
     if still and "error" not in still:
         names = list(next(iter(still.values())))
@@ -97,7 +148,6 @@ def main() -> int:
         ]
         out += [f"| {k} | " + " | ".join(f"{v[n]:.2f}" for n in names) + " |" for k, v in still.items()]
         out.append("")
-    out += [trigger_table(r), ""]
     h = r["host_per_frame"]
     out.append(
         f"Host processing per frame (filter + mapping + IK + taps, replay pipeline): p50 {h['p50_us']} us, "

@@ -65,3 +65,31 @@ def test_fists_and_pinches_of_the_synthetic_operator(gesture, expected):
         trig = PickTrigger(TriggerConfig(gesture=gesture))
         picks = [p for f in frames for p in [trig.update(f)[1]] if p is not None]
         assert len(picks) == expected, (seed, [p.as_event() for p in picks])
+
+
+def test_one_pick_matches_one_double_tap_and_the_rest_are_false():
+    from types import SimpleNamespace
+
+    from palmpick.benchmarks.signal import Tally
+
+    lows = [1_000_000, 2_000_000]
+    picks = [SimpleNamespace(timestamp_us=t) for t in (1_030_000, 1_060_000, 2_400_000, 5_000_000)]
+    t = Tally()
+    t.add([], picks, lows, distractors=4)
+    r = t.summary()
+    # 1.03 s matches the first; 1.06 s may not match it again nor the second (too early); 2.4 s is 400 ms late
+    assert (r["detected"], r["false_picks"], r["latency_ms_median"]) == (1, 3, 30.0)
+    assert r["false_per_100_distractors"] == 75.0 and r["goals_met"]["detection"] is False
+
+
+@pytest.mark.parametrize("artifact", ["jump_hand", "jump_palm", "jump_tip"])
+@pytest.mark.parametrize("fps", [60.0, 200.0])
+def test_single_frame_jumps_inside_every_double_tap_miss_none(config, artifact, fps):
+    """One jump inside every double tap (and more elsewhere): every one is still picked, no distractor is."""
+    from palmpick.benchmarks.signal import synthetic_trigger
+
+    r = synthetic_trigger(config, sessions=1, trials=10, fps=fps, artifact=artifact)
+    assert r["double_taps"] == 10
+    assert r["detected"] == 10 and r["false_picks"] == 0
+    assert r["latency_ms_median"] <= 60
+    assert r["rejected_per_min"] > 0  # the jumps were there and were counted

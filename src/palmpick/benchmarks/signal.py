@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +50,9 @@ TUNE_SEEDS = tuple(range(100, 105))
 # a pick belongs to a double tap when it comes at most 50 ms before its second lowest point (a pick on a
 # deep tap's way up may come a frame early of the labelled low) and at most 300 ms after
 MATCH_BEFORE_US, MATCH_AFTER_US = 50_000, 300_000
+# bench/tune_signal.py's choice for the paper's centred LWLR (24 candidates over window x tau, TUNE_SEEDS,
+# 60 and 115 fps with the artifacts), the same budget One Euro had
+TUNED_LWLR = LWLRConfig(window=11, tau_s=0.05, centred=True)
 
 DEFAULT_LEAP_DATA = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "leap"
 
@@ -58,20 +62,21 @@ def leap_data() -> Path:
 
 
 def filter_variants(cfg: FilterConfig) -> dict[str, FilterConfig]:
-    """Every row, named with how it is configured. One Euro's beta and min cutoff and the paper's LWLR window
-    and tau were each tuned by bench/tune_signal.py with the same budget on TUNE_SEEDS; "untuned" rows keep
-    their authors' defaults."""
-    oe, lw = cfg.one_euro, cfg.lwlr
-    oe_s = f"min cutoff {oe.min_cutoff_hz:g} Hz, beta {oe.beta:g}"
-    lw_s = f"window {lw.window}, tau {lw.tau_s * 1e3:g} ms"
+    """Every row, named with how it is configured. One Euro (min cutoff, beta: paper.toml's values, which
+    bench/tune_signal.py chose) and the paper's LWLR (window, tau: TUNED_LWLR) were tuned with the same budget
+    on TUNE_SEEDS; the untuned rows keep their authors' defaults or palmpick's config as it stands."""
+    oe, lw = cfg.one_euro, TUNED_LWLR
+    oe_s = f"min cutoff {oe.min_cutoff_hz:g} Hz, beta {oe.beta:g}, tuned"
+    lw_s = f"window {lw.window}, tau {lw.tau_s * 1e3:g} ms, tuned"
+    cl = cfg.lwlr
     return {
         f"palmpick: spikes + One Euro ({oe_s}) + dead zone": cfg,
-        f"paper: dead zone + centred LWLR ({lw_s})": cfg.with_stages("deadzone", "lwlr"),
-        f"paper LWLR alone (centred, {lw_s})": cfg.with_stages("lwlr"),
-        "paper LWLR as printed, untuned (centred, window 11, tau 30 ms)": FilterConfig(
-            stages=("deadzone", "lwlr"), lwlr=LWLRConfig(window=11, tau_s=0.03, centred=True)
+        f"paper: dead zone + centred LWLR ({lw_s})": replace(cfg.with_stages("deadzone", "lwlr"), lwlr=lw),
+        f"paper LWLR alone (centred, {lw_s})": replace(cfg.with_stages("lwlr"), lwlr=lw),
+        f"paper: dead zone + centred LWLR, untuned (paper.toml: window {cl.window}, tau {cl.tau_s * 1e3:g} ms)": (
+            cfg.with_stages("deadzone", "lwlr")
         ),
-        f"causal LWLR ({lw_s})": FilterConfig(
+        f"causal LWLR ({lw_s} for the centred one)": FilterConfig(
             stages=("lwlr",), lwlr=LWLRConfig(window=lw.window, tau_s=lw.tau_s, centred=False)
         ),
         "One Euro untuned (Casiez defaults: 1 Hz, beta 0)": FilterConfig(
@@ -467,8 +472,8 @@ def run(config: RobotConfig, quick: bool = False) -> dict[str, Any]:
                 config.filter, seeds, fps=fps, artifacts=art
             )
     palmpick_row = next(iter(filter_variants(config.filter)))
-    scenarios = trigger_scenarios(config, sessions=2 if quick else 10)
-    real_dt = real_double_tap(config, placements=3 if quick else 10)
+    scenarios = trigger_scenarios(config, sessions=2 if quick else 5)
+    real_dt = real_double_tap(config, placements=3 if quick else 5)
     real = real_trigger(config)
     return {
         "goals": GOALS,

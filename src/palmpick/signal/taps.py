@@ -83,6 +83,9 @@ class TapConfig:
     outlier_accel_mm_s2: float = 10_000.0
     outlier_max_hold: int = 3
     tip_spike_mm: float = 5.0
+    # the clip and its wait look at three samples no further apart than this each: a one-frame spike at
+    # >= 54 fps, even next to a dropped frame (37 ms); across a longer loss the neighbours say nothing
+    tip_spike_gap_s: float = 0.04
     palm_gate_median: int = 5  # odd; 1 = the plain maximum
     level_span_s: float = 0.02  # a tap's depth between medians over this span (see _finger_tap)
 
@@ -104,6 +107,7 @@ class TapConfig:
         number(self.outlier_accel_mm_s2, f + "outlier_accel_mm_s2", lo=0.0)
         integer(self.outlier_max_hold, f + "outlier_max_hold", lo=0, hi=100)
         number(self.tip_spike_mm, f + "tip_spike_mm", lo=0.0, lo_open=True)
+        number(self.tip_spike_gap_s, f + "tip_spike_gap_s", lo=0.0, lo_open=True, hi=1.0)
         integer(self.palm_gate_median, f + "palm_gate_median", lo=1, hi=21)
         number(self.level_span_s, f + "level_span_s", lo=0.0, hi=0.1)
         if self.palm_gate_median % 2 == 0:
@@ -304,6 +308,7 @@ class TapDetector:
         new_taps: list[Tap] = []
         doubles: list[DoubleTap] = []
         horizon = int((cfg.max_down_s + cfg.max_up_s + 0.3) * 1e6)
+        gap_us = int(cfg.tip_spike_gap_s * 1e6)
         seen_hands = set()
         for hand in frame.hands:
             hk = hand_key(hand)
@@ -338,7 +343,7 @@ class TapDetector:
                 while tr.t and t - tr.t[0] > horizon:
                     tr.t.popleft()
                     tr.d.popleft()
-                if len(tr.d) >= 3:
+                if len(tr.d) >= 3 and t - tr.t[-2] <= gap_us and tr.t[-2] - tr.t[-3] <= gap_us:
                     self._clip(tr.d, t)
                     # a sample that breaks away from the last two by more than tip_spike_mm toward the palm may
                     # be a spike: the next sample says (the clip above); judging the return on it would cut a

@@ -64,42 +64,93 @@ class SpikeRejector:
         return x.copy()
 
 
+class _Track:
+    """One hand's palm for HandOutliers: the last accepted sample, the velocity before and after it."""
+
+    __slots__ = ("t", "x", "v", "prev", "held")
+
+    def __init__(self, t: int, x: np.ndarray, v: np.ndarray | None = None) -> None:
+        self.t, self.x = t, x
+        self.v = np.zeros(3) if v is None else v
+        self.prev: tuple[int, np.ndarray, np.ndarray] | None = None  # (t, x, v) before x was accepted
+        self.held = 0
+
+
 class HandOutliers:
-    """The tap detector's own outlier stage: per hand, its palm through a SpikeRejector; a rejected palm
-    rejects the whole hand's frame (its fingertips' dips and its palm-speed sample alike), so one frame in
-    which the tracker re-fits its hand model elsewhere cannot veto a tap or fake one.
+    """The tap detector's own outlier stage: per hand, its palm against a constant-velocity prediction; a
+    rejected palm rejects the whole hand's frame (its fingertips' dips and its palm-speed sample alike), so one
+    frame in which the tracker re-fits its hand model elsewhere cannot veto a tap or fake one.
+
+    A departure of more than `max_jump_mm` + 0.5 `max_accel_mm_s2` dt^2 is rejected, for at most `max_hold`
+    frames in a row (then it is a real displacement and the track restarts there). A jump that was small
+    enough to pass (after a dropped frame the allowance grows with dt^2) would spoil the velocity and get the
+    good frames after it rejected: when a frame misses the prediction but meets the one made before the last
+    accepted frame, that last frame was the outlier; it is counted then and the track goes on from the good one.
 
     It sits outside the configurable [filter] stages (those steer the arm; the paper's chain has no spike
     stage), so the detector's input is cleaned whatever the chain. Every rejection is counted and dated:
-    `rejected_frames` since the start and `per_s(t_us)` over the last second, for the hand panel and the
+    `rejected_frames` since construction and `per_s(t_us)` over the last second, for the hand panel and the
     session report.
     """
 
     def __init__(self, max_jump_mm: float = 8.0, max_accel_mm_s2: float = 10_000.0, max_hold: int = 3):
+        SpikeRejector(max_jump_mm, max_accel_mm_s2, max_hold)  # validates the numbers
         self.max_jump_mm = max_jump_mm
         self.max_accel_mm_s2 = max_accel_mm_s2
         self.max_hold = max_hold
-        SpikeRejector(max_jump_mm, max_accel_mm_s2, max_hold)  # validates the numbers
         # counts since construction (a reset restarts the tracks, not the session's tally)
         self.rejected_frames = 0  # hand frames whose palm was an outlier
         self.clipped_tips = 0  # single fingertip samples clipped by the detector (TapDetector._clip)
         self._dates: deque[int] = deque(maxlen=1024)
+        self.retro = False  # set by accept(): the previous accepted frame of that hand was an outlier
         self.reset()
 
     def reset(self) -> None:
-        self._palms: dict[str, SpikeRejector] = {}
+        self._tracks: dict[str, _Track] = {}
+
+    def _allowed(self, dt_s: float) -> float:
+        return self.max_jump_mm + 0.5 * self.max_accel_mm_s2 * dt_s * dt_s
+
+    def _count(self, t_us: int) -> None:
+        self.rejected_frames += 1
+        self._dates.append(int(t_us))
 
     def accept(self, hand: str, t_us: int, palm: np.ndarray) -> bool:
         """True when this hand's frame is fit for the detector; False (counted) when its palm is an outlier."""
-        rej = self._palms.get(hand)
-        if rej is None:
-            rej = self._palms[hand] = SpikeRejector(self.max_jump_mm, self.max_accel_mm_s2, self.max_hold)
-        rej.update(t_us, palm)
-        if rej.last_rejected:
-            self.rejected_frames += 1
-            self._dates.append(int(t_us))
-            return False
-        return True
+        t = int(t_us)
+        x = np.asarray(palm, dtype=float)
+        self.retro = False
+        tr = self._tracks.get(hand)
+        if tr is None:
+            self._tracks[hand] = _Track(t, x)
+            return True
+        dt = (t - tr.t) * 1e-6
+        if dt <= 0:
+            return False  # the detector checks timestamps first; never here
+        miss = float(np.linalg.norm(x - (tr.x + tr.v * dt)))
+        if miss <= self._allowed(dt):
+            new_v = 0.5 * tr.v + 0.5 * (x - tr.x) / dt  # lightly smoothed, as SpikeRejector
+            tr.prev = (tr.t, tr.x, tr.v)
+            tr.v, tr.x, tr.t, tr.held = new_v, x, t, 0
+            return True
+        if tr.held == 0 and tr.prev is not None:
+            # the track as it was before the last accepted frame: does it explain this frame (as tightly as
+            # one interval allows) much better than it explained that last frame?
+            t0, x0, v0 = tr.prev
+            miss0 = float(np.linalg.norm(x - (x0 + v0 * ((t - t0) * 1e-6))))
+            last = float(np.linalg.norm(tr.x - (x0 + v0 * ((tr.t - t0) * 1e-6))))
+            if miss0 <= self._allowed(dt) and last > miss0 + 0.5 * self.max_jump_mm:
+                # the frame accepted last was the outlier (counted now, `retro` tells the detector)
+                self._count(tr.t)
+                self.retro = True
+                self._tracks[hand] = _Track(t, x, v0)
+                return True
+        if tr.held >= self.max_hold:
+            self._tracks[hand] = _Track(t, x)  # a lasting displacement: start again from here
+            return True
+        tr.held += 1
+        self._count(t)
+        return False
 
     def note_tip(self, t_us: int) -> None:
         self.clipped_tips += 1
@@ -107,7 +158,7 @@ class HandOutliers:
 
     def forget(self, hand: str) -> None:
         """The hand left view: its next frame starts a new track (no prediction from stale motion)."""
-        self._palms.pop(hand, None)
+        self._tracks.pop(hand, None)
 
     def per_s(self, t_us: int, span_s: float = 1.0) -> float:
         """Rejections (hand frames and fingertip samples) per second over the last `span_s` up to t_us."""

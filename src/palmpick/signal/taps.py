@@ -320,6 +320,8 @@ class TapDetector:
                 self.outliers.forget(hk)
             if not self.outliers.accept(hk, t, palm):
                 continue  # counted there: neither this palm nor these fingertips' dips reach the detector
+            if self.outliers.retro and ph:
+                ph.pop()  # the frame before was the outlier: its palm leaves the gate (its dips meet the clip)
             ph.append((t, palm))
             while ph and t - ph[0][0] > horizon:
                 ph.popleft()

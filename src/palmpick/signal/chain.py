@@ -42,8 +42,9 @@ class SpikesConfig:
 
 @dataclass(frozen=True)
 class OneEuroConfig:
-    # Casiez's defaults (1 Hz, d_cutoff 1 Hz) with beta tuned by its own recipe on reach_path() data:
-    # beta = 0.05 s/mm brings the reach lag from 134 ms (beta 0) to ~9 ms.
+    # Casiez's defaults (1 Hz, d_cutoff 1 Hz) with beta tuned by bench/tune_signal.py (24 candidates of min
+    # cutoff x beta, reach_path() seeds 100-104 at 60 and 115 fps with the tracker's artifacts; bench signal
+    # scores seeds 0-4): beta = 0.05 s/mm brings the reach lag from ~135 ms (beta 0) to ~11-12 ms.
     min_cutoff_hz: float = 1.0
     beta: float = 0.05
     d_cutoff_hz: float = 1.0

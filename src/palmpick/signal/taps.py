@@ -26,12 +26,17 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   configurable [filter] stages are): a frame whose palm departs from its constant-velocity prediction by
   more than `outlier_jump_mm` + 0.5 `outlier_accel_mm_s2` dt^2 (the tracker re-fitting its hand model
   10-30 mm away) is rejected for that hand, for the fingertips' dips and the palm gate alike, up to
-  `outlier_max_hold` frames in a row (then it is a real displacement). A single fingertip sample whose dip
-  stands more than `tip_spike_mm` above (or below) both its neighbours is clipped to the nearer neighbour
-  when the next sample arrives (no latency: a tap is judged only on its way back up): a one-frame spike is no
-  tap, while a real tap's lowest point sits within ~1 mm of its neighbours in the recordings (5-9 mm only for
-  a 30 mm, 50 ms stroke at 54 fps, which the clip then measures a few mm shallower). Both are counted
-  (`rejected_frames`, `clipped_tips`, `rejected_per_s`), never dropped silently.
+  `outlier_max_hold` frames in a row (then it is a real displacement); a jump small enough to pass is found
+  at the next frame and its palm leaves the gate. A single fingertip sample whose dip stands more than
+  `tip_spike_mm` above (or below) both its neighbours (each at most `tip_spike_gap_s` away) is clipped to
+  the nearer neighbour when the next sample arrives (no latency: a tap is judged only on its way back up),
+  and a sample breaking away toward the palm waits one frame before it may end a tap: a one-frame spike is
+  no tap and cuts none in two, while a real tap's lowest point sits within ~1 mm of its neighbours in the
+  recordings (5-9 mm only for a 30 mm, 50 ms stroke at 54 fps, which the clip then measures a few mm
+  shallower). Both are counted (`rejected_frames`, `clipped_tips`, `rejected_per_s`), never dropped
+  silently.
+- A tap's depth is measured between levels, the medians over `level_span_s` around its lowest point and
+  around the rest's minimum, not between single samples (at 200 fps noise alone spanned ~8 mm).
 - Dips of several fingers of one hand are one tap (fingers merged) when each bottoms out within `group_s` of
   another finger of the tap and the whole tap spans at most 2 `group_s`: in finger-tap-54fps's second tap the
   index, middle, ring and pinky bottom out in turn over 0.36 s. A finger already in a tap that dips again

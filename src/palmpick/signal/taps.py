@@ -36,13 +36,17 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   shallower). Both are counted (`rejected_frames`, `clipped_tips`, `rejected_per_s`), never dropped
   silently.
 - A tap's depth is measured between levels, the medians over `level_span_s` around its lowest point and
-  around the rest's minimum, not between single samples (at 200 fps noise alone spanned ~8 mm).
+  around the rest's minimum, not between single samples (at 200 fps noise alone spanned ~8 mm), and a tap
+  has width: the sample before its lowest point already lies in its top half (a one-sample bump of noise,
+  or a spike riding the start of a stroke, has it at the bottom).
 - Dips of several fingers of one hand are one tap (fingers merged) when each bottoms out within `group_s` of
   another finger of the tap and the whole tap spans at most 2 `group_s`: in finger-tap-54fps's second tap the
   index, middle, ring and pinky bottom out in turn over 0.36 s. A finger already in a tap that dips again
   starts a new tap.
 - A double tap is two taps of one hand that share a finger whose two lowest points lie `min_gap_s` ..
-  `window_s` apart. A tap is used by at most one double tap.
+  `window_s` apart, the deeper at most `max_depth_ratio` (3) times the shallower: a double tap repeats one
+  stroke (the real taps: 41.8 and 34.5 mm), while an 8 mm flicker of noise beside a real 35 mm tap of a
+  following finger made a false pick at 60 fps. A tap is used by at most one double tap.
 - A frame whose timestamp does not advance, or with a non-finite palm or fingertip, raises SignalError and
   changes nothing.
 
@@ -93,6 +97,7 @@ class TapConfig:
     tip_spike_gap_s: float = 0.04
     palm_gate_median: int = 5  # odd; 1 = the plain maximum
     level_span_s: float = 0.02  # a tap's depth between medians over this span (see _finger_tap)
+    max_depth_ratio: float = 3.0  # the deeper tap of a double tap at most this many times the shallower
 
     def __post_init__(self) -> None:
         f = "trigger.tap."
@@ -115,6 +120,7 @@ class TapConfig:
         number(self.tip_spike_gap_s, f + "tip_spike_gap_s", lo=0.0, lo_open=True, hi=1.0)
         integer(self.palm_gate_median, f + "palm_gate_median", lo=1, hi=21)
         number(self.level_span_s, f + "level_span_s", lo=0.0, hi=0.1)
+        number(self.max_depth_ratio, f + "max_depth_ratio", lo=1.0)
         if self.palm_gate_median % 2 == 0:
             raise ConfigError(f + "palm_gate_median", f"must be odd, got {self.palm_gate_median}")
         if self.min_gap_s >= self.window_s:
@@ -427,6 +433,12 @@ class TapDetector:
         depth = peak - base
         if not (cfg.min_depth_mm <= depth <= cfg.max_depth_mm):
             return None
+        # A tap has width: the sample before its lowest point already lies in its top half. A one-sample
+        # bump (noise, or a fingertip spike riding the start of a stroke) has it at the bottom; a stroke
+        # sampled at least twice in its last half-down time has it up there (a 64 ms stroke at 60 fps: the
+        # frame before the lowest point is at 84 % of the depth).
+        if d[k - 1] < base + 0.5 * depth:
+            return None
         # Speed of the stroke from its 20 % to its 80 % level: the window's minimum alone would date the onset
         # by whichever noisy sample happened to be lowest and make a quick tap look slow, and a 10 % level of
         # a 12 mm tap lies inside the tip's ~0.5 mm noise.
@@ -488,6 +500,10 @@ class TapDetector:
         for first in self._taps.get(hk, []):
             if first is second or first.used:
                 continue
+            if max(first.depth_mm, second.depth_mm) > cfg.max_depth_ratio * min(
+                first.depth_mm, second.depth_mm
+            ):
+                continue  # a double tap repeats one stroke: not a noise-deep flicker beside a real tap
             # the two lowest points of the same finger, one in each tap, must lie min_gap_s..window_s apart
             common = {
                 f

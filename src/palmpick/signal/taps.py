@@ -436,9 +436,13 @@ class TapDetector:
         # A tap has width: the sample before its lowest point already lies in its top half. A one-sample
         # bump (noise, or a fingertip spike riding the start of a stroke) has it at the bottom; a stroke
         # sampled at least twice in its last half-down time has it up there (a 64 ms stroke at 60 fps: the
-        # frame before the lowest point is at 84 % of the depth).
-        if d[k - 1] < base + 0.5 * depth:
-            return None
+        # frame before the lowest point is at 84 % of the depth). Judged only where both neighbours of the
+        # lowest sample are frames next to it.
+        gap = int(cfg.tip_spike_gap_s * 1e6)
+        if d[k - 1] < base + 0.5 * depth and ts[k] - ts[k - 1] <= gap and ts[k + 1] - ts[k] <= gap:
+            return (
+                None  # (next to a loss of the hand the lowest sample seen says nothing of the stroke's width)
+            )
         # Speed of the stroke from its 20 % to its 80 % level: the window's minimum alone would date the onset
         # by whichever noisy sample happened to be lowest and make a quick tap look slow, and a 10 % level of
         # a 12 mm tap lies inside the tip's ~0.5 mm noise.

@@ -377,3 +377,32 @@ def test_motion_start_refuses_indices_outside_the_samples():
         motion_start(d, 12, 1.0)
     with pytest.raises(ValueError, match="first 5"):
         motion_start(d, 3, 1.0, first=5)
+
+
+@pytest.mark.parametrize("first_mm, picks", [(9.0, 0), (13.0, 1), (35.0, 1)])
+def test_a_double_taps_taps_are_alike_in_depth(first_mm, picks):
+    """A 9 mm flicker 0.2 s before a 35 mm tap of the same finger is no double tap (over 3x shallower: at
+    60 fps noise and a following finger made exactly this pair); 13 mm and 35 mm is one."""
+    frames = make_frames(
+        2.0, [(MIDDLE, 0.6, first_mm), (MIDDLE, 0.8, 35.0)], fps=60.0, down_s=0.08, up_s=0.08
+    )
+    taps, got = run(frames)
+    assert len(taps) == 2  # both are taps; only the pair is refused
+    assert len(got) == picks
+
+
+def test_a_fingertip_spike_on_a_strokes_start_splits_no_double_tap():
+    """tap_operator session 4 at 60 fps with its fingertip jumps (as `bench signal` injects them): one lands
+    on the index's first sample of a stroke, 4.6 mm up along the normal: under the clip's 5 mm, it made a
+    one-sample 8 mm tap 0.1 s before the stroke's lowest point, which paired with it (the real double tap
+    was missed and a pick came 130 ms early). The sample before it lies at the bottom: no tap. (The depth
+    ratio would refuse that pair too: it is off here, so the width rule is what is tested.)"""
+    from palmpick.benchmarks.tap_operator import session
+    from palmpick.benchmarks.tracker_artifacts import ARTIFACTS
+
+    s = session(4, 10, fps=60.0)
+    frames = ARTIFACTS["jump_tip"](s.frames, s.double_taps, np.random.default_rng(50_004))
+    taps, picks = run(frames, PickTrigger(TriggerConfig(tap=TapConfig(max_depth_ratio=1000.0))))
+    lows = [b for _a, b in s.double_taps]
+    matched = [p for p in picks if any(b - 50_000 <= p.timestamp_us <= b + 300_000 for b in lows)]
+    assert len(picks) == len(matched) == 10

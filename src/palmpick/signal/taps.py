@@ -439,10 +439,9 @@ class TapDetector:
         # frame before the lowest point is at 84 % of the depth). Judged only where both neighbours of the
         # lowest sample are frames next to it.
         gap = int(cfg.tip_spike_gap_s * 1e6)
+        # (next to a loss of the hand the lowest sample seen says nothing of the stroke's width)
         if d[k - 1] < base + 0.5 * depth and ts[k] - ts[k - 1] <= gap and ts[k + 1] - ts[k] <= gap:
-            return (
-                None  # (next to a loss of the hand the lowest sample seen says nothing of the stroke's width)
-            )
+            return None
         # Speed of the stroke from its 20 % to its 80 % level: the window's minimum alone would date the onset
         # by whichever noisy sample happened to be lowest and make a quick tap look slow, and a 10 % level of
         # a 12 mm tap lies inside the tip's ~0.5 mm noise.

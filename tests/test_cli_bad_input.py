@@ -25,7 +25,8 @@ from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from palmpick.cli import COMMANDS, build_parser, main
-from tests.conftest import LEAP_DATA, REPO
+from tests.conftest import REPO
+from tests.hand_fixtures import LEAP_DATA
 
 RECORDING = LEAP_DATA / "leapjs-playback" / "decoded" / "wave.json"
 # run until stopped: only their argument errors are tried (and inputs they read before they start)

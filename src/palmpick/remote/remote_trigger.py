@@ -46,6 +46,11 @@ class RemoteTrigger:
     def reset(self) -> None:
         self._pending.clear()  # the loop resets its trigger when tracking (re)starts: old requests lapse
 
+    def tracker_stats(self) -> dict[str, Any]:
+        """None here: the operator's station runs the tap detector and its outlier stage, so the tracker's
+        frame rate and rejected frames are its figures (the operator's summary); the robot sees only picks."""
+        return {}
+
     def update(self, frame: HandFrame) -> tuple[list, Pick | None]:
         if self._pending and frame.timestamp_us >= self._pending[0].timestamp_us:
             return [], self._pending.popleft()

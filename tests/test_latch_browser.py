@@ -95,5 +95,8 @@ def _scenario(browser, live) -> None:
     press(page.get_by_role("button", name="Picking ready"))
     assert _until(lambda: "Mode: ready · collaborative on" in _text(page)), _text(page)
     assert _until(lambda: loop.stats.commands > commands + 10)
-    assert _until(lambda: np.max(np.abs(np.array(sim.joints_deg()) - after)) > 1.0, 30)
+    # the arm goes on to the ready pose from wherever the stop held it (how far it had got before the stop
+    # depends on the host's speed; it arrives either way)
+    ready = np.asarray(loop.ready_deg)
+    assert _until(lambda: np.max(np.abs(np.array(sim.joints_deg()) - ready)) < 1.0, 30), sim.joints_deg()
     page.close()

@@ -12,7 +12,6 @@ import contextlib
 import math
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -173,12 +172,6 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="at the servos' top speed the simulated arm overshoots: its servo set-points run ahead of a lagging "
-    "joint without bound (robots/sim/servo.py ramps them whatever the joint does), and the shoulder swinging "
-    "down to a set-point 6 deg above its limit falls past the limit; coupling drives the elbow past top speed",
-)
 def test_the_simulated_arm_at_top_speed_stays_inside_its_limits_and_under_its_top_speed(config):
     sim = SimRobot(config, make_scene(config, 0, 0))
     loop = ControlLoop(config, sim, sim.clock)

@@ -235,3 +235,51 @@ def test_the_pick_never_moves_faster_than_the_moving_speed_sent(config, scene3):
             vmax = max(vmax, float(np.max(np.abs(np.degrees(sim.data.qvel[sim._jv])))))
     assert sim.pick.phase == "done"
     assert 15.0 < vmax <= 20.0 * 1.05  # the servo set-point ramps at 20 deg/s; the joint tracks it
+
+
+def test_a_servo_set_point_never_runs_away_from_a_shaft_that_lags(config):
+    """The set-point waits at the lead where the actuator gives its full torque (kp e - kv w = stall): a shaft
+    that cannot follow (held here at its start) is not left 60 deg behind a ramp that ran on regardless."""
+    from palmpick.robots.sim.mjcf import sim_params
+    from palmpick.robots.sim.servo import ServoBank
+
+    params = sim_params()["servo"]
+    start = np.array([90.0, 90.0, -60.0, 0.0])
+    goal = np.array([150.0, 90.0, -60.0, 0.0])
+    free, bounded = ServoBank(config.arm, start), ServoBank(config.arm, start, params)
+    for bank in (free, bounded):
+        assert bank.set_goal(goal, None) == 0
+    for _ in range(500):  # 1 s of 2 ms steps: the free ramp reaches the goal at 330 deg/s
+        free.advance(0.002)
+        bounded.advance(0.002, start, np.zeros(4))
+    p = params[config.arm.joints[0].servo.name]
+    lead = math.degrees(p["stall_torque_nm"] / p["kp_nm_per_rad"])  # the shaft at rest: kv w = 0
+    assert free.setpoint[0] == pytest.approx(150.0)  # the old model: 60 deg ahead of the shaft
+    assert bounded.setpoint[0] == pytest.approx(90.0 + lead, abs=1e-9)
+    np.testing.assert_array_equal(bounded.setpoint[1:], start[1:])
+
+
+def test_a_servo_set_point_slows_into_its_goal_as_its_stall_torque_can_brake(config):
+    """v <= sqrt(2 a d) with a = stall / I: the set-point's speed falls to nothing at the goal, and follows
+    that bound from afar (a shaft that tracks it exactly, so the lead bound stays out of the way)."""
+    from palmpick.robots.sim.mjcf import sim_params
+    from palmpick.robots.sim.servo import ServoBank
+
+    params = sim_params()["servo"]
+    bank = ServoBank(config.arm, [90.0, 90.0, -60.0, 0.0], params)
+    inertia = np.array([0.05, 0.05, 0.05, 0.05])
+    stall = np.array([params[j.servo.name]["stall_torque_nm"] for j in config.arm.joints])
+    brake = np.degrees(stall / inertia)
+    bank.set_goal([150.0, 90.0, -60.0, 0.0], None)
+    dt, speeds, checked = 0.002, [], 0
+    while bank.setpoint[0] < 150.0 - 1e-9 and len(speeds) < 5000:
+        before = bank.setpoint.copy()
+        v = np.zeros(4) if not speeds else np.array([speeds[-1], 0, 0, 0])
+        bank.advance(dt, before, v, inertia)
+        speeds.append((bank.setpoint[0] - before[0]) / dt)
+        bound = math.sqrt(2.0 * brake[0] * (150.0 - before[0]))
+        assert speeds[-1] <= min(bound, bank.top[0]) + 1e-6
+        checked += bound < bank.top[0]
+    assert bank.setpoint[0] == pytest.approx(150.0)
+    assert checked > 10, checked  # the braking bound, not the top speed, set the last steps' speeds
+    assert speeds[-1] < 0.2 * bank.top[0]

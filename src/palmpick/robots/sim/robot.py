@@ -85,12 +85,17 @@ class SimRobot:
         # a position beyond a limit by less than one servo tick is not one the servo can tell from the limit
         self._tick = np.array([j.servo.deg_per_tick for j in cfg.arm.joints])
         self._lo_tick, self._hi_tick = self._lo - self._tick, self._hi + self._tick
+        # likewise a speed above the top speed by less than one Present Speed unit (addr 38 in the e-manuals'
+        # control tables: 0.114 rpm a unit on the MX-28, 0.111 on the AX-12A) is one the servo reads as its top speed
+        self._top_unit = self._top + np.array([j.servo.speed_unit_rpm * 6.0 for j in cfg.arm.joints])
         self._stall = np.array(
             [sim_params()["servo"][j.servo.name]["stall_torque_nm"] for j in cfg.arm.joints]
         )
         q0 = cfg.arm.zero_pose_deg if initial_deg is None else np.asarray(initial_deg, dtype=float)
         self.data.qpos[self._jq] = np.radians(q0)
-        self.servos = ServoBank(cfg.arm, q0)
+        self.servos = ServoBank(cfg.arm, q0, sim_params()["servo"])
+        # each arm joint's diagonal in the mass matrix MjData.M (rows lower-triangular, the diagonal last)
+        self._dof_diag = self.model.M_rowadr[self._jv] + self.model.M_rownnz[self._jv] - 1
         self.pick = PickRunner(cfg.pick)
         self._pwm_applied: tuple[int, int] | None = None
         self._apply_pwm()
@@ -244,7 +249,9 @@ class SimRobot:
                 (1, 0.2, 0.2, 1) if self.knife_on else (0.8, 0.8, 0.85, 1)
             )
             self._knife_shown = self.knife_on
-        sp = self.servos.advance(self.dt)
+        sp = self.servos.advance(
+            self.dt, np.degrees(d.qpos[self._jq]), np.degrees(d.qvel[self._jv]), d.M[self._dof_diag]
+        )
         d.ctrl[self._act] = np.radians(sp)
         # a DC motor's torque falls linearly with speed to zero at its no-load speed (the servo's top
         # speed): the torque available this step is stall * (+-1 - omega / omega_0)
@@ -260,10 +267,11 @@ class SimRobot:
         q = self.data.qpos[self._jq] * (180.0 / math.pi)
         if (q < self._lo_tick).any() or (q > self._hi_tick).any():
             self.violations["position"] += 1
-        ratio = float((np.abs(self.data.qvel[self._jv]) * (180.0 / math.pi) / self._top).max())
+        w = np.abs(self.data.qvel[self._jv]) * (180.0 / math.pi)
+        ratio = float((w / self._top).max())
         if ratio > self.max_speed_ratio:
             self.max_speed_ratio = ratio
-        if ratio > 1.0:
+        if (w > self._top_unit).any():
             self.violations["speed"] += 1
 
     def _jaw_contacts(self) -> dict[int, set[int]]:

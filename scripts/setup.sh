@@ -31,7 +31,12 @@ declare -A WHY_TEST=(
   [chromium]="the real browser that the interface tests drive through Playwright"
   [iproute2]="network namespaces for the remote-operation tests"
   [openssl]="makes the throwaway CA and certificates of the remote-operation (Zenoh TLS) tests"
+  [nodejs]="runs the official leapjs client against palmpick's fake Leap service (tests/test_hand_leapjs.py)"
+  [npm]="installs that client (leapjs 0.6.4) from the npm registry into a cache outside the repo"
 )
+# a package whose command is already on the PATH from elsewhere (Node from its vendor's own package ships
+# npm with it, and Debian's npm would conflict with it) is not asked for again
+declare -A CMD=([nodejs]=node [npm]=npm)
 # Python extras (pyproject.toml): sim = MuJoCo, ui = viser (the interface's server), record = MCAP (the
 # interface records every session); all = every extra:
 # the hardware backends, MCAP recording, remote operation, the camera, the benchmarks' peers, the tests.
@@ -48,6 +53,7 @@ if [ "$set_name" = all ]; then
 fi
 missing=()
 for pkg in "${!WHY[@]}"; do
+  if [ -n "${CMD[$pkg]:-}" ] && command -v "${CMD[$pkg]}" >/dev/null; then continue; fi
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
 done
 if ((${#missing[@]})); then
@@ -59,6 +65,16 @@ if ((${#missing[@]})); then
   if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; else SUDO=; fi
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# the leapjs client the Leap wire-protocol test runs, in the cache that test reads (the same path)
+if [ "$set_name" = all ]; then
+  leapjs_cache=${XDG_CACHE_HOME:-$HOME/.cache}/palmpick/leapjs-0.6.4
+  if [ ! -f "$leapjs_cache/node_modules/leapjs/package.json" ]; then
+    echo "setup: installing leapjs@0.6.4 into $leapjs_cache: the official client the Leap protocol test runs"
+    mkdir -p "$leapjs_cache"
+    npm install --prefix "$leapjs_cache" --no-audit --no-fund --loglevel=error leapjs@0.6.4 >/dev/null
+  fi
 fi
 
 if [ ! -x .venv/bin/python ]; then

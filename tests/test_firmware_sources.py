@@ -7,10 +7,9 @@ import json
 import re
 from pathlib import Path
 
-import pytest
-
 from palmpick.arm.servos import servo_models
 from palmpick.link.params import PARAM_KEYS
+from tests.conftest import unavailable
 
 FIRMWARE = Path(__file__).resolve().parents[1] / "firmware"
 
@@ -52,7 +51,7 @@ def test_core_has_no_arduino_and_no_heap():
 def test_board_image_fits_the_opencm904():
     report = FIRMWARE / "build-arm" / "palmpick-opencm904.elf.size.json"
     if not report.is_file():
-        pytest.skip("the ARM cross build has not run here (make firmware-arm; make test runs it first)")
+        unavailable("the ARM cross build has not run here (make firmware-arm; make test runs it first)")
     size = json.loads(report.read_text())
     assert size["flash_max"] == 116_736 and size["ram_max"] == 20_480
     assert 0 < size["flash_bytes"] <= size["flash_max"]

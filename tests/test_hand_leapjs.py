@@ -1,7 +1,9 @@
 """The official leapjs client (npm leapjs 0.6.4 under Node) connects to palmpick's fake Leap service.
 
-leapjs is installed with npm into a cache outside the repo (~/.cache/palmpick/leapjs-0.6.4) on first use.
-Without node or npm (or offline), these tests are skipped with the reason; a skip is not a pass.
+leapjs is installed with npm into a cache outside the repo (~/.cache/palmpick/leapjs-0.6.4): `make setup`
+does it (scripts/setup.sh), and the first run here does it where setup did not. Without node, npm or the
+registry these tests are unavailable (tests/conftest.py's one rule: skipped with the reason, failed under
+CI=true, where the setup installs them).
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ from pathlib import Path
 import pytest
 
 try:  # tests/ is a package when it has __init__.py, a plain folder otherwise
+    from tests.conftest import unavailable
     from tests.hand_fixtures import data_file
 except ImportError:
+    from conftest import unavailable
     from hand_fixtures import data_file
 
 from palmpick.hand.fake_leap import FakeLeapService, load_frames, running
@@ -29,11 +33,11 @@ CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "palmpi
 @pytest.fixture(scope="module")
 def node_path() -> str:
     if shutil.which("node") is None:
-        pytest.skip("node is not installed: cannot run the official leapjs client")
+        unavailable("node is not installed (make setup: nodejs): cannot run the official leapjs client")
     modules = CACHE / "node_modules"
     if not (modules / "leapjs" / "package.json").is_file():
         if shutil.which("npm") is None:
-            pytest.skip("npm is not installed: cannot install leapjs")
+            unavailable("npm is not installed (make setup: npm): cannot install leapjs")
         CACHE.mkdir(parents=True, exist_ok=True)
         r = subprocess.run(
             ["npm", "install", "--prefix", str(CACHE), "--no-audit", "--no-fund", "leapjs@0.6.4"],
@@ -42,7 +46,7 @@ def node_path() -> str:
             timeout=240,
         )
         if r.returncode != 0:
-            pytest.skip(f"npm could not install leapjs@0.6.4: {r.stderr.strip()[-300:]}")
+            unavailable(f"npm could not install leapjs@0.6.4 into {CACHE}: {r.stderr.strip()[-300:]}")
     return str(modules)
 
 

@@ -3,7 +3,8 @@
 The robot station listens on tls/10.x.y.1 in one namespace, the operator connects from the other, and
 the cable is pulled (the operator's veth end set down) while it streams: the robot holds within 150 ms of
 its last frame. The namespaces are made by the test itself; where the machine refuses them (not root, no
-`ip`, a kernel without netns) the test is skipped and says why, it never passes.
+`ip`, a kernel without netns) the test is unavailable (tests/conftest.py's one rule): skipped with why, and
+failed under CI=true, where the tests run as root.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import pytest
 
 from palmpick.remote.pki import make_pki
 from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
-from tests.conftest import need_extra
+from tests.conftest import need_extra, unavailable
 from tests.test_remote_processes import TIMEOUT_MS, Proc
 
 pytestmark = pytest.mark.netns
@@ -33,9 +34,9 @@ def _ip(*args: str) -> subprocess.CompletedProcess:
 @pytest.fixture
 def netns():
     if shutil.which("ip") is None:
-        pytest.skip("no `ip` command (iproute2): cannot make network namespaces")
+        unavailable("no `ip` command (make setup: iproute2): cannot make network namespaces")
     if os.geteuid() != 0:
-        pytest.skip("network namespaces need root")
+        unavailable("network namespaces need root (CI runs the tests as root)")
     tag = f"{os.getpid() % 100000}"
     ra, op = f"pprs{tag}", f"ppop{tag}"
     va, vb = f"ppva{tag}"[:15], f"ppvb{tag}"[:15]
@@ -45,7 +46,7 @@ def netns():
         for ns in (ra, op):
             r = _ip("netns", "add", ns)
             if r.returncode != 0:
-                pytest.skip(f"the kernel refused a network namespace: {r.stderr.strip()}")
+                unavailable(f"the kernel refused a network namespace: {r.stderr.strip()}")
             made.append(ns)
         steps = [
             ("link", "add", va, "type", "veth", "peer", "name", vb),
@@ -61,7 +62,7 @@ def netns():
         for s in steps:
             r = _ip(*s)
             if r.returncode != 0:
-                pytest.skip(f"`ip {' '.join(s)}` refused: {r.stderr.strip()}")
+                unavailable(f"`ip {' '.join(s)}` refused: {r.stderr.strip()}")
         yield {"robot_ns": ra, "op_ns": op, "robot_ip": f"{subnet}.1", "op_if": vb}
     finally:
         for ns in made:

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from palmpick.errors import DeviceNotFound
-from palmpick.robots.base import Robot
 from palmpick.robots.dynamixel import CannotPick, open_bus
 from palmpick.robots.dynamixel.control_table import control_table
 from palmpick.robots.dynamixel.sdk_bus import BusError, SdkBus
 from palmpick.robots.lower.emulator import start_emulator
 from tests.lower_fixtures import first, quick_config
+from tests.robot_protocol import assert_is_a_robot
 
 # The emulator answers in well under a millisecond, but on a loaded CI machine the scheduler can hold it for
 # tens: a 50 ms adapter latency (a 102 ms packet timeout in the SDK) keeps that from failing a ping.
@@ -28,7 +28,8 @@ def bus_emulator():
 def test_moves_reads_and_cannot_pick(bus_emulator):
     cfg, emu = bus_emulator
     robot = open_bus(emu.port, cfg, LATENCY_MS)
-    assert isinstance(robot, Robot) and robot.capabilities.can_pick is False
+    assert_is_a_robot(robot)
+    assert robot.capabilities.can_pick is False
     st = robot.connect()
     np.testing.assert_allclose(st.joints_deg, cfg.arm.zero_pose_deg, atol=0.1)
     assert [s.temperature_c for s in st.servos] == [35.0] * 4 and st.servos[0].voltage_v == 12.0

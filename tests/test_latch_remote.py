@@ -15,10 +15,10 @@ from palmpick.remote.messages import decode
 from palmpick.remote.operator_station import OperatorStation
 from palmpick.remote.zsession import ZenohOptions
 from tests._remote_helpers import free_port, wait_for
-from tests.conftest import run_cli
+from tests.conftest import need_extra, run_cli
 
-pytest.importorskip("zenoh")
-pytest.importorskip("mujoco")
+need_extra("zenoh")  # tests/conftest.py's one rule: skipped locally, failed under CI=true
+need_extra("mujoco")
 
 
 @pytest.fixture

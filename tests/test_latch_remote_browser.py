@@ -13,10 +13,11 @@ from tests._browser import in_browser, press
 from tests._browser import text as _text
 from tests._browser import until as _until
 from tests._remote_helpers import free_port, wait_for
+from tests.conftest import need_extra
 
 pytestmark = pytest.mark.browser
-pytest.importorskip("zenoh")
-pytest.importorskip("mujoco")
+need_extra("zenoh")  # tests/conftest.py's one rule: skipped locally, failed under CI=true
+need_extra("mujoco")
 
 
 def test_the_operator_page_resets_a_remote_stop_in_two_steps(config):

@@ -10,11 +10,12 @@ import pytest
 from palmpick.errors import DeviceNotFound
 from palmpick.link.codec import FLAG_HOLD, Refused
 from palmpick.link.params import servo_cdeg
-from palmpick.robots.base import PICK_PHASES, Robot
+from palmpick.robots.base import PICK_PHASES
 from palmpick.robots.lower import LowerRobot, open_lower
 from palmpick.robots.lower.robot import ConfigMismatch
 from tests._wait import until
 from tests.lower_fixtures import emulator, executed, first, operator_reset, quick_cfg, quick_config  # noqa: F401
+from tests.robot_protocol import assert_is_a_robot
 
 
 @pytest.fixture
@@ -27,7 +28,7 @@ def robot(emulator, quick_cfg):  # noqa: F811
 
 
 def test_connect_checks_protocol_and_config_hash(emulator, quick_cfg, robot):  # noqa: F811
-    assert isinstance(robot, Robot)
+    assert_is_a_robot(robot)
     assert robot.firmware["proto"] == "1" and robot.firmware["fw"] == "0.1.0"
     st = robot.state()
     assert st.pick_phase == "idle"

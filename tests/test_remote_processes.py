@@ -22,7 +22,7 @@ import pytest
 from palmpick.remote.config import RemoteConfig
 from palmpick.remote.pki import make_pki
 from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
-from tests.conftest import need_extra
+from tests.conftest import need_extra, unavailable
 
 need_extra("zenoh")
 need_extra("mujoco")
@@ -221,7 +221,7 @@ def test_the_robot_station_drives_the_lower_computer_over_a_pty():
     try:
         first = wait_for(lambda: emu.lines[:1], 30.0)
         if not first or "port" not in first[0]:
-            pytest.skip(f"the firmware emulator did not start (build it with make): {emu.lines[:2]}")
+            unavailable(f"the firmware emulator did not start (build it with make): {emu.lines[:2]}")
         port = free_port()
         robot = Proc(
             "robot-station",

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from palmpick.arm.kinematics import fk, solve
-from palmpick.robots.base import Robot
 from palmpick.robots.sim.mjcf import build_mjcf
 from palmpick.robots.sim.robot import SimRobot, bus_time_s
 from palmpick.robots.sim.scene import FRUIT_R_M, MIN_SEPARATION_M, make_scene
+from tests.robot_protocol import assert_is_a_robot
 
 
 @pytest.fixture(scope="module")
@@ -55,15 +55,8 @@ def test_scene_is_seeded_and_inside_the_working_region(config):
 
 
 def test_sim_robot_is_a_robot(config, scene3):
-    import inspect
-
     sim = SimRobot(config, scene3)
-    # the Robot protocol's every method, with its parameters in order (isinstance checks the names only)
-    for name, member in inspect.getmembers(Robot, inspect.isfunction):
-        if name.startswith("_"):
-            continue
-        want = list(inspect.signature(member).parameters)[1:]
-        assert list(inspect.signature(getattr(sim, name)).parameters) == want, name
+    assert_is_a_robot(sim)  # the Robot protocol's every method, with its parameters in order
     st = sim.connect()
     assert st.joints_deg == pytest.approx(tuple(config.arm.zero_pose_deg), abs=1e-6)
     assert sim.capabilities.can_pick and sim.capabilities.reports_fruit_held

@@ -172,8 +172,15 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
     )
 
 
-def test_the_simulated_arm_at_top_speed_stays_inside_its_limits_and_under_its_top_speed(config):
+def test_the_simulated_arm_at_top_speed_stays_inside_its_limits_and_under_its_top_speed(
+    config, record_property
+):
+    """The hard case for the servo model (robots/sim/servo.py): the shoulder swings down at its top speed to a
+    goal a few degrees above its limit. It must really run at top speed and end near that limit (else the
+    bounds below hold vacuously), and never pass the limit nor its top speed."""
     sim = SimRobot(config, make_scene(config, 0, 0))
+    lo = config.arm.limits_deg[:, 0]
+    closest = np.full(4, np.inf)  # each joint's least distance to its lower limit
     loop = ControlLoop(config, sim, sim.clock)
     loop.start()
     loop.set_setting("moving_speed_deg_s", 1000.0)  # the settings window's top: the servos' own speeds
@@ -183,5 +190,11 @@ def test_the_simulated_arm_at_top_speed_stays_inside_its_limits_and_under_its_to
     for k, f in enumerate(hs.expand([("jump", (0.97, -0.97, -0.97), 60)], (0.94, 0.0, 0.0))):
         sim.advance_to(f.host_s)
         loop.on_frame(frame(T0 + int(round(f.device_s * 1e6)), f.palm, fid=k))
+        closest = np.minimum(closest, np.asarray(sim.joints_deg()) - lo)
+    record_property("sim_worst_speed_ratio", round(sim.max_speed_ratio, 4))
+    record_property("shoulder_closest_to_its_lower_limit_deg", round(float(closest[1]), 2))
+    print(f"top speed: worst ratio {sim.max_speed_ratio:.4f}, shoulder {closest[1]:.2f} deg above its limit")
+    assert sim.max_speed_ratio > 0.95, f"the arm never ran near its top speed ({sim.max_speed_ratio:.2f})"
+    assert closest[1] < 5.0, f"the shoulder stayed {closest[1]:.1f} deg from its limit: not the hard case"
     assert loop.stats.limit_violations == 0  # every command was inside the limits and the speed bound
-    assert sim.violations == {"position": 0, "speed": 0}, f"worst speed ratio {sim.max_speed_ratio:.2f}"
+    assert sim.violations == {"position": 0, "speed": 0}, f"worst speed ratio {sim.max_speed_ratio:.4f}"

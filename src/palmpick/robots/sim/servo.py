@@ -24,6 +24,8 @@ on a real servo:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from palmpick.arm import motion
@@ -41,12 +43,15 @@ class ServoBank:
         self.setpoint = np.asarray(initial_deg, dtype=float).copy()
         self.goal = self.setpoint.copy()
         self.speed = self.top.copy()
-        self._physics = None
+        self._physics: tuple[list[float], list[float], list[float]] | None = None
         if params is not None:
             p = [params[j.servo.name] for j in arm.joints]
-            self._physics = tuple(
-                np.array([float(x[key]) for x in p])
-                for key in ("kp_nm_per_rad", "kv_nms_per_rad", "stall_torque_nm")
+            # in degrees: the lead at rest (stall / kp), the lead a speed adds (kv w / kp, w in deg/s here:
+            # the radians cancel), and stall torque itself for the braking bound (a = stall / I, in deg/s^2)
+            self._physics = (
+                [math.degrees(x["stall_torque_nm"] / x["kp_nm_per_rad"]) for x in p],
+                [x["kv_nms_per_rad"] / x["kp_nm_per_rad"] for x in p],
+                [math.degrees(x["stall_torque_nm"]) for x in p],
             )
 
     def set_goal(self, goal_deg, speed_deg_s: float | None) -> int:
@@ -68,24 +73,28 @@ class ServoBank:
 
     def advance(self, dt_s: float, present_deg=None, speed_deg_s=None, inertia_kgm2=None) -> np.ndarray:
         """The set-points dt_s later; with the joints' present positions, speeds and inertias (and params)
-        bounded as the module's docstring says."""
-        speed = self.speed
-        to_go = self.goal - self.setpoint
-        if self._physics is not None and inertia_kgm2 is not None:
-            _kp, _kv, stall = self._physics
-            brake = np.degrees(stall / np.asarray(inertia_kgm2, dtype=float))  # deg/s^2
-            speed = np.minimum(speed, np.sqrt(2.0 * brake * np.abs(to_go)))
-        step = speed * dt_s
-        sp = self.setpoint + np.clip(to_go, -step, step)
-        if self._physics is not None and present_deg is not None:
-            kp, kv, stall = self._physics
-            q = np.asarray(present_deg, dtype=float)
-            w = np.radians(np.asarray(speed_deg_s, dtype=float))
-            lead_hi = q + np.degrees((kv * w + stall) / kp)  # set-points above: more than +stall asked
-            lead_lo = q + np.degrees((kv * w - stall) / kp)  # below: more than -stall
-            # a profile at the saturating lead waits there for the shaft (it is never pulled back)
-            up, down = sp > self.setpoint, sp < self.setpoint
-            sp = np.where(up, np.minimum(sp, np.maximum(self.setpoint, lead_hi)), sp)
-            sp = np.where(down, np.maximum(sp, np.minimum(self.setpoint, lead_lo)), sp)
-        self.setpoint = sp
+        bounded as the module's docstring says. Four joints: plain floats cost a fifth of numpy's calls."""
+        if self._physics is None or present_deg is None:
+            step = self.speed * dt_s
+            self.setpoint = self.setpoint + np.clip(self.goal - self.setpoint, -step, step)
+            return self.setpoint
+        rest, per_speed, stall_deg = self._physics
+        sp_old, goal, top = self.setpoint.tolist(), self.goal.tolist(), self.speed.tolist()
+        q, w = np.asarray(present_deg, dtype=float).tolist(), np.asarray(speed_deg_s, dtype=float).tolist()
+        inertia = None if inertia_kgm2 is None else np.asarray(inertia_kgm2, dtype=float).tolist()
+        out = []
+        for i, (s0, g) in enumerate(zip(sp_old, goal, strict=True)):
+            to_go = g - s0
+            v = top[i]
+            if inertia is not None:  # v <= sqrt(2 a d): the stall torque brakes the joint by the goal
+                v = min(v, math.sqrt(2.0 * stall_deg[i] / inertia[i] * abs(to_go)))
+            step = v * dt_s
+            s1 = s0 + min(max(to_go, -step), step)
+            lead = per_speed[i] * w[i]  # kp e = kv w: the lead that only holds the speed
+            if s1 > s0:  # at the saturating lead the profile waits for the shaft (never pulled back)
+                s1 = min(s1, max(s0, q[i] + lead + rest[i]))
+            elif s1 < s0:
+                s1 = max(s1, min(s0, q[i] + lead - rest[i]))
+            out.append(s1)
+        self.setpoint = np.array(out)
         return self.setpoint

@@ -25,7 +25,7 @@ RECORDINGS = [
 
 def run(config, rel: str, max_frames: int = 1500):
     path = data_file(rel)  # the shared data lives outside the repository
-    from palmpick.arm.kinematics import solve
+    from palmpick.arm.selection import solve
     from palmpick.mapping import Mapper
 
     # the arm starts at the ready pose, so even a short recording steers it

@@ -51,7 +51,7 @@ OPERATOR = """
 
 ROBOT = """
     import sys, json
-    from palmpick.arm.kinematics import solve
+    from palmpick.arm.selection import solve
     from palmpick.config import load_config
     from palmpick.control.loop import ControlLoop
     from palmpick.hand.sources.replay import read_recording

@@ -245,7 +245,7 @@ def test_serve_loop_on_the_real_loop() -> None:
 
     from palmpick.config import load_config
     from palmpick.control.loop import ControlLoop
-    from palmpick.hmi import serve_loop
+    from palmpick.hmi.server import serve_loop
     from palmpick.robots.sim.robot import SimRobot
     from palmpick.robots.sim.scene import make_scene
 

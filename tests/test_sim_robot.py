@@ -11,7 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from palmpick.arm.kinematics import fk, solve
+from palmpick.arm.kinematics import fk
+from palmpick.arm.selection import solve
 from palmpick.robots.base import Robot
 from palmpick.robots.sim.mjcf import build_mjcf
 from palmpick.robots.sim.robot import SimRobot, bus_time_s

@@ -169,11 +169,3 @@ def ik_branches_batch(arm: ArmModel, targets_m, pitch_deg: float = 0.0) -> np.nd
             out[:, 2 * k + j, :] = np.where(ok[:, None], q, np.nan)
     return out
 
-
-def __getattr__(name: str):
-    # solve / solve_batch / IKResult live in selection.py (the four-step choice); re-exported here lazily.
-    if name in ("solve", "solve_batch", "solve_fast", "IKResult"):
-        from palmpick.arm import selection
-
-        return getattr(selection, name)
-    raise AttributeError(name)

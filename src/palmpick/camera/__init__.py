@@ -10,7 +10,8 @@ OpenCV (the `camera` extra) is imported only when a camera is opened. See docs/c
 from palmpick.camera._cv import OpenCVMissing
 from palmpick.camera.detect import CameraInfo, find_cameras
 from palmpick.camera.feed import camera_feed, no_signal
-from palmpick.camera.spec import CameraSpec, auto_camera, open_camera, parse_spec
+from palmpick.camera.opening import auto_camera, open_camera
+from palmpick.camera.spec import CameraSpec, parse_spec
 from palmpick.camera.usb import CameraStatus, Frame, UsbCamera
 
 __all__ = [

@@ -1,17 +1,14 @@
-"""What `--camera SPEC` may say, and opening it: auto | none | /dev/videoN | N | FILE | URL."""
+"""What `--camera SPEC` may say: auto | none | /dev/videoN | N | FILE | URL (opening it: camera/opening.py)."""
 
 from __future__ import annotations
 
-import logging
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 from urllib.parse import urlsplit, urlunsplit
 
-from palmpick.errors import ConfigError, DeviceNotFound
-
-log = logging.getLogger(__name__)
+from palmpick.errors import ConfigError
 
 Kind = Literal["none", "auto", "device", "file", "url"]
 SPEC_HELP = "auto, none, /dev/videoN, N (= /dev/videoN), a video file, or a URL (http://, rtsp://, ...)"
@@ -66,49 +63,3 @@ def redact(url: str) -> str:
     if parts.port is not None:
         host = f"{host}:{parts.port}"
     return urlunsplit(parts._replace(netloc=f"{parts.username}:***@{host}"))
-
-
-def open_camera(spec: str | int | CameraSpec, *, root: str | Path = "/", **options: Any):
-    """The camera a spec names, started, or None for `none` and for an `auto` that finds nothing.
-
-    `auto` takes the first capture device that opens and logs why there is none; a named device, file or
-    URL that is missing or does not open raises DeviceNotFound naming it (never a switch to another one).
-    `options` go to UsbCamera (width, height, fps, loop, timeouts, backoff). `root` is the filesystem root
-    the devices are looked for under (a test's fake sysfs).
-    """
-    parsed = spec if isinstance(spec, CameraSpec) else parse_spec(spec)
-    if parsed.kind == "none":
-        log.info("camera: none asked for")
-        return None
-    if parsed.kind == "auto":
-        cam, reason = auto_camera(root=root, **options)
-        if cam is None:
-            log.warning("camera auto: no camera (%s)", reason)
-        return cam
-    from palmpick.camera.usb import UsbCamera
-
-    return UsbCamera(parsed, **options)
-
-
-def auto_camera(*, root: str | Path = "/", **options: Any):
-    """(camera, "") for the first capture device that opens, else (None, the reason)."""
-    from palmpick.camera.detect import find_cameras
-    from palmpick.camera.usb import UsbCamera
-
-    found = find_cameras(root)
-    if not found:
-        sysfs = Path(root) / "sys/class/video4linux"
-        return (
-            None,
-            f"no V4L2 capture device under {sysfs} (is a camera plugged in? `v4l2-ctl --list-devices`)",
-        )
-    failures = []
-    for info in found:
-        try:
-            cam = UsbCamera(CameraSpec("device", info.path), **options)
-        except DeviceNotFound as exc:
-            failures.append(str(exc))
-            continue
-        log.info("camera auto: %s", info)
-        return cam, ""
-    return None, "no capture device opened: " + "; ".join(failures)

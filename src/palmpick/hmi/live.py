@@ -1,7 +1,7 @@
 """A live session behind the interface: robot + hand source + control loop + recorder + page.
 
 `palmpick serve` builds one; `palmpick demo` (control's command) may build its own loop and call
-`palmpick.hmi.serve_loop()` instead. The runner thread takes each frame of the hand source, lets the
+`palmpick.hmi.server.serve_loop()` instead. The runner thread takes each frame of the hand source, lets the
 simulator catch up with the wall clock (a real arm runs by itself), and runs the frame through the loop.
 Every LoopControl request from the page takes the same lock, so a mode change or a stop never lands in
 the middle of a frame. The runner also publishes the measured joints ("joints/state") at `state_hz`, so
@@ -31,6 +31,7 @@ from palmpick.config import RobotConfig
 from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
 from palmpick.hmi.drag_hand import DraggedHand
+from palmpick.hmi.locked_control import LockedControl
 from palmpick.hmi.robot_view import RobotView, SharedCamera, keepout_of, view_of
 from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
 from palmpick.link.codec import LinkError
@@ -45,52 +46,6 @@ HANDS = ("dragged", "synthetic", "leap", "replay:FILE")
 NO_ROBOT = "none"  # `palmpick serve --robot none`: the page starts with nothing connected
 NO_CAMERA = "no robot connected: no camera"
 __all__ = ["ROBOTS", "LiveSession", "LockedControl", "open_hand", "start_live"]
-
-
-class LockedControl:
-    """LoopControl of `loop`, each call under `lock` (the runner holds it while a frame runs).
-
-    `connected` (when given) says whether a robot is attached: with none, a request that would move an arm
-    is refused with the reason, and the emergency stop has nothing to stop."""
-
-    def __init__(self, loop: Any, lock: threading.RLock, connected: Callable[[], bool] | None = None) -> None:
-        self._loop, self._lock = loop, lock
-        self._connected = connected or (lambda: True)
-
-    def _needs_robot(self, what: str) -> None:
-        if not self._connected():
-            raise PalmpickError(f"{what}: no robot is connected (Communication: Connect)")
-
-    def set_mode(self, mode: str) -> None:
-        with self._lock:
-            self._needs_robot(f"mode {mode}")
-            self._loop.set_mode(mode)
-
-    def set_collaborative(self, on: bool) -> None:
-        with self._lock:
-            self._needs_robot("collaborative control")
-            self._loop.set_collaborative(on)
-
-    def emergency_stop(self) -> None:
-        with self._lock:
-            if self._connected():
-                self._loop.emergency_stop()
-
-    def reset(self) -> Any:
-        """The interface's confirmed Reset: releases a latched stop, moves nothing (ControlLoop.reset)."""
-        with self._lock:
-            self._needs_robot("reset")
-            return self._loop.reset(by="interface")
-
-    def set_setting(self, key: str, value: Any) -> None:
-        with self._lock:
-            if key in ("keepout_add", "keepout_replace"):  # the gate checks a box against where the arm is
-                self._needs_robot("a keep-out box")
-            self._loop.set_setting(key, value)
-
-    def snapshot(self) -> dict[str, Any]:
-        with self._lock:
-            return self._loop.snapshot()
 
 
 def open_hand(spec: str) -> Any:

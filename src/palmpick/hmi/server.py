@@ -40,6 +40,7 @@ from palmpick.hmi import readouts, scene3d
 from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
 from palmpick.hmi.keepout_panel import KeepOutPanel
+from palmpick.hmi.locked_control import LockedControl
 from palmpick.hmi.robot_view import RobotView
 from palmpick.hmi.security import AccessPolicy
 from palmpick.hmi.selfcheck import format_check, self_check
@@ -559,7 +560,5 @@ def serve_loop(
         raise ConfigError("config", "serve_loop needs the robot config (loop.cfg or config=)")
     control = loop
     if lock is not None:
-        from palmpick.hmi.live import LockedControl
-
         control = LockedControl(loop, lock)
     return OperatorInterface(control, loop.bus, cfg, ServeOptions(host=host, port=port, token=token), extras)

@@ -68,7 +68,7 @@ READY_CLEARANCE_M = 0.09
 
 def _reachable(cfg: RobotConfig, p: np.ndarray, keepout) -> bool:
     """The arm can take it: a level-gripper IK solution inside the limits (with room) and out of keep-out."""
-    from palmpick.arm.kinematics import solve
+    from palmpick.arm.selection import solve
 
     res = solve(cfg.arm, p)
     if res.joints_deg is None:

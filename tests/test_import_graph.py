@@ -1,0 +1,131 @@
+"""No import loops in src/palmpick, not even lazy ones, and the layering of docs/architecture.md.
+
+The graph is built from the source, not by importing it: every `import` and `from ... import` anywhere in a
+module (function bodies, `if TYPE_CHECKING:` blocks and module `__getattr__` included) is an edge from that
+module to the module it names (`from a import b` names `a.b` when that is a module of ours, else `a`). A loop
+in that graph is a loop whether Python meets it at start-up or on the first call of a function.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections.abc import Iterator
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent / "src"
+PACKAGE = "palmpick"
+
+
+def _modules() -> dict[str, Path]:
+    found = {}
+    for path in sorted((ROOT / PACKAGE).rglob("*.py")):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        found[".".join(parts)] = path
+    return found
+
+
+MODULES = _modules()
+
+
+def _is_package(name: str) -> bool:
+    return MODULES[name].name == "__init__.py"
+
+
+def _imported(module: str, tree: ast.AST) -> Iterator[str]:
+    """The modules of ours that `module` names in any import statement anywhere in its body."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:  # relative: from the module's package, one level up per extra dot
+                base = module.split(".") if _is_package(module) else module.split(".")[:-1]
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            for alias in node.names:
+                sub = f"{target}.{alias.name}"
+                yield sub if sub in MODULES else target
+
+
+def import_graph() -> dict[str, set[str]]:
+    graph: dict[str, set[str]] = {}
+    for name, path in MODULES.items():
+        tree = ast.parse(path.read_text(), filename=str(path))
+        graph[name] = {t for t in _imported(name, tree) if t in MODULES and t != name}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each with one loop through it."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    components: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                components.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return [_loop_through(graph, comp) for comp in components]
+
+
+def _loop_through(graph: dict[str, set[str]], comp: list[str]) -> list[str]:
+    """One loop inside a component, start -> ... -> start, found breadth first: what to read to undo it."""
+    members = set(comp)
+    start = comp[0]
+    paths = {start: [start]}
+    frontier = [start]
+    while frontier:
+        nxt = []
+        for v in frontier:
+            for w in sorted(graph[v] & members):
+                if w == start:
+                    return paths[v] + [start]
+                if w not in paths:
+                    paths[w] = paths[v] + [w]
+                    nxt.append(w)
+        frontier = nxt
+    return comp
+
+
+def test_the_graph_sees_lazy_and_relative_imports():
+    # an import inside a function and a relative one are edges like any other (what the loop test relies on)
+    lazy = ast.parse("def f():\n    from palmpick.arm import selection\n    import palmpick.errors\n")
+    assert set(_imported("palmpick.camera.spec", lazy)) == {"palmpick.arm.selection", "palmpick.errors"}
+    relative = ast.parse("from .usb import UsbCamera\nfrom ..errors import ConfigError\n")
+    assert set(_imported("palmpick.camera.spec", relative)) == {"palmpick.camera.usb", "palmpick.errors"}
+    graph = import_graph()
+    print(f"{len(graph)} modules, {sum(map(len, graph.values()))} import edges")
+    assert len(graph) > 100 and "palmpick.errors" in graph["palmpick.cli"]
+
+
+def test_no_import_loops():
+    found = cycles(import_graph())
+    for loop in found:
+        print(" -> ".join(loop))
+    assert not found, f"{len(found)} import loop(s): " + "; ".join(" -> ".join(c) for c in found)

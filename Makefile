@@ -23,6 +23,7 @@ demo: setup-demo
 lint: setup
 	$(BIN)/ruff check src tests bench scripts
 	$(BIN)/ruff format --check src tests bench scripts
+	$(BIN)/mypy  # [tool.mypy] in pyproject.toml: src/palmpick, every function body checked
 
 format: setup
 	$(BIN)/ruff format src tests bench scripts

@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
@@ -41,16 +42,16 @@ class BusConfig:
     return_delay_us: int = 0
 
     @classmethod
-    def from_dict(cls, raw: dict[str, Any] | None, field_name: str = "bus") -> BusConfig:
-        raw = table(raw, field_name)
-        reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
-        baud = raw.get("baud", 1_000_000)
+    def from_dict(cls, raw: Mapping[str, Any] | None, field_name: str = "bus") -> BusConfig:
+        sec = table(raw, field_name)
+        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
+        baud = sec.get("baud", 1_000_000)
         if not is_integer(baud) or baud not in PROTOCOL1_BAUDS:
             raise ConfigError(
                 f"{field_name}.baud",
                 f"must be a Protocol 1.0 baud rate ({', '.join(map(str, PROTOCOL1_BAUDS))}), got {baud!r}",
             )
-        delay = raw.get("return_delay_us", 0)
+        delay = sec.get("return_delay_us", 0)
         # Return Delay Time (address 5): 2 us per unit, 0..254
         if isinstance(delay, bool) or not isinstance(delay, int) or not 0 <= delay <= 508 or delay % 2:
             raise ConfigError(

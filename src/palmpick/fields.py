@@ -12,7 +12,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any
+from typing import Any, TypeGuard
 
 from palmpick.errors import ConfigError
 
@@ -22,7 +22,7 @@ def is_finite_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def is_integer(value: Any) -> bool:
+def is_integer(value: Any) -> TypeGuard[int]:
     """An int that is not a boolean (a float 3.0 is not an integer here: a count or id is written whole)."""
     return isinstance(value, int) and not isinstance(value, bool)
 
@@ -114,6 +114,12 @@ def vector(value: Any, field: str, n: int = 3, *, positive: bool = False) -> tup
         number(v, f"{field}[{i}]", lo=0.0 if positive else None, lo_open=positive)
         for i, v in enumerate(value)
     )
+
+
+def vec3(values: Iterable[Any]) -> tuple[float, float, float]:
+    """Three numbers as a float triple (a position, a size); ValueError if there are not exactly three."""
+    x, y, z = (float(v) for v in values)
+    return (x, y, z)
 
 
 def choice(value: Any, field: str, options: Sequence[Any]) -> Any:

@@ -130,7 +130,8 @@ class Mapper:
         half = np.asarray(box.size, dtype=float) / 2.0
         lo, hi = c - half, c + half
         q = np.clip(p, lo, hi)
-        clamped = tuple(bool(v) for v in (p < lo) | (p > hi))
+        cx, cy, cz = (bool(v) for v in (p < lo) | (p > hi))
+        clamped = (cx, cy, cz)
         outside = float(np.linalg.norm(p - q))
         u = (q - lo) / (hi - lo)  # eq. 28's normalisation: 0 at the start face, 1 at the end face
         cfg = self.cfg

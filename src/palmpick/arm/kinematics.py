@@ -168,4 +168,3 @@ def ik_branches_batch(arm: ArmModel, targets_m, pitch_deg: float = 0.0) -> np.nd
             q = q - np.array([r.theta_offset_deg for r in arm.dh])
             out[:, 2 * k + j, :] = np.where(ok[:, None], q, np.nan)
     return out
-

@@ -39,7 +39,7 @@ def _pair(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float]:
     value = raw.get(key)
     if not is_finite_vector(value, 2):
         raise ConfigError(f"{field}.{key}", f"must be [low, high] in degrees, got {value!r}")
-    lo, hi = float(value[0]), float(value[1])
+    lo, hi = (float(v) for v in value)  # type: ignore[union-attr]  # is_finite_vector: two numbers
     if lo >= hi:
         raise ConfigError(f"{field}.{key}", f"low {lo} must be below high {hi}")
     return lo, hi
@@ -135,7 +135,7 @@ class ArmModel:
     waist_range_deg: tuple[float, float] = (0.0, 180.0)
 
     @classmethod
-    def from_dict(cls, raw: Mapping[str, Any], field: str = "arm") -> ArmModel:
+    def from_dict(cls, raw: Mapping[str, Any] | None, field: str = "arm") -> ArmModel:
         if not isinstance(raw, Mapping):
             raise ConfigError(field, "missing [arm] table")
         reject_unknown(raw, set(cls.__dataclass_fields__), field)

@@ -49,7 +49,7 @@ def plot_workspace(arm: ArmModel, ws, ring: dict, path: str) -> None:
     ax1.scatter(
         ws.top_xy[:, 0], ws.top_xy[:, 1], s=0.3, c="tab:blue", alpha=0.25, label="reachable (level gripper)"
     )
-    th = np.radians(np.linspace(*ring["theta_deg"], 100))
+    th = np.radians(np.linspace(ring["theta_deg"][0], ring["theta_deg"][1], 100))
     r0, r1 = ring["r_m"]
     ax1.fill(
         np.concatenate([r1 * np.cos(th), r0 * np.cos(th[::-1])]),

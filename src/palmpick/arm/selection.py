@@ -26,6 +26,7 @@ import numpy as np
 
 from palmpick.arm.kinematics import fk, ik_branches, wrap_deg
 from palmpick.arm.model import ArmModel
+from palmpick.fields import vec3
 
 REASONS = (
     None,
@@ -118,8 +119,8 @@ def solve(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0) -> IKR
         target = np.asarray(target_m, dtype=float).reshape(3)
         prev = None if prev_deg is None else np.asarray(prev_deg, dtype=float).reshape(4)
     except (TypeError, ValueError):
-        return IKResult((math.nan,) * 3, None, "bad_input")
-    tgt = tuple(float(v) for v in target)
+        return IKResult((math.nan, math.nan, math.nan), None, "bad_input")
+    tgt = vec3(target)
     if not np.all(np.isfinite(target)) or (prev is not None and not np.all(np.isfinite(prev))):
         return IKResult(tgt, None, "bad_input")
     fallback = float(prev[0]) if prev is not None else float(np.mean(arm.waist_range_deg))

@@ -9,6 +9,7 @@ import numpy as np
 from palmpick.arm.kinematics import fk
 from palmpick.arm.model import ArmModel
 from palmpick.arm.selection import IKResult, solve
+from palmpick.fields import vec3
 from palmpick.paper import A_TO_B_ELBOW_DEG, TABLE2
 
 
@@ -43,7 +44,7 @@ def compute(arm: ArmModel) -> list[Table2Row]:
         rows.append(
             Table2Row(
                 name,
-                ref["p"],
+                vec3(ref["p"]),
                 res,
                 other,
                 ref["optimised"],
@@ -57,6 +58,8 @@ def compute(arm: ArmModel) -> list[Table2Row]:
 
 def elbow_rotation_a_to_b(rows: list[Table2Row]) -> dict[str, float]:
     a, b = rows[0], rows[1]
+    # Table 2's points A and B are reachable: both have an answer and the other elbow branch
+    assert a.result.joints_deg is not None and b.result.joints_deg is not None and a.other is not None
     return {
         "optimised": float(abs(b.result.joints_deg[2] - a.result.joints_deg[2])),
         "random": float(abs(b.result.joints_deg[2] - a.other[2])),

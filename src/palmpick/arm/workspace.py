@@ -41,8 +41,8 @@ def sample(arm: ArmModel, ring: dict = PAPER_RING, n: int = 60, seed: int = 0) -
     waist = np.radians(rng.uniform(wl, wh, len(p)))
     top = np.stack([p[:, 1] * np.cos(waist), p[:, 1] * np.sin(waist)], -1)
     # the working region's cross-section on a grid
-    r = np.linspace(*ring["r_m"], n)
-    z = np.linspace(*ring["z_m"], n)
+    r = np.linspace(ring["r_m"][0], ring["r_m"][1], n)
+    z = np.linspace(ring["z_m"][0], ring["z_m"][1], n)
     R, Z = np.meshgrid(r, z)
     targets = np.stack([np.zeros(R.size), R.ravel(), Z.ravel()], -1)
     _, codes = solve_batch(arm, targets)

@@ -42,7 +42,8 @@ def _lz(data: Path, repeat: int) -> dict[str, Any]:
     texts = [p.read_text() for p in files]
     peer_decoder = lzstring.LZString()  # made once, as a loop over files would
     smallest = min(texts, key=len)  # both warmed up on the same file (a whole pass of lzstring takes minutes)
-    ours, peer = [], []
+    ours: list[str] = []
+    peer: list[str] = []
     t_ours, runs_ours = _best_of(
         lambda: ours.__setitem__(slice(None), [decompress_from_base64(x) for x in texts]),
         repeat,

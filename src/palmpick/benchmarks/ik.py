@@ -81,7 +81,7 @@ def best_of(fn: Callable[[], Any], repeat: int, per: int) -> Timing:
 def random_reachable_postures(arm: ArmModel, n: int, seed: int = 1) -> np.ndarray:
     """(n, 4) random level-gripper postures inside every limit and the paper's rules (eqs. 20-22)."""
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[np.ndarray] = []
     lim = arm.limits_deg
     while sum(len(o) for o in out) < n:
         q = np.column_stack(
@@ -215,7 +215,7 @@ def _rtb_robot(arm: ArmModel, limits: bool = False):
                 a=r.a,
                 alpha=math.radians(r.alpha_deg),
                 offset=math.radians(r.theta_offset_deg),
-                **({"qlim": np.radians(j.limits_deg)} if limits else {}),
+                qlim=np.radians(j.limits_deg) if limits else None,  # None: its default
             )
             for r, j in zip(arm.dh, arm.joints, strict=True)
         ],
@@ -242,6 +242,7 @@ def _ikpy_chain(arm: ArmModel):
             )
         )
         prev = row
+    assert prev is not None  # the arm has its four D-H rows
     links.append(
         URDFLink(
             name="tool",
@@ -459,7 +460,7 @@ def run(
     timed = {k: v for k, v in result["peers"].items() if "us" in v}
     solved_all = {k: v["us"] for k, v in timed.items() if v["success"] == 1.0}
     if solved_all:
-        ref = min(solved_all, key=solved_all.get)
+        ref = min(solved_all, key=lambda k: solved_all[k])
         pp = result["palmpick"]
         result["ratios"] = {
             "reference_peer": ref,
@@ -499,7 +500,7 @@ def render_markdown(result: dict) -> str:
         return f"{_num(s['min'])} / {_num(s['median'])} / {_num(s['max'])}"
 
     def ratio(us: float, cpu: float) -> str:
-        if not ref:
+        if ref_us is None or ref_cpu is None:
             return ""
         return f"{ref_us / us:,.0f}x ({ref_cpu / cpu:,.0f}x)"
 

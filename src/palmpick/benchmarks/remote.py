@@ -30,6 +30,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from palmpick.config import RobotConfig
 from palmpick.hand.sources.replay import read_recording
@@ -65,7 +66,10 @@ def _frames(n: int, rate_hz: float = 100.0):
     ]
 
 
-def start_robot_station(tls_dir: Path, port: int, extra: list[str] | None = None) -> subprocess.Popen:
+def start_robot_station(
+    tls_dir: Path, port: int, extra: list[str] | None = None
+) -> tuple[subprocess.Popen[str], dict[str, Any]]:
+    """The robot station started, and its ready line (what it opened, its priority)."""
     cmd = [
         sys.executable,
         "-m",
@@ -84,16 +88,17 @@ def start_robot_station(tls_dir: Path, port: int, extra: list[str] | None = None
         *(extra or []),
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    line = proc.stdout.readline()
+    assert proc.stdout is not None  # stdout=PIPE
+    out = proc.stdout
+    line = out.readline()
     if line and json.loads(line).get("type") == "station":
-        line = proc.stdout.readline()  # then the ready line
+        line = out.readline()  # then the ready line
     if not line or json.loads(line).get("type") != "ready":
         proc.kill()
         raise RuntimeError(f"robot station did not start: {line!r}")
-    proc.ready = json.loads(line)
     # keep reading its output so a full pipe never blocks it
-    threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-    return proc
+    threading.Thread(target=lambda: [None for _ in out], daemon=True).start()
+    return proc, json.loads(line)
 
 
 def run(
@@ -106,10 +111,10 @@ def run(
     with tempfile.TemporaryDirectory(prefix="palmpick-bench-remote-") as tmp:
         tls_dir = make_pki(Path(tmp), [ROBOT, OPERATOR, INTRUDER])
         port = free_port()
-        proc = start_robot_station(tls_dir, port)
+        proc, ready = start_robot_station(tls_dir, port)
         try:
             return _measure(cfg, tls_dir, port, frames, warmup, rate_hz, losses) | {
-                "robot_priority": proc.ready["priority"]
+                "robot_priority": ready["priority"]
             }
         finally:
             proc.terminate()
@@ -164,6 +169,7 @@ def _measure(cfg, tls_dir, port, n_frames, warmup, rate_hz, losses) -> dict:
                 time.sleep(period)
             t_dev += int(1e6 * 60 / rate_hz)
             last_sent = op.last_hand_t_ns
+            assert last_sent is not None  # a frame was just sent
 
             def silent(after: int = last_sent) -> list[int]:
                 return [t for t, p in list(op.station_holds) if p["hold"] == "operator_silent" and t > after]

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from palmpick.fields import vec3
 from palmpick.hand.frame import Finger, Hand, HandFrame, InteractionBox
 from palmpick.signal.paths import min_jerk
 
@@ -130,8 +131,8 @@ def session(seed: int, trials: int = 10, fps: float | None = None, t0_us: int = 
     tremor = 0.4 * np.sin(2 * np.pi * 9.0 * ts + rng.uniform(0, 6.28))[:, None] * rng.normal(size=3)
     truth_palm = palm + tremor
     dip = np.zeros((n, 5))
-    for f, tl, depth, down, up in dips:
-        dip[:, f] += _dip(ts, tl, depth, down, up)
+    for k, tl, depth, down, up in dips:
+        dip[:, k] += _dip(ts, tl, depth, down, up)
     frames = []
     box = InteractionBox((0.0, 200.0, 0.0), (235.247, 235.247, 147.751))
     palm_noise = rng.normal(0, 1.0, (n, 3))
@@ -142,11 +143,11 @@ def session(seed: int, trials: int = 10, fps: float | None = None, t0_us: int = 
         vel = (truth_palm[min(i + 1, n - 1)] - truth_palm[max(i - 1, 0)]) / max(
             ts[min(i + 1, n - 1)] - ts[max(i - 1, 0)], 1e-6
         )
-        fingers = tuple(
+        hand_fingers = tuple(
             Finger(
                 type=k,
                 id=10 + k,
-                tip_position=tuple(map(float, tips[k])),
+                tip_position=vec3(tips[k]),
                 tip_velocity=None,
                 direction=(0.0, 0.0, -1.0),
                 extended=True,
@@ -157,13 +158,13 @@ def session(seed: int, trials: int = 10, fps: float | None = None, t0_us: int = 
             id=1,
             side="right",
             confidence=1.0,
-            palm_position=tuple(map(float, pp)),
-            palm_velocity=tuple(map(float, vel)),
+            palm_position=vec3(pp),
+            palm_velocity=vec3(vel),
             palm_normal=(0.0, -1.0, 0.0),
             direction=(0.0, 0.0, -1.0),
             grab_strength=0.0,
             pinch_strength=0.0,
-            fingers=fingers,
+            fingers=hand_fingers,
         )
         frames.append(
             HandFrame(

@@ -10,12 +10,20 @@ per frame (what the contract asks); cpu_p50/p99 the thread's CPU time, which a b
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable
 
 import numpy as np
 
 from palmpick.control.clock import SimClock
 from palmpick.control.loop import ControlLoop
+from palmpick.hand.frame import HandFrame
 from palmpick.robots.base import Ack, Capabilities, RobotState
+
+
+def vec3_4(q: Iterable[float]) -> tuple[float, float, float, float]:
+    a, b, c, d = (float(x) for x in q)
+    return (a, b, c, d)
+
 
 WARMUP_FRAMES = 300  # the numba kernels compile on first use
 
@@ -26,24 +34,27 @@ class _Acknowledger:
     capabilities = Capabilities(can_pick=False, reports_fruit_held=False, name="bench stand-in")
 
     def __init__(self, q) -> None:
-        self.q = tuple(float(x) for x in q)
+        self.q = vec3_4(q)
         self.n = 0
 
     def connect(self) -> RobotState:
         return self.state()
 
-    def command_joints(self, joints_deg, speed_deg_s: float) -> Ack:
-        self.q = tuple(joints_deg)
+    def command_joints(self, joints_deg: tuple[float, float, float, float], speed_deg_s: float) -> Ack:
+        self.q = vec3_4(joints_deg)
         self.n += 1
         return Ack(self.n, self.q)
 
     def state(self) -> RobotState:
-        return RobotState(0.0, self.q)  # type: ignore[arg-type]
+        return RobotState(0.0, self.q)
 
-    def start_pick(self, return_deg=None) -> None:
+    def start_pick(self, return_deg: tuple[float, float, float, float] | None = None) -> None:
         raise RuntimeError("the bench stand-in cannot pick")
 
     def stop(self) -> None:
+        pass
+
+    def reset_stop(self) -> None:
         pass
 
     def close(self) -> None:
@@ -55,7 +66,7 @@ def _frames(n: int, seed: int):
 
     op = SyntheticOperator(seed=seed, t0_us=1_000_000)
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[HandFrame] = []
     while len(out) < n:
         target = (rng.uniform(-100, 100), rng.uniform(100, 300), rng.uniform(-60, 60))
         out += list(op.reach(target))
@@ -72,7 +83,7 @@ def run(config, frames: int = 20_000, seed: int = 1) -> dict:
     loop.start()
     loop.set_collaborative(True)
     # the stand-in reaches the ready pose at once; from then on the loop tracks the hand
-    robot.q = tuple(float(x) for x in loop.ready_deg)
+    robot.q = vec3_4(loop.ready_deg)
     t0 = fr[0].timestamp_us
     times = np.empty(len(fr))
     cpu = np.empty(len(fr))

@@ -101,6 +101,7 @@ def _source(args: argparse.Namespace, leap_url: str | None, rec, events: list):
         return LeapCSource(on_message=rec.write, on_event=events.append)
     from palmpick.hand.sources.leap_ws import LeapWebSocketSource
 
+    assert leap_url is not None  # run() names the service for every source but LeapC
     return LeapWebSocketSource(
         leap_url,
         gestures=args.gestures,

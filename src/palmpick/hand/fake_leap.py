@@ -134,7 +134,9 @@ class FakeLeapService:
         path = ws.request.path if ws.request is not None else ""
         state = ClientState(path=path)
         self.clients.append(state)
-        version = int(PATH_RE.match(path)[1])  # _check_path let only /vN.json through
+        match = PATH_RE.match(path)
+        assert match is not None  # _check_path let only /vN.json through
+        version = int(match[1])
         if version not in self.profile.versions:
             await ws.close(CLOSE_UNSUPPORTED, f"protocol v{version} not supported")
             return

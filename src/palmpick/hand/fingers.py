@@ -120,10 +120,10 @@ class FingerTyper:
         taken: set[int] = set()
         pending: list[int] = []
         for i, f in enumerate(fingers):
-            t = known.get(f.id)
-            if t is not None and t not in taken:
-                out[i] = replace(f, type=t)
-                taken.add(t)
+            kt = known.get(f.id)
+            if kt is not None and kt not in taken:
+                out[i] = replace(f, type=kt)
+                taken.add(kt)
             else:
                 pending.append(i)
         for i in pending:
@@ -131,8 +131,8 @@ class FingerTyper:
             t = -1
             free = [t_ for t_ in offsets if t_ not in taken]
             if axes is not None and free:
-                s = float((np.asarray(f.tip_position) - np.asarray(hand.palm_position)) @ axes[0])
-                t = min(free, key=lambda t_: abs(offsets[t_] - s))
+                along = float((np.asarray(f.tip_position) - np.asarray(hand.palm_position)) @ axes[0])
+                t = min(free, key=lambda t_: abs(offsets[t_] - along))
                 taken.add(t)
                 known[f.id] = t
             out[i] = replace(f, type=t)

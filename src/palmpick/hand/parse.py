@@ -93,7 +93,7 @@ def _opt(obj: Mapping[str, Any], key: str, field: str, conv, *args, **kw):
     return None if value is None else conv(value, f"{field}.{key}", *args, **kw)
 
 
-def _parse_hand(raw: Any, field: str) -> tuple[Hand, dict[str, Any]]:
+def _parse_hand(raw: Any, field: str) -> tuple[Hand, Mapping[str, Any]]:
     if not isinstance(raw, Mapping):
         raise FrameError("bad_type", field, "a hand must be an object")
     if "id" not in raw or "palmPosition" not in raw:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from palmpick.fields import vec3
 from palmpick.hmi import scene3d
 
 RED = (220, 30, 30)
@@ -79,7 +80,7 @@ class KeepOutPanel:
         else:
             ok = self._call(f"keep-out box {name}", self._set, "keepout_add", box)
         if ok:
-            self.boxes[name] = (tuple(lo), tuple(hi))
+            self.boxes[name] = (vec3(lo), vec3(hi))
             self._draw(name, self.boxes[name])
             self._relist(choose=name)
         return ok
@@ -115,7 +116,7 @@ class KeepOutPanel:
         lo, hi = box
         self.nodes[name] = self._scene.add_line_segments(
             f"/keepout/{name}",
-            scene3d.box_segments(np.add(lo, hi) / 2, np.subtract(hi, lo)),
+            scene3d.box_segments(vec3(np.add(lo, hi) / 2), vec3(np.subtract(hi, lo))),
             RED,
             thickness=0.002,
             visible=bool(self.show.value),

@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from palmpick.control.events import LoopControl
+if TYPE_CHECKING:
+    from palmpick.control.loop import ControlLoop
 from palmpick.errors import PalmpickError
 
 
@@ -19,7 +20,7 @@ class LockedControl:
     is refused with the reason, and the emergency stop has nothing to stop."""
 
     def __init__(
-        self, loop: LoopControl, lock: threading.RLock, connected: Callable[[], bool] | None = None
+        self, loop: ControlLoop, lock: threading.RLock, connected: Callable[[], bool] | None = None
     ) -> None:
         self._loop, self._lock = loop, lock
         self._connected = connected or (lambda: True)

@@ -101,6 +101,8 @@ class SharedCamera:
                         return {"camera_note": f"no camera: {reason}"}
                 else:
                     cam = open_camera(self.spec)  # a named one that is missing: DeviceNotFound, never a swap
+                    if cam is None:  # the spec said none
+                        return {"camera_note": "no camera: none asked for"}
                 self._cam = cam
                 self._render, _close = camera_feed(cam)  # closed with the session, not with a view
             cam = self._cam

@@ -21,7 +21,7 @@ LEAP_BOX_CENTRE_MM = np.array([0.0, 200.0, 0.0])
 SECTOR = {"theta_deg": (30.0, 150.0), "r_m": (0.24, 0.44), "z_m": (-0.09, 0.27)}
 
 
-def leap_to_scene(palm_mm: Sequence[float]) -> np.ndarray:
+def leap_to_scene(palm_mm: Sequence[float] | np.ndarray) -> np.ndarray:
     x, y, z = (float(v) for v in palm_mm)
     c = LEAP_BOX_CENTRE_MM
     return OPERATOR_BOX_CENTRE_M + np.array([x - c[0], -(z - c[2]), y - c[1]]) / 1000.0
@@ -58,7 +58,7 @@ def sector_segments(n: int = 24) -> np.ndarray:
     return np.concatenate(segs, axis=0)
 
 
-def box_segments(centre: Sequence[float], size: Sequence[float]) -> np.ndarray:
+def box_segments(centre: Sequence[float] | np.ndarray, size: Sequence[float] | np.ndarray) -> np.ndarray:
     """The 12 edges of an axis-aligned box."""
     c, h = np.asarray(centre, dtype=float), np.asarray(size, dtype=float) / 2
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h + c

@@ -189,7 +189,8 @@ class OperatorInterface:
                 self.tap_button = gui.add_button("Double tap (pick)", color="orange", icon="hand-finger")
                 self.tap_button.on_click(lambda _: self._tap())
         # the folder is there whenever a camera may come (a robot connected later may bring one)
-        self.camera_image = self.camera_md = None
+        self.camera_image: Any = None  # viser handles (viser ships no types)
+        self.camera_md: Any = None
         if self.extras.robot.camera is not None or self.extras.connect is not None:
             with gui.add_folder("Robot camera", order=40):
                 self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
@@ -513,8 +514,8 @@ class OperatorInterface:
                 for f in (raw.get("fingers") or [])
                 if isinstance(f, dict)
             ]
-            tips = [scene3d.leap_to_scene(p) for p in tips if p is not None]
-            if tips:
+            tips_m = [scene3d.leap_to_scene(p) for p in tips if p is not None]
+            if tips_m:
                 self.tips_node.points = np.asarray(tips)
                 self.tips_node.visible = True
         pick = view.payload("pick") or {}

@@ -96,11 +96,13 @@ def plot_session(session: Session, table: Table4, out_dir: str | Path) -> list[P
     fig, ax = plt.subplots(figsize=(7, 4))
     rows = [r for r in table.rows if r.targeting_s is not None]
     ax.bar(
-        [r.no for r in rows], [r.targeting_s for r in rows], color=["C2" if r.picked else "C3" for r in rows]
+        [r.no for r in rows],
+        [r.targeting_s or 0.0 for r in rows],  # all set: the rows without one are left out above
+        color=["C2" if r.picked else "C3" for r in rows],
     )
     ax.axhline(PAPER_AVERAGES["targeting_s"], color="k", ls="--", lw=1, label="paper average 8.3 s")
-    if table.averages.get("targeting_s") is not None:
-        ax.axhline(table.averages["targeting_s"], color="C0", lw=1, label="this session's average")
+    if (mean_s := table.averages.get("targeting_s")) is not None:
+        ax.axhline(mean_s, color="C0", lw=1, label="this session's average")
     ax.set_xlabel("pick no.")
     ax.set_ylabel("targeting time (s)")
     ax.set_title("Targeting time per pick (Table 4); red: not picked")

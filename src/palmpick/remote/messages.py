@@ -144,7 +144,7 @@ def hand_body(frame: HandFrame, hand: Hand | None, palm_filtered_mm) -> dict[str
         "present": hand is not None and palm_filtered_mm is not None,
         "box": None if box is None else {"center": list(box.center), "size": list(box.size)},
     }
-    if body["present"]:
+    if hand is not None and palm_filtered_mm is not None:
         body.update(
             hand_id=int(hand.id),
             side=hand.side,

@@ -103,7 +103,7 @@ class OperatorStation:
         self.frames_sent = 0
         self.picks_sent = 0
         self.has_lease = False
-        self.session = None
+        self.session: Any = None  # a zenoh.Session once open() ran (zenoh ships no types)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._renewer: threading.Thread | None = None

@@ -382,7 +382,7 @@ class RobotStation:
                 return
             try:
                 if action == "set_mode":
-                    self.loop.set_mode(body.get("mode"))
+                    self.loop.set_mode(body.get("mode"))  # type: ignore[arg-type]  # the loop checks it
                 elif action in ("set_collaborative", "engage"):
                     on = bool(body.get("on", True))
                     if on and self.loop.stop_latched:  # engaging is a mode request: refused, not engaged
@@ -397,7 +397,7 @@ class RobotStation:
                 elif action == "reset_latency":
                     self.reset_latency()
                 elif action == "set_setting":
-                    self.loop.set_setting(body.get("key"), body.get("value"))
+                    self.loop.set_setting(body.get("key"), body.get("value"))  # type: ignore[arg-type]  # checked there
                 else:
                     raise ValueError(f"unknown action {action!r}")
             except (ValueError, TypeError, RuntimeError) as exc:
@@ -597,9 +597,11 @@ class RobotStation:
         period = 1.0 / self.cfg.camera_hz
         seq = 0
         failures = 0
+        camera = self.camera
+        assert camera is not None  # the thread runs only with a camera
         while not self._stop.wait(period):
             try:
-                img = self.camera()
+                img = camera()
                 failures = 0
             except Exception:  # noqa: BLE001 - a broken camera must not stop the arm
                 failures += 1

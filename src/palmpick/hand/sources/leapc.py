@@ -175,7 +175,7 @@ class LeapCSource:
     def _listener(self) -> Any:
         source = self
 
-        class _Listener(self.leap.Listener):  # type: ignore[name-defined, misc]
+        class _Listener(self.leap.Listener):  # type: ignore[name-defined]
             def on_connection_event(self, event: Any) -> None:
                 source._report({"type": "connected", "via": "leapc"})
 

@@ -11,6 +11,7 @@ import logging
 import os
 import select
 import time
+from typing import Any
 
 from palmpick.errors import DeviceNotFound, PalmpickError
 from palmpick.robots.dynamixel.control_table import ControlItem, control_table, model_by_number
@@ -22,7 +23,7 @@ class BusError(PalmpickError):
     """A servo did not answer, or answered with a corrupted packet."""
 
 
-def _sdk():
+def _sdk() -> Any:  # dynamixel_sdk ships no types
     try:
         import dynamixel_sdk
     except ImportError as exc:  # the [hw] extra
@@ -39,7 +40,7 @@ class SdkBus:
 
         owner = self
 
-        class _Port(sdk.PortHandler):
+        class _Port(sdk.PortHandler):  # type: ignore[name-defined]  # a class of the untyped SDK
             def setPacketTimeout(self, packet_length):  # noqa: N802 (SDK's name)
                 self.packet_start_time = self.getCurrentTime()
                 self.packet_timeout = self.tx_time_per_byte * packet_length + latency * 2.0 + 2.0

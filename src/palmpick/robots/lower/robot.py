@@ -70,7 +70,7 @@ class LowerRobot:
         self.firmware: dict[str, str] = {}
         self.harvest_reports: list[Reply] = []
         self._lock = threading.RLock()
-        self._last = None
+        self._last: Reply | None = None
         self._picks = 0
 
     # -- connection -------------------------------------------------------------------------------------
@@ -282,7 +282,7 @@ class LowerRobot:
                 id=j.id,
                 position_deg=joints[i],
                 moving=bool(int(reply.extras.get("mv", "0")) >> i & 1),
-                error_bits=reply.errors[i] if reply.errors[i] is not None else -1,
+                error_bits=-1 if (e := reply.errors[i]) is None else e,
                 temperature_c=float(reply.extras["t"]) if "t" in reply.extras else None,
             )
             for i, j in enumerate(self.config.arm.joints)

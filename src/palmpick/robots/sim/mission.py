@@ -223,7 +223,7 @@ class Mission:
         for _ in range(TAP_TRIES):
             res.tries += 1
             self._pump(self.op.tap(2, 0.3))
-            self._dwell_until(lambda n=n_before: len(self.loop.picks) > n, 0.4)
+            self._dwell_until(lambda n=n_before: len(self.loop.picks) > n, 0.4)  # type: ignore[misc]
             recs = self.loop.picks[n_before:]
             accepted = next((r for r in recs if r.accepted), None)
             if accepted is not None:

@@ -102,7 +102,7 @@ class SimRobot:
         self.cut: set[int] = set()
         self._knife_on_held_s = 0.0
         self.knife_on = False
-        self._pick_goal = None
+        self._pick_goal: tuple[float, float, float, float] | None = None
         self._moving_speed = float(np.max(self._top))  # until the host sends one: the servos' top speed
         self._knife_shown = False
         self.stopped = False

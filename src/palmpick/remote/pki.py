@@ -31,13 +31,13 @@ def _run(*args: str) -> None:
         raise RuntimeError(f"{' '.join(args[:3])}...: {proc.stderr.strip()}")
 
 
-def make_ca(out: Path, days: int = 30) -> tuple[Path, Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    key, pem = out / "ca.key", out / "ca.pem"
+def _new_key(exe: str, key: Path, out: Path, subject: str, *extra: str) -> None:
+    """`openssl req` with a new P-256 key (unencrypted: the station reads it at start), written to `key`:
+    a certificate request in `out`, or with `-x509` (in `extra`) a self-signed certificate."""
     _run(
-        _openssl(),
+        exe,
         "req",
-        "-x509",
+        *extra,
         "-newkey",
         "ec",
         "-pkeyopt",
@@ -46,12 +46,16 @@ def make_ca(out: Path, days: int = 30) -> tuple[Path, Path]:
         "-keyout",
         str(key),
         "-out",
-        str(pem),
-        "-days",
-        str(days),
+        str(out),
         "-subj",
-        "/CN=palmpick-ca",
+        subject,
     )
+
+
+def make_ca(out: Path, days: int = 30) -> tuple[Path, Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    key, pem = out / "ca.key", out / "ca.pem"
+    _new_key(_openssl(), key, pem, "/CN=palmpick-ca", "-x509", "-days", str(days))
     key.chmod(0o600)
     return key, pem
 
@@ -63,21 +67,7 @@ def make_cert(
     check_name(name, "station id")
     exe = _openssl()
     key, csr, pem, ext = (out / f"{name}.{s}" for s in ("key", "csr", "pem", "ext"))
-    _run(
-        exe,
-        "req",
-        "-newkey",
-        "ec",
-        "-pkeyopt",
-        "ec_paramgen_curve:prime256v1",
-        "-nodes",
-        "-keyout",
-        str(key),
-        "-out",
-        str(csr),
-        "-subj",
-        f"/CN={name}",
-    )
+    _new_key(exe, key, csr, f"/CN={name}")
     san = [
         "DNS:localhost",
         "IP:127.0.0.1",

@@ -1,5 +1,6 @@
-"""Helpers the subcommands share: one-object-per-line JSON output, the --config option, and the argument
-types that check a value where it is parsed (so a wrong one stops the command before any work starts).
+"""Helpers the subcommands share: one-object-per-line JSON output, the options several commands take
+(--config, --robot, --hand; the Zenoh ones are in _remote_args.py), and the argument types that check a
+value where it is parsed (so a wrong one stops the command before any work starts).
 
 Each type below is an argparse `type=`: a bad value is argparse's one-line error and exit status 2. An
 output path is checked the same way: its folder must exist and be writable, a directory is not a file, and
@@ -16,7 +17,7 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,34 @@ def add_config_option(parser: argparse.ArgumentParser) -> None:
         "--config",
         metavar="ROBOT.toml",
         help="robot config (default: the paper's arm, palmpick/configs/paper.toml)",
+    )
+
+
+def add_robot_option(
+    parser: argparse.ArgumentParser,
+    kinds: Sequence[str] = ("sim", "serial", "dynamixel"),
+    default: str = "sim",
+) -> None:
+    """--robot, its help listing exactly the kinds this command accepts (robots/spec.py's ROBOT_KINDS).
+    The spec is parsed when the command runs (robots/spec.parse_robot_spec): an unknown robot is an
+    input error (exit status 1) naming the kinds, as a robot the panel is asked to connect is."""
+    from palmpick.robots.spec import ROBOT_KINDS
+
+    forms = [
+        f"{ROBOT_KINDS[k][0]} ({ROBOT_KINDS[k][1]}{', the default' if k == default else ''})" for k in kinds
+    ]
+    parser.add_argument("--robot", default=default, metavar="ROBOT", help="the robot: " + ", ".join(forms))
+
+
+def add_hand_option(parser: argparse.ArgumentParser, kinds: Sequence[str], default: str | None) -> None:
+    """--hand, the hand source, its help listing the kinds this command accepts (hand/spec.py)."""
+    from palmpick.hand.spec import HAND_KINDS
+
+    forms = [
+        f"{HAND_KINDS[k][0]} ({HAND_KINDS[k][1]}{', the default' if k == default else ''})" for k in kinds
+    ]
+    parser.add_argument(
+        "--hand", default=default, metavar="HAND", help="the hand source: " + ", ".join(forms)
     )
 
 

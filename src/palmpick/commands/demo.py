@@ -15,18 +15,23 @@ import sys
 import threading
 import time
 
-from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, input_file, output_file, tcp_port
+from palmpick.commands._common import (
+    FRUITS,
+    SEED,
+    add_config_option,
+    add_hand_option,
+    add_robot_option,
+    emit,
+    input_file,
+    output_file,
+    tcp_port,
+)
 from palmpick.errors import InputError, PalmpickError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--robot",
-        default="sim",
-        help="sim (default), serial:PORT[@BAUD] (the lower computer) or dynamixel:PORT[@BAUD] (a U2D2 "
-        "bus: motion only, it cannot pick)",
-    )
-    p.add_argument("--hand", default="synthetic", help="synthetic (default), leap, leap:URL or replay:FILE")
+    add_robot_option(p, ("sim", "serial", "dynamixel"))
+    add_hand_option(p, ("synthetic", "leap", "replay"), "synthetic")
     p.add_argument("--headless", action="store_true", help="no interface; as fast as the physics runs")
     p.add_argument("--fruits", type=FRUITS, default=12, help="fruit on the simulated tree (default 12)")
     p.add_argument("--seed", type=SEED, default=7, help="seed of the tree and the operator (default 7)")

@@ -19,6 +19,7 @@ import time
 
 from palmpick.commands._common import (
     add_config_option,
+    add_hand_option,
     emit,
     input_file,
     nonnegative_float,
@@ -36,7 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--id", default="operator", help="this operator's id = its certificate CN (default operator)"
     )
     p.add_argument("--robot-id", default="r1", help="the robot to drive (default r1)")
-    p.add_argument("--hand", help="replay:FILE or leap[:ws://host:port] (the Leap service)")
+    add_hand_option(p, ("replay", "leap"), None)
     p.add_argument("--speed", type=nonnegative_float, default=1.0, help="replay pace (1 = as recorded)")
     p.add_argument("--loop", action="store_true", help="replay the recording over and over")
     p.add_argument(
@@ -68,21 +69,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_config_option(p)
 
 
-def make_hand(spec: str, speed: float, loop: bool):
-    from palmpick.errors import ConfigError
+def make_hand(text: str, speed: float, loop: bool):
+    from palmpick.hand.spec import parse_hand_spec
 
-    if spec.startswith("replay:"):
+    spec = parse_hand_spec(text, ("replay", "leap"))
+    if spec.kind == "replay":
         from palmpick.hand.sources.replay import ReplaySource
 
-        path = spec.split(":", 1)[1]
-        source = ReplaySource(path, speed=speed)
-        return _looped(path, speed) if loop else source
-    if spec == "leap" or spec.startswith("leap:"):
-        from palmpick.hand.sources.leap_ws import LeapWebSocketSource
+        source = ReplaySource(spec.target, speed=speed)
+        return _looped(spec.target, speed) if loop else source
+    from palmpick.hand.sources.leap_ws import LeapWebSocketSource
 
-        url = spec.split(":", 1)[1] if ":" in spec else "ws://127.0.0.1:6437"
-        return LeapWebSocketSource(url)
-    raise ConfigError("--hand", f"{spec!r}: use replay:FILE or leap[:URL]")
+    return LeapWebSocketSource(spec.target)
 
 
 def _looped(path: str, speed: float):

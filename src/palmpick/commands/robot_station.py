@@ -14,16 +14,22 @@ import threading
 import time
 from pathlib import Path
 
-from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, output_file, positive_float
+from palmpick.commands._common import (
+    FRUITS,
+    SEED,
+    add_config_option,
+    add_robot_option,
+    emit,
+    output_file,
+    positive_float,
+)
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
 from palmpick.errors import ConfigError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--id", default="r1", help="this robot's id, its key in palmpick/robot/<id> (default r1)")
-    p.add_argument(
-        "--robot", default="sim", help="sim (default: the MuJoCo arm) or serial:PORT (the lower computer)"
-    )
+    add_robot_option(p, ("sim", "serial", "dynamixel"))
     p.add_argument(
         "--operator",
         action="append",

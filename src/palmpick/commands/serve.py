@@ -17,6 +17,8 @@ from palmpick.commands._common import (
     FRUITS,
     SEED,
     add_config_option,
+    add_hand_option,
+    add_robot_option,
     emit,
     input_file,
     output_file,
@@ -28,16 +30,8 @@ from palmpick.errors import UsageError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--robot",
-        default="sim",
-        help="sim (default), serial:PORT[@BAUD] (the lower computer), dynamixel:PORT[@BAUD] (a U2D2 "
-        "bus, motion only), or none (start with no robot: Connect one in the page's Communication "
-        "panel, which can switch it while serving)",
-    )
-    p.add_argument(
-        "--hand", default="dragged", help="dragged (default: a hand moved in the page), leap, replay:FILE"
-    )
+    add_robot_option(p, ("sim", "serial", "dynamixel", "none"))  # the page's panel can switch it later
+    add_hand_option(p, ("dragged", "leap", "replay"), "dragged")
     p.add_argument(
         "--host", default="127.0.0.1", help="listen address (default 127.0.0.1; others need --token)"
     )

@@ -1,7 +1,8 @@
 """Robots by name: `sim`, `serial:PORT[@BAUD]` (the lower computer), `dynamixel:PORT[@BAUD]` (a U2D2 bus).
 
 Every command that takes `--robot`, and the interface's Communication panel, opens a robot here, so a name
-means the same thing everywhere (DESIGN.md's CLI). A missing or untrustworthy device is DeviceNotFound naming
+means the same thing everywhere (the command table of the README). Each command's `--robot` help lists
+the kinds it accepts from ROBOT_KINDS (commands/_common.py's add_robot_option). A missing or untrustworthy device is DeviceNotFound naming
 it: never a silent switch to another backend. The panel passes what the operator typed, so a port must be
 a character device (a tty, a pty, /dev/serial/by-id/...): a regular file or a directory is refused before
 anything opens it.
@@ -13,12 +14,23 @@ import os
 import re
 import stat
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
-from palmpick.config import RobotConfig
 from palmpick.errors import DeviceNotFound, PalmpickError
+from palmpick.robots.base import Robot
 
-ROBOTS = ("sim", "serial:PORT[@BAUD]", "dynamixel:PORT[@BAUD]")
+if TYPE_CHECKING:  # the config (numpy and the rest) is not imported to build a command's --help
+    from palmpick.config import RobotConfig
+    from palmpick.robots.sim.scene import Scene
+
+# how each kind is written, and what it is: the one source of every --robot help and error
+ROBOT_KINDS = {
+    "sim": ("sim", "the MuJoCo arm and its simulated tree"),
+    "serial": ("serial:PORT[@BAUD]", "the lower computer, the OpenCM 9.04 firmware"),
+    "dynamixel": ("dynamixel:PORT[@BAUD]", "a U2D2 bus: motion only, it cannot pick"),
+    "none": ("none", "no robot: connect one in the page's Communication panel"),
+}
+ROBOTS = tuple(ROBOT_KINDS[k][0] for k in ("sim", "serial", "dynamixel"))  # what open_robot opens
 # what a host serial link and a Dynamixel bus run at (Protocol 1.0 e-manual baud table, the paper's 1 Mbps)
 BAUD_RATES = (1_000_000, 500_000, 400_000, 250_000, 200_000, 115_200, 57_600, 9_600)
 
@@ -74,9 +86,9 @@ def check_port(port: str) -> None:
 
 @dataclass
 class OpenedRobot:
-    robot: Any
+    robot: Robot
     spec: RobotSpec
-    scene: Any = None  # the simulator's tree and basket (robots/sim/scene.py); None on a real arm
+    scene: Scene | None = None  # the simulator's tree and basket (robots/sim/scene.py); None on a real arm
 
 
 def open_robot(spec: RobotSpec | str, cfg: RobotConfig, fruits: int = 6, seed: int = 1) -> OpenedRobot:

@@ -70,6 +70,31 @@ def add_robot_option(
     parser.add_argument("--robot", default=default, metavar="ROBOT", help="the robot: " + ", ".join(forms))
 
 
+def add_session_options(
+    parser: argparse.ArgumentParser,
+    robots: Sequence[str],
+    hands: Sequence[str],
+    hand: str,
+    fruits: int,
+    seed: int,
+    seeds: str = "the tree",
+) -> None:
+    """What a live session is made of, as demo and serve take it: --robot, --hand, --fruits, --seed."""
+    add_robot_option(parser, robots)
+    add_hand_option(parser, hands, hand)
+    add_tree_options(parser, fruits, seed, seeds)
+
+
+def add_tree_options(
+    parser: argparse.ArgumentParser, fruits: int, seed: int, seeds: str = "the tree"
+) -> None:
+    """--fruits and --seed of the simulated tree (robots/sim/scene.py); `seeds` says what else the seed draws."""
+    parser.add_argument(
+        "--fruits", type=FRUITS, default=fruits, help=f"fruit on the simulated tree (default {fruits})"
+    )
+    parser.add_argument("--seed", type=SEED, default=seed, help=f"seed of {seeds} (default {seed})")
+
+
 def add_hand_option(parser: argparse.ArgumentParser, kinds: Sequence[str], default: str | None) -> None:
     """--hand, the hand source, its help listing the kinds this command accepts (hand/spec.py)."""
     from palmpick.hand.spec import HAND_KINDS

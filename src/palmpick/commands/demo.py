@@ -16,11 +16,8 @@ import threading
 import time
 
 from palmpick.commands._common import (
-    FRUITS,
-    SEED,
     add_config_option,
-    add_hand_option,
-    add_robot_option,
+    add_session_options,
     emit,
     input_file,
     output_file,
@@ -30,11 +27,16 @@ from palmpick.errors import InputError, PalmpickError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_robot_option(p, ("sim", "serial", "dynamixel"))
-    add_hand_option(p, ("synthetic", "leap", "replay"), "synthetic")
+    add_session_options(
+        p,
+        ("sim", "serial", "dynamixel"),
+        ("synthetic", "leap", "replay"),
+        "synthetic",
+        fruits=12,
+        seed=7,
+        seeds="the tree and the operator",
+    )
     p.add_argument("--headless", action="store_true", help="no interface; as fast as the physics runs")
-    p.add_argument("--fruits", type=FRUITS, default=12, help="fruit on the simulated tree (default 12)")
-    p.add_argument("--seed", type=SEED, default=7, help="seed of the tree and the operator (default 7)")
     p.add_argument("--json", action="store_true", help="one JSON object per line; the last is the report")
     p.add_argument(
         "--loop-mode",

@@ -15,10 +15,9 @@ import time
 from pathlib import Path
 
 from palmpick.commands._common import (
-    FRUITS,
-    SEED,
     add_config_option,
     add_robot_option,
+    add_tree_options,
     emit,
     output_file,
     positive_float,
@@ -38,8 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="an operator allowed to drive (its certificate CN; needs --tls-dir); repeat for more",
     )
     p.add_argument("--watchers", action="store_true", help="peers not listed may watch state and camera")
-    p.add_argument("--fruits", type=FRUITS, default=6, help="fruit on the simulated tree (default 6)")
-    p.add_argument("--seed", type=SEED, default=1, help="the simulated tree's seed (default 1)")
+    add_tree_options(p, fruits=6, seed=1)
     p.add_argument("--no-camera", action="store_true", help="do not publish the robot's camera")
     p.add_argument(
         "--record", metavar="FILE.mcap", type=output_file(".mcap"), help="record the session (MCAP)"

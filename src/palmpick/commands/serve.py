@@ -14,11 +14,8 @@ import time
 from datetime import UTC, datetime
 
 from palmpick.commands._common import (
-    FRUITS,
-    SEED,
     add_config_option,
-    add_hand_option,
-    add_robot_option,
+    add_session_options,
     emit,
     input_file,
     output_file,
@@ -30,8 +27,10 @@ from palmpick.errors import UsageError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    add_robot_option(p, ("sim", "serial", "dynamixel", "none"))  # the page's panel can switch it later
-    add_hand_option(p, ("dragged", "leap", "replay"), "dragged")
+    # --robot none: the page's Communication panel connects one (and can switch it while serving)
+    add_session_options(
+        p, ("sim", "serial", "dynamixel", "none"), ("dragged", "leap", "replay"), "dragged", 6, 1
+    )
     p.add_argument(
         "--host", default="127.0.0.1", help="listen address (default 127.0.0.1; others need --token)"
     )
@@ -44,8 +43,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="session file (default palmpick-session-<UTC>.mcap)",
     )
     p.add_argument("--no-record", action="store_true", help="do not record the session")
-    p.add_argument("--fruits", type=FRUITS, default=6, help="fruit on the simulated tree (default 6)")
-    p.add_argument("--seed", type=SEED, default=1, help="the simulated tree's seed (default 1)")
     p.add_argument(
         "--seconds", type=positive_float, help="stop after this many seconds (default: until Ctrl-C)"
     )

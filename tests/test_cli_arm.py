@@ -1,4 +1,4 @@
-"""The arm's command-line contract (DESIGN.md): ik, ik --json -, table2, workspace, bench ik."""
+"""The arm's commands and their output (docs/architecture.md, "What the commands print"): ik, ik --json -, table2, workspace, bench ik."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""`palmpick replay FILE --json [--frames]`: the DESIGN.md contract, checked on real recordings."""
+"""`palmpick replay FILE --json [--frames]`: its output (docs/architecture.md, "What the commands print"), checked on real recordings."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`palmpick replay FILE --json [--frames]`: a recording through the pipeline (DESIGN.md contract)."""
+"""`palmpick replay FILE --json [--frames]`: a recording through the pipeline (its output: docs/architecture.md, "What the commands print")."""
 
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ SIDES = ("right", "left")
 
 @dataclass(frozen=True)
 class HandConfig:
-    # DESIGN.md: with two hands in view the right one steers unless configured otherwise.
+    # with two hands in view the right one steers unless configured otherwise (docs/architecture.md)
     steering_side: str = "right"
     leap_url: str = "ws://127.0.0.1:6437"  # the Leap service's WebSocket (leapjs's default host and port)
     reconnect_s: float = 1.0  # wait before reconnecting to a lost service (doubles up to 8x)

@@ -3,7 +3,7 @@
 It is a hand source like the Leap's (iterate for HandFrames at `rate_hz`), so the loop treats it exactly
 as a tracked hand: the same filter, mapping, tap detector and safety. Positions are Leap millimetres
 (+y up, +z toward the operator), clamped to the interaction box the Leap service reports for the paper's
-device (DESIGN.md: centre (0, 200, 0), size 235.247 x 235.247 x 147.751 mm).
+device (docs/architecture.md, "Units and frames": centre (0, 200, 0), size 235.247 x 235.247 x 147.751 mm).
 
 The double tap is finger motion, not a flag: the index tip dips toward the palm (along the palm normal,
 which points down for a palm-down hand) by `TAP_DEPTH_MM` in `TAP_DOWN_S` and comes back in `TAP_UP_S`,

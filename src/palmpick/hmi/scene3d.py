@@ -17,7 +17,7 @@ import numpy as np
 OPERATOR_BOX_CENTRE_M = np.array([0.0, -0.42, 0.10])
 LEAP_BOX_CENTRE_MM = np.array([0.0, 200.0, 0.0])
 
-# The working region of 2.8.1 / Fig. 10 (DESIGN.md).
+# The working region of the paper's 2.8.1 / Fig. 10 (docs/paper-notes.md: it runs from 30 to 150 deg).
 SECTOR = {"theta_deg": (30.0, 150.0), "r_m": (0.24, 0.44), "z_m": (-0.09, 0.27)}
 
 

@@ -1,7 +1,7 @@
 """Who may open the operator interface and drive the robot through it.
 
 A web page open in the same browser can open a WebSocket to any host and port, loopback included, and
-the browser does not stop it: the server has to. The rules (issue 7):
+the browser does not stop it: the server has to. The rules:
 
 1. Listen on 127.0.0.1 unless told otherwise; any other address needs a token (AccessPolicy refuses to
    be built without one).

@@ -33,7 +33,7 @@ class SessionFileError(PalmpickError):
 @dataclass(frozen=True)
 class Event:
     topic: str
-    timestamp_us: int  # device microseconds (the event's decision time, DESIGN.md)
+    timestamp_us: int  # device microseconds (the event's decision time, docs/architecture.md)
     log_time_ns: int  # host wall clock when recorded
     payload: dict[str, Any]
 

@@ -10,7 +10,7 @@ the last flush period (< 1 s). A file cut short this way has no summary; record.
 record by record up to the cut.
 
 Time: an MCAP message's publish_time is the event's device timestamp (Leap microseconds x 1000, never
-rebased, as DESIGN.md asks of event timestamps); log_time is the host's wall clock when recorded, which
+rebased: docs/architecture.md, "Units and times"); log_time is the host's wall clock when recorded, which
 keeps Foxglove's timeline monotonic even when a source restarts its clock.
 """
 
@@ -44,7 +44,9 @@ CONFIG_TOPIC = "session/config"
 
 @dataclass(frozen=True)
 class RecordSettings:
-    flush_period_s: float = 0.5  # at most this much is lost on a crash (issue 7: "at most the last second")
+    flush_period_s: float = (
+        0.5  # at most this much is lost on a crash (docs/sessions.md, Crash safety: at most 1 s)
+    )
     chunk_size: int = 256 * 1024  # bytes of uncompressed messages before a chunk is finished anyway
     fsync: bool = False  # also survive power loss, at the cost of one fsync per flush
 

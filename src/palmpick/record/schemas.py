@@ -15,7 +15,7 @@ from palmpick.control.events import TOPICS
 _VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
 _JOINTS = {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4}
 
-# Fields we know each topic to carry (DESIGN.md units). Unknown topics get a bare object schema.
+# Fields we know each topic to carry (the units of docs/architecture.md). Unknown topics get a bare object schema.
 _FIELDS: dict[str, dict[str, Any]] = {
     "hand/raw": {
         "palm": _VEC3,

@@ -1,4 +1,4 @@
-"""Remote operation over Eclipse Zenoh: the operator's station and the robot's station (issue 8).
+"""Remote operation over Eclipse Zenoh: the operator's station and the robot's station (docs/remote.md).
 
 keys.py      the key expressions (what crosses the network, where)
 messages.py  the envelope (sender, session, sequence number, timestamp) and the bodies, encoded as JSON

@@ -12,7 +12,7 @@ from palmpick.fields import boolean, integer, number, reject_unknown, table
 @dataclass(frozen=True)
 class RemoteConfig:
     # The arm holds within silence_timeout_ms + tick_ms of the operator's last fresh hand message: the
-    # issue's bound is 150 ms. The timeout must exceed the sensor's frame gap (Leap 50-120 Hz: <= 20 ms)
+    # bound is 150 ms (docs/remote.md, "Safety on the robot's side"). The timeout must exceed the sensor's frame gap (Leap 50-120 Hz: <= 20 ms)
     # with room for jitter on a Wi-Fi link.
     silence_timeout_ms: float = 100.0
     tick_ms: float = 10.0

@@ -1,4 +1,4 @@
-"""Stale or reordered hand data is dropped, never acted on (issue 8, item 2).
+"""Stale or reordered hand data is dropped, never acted on (docs/remote.md, "Stale and reordered hand data").
 
 Per stream (one operator session's hand messages) the gate keeps the highest sequence number seen and
 the device timestamp of that message. A message is accepted only if

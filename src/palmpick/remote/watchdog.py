@@ -1,9 +1,9 @@
-"""The robot's hold-on-silence watchdog (issue 8, item 3).
+"""The robot's hold-on-silence watchdog (docs/remote.md, "Safety on the robot's side").
 
 If no fresh hand message arrives for `timeout_s`, the robot holds and says why; it stays held (latched)
 until the operator re-engages explicitly, so a link that flickers back cannot restart motion on its own.
 The robot station checks it every `tick_s`, so the arm holds at most timeout_s + tick_s after the last
-message (default 100 + 10 ms, inside the issue's 150 ms), plus however late the OS runs that tick (the
+message (default 100 + 10 ms, inside the 150 ms bound of docs/remote.md), plus however late the OS runs that tick (the
 station reports it with the hold as `tick_late_ms`).
 """
 

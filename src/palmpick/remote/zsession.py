@@ -1,7 +1,7 @@
 """Zenoh sessions for the two stations: explicit endpoints, no multicast scouting unless asked, mutual
 TLS, and on the robot station an access-control list generated from the configured operators.
 
-Who may drive (issue 8, item 4): with TLS every peer shows a certificate signed by the site's CA; its
+Who may drive (docs/remote.md, "Who may drive"): with TLS every peer shows a certificate signed by the site's CA; its
 common name (CN) is its id. The robot's ACL (default deny) lets operator <cn> put and query only below
 `palmpick/robot/<robot>/op/<cn>/`, so no operator can speak for another, and a peer whose CN is not listed
 can at most subscribe to the robot's state and camera (`watchers = True`) or nothing at all.

@@ -1,6 +1,6 @@
 """Recording formats -> the Leap JSON messages they hold, one dict (or bad item) at a time.
 
-Formats (../shared/data/leap/README.md, DESIGN.md "Replay reads"):
+Formats (../shared/data/leap/README.md, docs/hand-input.md "Sources"):
 - JSONL of WebSocket messages (what `palmpick record` writes): a `{"version": N}` line, then frames and
   `{"event": ...}` messages; a line that is not JSON is passed on as BadItem so it is counted.
 - leapjs-playback containers `{"metadata", "frames"}`: formatVersion 0.1/1 hold frames as sent; the packed

@@ -29,7 +29,7 @@ from palmpick.hand.sources.synthetic.hand_model import FINGER_LENGTH_MM, hand_ax
 from palmpick.hand.sources.synthetic.minimum_jerk import shape, shape_rate, stroke_duration_s
 from palmpick.hand.sources.synthetic.noise import PROFILES, HandNoise
 
-# The interaction box the device reports (DESIGN.md; every v6 file in ../shared/data/leap)
+# The interaction box the device reports (docs/architecture.md, "Units and frames"; every v6 file in ../shared/data/leap)
 PAPER_BOX = InteractionBox(center=(0.0, 200.0, 0.0), size=(235.247, 235.247, 147.751))
 
 

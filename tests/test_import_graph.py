@@ -1,4 +1,4 @@
-"""No import loops in src/palmpick, not even lazy ones, and the layering of docs/architecture.md.
+"""No import loops in src/palmpick, not even lazy ones, and the layering of docs/architecture.md's module map.
 
 The graph is built from the source, not by importing it: every `import` and `from ... import` anywhere in a
 module (function bodies, `if TYPE_CHECKING:` blocks and module `__getattr__` included) is an edge from that
@@ -129,3 +129,79 @@ def test_no_import_loops():
     for loop in found:
         print(" -> ".join(loop))
     assert not found, f"{len(found)} import loop(s): " + "; ".join(" -> ".join(c) for c in found)
+
+
+# ---- layering: what each package may import (docs/architecture.md, "Module map") ----------------------
+# A top-level module (config.py, mapping.py, pipeline.py) counts as a package of its own; "palmpick" is the
+# package's __init__ (the version). Edges inside a package are free.
+FOUNDATION = {"errors", "fields", "paper", "palmpick"}
+MAY_IMPORT: dict[str, set[str]] = {
+    "errors": set(),
+    "paper": set(),
+    "fields": {"errors"},
+    "palmpick": set(),
+    "configs": set(),  # the paper's robot config (a TOML file and an empty __init__)
+    "board_config": FOUNDATION,
+    "arm": FOUNDATION,  # the maths of the paper's arm: no hands, no robots
+    "camera": FOUNDATION,
+    "hand": FOUNDATION | {"record"},  # the recording readers (record/leap_json.py, mcap_reader.py)
+    "mapping": FOUNDATION | {"hand"},
+    "signal": FOUNDATION | {"hand"},
+    "link": FOUNDATION | {"config"},  # the board's parameter table comes from the robot config
+    "config": FOUNDATION
+    | {"arm", "board_config", "control", "hand", "mapping", "remote", "signal"},  # sections
+    "pipeline": FOUNDATION | {"arm", "config", "hand", "mapping", "signal"},
+    "control": FOUNDATION | {"arm", "config", "hand", "mapping", "robots", "signal"},
+    "robots": FOUNDATION | {"arm", "config", "control", "hand", "link", "mapping"},
+    "record": FOUNDATION | {"config", "control", "hand"},
+    "hmi": FOUNDATION | {"arm", "camera", "config", "control", "hand", "link", "record", "robots", "signal"},
+    "remote": FOUNDATION | {"config", "control", "hand", "hmi", "pipeline", "robots", "signal"},
+    "benchmarks": FOUNDATION
+    | {
+        "arm",
+        "config",
+        "control",
+        "hand",
+        "link",
+        "mapping",
+        "pipeline",
+        "record",
+        "remote",
+        "robots",
+        "signal",
+    },
+    "commands": FOUNDATION
+    | {"arm", "camera", "config", "control", "hand", "hmi", "link", "mapping", "pipeline", "record", "remote"}
+    | {"robots", "signal", "benchmarks"},
+    "cli": FOUNDATION | {"commands"},
+}
+# Upward edges the code still has, each to be taken out (then delete it here: the test says when).
+PENDING = {
+    ("palmpick.control.loop", "palmpick.pipeline"),  # the frame path below control
+    ("palmpick.signal.series", "palmpick.pipeline"),
+}
+
+
+def _package(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else parts[0]
+
+
+def test_every_package_imports_only_what_the_module_map_allows():
+    graph = import_graph()
+    assert {_package(m) for m in graph} == set(MAY_IMPORT), "a package is missing from MAY_IMPORT"
+    bad, seen_pending = [], set()
+    for module, targets in sorted(graph.items()):
+        for target in sorted(targets):
+            src, dst = _package(module), _package(target)
+            if src == dst or dst in MAY_IMPORT[src]:
+                continue
+            if (module, target) in PENDING:
+                seen_pending.add((module, target))
+                continue
+            bad.append(f"{module} -> {target} ({src} may import {sorted(MAY_IMPORT[src])})")
+    for line in bad:
+        print(line)
+    assert not bad, f"{len(bad)} import(s) against the module map"
+    gone = PENDING - seen_pending
+    assert not gone, f"these upward imports are gone: delete them from PENDING: {sorted(gone)}"

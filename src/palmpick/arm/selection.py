@@ -20,13 +20,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from palmpick.arm.kinematics import fk, ik_branches, wrap_deg
 from palmpick.arm.model import ArmModel
 from palmpick.fields import vec3
+
+if TYPE_CHECKING:
+    from palmpick.arm._ik import Solver
 
 REASONS = (
     None,
@@ -173,7 +176,7 @@ def kernel_params(arm: ArmModel, pitch_deg: float = 0.0) -> list[float]:
     return [float(v) for v in p]
 
 
-def solver(arm: ArmModel, pitch_deg: float = 0.0) -> Any:
+def solver(arm: ArmModel, pitch_deg: float = 0.0) -> Solver:
     """The compiled kernel for this arm and pitch (arm/_ik_c), kept on the arm itself.
 
     ArmModel is frozen, so a kernel made from its own link lengths and limits stays right for as long as
@@ -230,6 +233,7 @@ def solve_point(arm: ArmModel, x: float, y: float, z: float, prev=None, pitch_de
     r = solver(arm, pitch_deg).solve(x, y, z, prev)
     if r.__class__ is tuple:
         return r, None
+    assert isinstance(r, int)  # the kernel's reason code (only on the way out of a miss)
     return None, REASONS[r]
 
 
@@ -242,4 +246,5 @@ def solve_fast(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0):
     r = solver(arm, pitch_deg).solve(x, y, z, prev_deg)
     if r.__class__ is tuple:
         return np.array(r), None
+    assert isinstance(r, int)  # the kernel's reason code (only on the way out of a miss)
     return None, REASONS[r]

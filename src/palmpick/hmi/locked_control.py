@@ -44,7 +44,7 @@ class LockedControl:
             if self._connected():
                 self._loop.emergency_stop()
 
-    def reset(self) -> Any:
+    def reset(self) -> str | None:
         """The interface's confirmed Reset: releases a latched stop, moves nothing (ControlLoop.reset)."""
         with self._lock:
             self._needs_robot("reset")

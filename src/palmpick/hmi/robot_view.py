@@ -11,11 +11,16 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from palmpick.config import RobotConfig
+from palmpick.fields import vec3
+
+if TYPE_CHECKING:
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.spec import OpenedRobot
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +52,7 @@ def keepout_of(cfg: RobotConfig) -> tuple:
     return tuple((b.name, tuple(b.min_m), tuple(b.max_m)) for b in getattr(safety, "keepout", ()))
 
 
-def sim_camera(robot: Any, lock: threading.RLock, size: tuple[int, int] = (240, 320)):
+def sim_camera(robot: SimRobot, lock: threading.RLock, size: tuple[int, int] = (240, 320)):
     """(render, close) of the simulator's gripper camera, rendered in a process of its own
     (robots/sim/camera_process.py): the runner and the page never wait for a software render, and this
     process never makes a second MuJoCo GL context. render() is None while that process starts."""
@@ -115,13 +120,16 @@ class SharedCamera:
             cam.close()
 
 
-def view_of(opened: Any, lock: threading.RLock, camera: SharedCamera) -> RobotView:
+def view_of(opened: OpenedRobot, lock: threading.RLock, camera: SharedCamera) -> RobotView:
     """The page's view of an opened robot (palmpick.robots.spec.OpenedRobot)."""
     robot, scene = opened.robot, opened.scene
     name = robot.capabilities.name
     if scene is None:  # a real arm: its camera is a USB camera, if there is one
         return RobotView(name, str(opened.spec), **camera.fields())
     b = scene.basket
+    from palmpick.robots.sim.robot import SimRobot  # a scene is the simulator's: its robot is the sim
+
+    assert isinstance(robot, SimRobot)
     if camera.spec in ("auto", "sim"):
         render, close = sim_camera(robot, lock)
         cam = {"camera": render, "camera_close": close, "camera_note": "the simulator's gripper camera"}
@@ -130,7 +138,7 @@ def view_of(opened: Any, lock: threading.RLock, camera: SharedCamera) -> RobotVi
     return RobotView(
         name,
         str(opened.spec),
-        fruits=tuple((f.name, tuple(f.position_m), f.radius_m) for f in scene.fruits),
+        fruits=tuple((f.name, vec3(f.position_m), f.radius_m) for f in scene.fruits),
         basket=(
             (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
             (b.inner_m, b.inner_m, b.height_m),

@@ -28,7 +28,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,12 +41,16 @@ from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
 from palmpick.hmi.keepout_panel import KeepOutPanel
 from palmpick.hmi.locked_control import LockedControl
+from palmpick.hmi.payloads import Joints, PickDone, Target, collaborative
 from palmpick.hmi.robot_view import RobotView
 from palmpick.hmi.security import AccessPolicy
 from palmpick.hmi.selfcheck import format_check, self_check
 from palmpick.hmi.state import InterfaceState
 from palmpick.hmi.viser_gate import open_viser
 from palmpick.signal.trigger import GESTURES
+
+if TYPE_CHECKING:
+    from palmpick.control.loop import ControlLoop
 
 log = logging.getLogger(__name__)
 
@@ -309,8 +313,8 @@ class OperatorInterface:
 
     def _collab_changed(self) -> None:
         want = bool(self.collab.value)
-        mode = self.state.view().payload("mode") or {}
-        if mode.get("collaborative") is not None and bool(mode["collaborative"]) == want:
+        mode = self.state.view().payload("mode")
+        if collaborative(mode) == want:
             return  # the page caught up with the loop (or the loop already is there): nothing to ask
         if not self._call(f"collaborative {'on' if want else 'off'}", self.control.set_collaborative, want):
             self.collab.value = not want  # refused: show the loop's state, not the click
@@ -491,19 +495,20 @@ class OperatorInterface:
         _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture))
         _show(self.tx_md, readouts.serial_log(view.tx))
         _show(self.rx_md, readouts.serial_log(view.rx))
-        if mode is not None and "collaborative" in mode and bool(mode["collaborative"]) != self.collab.value:
-            self.collab.value = bool(mode["collaborative"])
+        collab = collaborative(mode)
+        if collab is not None and collab != self.collab.value:
+            self.collab.value = collab
         for payload, node in ((state, self.arm_line), (command, self.arm_ghost)):
-            q = (payload or {}).get("joints_deg")
-            if isinstance(q, list) and len(q) == 4 and all(isinstance(x, int | float) for x in q):
-                pts = frame_origins(self.config.arm, q)
+            joints = Joints.read(payload)
+            if joints is not None:
+                pts = frame_origins(self.config.arm, joints.joints_deg)
                 node.points = scene3d.segments(pts)
                 if node is self.arm_line:
                     self.tool.position = pts[-1]
-        t = (target or {}).get("target_m")
-        if isinstance(t, list) and len(t) == 3 and all(isinstance(x, int | float) for x in t):
-            self.target.position = tuple(t)
-            self.target.color = BLUE if target.get("reachable", True) else RED
+        aim = Target.read(target)
+        if aim is not None:
+            self.target.position = aim.target_m
+            self.target.color = BLUE if aim.reachable else RED
             self.target.visible = True
         palm = readouts._vec(readouts._first(raw or {}, "palm", "palm_mm", "palm_position", "palmPosition"))
         self.palm_node.visible = palm is not None
@@ -518,10 +523,9 @@ class OperatorInterface:
             if tips_m:
                 self.tips_node.points = np.asarray(tips)
                 self.tips_node.visible = True
-        pick = view.payload("pick") or {}
-        fruit = pick.get("fruit")
-        if pick.get("result") == "done" and fruit in self.fruit_nodes:
-            self.fruit_nodes[fruit].color = GREEN
+        done = PickDone.read(view.payload("pick"))
+        if done is not None and done.fruit in self.fruit_nodes:
+            self.fruit_nodes[done.fruit].color = GREEN
 
     def _move_fruit(self, positions: np.ndarray) -> None:
         for node, p in zip(self.fruit_nodes.values(), np.asarray(positions).reshape(-1, 3), strict=False):
@@ -543,14 +547,14 @@ def _show(handle, text: str) -> None:
 
 
 def serve_loop(
-    loop: Any,
+    loop: ControlLoop,
     host: str = "127.0.0.1",
     port: int = 8080,
     token: str | None = None,
     *,
     config: RobotConfig | None = None,
     extras: Extras | None = None,
-    lock: Any = None,
+    lock: threading.RLock | None = None,
 ) -> OperatorInterface:
     """Open the interface on a running loop (control/loop.py's ControlLoop: `.bus`, `.cfg` and the
     LoopControl methods). Pass the lock the loop's runner holds per frame, so that the page's requests
@@ -559,7 +563,7 @@ def serve_loop(
     cfg = config or getattr(loop, "cfg", None) or getattr(loop, "config", None)
     if cfg is None:
         raise ConfigError("config", "serve_loop needs the robot config (loop.cfg or config=)")
-    control = loop
+    control: LoopControl = loop
     if lock is not None:
         control = LockedControl(loop, lock)
     return OperatorInterface(control, loop.bus, cfg, ServeOptions(host=host, port=port, token=token), extras)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -125,7 +126,7 @@ class Mission:
         bus: EventBus | None = None,
         on_frame: Callable[[HandFrame], None] | None = None,
         realtime: bool = False,
-        lock: Any = None,
+        lock: threading.RLock | None = None,
     ) -> None:
         from palmpick.hand.sources.synthetic import SyntheticOperator
 

@@ -1,4 +1,5 @@
-"""One operator per robot at a time (docs/remote.md, Messages: `lease`): a lease another operator cannot take while held.
+"""One operator per robot at a time (docs/remote.md, Messages: `lease`): a lease another operator cannot
+take while held.
 
 The holder renews it (every ttl/3 by default); it ends when the holder releases it (on exit), when it is
 not renewed within its ttl (a crashed or cut-off operator), or when the holder's Zenoh liveliness token

@@ -11,7 +11,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from palmpick.arm.kinematics import fk, solve
+from palmpick.arm.kinematics import fk
+from palmpick.arm.selection import solve
 from palmpick.robots.sim.mjcf import build_mjcf
 from palmpick.robots.sim.robot import SimRobot, bus_time_s
 from palmpick.robots.sim.scene import FRUIT_R_M, MIN_SEPARATION_M, make_scene

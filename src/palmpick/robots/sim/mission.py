@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -125,7 +126,7 @@ class Mission:
         bus: EventBus | None = None,
         on_frame: Callable[[HandFrame], None] | None = None,
         realtime: bool = False,
-        lock: Any = None,
+        lock: threading.RLock | None = None,
     ) -> None:
         from palmpick.hand.sources.synthetic import SyntheticOperator
 
@@ -223,7 +224,7 @@ class Mission:
         for _ in range(TAP_TRIES):
             res.tries += 1
             self._pump(self.op.tap(2, 0.3))
-            self._dwell_until(lambda n=n_before: len(self.loop.picks) > n, 0.4)
+            self._dwell_until(lambda n=n_before: len(self.loop.picks) > n, 0.4)  # type: ignore[misc]
             recs = self.loop.picks[n_before:]
             accepted = next((r for r in recs if r.accepted), None)
             if accepted is not None:

@@ -278,9 +278,12 @@ def _assert_same_as_detailed(arm, targets, prev, pitch, joints, codes, singles):
         pv = None if prev is None else prev[i]
         res = solve(arm, p, pv, pitch)
         chose += any(r.reason == "not_nearest" for r in res.rejected)
-        assert REASONS[codes[i]] == res.reason, (p, pv, pitch, REASONS[codes[i]], res.reason)
         q1, why = singles[i]
-        assert why == res.reason, (p, pv, pitch, why, res.reason)
+        if REASONS[codes[i]] != res.reason or why != res.reason:
+            # only on a range's edge, where the two closed forms' rounding (amplified by eq. 13 at the
+            # stretched arm) puts the deciding joint on either side of it: both are right to that rounding
+            _assert_on_the_edge(arm, p, res, joints[i], REASONS[codes[i]], why)
+            continue
         if res.joints_deg is None:
             assert np.all(np.isnan(joints[i])) and q1 is None
         else:
@@ -289,6 +292,41 @@ def _assert_same_as_detailed(arm, targets, prev, pitch, joints, codes, singles):
             assert np.all(np.abs(np.array(q1) - res.joints_deg) <= tol), (p, q1, res.joints_deg, tol)
             assert np.linalg.norm(fk(arm, joints[i]) - p) < 1e-12  # 1e-9 mm
     return chose
+
+
+_EDGES = {  # the rule of _check (arm/selection.py) each reason applies: (joint index, bounds)
+    "theta2_range": (1, lambda arm: (max(0.0, arm.limits_deg[1][0]), min(180.0, arm.limits_deg[1][1]))),
+    "theta3_range": (
+        2,
+        lambda arm: (max(-arm.theta3_max_deg, arm.limits_deg[2][0]), min(0.0, arm.limits_deg[2][1])),
+    ),
+    "waist_range": (
+        0,
+        lambda arm: (
+            max(arm.waist_range_deg[0], arm.limits_deg[0][0]),
+            min(arm.waist_range_deg[1], arm.limits_deg[0][1]),
+        ),
+    ),
+}
+
+
+def _assert_on_the_edge(arm, p, res, kernel_q, kernel_why, single_why):
+    """The kernel and solve() disagree on whether a target is solved: allowed only when the solved answer
+    reaches the target and its deciding joint lies on the refused range's edge within the conditioning
+    tolerance of _joint_tolerance_deg."""
+    from palmpick.arm.selection import ANGLE_EPS_DEG
+
+    whys = {kernel_why, single_why, res.reason}
+    assert len(whys - {None}) == 1 and None in whys, (p, kernel_why, single_why, res.reason)
+    refused = (whys - {None}).pop()
+    assert refused in _EDGES, (p, refused, "disagreement outside a range rule")
+    q = np.asarray(res.joints_deg if res.joints_deg is not None else kernel_q, dtype=float)
+    assert np.all(np.isfinite(q)) and np.linalg.norm(fk(arm, q) - p) < 1e-12, (p, q)
+    j, bounds = _EDGES[refused]
+    lo, hi = bounds(arm)
+    tol = _joint_tolerance_deg(q[2])[j]
+    edge = min(abs(q[j] - (lo - ANGLE_EPS_DEG)), abs(q[j] - (hi + ANGLE_EPS_DEG)))
+    assert edge <= tol, (p, refused, q, edge, tol)
 
 
 def _joint_tolerance_deg(theta3_deg: float) -> np.ndarray:

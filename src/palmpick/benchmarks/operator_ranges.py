@@ -26,6 +26,7 @@ jumps 24-27 mm in one frame, test-paddle-rightwards 27 mm; finger-tap-54fps drop
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -88,7 +89,7 @@ def _dips(frame: HandFrame) -> list[float] | None:
     return [by_type.get(k, float("nan")) for k in range(5)]
 
 
-def measure_real_taps(frames: list[HandFrame], finger: int = 2) -> list[dict[str, float]]:
+def measure_real_taps(frames: list[HandFrame], finger: int = 2) -> list[dict[str, Any]]:
     """Each half of a two-tap recording: the tapping finger's depth (its lowest point above its lowest dip
     within 0.4 s before), its down and up times (to the lowest dip within 0.4 s after), and how far each
     finger's dip rose over the tap as a share of the tapping finger's."""

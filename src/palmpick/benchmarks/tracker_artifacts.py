@@ -32,7 +32,10 @@ Artifact = Callable[[list[HandFrame], Labels, np.random.Generator], list[HandFra
 
 
 def _add(p, delta) -> tuple[float, float, float] | None:
-    return None if p is None else tuple(float(v) for v in np.asarray(p, dtype=float) + delta)
+    if p is None:
+        return None
+    x, y, z = (float(v) for v in np.asarray(p, dtype=float) + delta)
+    return x, y, z
 
 
 def _unit(rng: np.random.Generator) -> np.ndarray:

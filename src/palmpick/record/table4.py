@@ -169,7 +169,7 @@ def table4(session: Session) -> Table4:
         elif ev.topic == "pick":
             result = _result(ev)
             if result is None and _is_trigger(ev):
-                row = {
+                row: dict[str, Any] = {
                     "trigger_us": ev.timestamp_us,
                     "double_tap_ms": _double_tap_ms(ev, tap_onsets),
                     "targeting_s": (ev.timestamp_us - window_start) / 1e6

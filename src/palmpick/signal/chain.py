@@ -79,7 +79,12 @@ class LWLRConfig:
             raise ConfigError("filter.lwlr.window", f"a centred window must be odd, got {self.window}")
 
 
-_SUB = {"spikes": SpikesConfig, "one_euro": OneEuroConfig, "deadzone": DeadZoneConfig, "lwlr": LWLRConfig}
+_SUB: dict[str, type[Any]] = {
+    "spikes": SpikesConfig,
+    "one_euro": OneEuroConfig,
+    "deadzone": DeadZoneConfig,
+    "lwlr": LWLRConfig,
+}
 
 
 @dataclass(frozen=True)

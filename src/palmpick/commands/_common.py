@@ -187,6 +187,14 @@ protocol1_baud.bounds = (9_600, 1_000_000)  # type: ignore[attr-defined]
 # ---- paths ---------------------------------------------------------------------------------------------
 
 
+def return_delay_us(text: str) -> int:
+    """A servo's Return Delay Time in us (control table address 5: 2 us per unit, 0..254 units)."""
+    v = int_in(0, 508)(text)
+    if v % 2:
+        raise argparse.ArgumentTypeError(f"must be even (2 us steps), got {v}")
+    return v
+
+
 def _writable_file(text: str, suffixes: tuple[str, ...] | None) -> str:
     p = Path(text)
     if not text or text.endswith(os.sep):

@@ -24,6 +24,7 @@ from palmpick.commands._common import (
     input_path,
     int_in,
     protocol1_baud,
+    return_delay_us,
 )
 from palmpick.errors import UsageError
 
@@ -38,14 +39,6 @@ def _sign(text: str) -> int:
     return v
 
 
-def _return_delay_us(text: str) -> int:
-    # Return Delay Time (address 5): 2 us per unit, 0..254 units
-    v = int_in(0, 508)(text)
-    if v % 2:
-        raise argparse.ArgumentTypeError(f"must be even (2 us steps), got {v}")
-    return v
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "action", choices=["scan", "set-id", "set-baud", "return-delay", "limits", "arm", "calibrate"]
@@ -56,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--id", type=DXL_ID, help="the servo to change")
     p.add_argument("--new-id", type=DXL_ID)
     p.add_argument("--new-baud", type=protocol1_baud)
-    p.add_argument("--us", type=_return_delay_us, default=0, help="return delay in us (even, 0..508)")
+    p.add_argument("--us", type=return_delay_us, default=0, help="return delay in us (even, 0..508)")
     p.add_argument("--ids", type=_ids, default="0-253", help="ids to scan, e.g. 1-4 or 1,2,3")
     # Max Torque (address 14): 0..1023, 1023 = 100 %
     p.add_argument("--max-torque", type=int_in(0, 1023), default=1023)

@@ -13,21 +13,13 @@ import os
 from palmpick.commands._common import (
     SEED,
     add_config_option,
-    int_in,
     output_file,
     protocol1_baud,
+    return_delay_us,
     share,
 )
 
 PARSER = {"description": __doc__, "formatter_class": argparse.RawDescriptionHelpFormatter}
-
-
-def _return_delay_us(text: str) -> int:
-    # Return Delay Time (address 5): 2 us per unit, 0..254 units
-    v = int_in(0, 508)(text)
-    if v % 2:
-        raise argparse.ArgumentTypeError(f"must be even (2 us steps), got {v}")
-    return v
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -40,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--baud", type=protocol1_baud, help="bus baud (default: the config's [bus] baud)")
     p.add_argument(
-        "--return-delay-us", type=_return_delay_us, help="Return Delay Time (default: the config's)"
+        "--return-delay-us", type=return_delay_us, help="Return Delay Time (default: the config's)"
     )
     p.add_argument(
         "--link",

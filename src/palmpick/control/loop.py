@@ -18,8 +18,8 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -27,17 +27,17 @@ from palmpick.arm.selection import solve_fast, warm
 from palmpick.config import RobotConfig
 from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
-from palmpick.control.modes import ModeMachine, StopLatched
+from palmpick.control.modes import HOLDING, Mode, ModeMachine, StopLatched
 from palmpick.control.pick import PickRunner
 from palmpick.control.safety import Command, SafetyGate
 from palmpick.control.safety_config import KeepOutBox
-from palmpick.hand.frame import HandFrame
+from palmpick.hand.frame import Hand, HandFrame
 from palmpick.mapping import Mapper
-from palmpick.pipeline import steering_hand
-from palmpick.robots.base import Robot, RobotStopped
+from palmpick.robots.base import PICK_AT_REST, Ack, Robot, RobotState, RobotStopped
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain
-from palmpick.signal.trigger import GESTURES, PickTrigger
+from palmpick.signal.trigger import GESTURES, Pick
+from palmpick.track import Detector, FramePath, steering_hand
 
 log = logging.getLogger(__name__)
 
@@ -49,13 +49,16 @@ CAUSE_BOARD_AT_CONNECT = "board stopped at connect"
 CAUSE_BOARD_STOPPED = "board reported stop"
 CAUSE_CONNECTED = "robot connected"
 
-LOOP_MODES = ("stream", "stop_and_wait")
+LoopMode = Literal["stream", "stop_and_wait"]
+LOOP_MODES: tuple[LoopMode, ...] = get_args(LoopMode)
 CLUTCH_ON, CLUTCH_OFF = 0.8, 0.5  # grabStrength hysteresis of the clutch gesture
-MAPPINGS = ("absolute", "clutch")
+MappingMode = Literal["absolute", "clutch"]
+MAPPINGS: tuple[MappingMode, ...] = get_args(MappingMode)
+ACK_TOPIC = "joints/ack"  # each command's acknowledgement (Table 4's response time)
 SENSITIVITY = (0.25, 2.0)  # the settings window's range of the hand -> arm gain
 
 
-def ik(arm, target_m, prev_deg) -> tuple[np.ndarray | None, str | None]:
+def ik(arm: Any, target_m: Any, prev_deg: Any) -> tuple[np.ndarray | None, str | None]:
     """IK with the four-step choice (eqs. 6-22): the nearest valid solution to prev, or why none."""
     return solve_fast(arm, target_m, prev_deg)
 
@@ -99,7 +102,12 @@ class ControlLoop:
         mapping: str = "absolute",
         hand_side: str = "right",
         wait: Callable[[float], None] | None = None,
+        *,
+        filter: FilterChain | None = None,
+        trigger: Detector | None = None,
     ) -> None:
+        """`filter` / `trigger`: the frame path's stages when they are not the config's (the remote robot
+        station's: an empty filter and the operator's trigger, the operator's station ran both)."""
         if loop_mode not in LOOP_MODES:
             raise ValueError(f"loop mode must be one of {LOOP_MODES}, got {loop_mode!r}")
         if mapping not in MAPPINGS:
@@ -115,9 +123,16 @@ class ControlLoop:
         self.sensitivity = 1.0  # hand motion -> arm motion gain about the box centre (1 = eq. 28 as printed)
         self._wait = wait or time.sleep
         self.safety = SafetyGate(cfg.arm, cfg.safety)
-        self.filter = FilterChain(cfg.filter)
-        self.mapper = Mapper(cfg.mapping)
-        self.trigger = PickTrigger(cfg.trigger)
+        # the frame path (track.py): steering hand, filter, mapping, IK, trigger; the loop adds its own
+        self.path = FramePath(
+            filter=cfg.filter,
+            mapping=cfg.mapping,
+            arm=cfg.arm,
+            trigger=cfg.trigger,
+            chain=filter,
+            detector=trigger,
+        )
+        self.mapper: Mapper = self.path.mapper
         self.modes = ModeMachine()
         self._limits = [tuple(r) for r in cfg.arm.limits_deg.tolist()]
         self._pick_plan = PickRunner(cfg.pick)  # only for the path the robot's pick will take
@@ -127,17 +142,29 @@ class ControlLoop:
         self.safety.keepout.violation(cfg.arm.zero_pose_deg)  # and numba's keep-out kernel (and its imports)
         self.ready_deg = self._ready_pose()
         self.tracking = False  # in ready: the arm reached the ready pose and follows the hand
-        self.clutch = False
-        self._offset_m = np.zeros(3)
+        self.clutch = False  # the operator's clutch (mapping "clutch"): engaged freezes the arm
+        self._fist = False  # the fist gesture's clutch, with its hysteresis (CLUTCH_ON / CLUTCH_OFF)
+        self._reanchor = False  # the clutch was released: the next frame re-anchors the hand
+        self._offset_m = np.zeros(3)  # the clutch's offset between the hand's target and the arm's
         self._last_target_m: np.ndarray | None = None
-        self._last_good: np.ndarray | None = None
+        self._last_good: np.ndarray | None = None  # the IK's seed: the last reachable joints
         self._last_t: float | None = None
-        self._last_cmd: np.ndarray | None = None
+        self._last_cmd: tuple[float, ...] | None = None
         self._segment_start_s = 0.0  # ready reached or previous pick done: targeting time starts here
         self.busy_until_s = -math.inf
-        self._acks_since_pick = []  # acknowledgement times while targeting this fruit (Table 4's response)
+        self._acks_since_pick: list[float] = []  # ack times while targeting this fruit (Table 4's response)
+        self._held_during_pick = False  # the robot reported the fruit held during this pick
+        self._frame_us = 0  # the device timestamp of the frame being run: stamps the acks
         self.latest: dict[str, Any] = {}
         self.measured: tuple[float, float, float, float] | None = None
+
+    @property
+    def filter(self) -> FilterChain:
+        return self.path.filter
+
+    @property
+    def trigger(self) -> Detector:
+        return self.path.trigger
 
     # -- set-up and tear-down ------------------------------------------------------------------------------
     def _ready_pose(self) -> np.ndarray:
@@ -145,7 +172,7 @@ class ControlLoop:
         if p.ready_rule == "pose":
             return np.asarray(p.ready_pose_deg, dtype=float)
         target = self.mapper.centre_target()  # paper 2.8.2: the point that matches the box's centre
-        q, why = ik(self.arm, np.asarray(target), self.arm.zero_pose_deg)
+        q, why = self.path.solve(np.asarray(target), self.arm.zero_pose_deg)
         if q is None:
             raise ValueError(
                 f"the interaction box's centre maps to {target}, which has no IK solution ({why})"
@@ -172,7 +199,7 @@ class ControlLoop:
     def attach(
         self,
         robot: Robot,
-        state,
+        state: RobotState,
         clock: Clock | None = None,
         wait: Callable[[float], None] | None = None,
     ) -> None:
@@ -194,12 +221,11 @@ class ControlLoop:
         self.busy_until_s = -math.inf
         self.tracking = False
         self._acks_since_pick = []
-        self.filter.reset()
-        self.trigger.reset()
+        self.path.reset()
         self._latch(CAUSE_BOARD_AT_CONNECT if getattr(state, "stopped", False) else CAUSE_CONNECTED)
         self._publish("safety", 0, {"hold": "robot_switched"})
         self._publish(
-            "mode", 0, {"mode": "stopped", "collaborative": False, "robot": robot.capabilities.name}
+            "mode", 0, {"mode": Mode.STOPPED, "collaborative": False, "robot": robot.capabilities.name}
         )
 
     def detach(self, why: str = "disconnected") -> None:
@@ -209,18 +235,18 @@ class ControlLoop:
         self.tracking = False
         self._latch(why)
         self._publish("safety", 0, {"hold": why})
-        self._publish("mode", 0, {"mode": "stopped", "collaborative": False, "robot": None})
+        self._publish("mode", 0, {"mode": Mode.STOPPED, "collaborative": False, "robot": None})
 
     def park(self, period_s: float = 0.01, timeout_s: float = 20.0) -> bool:
         """At exit: ramp to the zero pose (the arm straight up, 2.8.2) at the limited speed; True if arrived.
         Not when stopped, nor idle after a Reset: the arm holds until the operator picks a mode."""
-        if self.modes.mode in ("stopped", "idle"):
+        if self.modes.mode in HOLDING:
             return False
         goal = np.clip(self.arm.zero_pose_deg, self.safety.lo, self.safety.hi)  # as the gate will send it
         t_end = self.clock.now_s() + timeout_s
         while self.clock.now_s() < t_end:
             state = self.robot.state()
-            if state.pick_phase not in ("idle", "done", "aborted"):
+            if state.pick_phase not in PICK_AT_REST:
                 self._wait(period_s)  # a running pick finishes first (it ends at the ready pose)
                 continue
             cmd = self._gate(goal, None)
@@ -235,21 +261,21 @@ class ControlLoop:
     def set_mode(self, mode: str) -> None:
         """The operator's mode buttons. While the stop is latched every request is refused (StopLatched,
         naming the cause): only reset() releases it."""
-        if self.modes.mode == "stopped":
+        if self.modes.mode == Mode.STOPPED:
             raise StopLatched(mode, self.modes.stop_cause)
-        if mode == "drop" and self.modes.mode != "drop":
+        if mode == Mode.DROP and self.modes.mode != Mode.DROP:
             self.request_pick()  # the "Fruit dropping" button: the pick, under the gesture's refusals
             return
         if self.modes.change(mode, "operator"):
             self.tracking = False
-            if mode == "ready":
+            if mode == Mode.READY:
                 self.modes.collaborative = True
             self._publish("mode", 0, {"mode": mode, "collaborative": self.modes.collaborative})
 
     def set_collaborative(self, on: bool) -> None:
         """The "Switch On" button (Fig. 11): on -> picking ready mode; off -> the arm holds where it is."""
-        if on and self.modes.mode != "ready":
-            self.set_mode("ready")
+        if on and self.modes.mode != Mode.READY:
+            self.set_mode(Mode.READY)
         self.modes.collaborative = bool(on)
         self._publish("mode", 0, {"mode": self.modes.mode, "collaborative": self.modes.collaborative})
 
@@ -261,11 +287,11 @@ class ControlLoop:
         self.tracking = False
         self._latch(cause)
         self._publish("safety", 0, {"hold": "emergency_stop"})
-        self._publish("mode", 0, {"mode": "stopped", "collaborative": False})
+        self._publish("mode", 0, {"mode": Mode.STOPPED, "collaborative": False})
 
     @property
     def stop_latched(self) -> bool:
-        return self.modes.mode == "stopped"
+        return self.modes.mode == Mode.STOPPED
 
     @property
     def stop_cause(self) -> str | None:
@@ -280,7 +306,7 @@ class ControlLoop:
         then picks a mode. Returns the cause it cleared; None when not stopped (nothing changes). Raises
         (and stays stopped) when there is no robot or the robot does not confirm its reset.
         """
-        if self.modes.mode != "stopped":
+        if self.modes.mode != Mode.STOPPED:
             return None
         if self.robot is None:
             raise ValueError("no robot is connected: connect one before resetting the stop")
@@ -295,82 +321,42 @@ class ControlLoop:
         self._last_cmd = tuple(float(x) for x in state.joints_deg)
         self._last_t = self.clock.now_s()
         self.tracking = False
-        self.filter.reset()
-        self.trigger.reset()
+        self.path.reset()
         cause = self.modes.reset(f"reset by {by}")
         log.info("stop (%s) reset by %s: idle, the arm holds where it is", cause, by)
         self._publish("stop", 0, {"latched": False, "cleared": cause, "by": by})
-        self._publish("mode", 0, {"mode": "idle", "collaborative": False})
+        self._publish("mode", 0, {"mode": Mode.IDLE, "collaborative": False})
         return cause
 
     def _latch(self, cause: str) -> None:
         """Enter (or stay in) the latched stop with this cause; the "stop" topic says so."""
         self.tracking = False
-        self.modes.change("stopped", cause)
+        self.modes.change(Mode.STOPPED, cause)
         log.warning("stop latched: %s", cause)
         self._publish("stop", 0, {"latched": True, "cause": cause})
 
     def set_setting(self, key: str, value: Any) -> None:
-        if key == "moving_speed_deg_s":
-            self.safety.set_moving_speed(value)
-        elif key == "clutch":
-            self.set_clutch(bool(value))
-        elif key == "hand_side":
-            if value not in ("left", "right"):
-                raise ValueError(f"hand_side must be left or right, got {value!r}")
-            self.hand_side = value
-        elif key == "loop_mode":
-            if value not in LOOP_MODES:
-                raise ValueError(f"loop_mode must be one of {LOOP_MODES}, got {value!r}")
-            self.loop_mode = value
-        elif key == "sensitivity":
-            gain = float(value)
-            if not math.isfinite(gain) or not SENSITIVITY[0] <= gain <= SENSITIVITY[1]:
-                raise ValueError(f"sensitivity must be in {SENSITIVITY}, got {value!r}")
-            self.sensitivity = gain  # the safety gate still bounds every step: a new gain never jumps
-        elif key == "trigger_gesture":
-            if value not in GESTURES:
-                raise ValueError(f"trigger_gesture must be one of {GESTURES}, got {value!r}")
-            # the operator chooses the harvest gesture (paper 2.8.3, the settings window)
-            self.trigger = PickTrigger(replace(self.trigger.cfg, gesture=value))
-        elif key == "keepout_add":
-            # a box {name, min_m, max_m} in frame {0}, checked as the robot config's are
-            box = KeepOutBox.from_dict(value, "keepout_add")
-            self.safety.add_keepout(box, self.robot.state().joints_deg)
-        elif key == "keepout_replace":
-            # {name, min_m, max_m, config_boxes?}: move or resize a box; the config's only when unlocked
-            if not isinstance(value, dict):
-                raise ValueError(f"keepout_replace needs {{name, min_m, max_m}}, got {value!r}")
-            box = KeepOutBox.from_dict(
-                {k: v for k, v in value.items() if k != "config_boxes"}, "keepout_replace"
-            )
-            unlocked = value.get("config_boxes") is True
-            self.safety.replace_keepout(box, self.robot.state().joints_deg, config_boxes=unlocked)
-        elif key == "keepout_remove":
-            # a name (a box added at run time), or {name, config_boxes: true} for a robot config's box
-            if isinstance(value, dict):
-                self.safety.remove_keepout(
-                    str(value.get("name")), config_boxes=value.get("config_boxes") is True
-                )
-            else:
-                self.safety.remove_keepout(str(value))
-        elif key == "mapping":
-            if value not in MAPPINGS:
-                raise ValueError(f"mapping must be one of {MAPPINGS}, got {value!r}")
-            self.mapping = value
-            self._offset_m = np.zeros(3)
-        else:
+        """One setting of the settings window (SETTINGS: its name -> its check-and-apply); a bad value is
+        refused with the reason and changes nothing."""
+        apply = SETTINGS.get(key)
+        if apply is None:
             raise ValueError(f"unknown setting {key!r}")
+        apply(self, value)
         self._publish("mode", 0, {"setting": key, "value": value})
 
     def snapshot(self) -> dict[str, Any]:
         return dict(self.latest)
 
-    def _fist_clutch(self, hand) -> bool:
+    def _fist_clutch(self, hand: Hand) -> bool:
         """The clutch gesture: a fist (grabStrength >= 0.8, released below 0.5) holds the arm while the
         hand re-centres; off when the pick trigger itself is the grab gesture."""
         g = hand.grab_strength
-        if self.trigger.cfg.gesture == "grab" or g is None or not math.isfinite(g):
+        if (
+            getattr(self.trigger, "cfg", None) is None
+            or self.trigger.cfg.gesture == "grab"
+            or g is None
+            or not math.isfinite(g)
+        ):
             return False
         was = self._fist
         self._fist = g >= CLUTCH_ON if not was else g >= CLUTCH_OFF
@@ -389,22 +375,22 @@ class ControlLoop:
     def on_frame(self, frame: HandFrame) -> Command | None:
         """Run one sensor frame through the chain; returns the command sent (None when none was sent)."""
         now = self.clock.now_s()
-        t_us = frame.timestamp_us
+        t_us = self._frame_us = frame.timestamp_us
         self.stats.frames += 1
         state = self.robot.state()
         self.measured = state.joints_deg
-        if getattr(state, "stopped", False) and self.modes.mode != "stopped":
+        if getattr(state, "stopped", False) and self.modes.mode != Mode.STOPPED:
             # the robot's own stop is latched behind the loop's back (a board that rebooted): stop here too
             self.safety.emergency_stop(state.joints_deg)
             self._latch(CAUSE_BOARD_STOPPED)
-            self._publish("mode", t_us, {"mode": "stopped", "collaborative": False})
+            self._publish("mode", t_us, {"mode": Mode.STOPPED, "collaborative": False})
         mode = self.modes.mode
-        if mode in ("stopped", "idle"):
+        if mode in HOLDING:
             return None
-        if mode == "drop":
+        if mode == Mode.DROP:
             self._watch_pick(state, t_us, now)
             return None
-        if mode == "zero":
+        if mode == Mode.ZERO:
             return self._send(self._gate(self.arm.zero_pose_deg, None), t_us)
         # picking ready
         if not self.tracking:
@@ -417,12 +403,11 @@ class ControlLoop:
                 self._last_good = self.ready_deg.copy()
                 self._last_target_m = None
                 self._segment_start_s = now
-                self.trigger.reset()
-                self.filter.reset()
+                self.path.reset()
                 self._publish(
                     "mode",
                     t_us,
-                    {"mode": "ready", "tracking": True, "collaborative": self.modes.collaborative},
+                    {"mode": Mode.READY, "tracking": True, "collaborative": self.modes.collaborative},
                 )
             return sent
         hand, _rule = steering_hand(frame, self.hand_side)
@@ -433,17 +418,17 @@ class ControlLoop:
             return None
         if hand is not None and why not in ("bad_frame",):
             try:
-                taps, trig = self.trigger.update(frame)
+                found = self.path.detect(frame)
             except (ValueError, TypeError) as exc:  # a frame the detector cannot read holds nothing else
                 log.warning("trigger: %s", exc)
-                taps, trig = [], None
-            for tap in taps:
+                return sent
+            for tap in found.taps:
                 self._publish("tap", t_us, tap.as_event())
-            if trig is not None:
-                self._on_trigger(trig, state, t_us, now, hold=why)
+            if found.pick is not None:
+                self._on_trigger(found.pick, state, t_us, now, hold=why)
         return sent
 
-    def _track(self, frame: HandFrame, hand, t_us: int) -> tuple[np.ndarray | None, str | None]:
+    def _track(self, frame: HandFrame, hand: Hand | None, t_us: int) -> tuple[np.ndarray | None, str | None]:
         """Hand -> joints, or None and why the arm must hold."""
         why = self.safety.hand_hold_reason(hand, frame.interaction_box or self.mapper.cfg.box)
         if hand is not None and why != "bad_frame":
@@ -456,18 +441,15 @@ class ControlLoop:
             return None, why
         if not self.modes.collaborative:
             return None, "collaborative_off"
+        assert hand is not None  # hand_hold_reason holds a missing hand
         try:
-            palm = self.filter.update(t_us, hand.palm_position)
+            palm = self.path.smooth(t_us, hand.palm_position)
         except SignalError as exc:
             log.debug("frame refused by the filter: %s", exc)
             return None, "bad_frame"
         self._publish("hand/filtered", t_us, {"palm": palm.tolist()})
-        if self.sensitivity != 1.0:
-            # a gain about the box centre: more sensitive = the same arm motion for a smaller hand motion
-            centre = np.asarray(self.mapper.box_for(frame.interaction_box).center, dtype=float)
-            palm = centre + self.sensitivity * (palm - centre)
         try:
-            m = self.mapper.map(palm, frame.interaction_box)
+            m = self.path.target(palm, frame.interaction_box, self.sensitivity)
         except ValueError:
             return None, "bad_frame"
         target = np.asarray(m.target_m)
@@ -476,11 +458,11 @@ class ControlLoop:
                 return None, "clutch"
             if self.clutch:
                 return None, "clutch"
-            if getattr(self, "_reanchor", False) and self._last_target_m is not None:
+            if self._reanchor and self._last_target_m is not None:
                 self._offset_m = self._last_target_m - target
                 self._reanchor = False
             target = target + self._offset_m
-        q, reason = ik(self.arm, target, self._last_good)
+        q, reason = self.path.solve(target, self._last_good)
         self._publish(
             "target",
             t_us,
@@ -497,7 +479,7 @@ class ControlLoop:
         self._last_target_m = target
         return self._last_good, None
 
-    def _gate(self, target, why: str | None) -> Command:
+    def _gate(self, target: Any, why: str | None) -> Command:
         now = self.clock.now_s()
         dt = 0.0 if self._last_t is None else now - self._last_t
         self._last_t = now
@@ -535,8 +517,9 @@ class ControlLoop:
             log.warning("%s", exc)
             self.safety.emergency_stop(self.measured)
             self._latch(CAUSE_BOARD_STOPPED)
-            self._publish("mode", t_us, {"mode": "stopped", "collaborative": False})
+            self._publish("mode", t_us, {"mode": Mode.STOPPED, "collaborative": False})
             return None
+        self._publish_ack(ack)
         self.stats.commands += 1
         self.stats.ack_sum_s += ack.response_s
         self.stats.ack_n += 1
@@ -557,9 +540,25 @@ class ControlLoop:
             self._publish("safety", t_us, {"hold": cmd.reason})
         return cmd
 
+    def _publish_ack(self, ack: Ack) -> None:
+        """Each command's acknowledgement on the bus (the recorder's Table 4 response time), stamped with
+        the device timestamp of the frame being run."""
+        self.bus.publish(
+            ACK_TOPIC,
+            self._frame_us,
+            {
+                "seq": ack.seq,
+                "response_ms": 1000.0 * ack.response_s,
+                "joints_deg": [float(x) for x in ack.joints_deg],  # measured when acknowledged
+                "error_bits": list(ack.error_bits),
+            },
+        )
+
     # -- the pick ------------------------------------------------------------------------------------
-    def _on_trigger(self, trig, state, t_us: int, now: float, hold: str | None = None) -> None:
-        running = state.pick_phase not in ("idle", "done", "aborted")
+    def _on_trigger(
+        self, trig: Pick | None, state: RobotState, t_us: int, now: float, hold: str | None = None
+    ) -> None:
+        running = state.pick_phase not in PICK_AT_REST
         target = self._last_good if self._last_good is not None else None
         refusal = self.safety.pick_refusal(
             running, self.robot.capabilities.can_pick, state.joints_deg, target
@@ -599,17 +598,17 @@ class ControlLoop:
                 t_us,
                 {"trigger": self._trigger_event(trig), "accepted": False, "reason": "robot_stopped"},
             )
-            self._publish("mode", t_us, {"mode": "stopped", "collaborative": False})
+            self._publish("mode", t_us, {"mode": Mode.STOPPED, "collaborative": False})
             return
-        self.modes.change("drop", "pick trigger")
+        self.modes.change(Mode.DROP, "pick trigger")
         self.tracking = False
         self._publish("pick", t_us, {"trigger": self._trigger_event(trig), "accepted": True})
-        self._publish("mode", t_us, {"mode": "drop", "collaborative": self.modes.collaborative})
+        self._publish("mode", t_us, {"mode": Mode.DROP, "collaborative": self.modes.collaborative})
 
     def request_pick(self) -> None:
         """The operator asks for the pick sequence (fruit dropping mode) without the gesture; refused, with
         the reason, exactly when a double tap would be."""
-        if self.modes.mode != "ready" or not self.tracking:
+        if self.modes.mode != Mode.READY or not self.tracking:
             raise ValueError(
                 f"a pick starts from picking ready mode with the arm tracking (mode {self.modes.mode})"
             )
@@ -621,8 +620,8 @@ class ControlLoop:
         if not rec.accepted:
             raise ValueError(f"pick refused: {rec.refusal}")
 
-    def _watch_pick(self, state, t_us: int, now: float) -> None:
-        if state.pick_phase in ("done", "aborted", "idle"):
+    def _watch_pick(self, state: RobotState, t_us: int, now: float) -> None:
+        if state.pick_phase in PICK_AT_REST:
             rec = next((p for p in reversed(self.picks) if p.accepted), None)
             if rec is not None and rec.done_s is None:
                 rec.done_s = now
@@ -630,13 +629,13 @@ class ControlLoop:
                 rec.fruit_held = self._held_during_pick
             self.safety.reset(state.joints_deg)  # the pick moved the arm: the gate continues from here
             self._last_cmd = tuple(float(x) for x in state.joints_deg)
-            self.modes.change("ready", f"pick {state.pick_phase}")
+            self.modes.change(Mode.READY, f"pick {state.pick_phase}")
             self.tracking = False
             self._held_during_pick = False
             self._publish(
                 "pick", t_us, {"result": state.pick_phase, "fruit_held": rec.fruit_held if rec else None}
             )
-            self._publish("mode", t_us, {"mode": "ready", "collaborative": self.modes.collaborative})
+            self._publish("mode", t_us, {"mode": Mode.READY, "collaborative": self.modes.collaborative})
         elif state.fruit_held:
             self._held_during_pick = True
         self._publish(
@@ -644,14 +643,87 @@ class ControlLoop:
         )
 
     @staticmethod
-    def _trigger_event(trig) -> dict[str, Any]:
+    def _trigger_event(trig: Pick | None) -> dict[str, Any]:
         return {"type": "pick", "source": "operator"} if trig is None else trig.as_event()
-
-    _held_during_pick = False
-    _reanchor = False
-    _fist = False
-    _acks_since_pick: list[float]
 
     def _publish(self, topic: str, t_us: int, payload: dict[str, Any]) -> None:
         self.latest[topic] = payload
         self.bus.publish(topic, t_us, payload)
+
+
+# -- the settings window: each setting's check and its effect ------------------------------------------
+def _moving_speed(loop: ControlLoop, value: Any) -> None:
+    loop.safety.set_moving_speed(value)
+
+
+def _clutch(loop: ControlLoop, value: Any) -> None:
+    loop.set_clutch(bool(value))
+
+
+def _hand_side(loop: ControlLoop, value: Any) -> None:
+    if value not in ("left", "right"):
+        raise ValueError(f"hand_side must be left or right, got {value!r}")
+    loop.hand_side = value
+
+
+def _loop_mode(loop: ControlLoop, value: Any) -> None:
+    if value not in LOOP_MODES:
+        raise ValueError(f"loop_mode must be one of {LOOP_MODES}, got {value!r}")
+    loop.loop_mode = value
+
+
+def _sensitivity(loop: ControlLoop, value: Any) -> None:
+    gain = float(value)
+    if not math.isfinite(gain) or not SENSITIVITY[0] <= gain <= SENSITIVITY[1]:
+        raise ValueError(f"sensitivity must be in {SENSITIVITY}, got {value!r}")
+    loop.sensitivity = gain  # the safety gate still bounds every step: a new gain never jumps
+
+
+def _trigger_gesture(loop: ControlLoop, value: Any) -> None:
+    if value not in GESTURES:
+        raise ValueError(f"trigger_gesture must be one of {GESTURES}, got {value!r}")
+    loop.path.set_gesture(value)  # the operator chooses the harvest gesture (paper 2.8.3, settings window)
+
+
+def _keepout_add(loop: ControlLoop, value: Any) -> None:
+    # a box {name, min_m, max_m} in frame {0}, checked as the robot config's are
+    box = KeepOutBox.from_dict(value, "keepout_add")
+    loop.safety.add_keepout(box, loop.robot.state().joints_deg)
+
+
+def _keepout_replace(loop: ControlLoop, value: Any) -> None:
+    # {name, min_m, max_m, config_boxes?}: move or resize a box; the config's only when unlocked
+    if not isinstance(value, dict):
+        raise ValueError(f"keepout_replace needs {{name, min_m, max_m}}, got {value!r}")
+    box = KeepOutBox.from_dict({k: v for k, v in value.items() if k != "config_boxes"}, "keepout_replace")
+    unlocked = value.get("config_boxes") is True
+    loop.safety.replace_keepout(box, loop.robot.state().joints_deg, config_boxes=unlocked)
+
+
+def _keepout_remove(loop: ControlLoop, value: Any) -> None:
+    # a name (a box added at run time), or {name, config_boxes: true} for a robot config's box
+    if isinstance(value, dict):
+        loop.safety.remove_keepout(str(value.get("name")), config_boxes=value.get("config_boxes") is True)
+    else:
+        loop.safety.remove_keepout(str(value))
+
+
+def _mapping(loop: ControlLoop, value: Any) -> None:
+    if value not in MAPPINGS:
+        raise ValueError(f"mapping must be one of {MAPPINGS}, got {value!r}")
+    loop.mapping = value
+    loop._offset_m = np.zeros(3)  # noqa: SLF001 - a new mapping starts without the clutch's offset
+
+
+SETTINGS: dict[str, Callable[[ControlLoop, Any], None]] = {
+    "moving_speed_deg_s": _moving_speed,
+    "clutch": _clutch,
+    "hand_side": _hand_side,
+    "loop_mode": _loop_mode,
+    "sensitivity": _sensitivity,
+    "trigger_gesture": _trigger_gesture,
+    "keepout_add": _keepout_add,
+    "keepout_replace": _keepout_replace,
+    "keepout_remove": _keepout_remove,
+    "mapping": _mapping,
+}

@@ -14,18 +14,33 @@ idle: after a Reset: the stop released, no mode chosen, collaborative control of
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
-MODES = ("zero", "ready", "drop", "stopped", "idle")
+
+class Mode(StrEnum):
+    """The modes; each member is the string the interfaces, the recordings and the remote protocol carry."""
+
+    ZERO = "zero"
+    READY = "ready"
+    DROP = "drop"
+    STOPPED = "stopped"
+    IDLE = "idle"
+
+
+MODES: tuple[str, ...] = tuple(m.value for m in Mode)
 
 # from -> the modes it may change to. drop ends by itself (pick done -> ready) or by a stop.
-ALLOWED = {
-    "zero": {"ready", "stopped"},
-    "ready": {"zero", "drop", "stopped"},
-    "drop": {"ready", "stopped"},
-    "stopped": {"idle"},  # only by reset(): see ModeMachine.reset
-    "idle": {"zero", "ready", "stopped"},
+ALLOWED: dict[Mode, frozenset[Mode]] = {
+    Mode.ZERO: frozenset({Mode.READY, Mode.STOPPED}),
+    Mode.READY: frozenset({Mode.ZERO, Mode.DROP, Mode.STOPPED}),
+    Mode.DROP: frozenset({Mode.READY, Mode.STOPPED}),
+    Mode.STOPPED: frozenset({Mode.IDLE}),  # only by reset(): see ModeMachine.reset
+    Mode.IDLE: frozenset({Mode.ZERO, Mode.READY, Mode.STOPPED}),
 }
-RESET_ONLY = "idle"  # the one way out of stopped, taken by ModeMachine.reset and nothing else
+RESET_ONLY = Mode.IDLE  # the one way out of stopped, taken by ModeMachine.reset and nothing else
+# collaborative control is off in these (it is on only where the arm may follow the hand)
+NOT_COLLABORATIVE = frozenset({Mode.ZERO, Mode.STOPPED, Mode.IDLE})
+HOLDING = frozenset({Mode.STOPPED, Mode.IDLE})  # the arm holds: nothing is sent, nothing parks
 
 
 class ModeError(ValueError):
@@ -44,19 +59,20 @@ class StopLatched(ModeError):
 
 @dataclass
 class ModeMachine:
-    mode: str = "zero"
+    mode: Mode = Mode.ZERO
     collaborative: bool = False
     history: list[tuple[str, str, str]] = field(default_factory=list)  # (from, to, why)
     stop_cause: str | None = None  # while stopped: why (the latest stop act or report)
 
-    def change(self, to: str, why: str = "") -> bool:
+    def change(self, to: Mode | str, why: str = "") -> bool:
         """Change mode; returns False when already there, raises ModeError when not allowed (StopLatched
         for any request while stopped: only reset() leaves it). Entering stopped records why as its cause."""
         if to not in MODES:
             raise ModeError(f"unknown mode {to!r} (known: {', '.join(MODES)})")
-        if self.mode == "stopped" and to != "stopped":
+        to = Mode(to)
+        if self.mode == Mode.STOPPED and to != Mode.STOPPED:
             raise StopLatched(to, self.stop_cause)
-        if to == "stopped":
+        if to == Mode.STOPPED:
             self.stop_cause = why or "stopped"  # a new stop act while stopped updates the cause
         if to == self.mode:
             return False
@@ -68,14 +84,14 @@ class ModeMachine:
     def reset(self, why: str = "operator reset") -> str | None:
         """The operator's Reset: stopped -> idle, collaborative off; returns the cause it cleared (None
         when not stopped: nothing changes)."""
-        if self.mode != "stopped":
+        if self.mode != Mode.STOPPED:
             return None
         cause, self.stop_cause = self.stop_cause, None
         self._enter(RESET_ONLY, why)
         return cause
 
-    def _enter(self, to: str, why: str) -> None:
+    def _enter(self, to: Mode, why: str) -> None:
         self.history.append((self.mode, to, why))
         self.mode = to
-        if to in ("zero", "stopped", "idle"):
+        if to in NOT_COLLABORATIVE:
             self.collaborative = False

@@ -8,24 +8,34 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from enum import StrEnum
+from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 
 from palmpick.errors import PalmpickError
 
 if TYPE_CHECKING:
     from palmpick.arm.model import ArmModel
 
-PICK_PHASES = (
-    "idle",
-    "closing",
-    "cutting",
-    "twisting",
-    "carrying",
-    "releasing",
-    "returning",
-    "done",
-    "aborted",
-)
+
+class PickPhase(StrEnum):
+    """The pick sequence's phases, named as the lower computer names them on the wire (firmware/core/
+    harvest.hpp `Phase`, `phase_name` in harvest.cpp; the `A` line of docs/protocol.md) and in order.
+    A StrEnum: each member is its wire string, so JSON, MCAP and the line protocol carry it unchanged."""
+
+    IDLE = "idle"
+    CLOSING = "closing"
+    CUTTING = "cutting"
+    TWISTING = "twisting"
+    CARRYING = "carrying"
+    RELEASING = "releasing"
+    RETURNING = "returning"
+    DONE = "done"
+    ABORTED = "aborted"
+
+
+PICK_PHASES: tuple[str, ...] = tuple(p.value for p in PickPhase)
+# no pick running: the phases from which a new pick may start, and in which a running one has ended
+PICK_AT_REST: frozenset[str] = frozenset({PickPhase.IDLE, PickPhase.DONE, PickPhase.ABORTED})
 
 
 @dataclass(frozen=True)
@@ -68,11 +78,24 @@ class RobotStopped(PalmpickError):
     """The robot refused a motion command because its stop is latched; only reset_stop() releases it."""
 
 
+ClockKind = Literal["simulated", "wall"]
+
+
 @dataclass(frozen=True)
 class Capabilities:
+    """What a backend declares about itself; the session builder (session.py) wires a session by these,
+    never by probing the robot object's attributes."""
+
     can_pick: bool  # the direct Dynamixel bus has no knife nor PWM servos: it cannot pick
     reports_fruit_held: bool
     name: str
+    # "simulated": the robot runs its own clock (`clock`, `advance_to(t_s)`: the physics runs only when
+    # advanced); "wall": a real arm, running by itself on the host's monotonic clock
+    clock: ClockKind = "wall"
+    camera: bool = False  # the robot renders its own camera (the simulator's); else a capture device, if any
+    # the robot talks the lower computer's line protocol over `link` (link/transport.py SerialLink): its
+    # lines (commands, acks, state) can be observed with the link's on_line callback
+    serial_lines: bool = False
 
 
 @runtime_checkable

@@ -23,14 +23,13 @@ pytest.importorskip("mujoco")
 
 @pytest.fixture
 def rig(config):
-    from palmpick.control.loop import ControlLoop
-    from palmpick.remote.robot_station import RobotStation
+    from palmpick.remote.robot_station import RobotStation, station_loop
     from palmpick.robots.sim.robot import SimRobot
     from palmpick.robots.sim.scene import make_scene
 
     port = free_port()
     robot = SimRobot(config, make_scene(config, 2, 1))
-    loop = ControlLoop(config, robot, robot.clock)
+    loop = station_loop(config, robot)
     st = RobotStation("r1", loop, ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",)))
     st.start()
     ops = []

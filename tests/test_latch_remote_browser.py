@@ -20,18 +20,15 @@ pytest.importorskip("mujoco")
 
 
 def test_the_operator_page_resets_a_remote_stop_in_two_steps(config):
-    from palmpick.control.loop import ControlLoop
     from palmpick.hmi.server import OperatorInterface, ServeOptions
     from palmpick.remote.operator_page import RobotSwitch, operator_extras
-    from palmpick.remote.robot_station import RobotStation
+    from palmpick.remote.robot_station import RobotStation, station_loop
     from palmpick.robots.sim.robot import SimRobot
     from palmpick.robots.sim.scene import make_scene
 
     port = free_port()
     robot = SimRobot(config, make_scene(config, 1, 1))
-    st = RobotStation(
-        "r1", ControlLoop(config, robot, robot.clock), ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",))
-    )
+    st = RobotStation("r1", station_loop(config, robot), ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",)))
     st.start()
     op = OperatorStation("op-a", "r1", ZenohOptions(connect=(f"tcp/127.0.0.1:{port}",)), config)
     ui = None

@@ -28,14 +28,13 @@ need_extra("mujoco")
 
 @pytest.fixture
 def rig(config):
-    from palmpick.control.loop import ControlLoop
-    from palmpick.remote.robot_station import RobotStation
+    from palmpick.remote.robot_station import RobotStation, station_loop
     from palmpick.robots.sim.robot import SimRobot
     from palmpick.robots.sim.scene import make_scene
 
     port = free_port()
     robot = SimRobot(config, make_scene(config, 2, 1))
-    loop = ControlLoop(config, robot, robot.clock)
+    loop = station_loop(config, robot)
     st = RobotStation("r1", loop, ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",)))
     st.start()
     ops = []
@@ -350,9 +349,8 @@ def test_a_crashed_operator_loses_the_lease_and_the_robot_holds(rig):
 
 
 def test_one_operator_switches_between_two_robots(config):
-    from palmpick.control.loop import ControlLoop
     from palmpick.remote.operator_station import discover_robots
-    from palmpick.remote.robot_station import RobotStation
+    from palmpick.remote.robot_station import RobotStation, station_loop
     from palmpick.robots.sim.robot import SimRobot
     from palmpick.robots.sim.scene import make_scene
 
@@ -360,9 +358,7 @@ def test_one_operator_switches_between_two_robots(config):
     for rid in ("r1", "r2"):
         port = free_port()
         robot = SimRobot(config, make_scene(config, 1, 1))
-        st = RobotStation(
-            rid, ControlLoop(config, robot, robot.clock), ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",))
-        )
+        st = RobotStation(rid, station_loop(config, robot), ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",)))
         st.start()
         stations.append(st)
         ports.append(port)

@@ -24,7 +24,7 @@ from palmpick.arm.model import ArmModel
 from palmpick.arm.selection import solve_fast
 from palmpick.hand.config import SIDES
 from palmpick.hand.frame import Hand, HandFrame, InteractionBox
-from palmpick.mapping import MapResult, Mapper, MappingConfig
+from palmpick.mapping import Mapper, MappingConfig, MapResult
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain, FilterConfig
 from palmpick.signal.taps import Tap

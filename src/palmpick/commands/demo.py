@@ -14,6 +14,7 @@ import argparse
 import sys
 import threading
 import time
+from typing import Any
 
 from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, input_file, output_file, tcp_port
 from palmpick.errors import InputError, PalmpickError
@@ -94,17 +95,11 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
         f"{args.fruits} fruit",
     )
     ui = None if args.headless else _open_interface(args, cfg, mission, lock)
-    recorder = None
-    if args.record:  # every event of the loop and every raw frame of the operator (palmpick.record)
-        from palmpick.record.mcap_writer import SessionRecorder
+    from palmpick.session import open_recorder
 
-        recorder = SessionRecorder(
-            args.record, cfg, extra_metadata={"command": "demo", "seed": str(args.seed)}
-        )
-        recorder.attach(mission.loop.bus)
-        from palmpick.record.acks import tap_acks
-
-        tap_acks(mission.loop, mission.sim)  # each ack's response time, for the report's Table 4
+    # every event of the loop (each ack's response time too, for the report's Table 4) and every raw frame
+    # of the operator (palmpick.record)
+    recorder = open_recorder(args.record, cfg, mission.loop.bus, {"command": "demo", "seed": str(args.seed)})
     if ui is not None or recorder is not None:
         # the operator's raw frames on the bus ("hand/frame"): the page's hand monitor and the recording
         from palmpick.record.leap_json import FRAME_TOPIC, frame_to_leap_json
@@ -178,8 +173,7 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
 
 def _other_hand(args: argparse.Namespace, cfg) -> int:
     """A live or recorded hand steering the simulated arm (on the frames' clock) or a real one (wall clock)."""
-    from palmpick.control.clock import WallClock
-    from palmpick.control.loop import ControlLoop
+    from palmpick.session import build_session, simulated
 
     if args.hand.startswith("replay:"):
         from palmpick.hand.sources.replay import ReplaySource
@@ -193,24 +187,13 @@ def _other_hand(args: argparse.Namespace, cfg) -> int:
         )
     else:
         raise PalmpickError(f"unknown --hand {args.hand!r} (known: synthetic, leap, leap:URL, replay:FILE)")
-    sim = None
-    if args.robot == "sim":
-        from palmpick.robots.sim.robot import SimRobot
-        from palmpick.robots.sim.scene import make_scene
+    from palmpick.robots.spec import open_robot
 
-        sim = SimRobot(cfg, make_scene(cfg, args.fruits, args.seed))
-        robot, clock = sim, sim.clock
-    else:
-        from palmpick.robots.spec import open_robot
-
-        robot, clock = open_robot(args.robot, cfg).robot, WallClock()
-    loop = ControlLoop(
-        cfg,
-        robot,
-        clock,
-        loop_mode=args.loop_mode,
-        wait=(lambda dt: sim.advance_to(sim.clock.now_s() + dt)) if sim else time.sleep,
-    )
+    robot = open_robot(args.robot, cfg, args.fruits, args.seed).robot
+    # the simulated arm runs on the frames' clock, a real one on the wall clock (in_basket, violations:
+    # the simulator's own counters, for the report)
+    sim: Any = simulated(robot)
+    loop = build_session(cfg, robot, loop_mode=args.loop_mode).loop
     _say(
         args,
         {"type": "start", "robot": robot.capabilities.name, "hand": args.hand},

@@ -12,7 +12,6 @@ import os
 import signal
 import threading
 import time
-from pathlib import Path
 
 from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, output_file, positive_float
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
@@ -63,28 +62,20 @@ def make_robot(spec: str, cfg, fruits: int, seed: int):
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")  # the camera renders headless
     from palmpick.config import load_config
-    from palmpick.control.loop import ControlLoop
-    from palmpick.remote.robot_station import RobotStation
+    from palmpick.remote.robot_station import RobotStation, station_session
 
     priority = set_priority(args.priority)  # before any thread starts: threads inherit it
     cfg = load_config(args.config)
     rcfg = cfg.remote
     zopts = zenoh_options(args, args.id, operators=tuple(args.operator), watchers=args.watchers)
     robot = make_robot(args.robot, cfg, args.fruits, args.seed)
-    from palmpick.control.clock import WallClock
-
     # the simulator brings its own clock (the station runs it in real time); a real arm runs on the wall
-    loop = ControlLoop(cfg, robot, getattr(robot, "clock", None) or WallClock())
-    recorder = None
-    if args.record:
-        from palmpick.record.mcap_writer import SessionRecorder
-
-        recorder = SessionRecorder(args.record, cfg, extra_metadata={"remote_robot": args.id})
-        recorder.attach(loop.bus)
+    session = station_session(cfg, robot, record=args.record, metadata={"remote_robot": args.id})
+    loop = session.loop
     try:
         station = RobotStation(args.id, loop, zopts, rcfg, on_event=_printer())
         camera = None
-        if not args.no_camera and rcfg.camera_hz > 0 and args.robot == "sim":
+        if not args.no_camera and rcfg.camera_hz > 0 and robot.capabilities.camera:
             from palmpick.robots.sim.camera_process import CameraProcess
 
             camera = station.camera = CameraProcess(robot, station.lock, rcfg.camera_size)
@@ -92,9 +83,7 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, lambda *_: done.set())
         station.start()
     except BaseException:
-        if recorder is not None:  # the station never ran (a port in use...): no empty session left
-            recorder.close()
-            Path(args.record).unlink(missing_ok=True)
+        session.close_recorder(remove=True)  # the station never ran (a port in use...): no empty session
         raise
     emit(
         {
@@ -121,8 +110,7 @@ def run(args: argparse.Namespace) -> int:
         station.close()
         if camera is not None:
             camera.close()
-        if recorder is not None:
-            recorder.close()
+        session.close_recorder()
     ls = loop.stats
     emit(
         {"type": "summary"}

@@ -25,7 +25,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from palmpick.config import RobotConfig
 from palmpick.errors import PalmpickError
@@ -34,10 +34,14 @@ from palmpick.hmi.drag_hand import DraggedHand
 from palmpick.hmi.robot_view import RobotView, SharedCamera, keepout_of, view_of
 from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
 from palmpick.link.codec import LinkError
-from palmpick.record.acks import Stamp, tap_robot_acks
 from palmpick.record.leap_json import RecordedSource
 from palmpick.record.mcap_writer import SessionRecorder
+from palmpick.robots.base import Robot
 from palmpick.robots.spec import ROBOTS, OpenedRobot, RobotSpec, open_robot, parse_robot_spec
+from palmpick.session import Stamp, build_session, clock_for, simulated, watch_serial
+
+if TYPE_CHECKING:
+    from palmpick.control.loop import ControlLoop
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +57,9 @@ class LockedControl:
     `connected` (when given) says whether a robot is attached: with none, a request that would move an arm
     is refused with the reason, and the emergency stop has nothing to stop."""
 
-    def __init__(self, loop: Any, lock: threading.RLock, connected: Callable[[], bool] | None = None) -> None:
+    def __init__(
+        self, loop: ControlLoop, lock: threading.RLock, connected: Callable[[], bool] | None = None
+    ) -> None:
         self._loop, self._lock = loop, lock
         self._connected = connected or (lambda: True)
 
@@ -113,25 +119,6 @@ def open_hand(spec: str) -> Any:
     raise PalmpickError(f"unknown --hand {spec!r} (known: {', '.join(HANDS)})")
 
 
-def tap_serial(link: Any, publish: Any, stamp: Stamp) -> None:
-    """Publish every line the host writes to the lower computer ("serial/tx") and reads back ("serial/rx"),
-    for the page's sent/received areas (paper 2.8.3) and the session. It wraps the two byte-level methods
-    of palmpick.link.transport.SerialLink on this one object; the link itself is not changed."""
-    write, readline = link._write, link._readline  # noqa: SLF001 - the only place whole lines pass
-
-    def _write(data: bytes) -> None:
-        write(data)
-        publish("serial/tx", stamp.us, {"line": data.decode("ascii", "replace").rstrip("\r\n")})
-
-    def _readline(deadline: float) -> bytes | None:
-        line = readline(deadline)
-        if line:
-            publish("serial/rx", stamp.us, {"line": line.decode("ascii", "replace").rstrip("\r\n")})
-        return line
-
-    link._write, link._readline = _write, _readline  # noqa: SLF001
-
-
 # what a robot raises when its device fails under it (a board unplugged, a bus gone): the session detaches
 # it and goes on; anything else is a bug, and stops the runner
 try:
@@ -151,7 +138,7 @@ class LiveSession:
     def __init__(
         self,
         config: RobotConfig,
-        loop: Any,
+        loop: ControlLoop,
         source: Iterable[HandFrame],
         recorder: SessionRecorder | None,
         opened: OpenedRobot | None,
@@ -160,12 +147,13 @@ class LiveSession:
         seed: int = 1,
         camera_spec: str = "auto",
         state_hz: float = 20.0,
+        stamp: Stamp | None = None,
     ) -> None:
         self.config, self.loop, self.source, self.recorder = config, loop, source, recorder
         self.fruits, self.seed, self.state_hz = fruits, seed, state_hz
         self.camera = SharedCamera(camera_spec)
         self.lock = threading.RLock()
-        self.stamp = Stamp()
+        self.stamp = stamp if stamp is not None else Stamp()
         self.interface: OperatorInterface | None = None
         self.error: BaseException | None = None
         self._switching = threading.Lock()  # one Connect / Disconnect at a time
@@ -175,12 +163,11 @@ class LiveSession:
         # (the runner stamps each frame it runs: the acks and serial lines are timed with it)
         if opened is not None:  # (None: `--robot none`, the operator connects one from the page)
             self._install(opened)
-            tap_robot_acks(loop, opened.robot, self.stamp)  # each command's ack ("joints/ack"), Table 4
         self._thread = threading.Thread(target=self._run, name="palmpick-runner", daemon=True)
 
     # -- the robot ---------------------------------------------------------------------------------------
     @property
-    def robot(self) -> Any:
+    def robot(self) -> Robot | None:
         return None if self._opened is None else self._opened.robot
 
     @property
@@ -193,11 +180,11 @@ class LiveSession:
     def _install(self, opened: OpenedRobot) -> None:
         """Make `opened` the session's robot (the caller holds the lock or the runner has not started)."""
         robot = opened.robot
-        if hasattr(robot, "link"):  # the lower computer: show and record the line protocol's traffic
-            tap_serial(robot.link, self.loop.bus.publish, self.stamp)
+        watch_serial(robot, self.loop.bus.publish, self.stamp)  # the lower computer's lines, if it talks so
         self._opened = opened
         # the simulator runs on its own clock, kept level with the wall clock frame by frame
-        self._sim_sync = (time.monotonic(), robot.clock.now_s()) if hasattr(robot, "advance_to") else None
+        sim = simulated(robot)
+        self._sim_sync = None if sim is None else (time.monotonic(), sim.clock.now_s())
 
     def view(self) -> RobotView:
         if self._opened is None:
@@ -233,7 +220,6 @@ class LiveSession:
                 if reopen and isinstance(exc, PalmpickError):
                     raise _after_reopen(exc, spec) from exc
                 raise
-            tap_robot_acks(self.loop, new.robot, self.stamp)
             with self.lock:
                 try:
                     self._refuse_during_pick("connect")
@@ -244,7 +230,7 @@ class LiveSession:
                 if old is not None:
                     _stop_quietly(old.robot)
                 self._install(new)
-                self.loop.attach(new.robot, state, *self._clock_for(new.robot))
+                self.loop.attach(new.robot, state, *clock_for(new.robot))
                 self._event("connected", new)
             if old is not None:
                 _close_quietly(old.robot)
@@ -285,11 +271,6 @@ class LiveSession:
         if self._opened is not None and self.loop.modes.mode == "drop":
             raise PalmpickError(f"{what}: a pick is running: wait for it to end, or press the emergency stop")
 
-    def _clock_for(self, robot: Any) -> tuple[Any, Callable[[float], None] | None]:
-        if hasattr(robot, "advance_to"):  # waiting = letting the physics run (park, stop-and-wait)
-            return robot.clock, lambda dt: robot.advance_to(robot.clock.now_s() + dt)
-        return _wall_clock(), None
-
     def _event(self, event: str, opened: OpenedRobot, detail: str = "") -> None:
         payload = {
             "event": event,
@@ -323,9 +304,10 @@ class LiveSession:
                     if robot is None:
                         continue  # the frame is on the bus already ("hand/frame"): the page still shows it
                     try:
-                        if self._sim_sync is not None:
+                        sim = simulated(robot)
+                        if self._sim_sync is not None and sim is not None:
                             t0, sim0 = self._sim_sync
-                            robot.advance_to(sim0 + time.monotonic() - t0)
+                            sim.advance_to(sim0 + time.monotonic() - t0)
                         self.loop.on_frame(frame)
                         now = time.monotonic()
                         if now >= next_state:
@@ -346,7 +328,7 @@ class LiveSession:
             except Exception:  # noqa: BLE001
                 log.exception("emergency stop after a runner failure failed too")
 
-    def _publish_state(self, robot: Any, t_us: int) -> None:
+    def _publish_state(self, robot: Robot, t_us: int) -> None:
         st = robot.state()
         self.loop.bus.publish(
             "joints/state",
@@ -372,7 +354,7 @@ class LiveSession:
         if self.interface is not None:
             self.interface.close()
         robot = self.robot
-        if park and self.error is None and robot is not None and hasattr(robot, "advance_to"):
+        if park and self.error is None and simulated(robot) is not None:
             with self.lock:
                 self.loop.park(timeout_s=5.0)
         if self.recorder is not None:
@@ -386,14 +368,14 @@ def _after_reopen(exc: PalmpickError, spec: RobotSpec) -> PalmpickError:
     return PalmpickError(f"{exc} (the connection to {spec.port} was closed to reopen it: not connected now)")
 
 
-def _stop_quietly(robot: Any) -> None:
+def _stop_quietly(robot: Robot) -> None:
     try:
         robot.stop()  # knife off first, then hold (every backend's stop)
     except Exception as exc:  # noqa: BLE001 - a robot that cannot be stopped is let go all the same
         log.warning("stopping %s failed: %s", robot.capabilities.name, exc)
 
 
-def _close_quietly(robot: Any) -> None:
+def _close_quietly(robot: Robot) -> None:
     try:
         robot.close()
     except Exception:  # noqa: BLE001
@@ -410,30 +392,29 @@ def start_live(
     seed: int = 1,
     camera_spec: str = "auto",
 ) -> LiveSession:
-    from palmpick.control.loop import ControlLoop
-
     options = options or ServeOptions()
     options.policy()  # a public host without a token fails here, before any device is opened
     opened = None if robot_spec == NO_ROBOT else open_robot(robot_spec, cfg, fruits, seed)
     source = open_hand(hand_spec)
-    robot = None if opened is None else opened.robot
-    if hasattr(robot, "advance_to"):
-        loop = ControlLoop(
-            cfg, robot, robot.clock, wait=lambda dt: robot.advance_to(robot.clock.now_s() + dt)
-        )
-    else:
-        loop = ControlLoop(cfg, robot, _wall_clock())
-    recorder = (
-        SessionRecorder(record, cfg, extra_metadata={"robot": robot_spec, "hand": hand_spec})
-        if record
-        else None
+    session = build_session(
+        cfg,
+        None if opened is None else opened.robot,
+        record=record,
+        metadata={"robot": robot_spec, "hand": hand_spec},
     )
-    if recorder is not None:
-        loop.bus.subscribe(recorder)
+    loop, recorder = session.loop, session.recorder
     # every raw frame goes on the bus as "hand/frame": the page's hand monitor and the recording use it
     source_for_loop: Iterable[HandFrame] = RecordedSource(source, loop.bus.publish)
     live = LiveSession(
-        cfg, loop, source_for_loop, recorder, opened, fruits=fruits, seed=seed, camera_spec=camera_spec
+        cfg,
+        loop,
+        source_for_loop,
+        recorder,
+        opened,
+        fruits=fruits,
+        seed=seed,
+        camera_spec=camera_spec,
+        stamp=session.stamp,
     )
     if opened is None:
         loop.detach("not connected")  # stopped; mode requests are refused until a robot is connected
@@ -450,9 +431,3 @@ def start_live(
     )
     ui = OperatorInterface(LockedControl(loop, live.lock, live.connected), loop.bus, cfg, options, extras)
     return live.start(ui)
-
-
-def _wall_clock():
-    from palmpick.control.clock import WallClock
-
-    return WallClock()

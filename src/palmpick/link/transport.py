@@ -17,6 +17,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 from palmpick.errors import DeviceNotFound
 from palmpick.link.codec import LINE_MAX, BadLine, LinkError, Refused, Reply, encode, parse_reply
@@ -30,6 +31,12 @@ class LinkLost(LinkError):
 
 
 _ONCE = (b"d", b"b")  # lines that must not run twice (a second pick, a second drop)
+
+Direction = Literal["tx", "rx"]  # host -> lower computer, lower computer -> host
+
+
+def _text(line: bytes) -> str:
+    return line.decode("ascii", "replace").rstrip("\r\n")
 
 
 @dataclass
@@ -80,6 +87,9 @@ class SerialLink:
         # called with every line put on the wire (the fault benchmark and tests compare it with what the
         # firmware executed)
         self.on_send: Callable[[bytes], None] | None = None
+        # called with every whole line that went out ("tx", after the port took it) or came in ("rx"),
+        # decoded and without its line end: the interface's sent/received areas (paper 2.8.3) and the session
+        self.on_line: Callable[[Direction, str], None] | None = None
 
     # -- connection -------------------------------------------------------------------------------------
     def open(self) -> None:
@@ -135,6 +145,8 @@ class SerialLink:
             self._ser.write(data)
         except (serial.SerialException, OSError) as exc:
             raise _Gone(str(exc)) from exc
+        if self.on_line is not None:
+            self.on_line("tx", _text(data))
 
     def _readline(self, deadline: float) -> bytes | None:
         import serial
@@ -144,6 +156,8 @@ class SerialLink:
             if nl >= 0:
                 line = bytes(self._buf[: nl + 1])
                 del self._buf[: nl + 1]
+                if self.on_line is not None:
+                    self.on_line("rx", _text(line))
                 return line
             if len(self._buf) > 4 * LINE_MAX:  # garbage without a newline: drop it
                 self._buf.clear()

@@ -30,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from palmpick.config import RobotConfig
 from palmpick.control.loop import CAUSE_REMOTE_ESTOP, ControlLoop
 from palmpick.control.modes import StopLatched
 from palmpick.fields import is_integer
@@ -42,8 +43,30 @@ from palmpick.remote.messages import MessageError, Sender, decode, encode_image,
 from palmpick.remote.remote_trigger import RemoteTrigger, pick_from_event
 from palmpick.remote.watchdog import HoldWatchdog
 from palmpick.remote.zsession import ZenohOptions, open_session, robot_acl
+from palmpick.robots.base import Robot
+from palmpick.session import Session, build_session, simulated
+from palmpick.signal.chain import FilterChain
 
 log = logging.getLogger(__name__)
+
+
+def station_stages(cfg: RobotConfig) -> tuple[FilterChain, RemoteTrigger]:
+    """The frame path's stages on a robot station: an empty filter (the operator's station filtered) and
+    the operator's trigger (it detected the gesture; its picks arrive as events)."""
+    return FilterChain(cfg.filter.with_stages()), RemoteTrigger()
+
+
+def station_session(
+    cfg: RobotConfig, robot: Robot, *, record: str | None = None, metadata: dict[str, str] | None = None
+) -> Session:
+    """The session a robot station runs (session.py), its loop built with the station's stages."""
+    chain, trigger = station_stages(cfg)
+    return build_session(cfg, robot, record=record, metadata=metadata, filter=chain, trigger=trigger)
+
+
+def station_loop(cfg: RobotConfig, robot: Robot) -> ControlLoop:
+    """The loop of a robot station that records nothing (tests, benchmarks)."""
+    return station_session(cfg, robot).loop
 
 
 @dataclass
@@ -106,10 +129,14 @@ class RobotStation:
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self.session = None
-        # The operator filtered and detected the taps: the loop here must neither filter again nor detect.
-        loop.filter = type(loop.filter)(loop.cfg.filter.with_stages())
-        self.trigger = RemoteTrigger()
-        loop.trigger = self.trigger
+        # The operator filtered and detected the taps: the loop here must neither filter again nor detect;
+        # it was built with the station's stages (station_loop)
+        if not isinstance(loop.trigger, RemoteTrigger) or loop.filter.cfg.stages:
+            raise ValueError(
+                "a robot station drives a loop built with its own stages (an empty filter, the operator's "
+                "trigger): build it with palmpick.remote.robot_station.station_loop"
+            )
+        self.trigger: RemoteTrigger = loop.trigger
 
     # -- life cycle ---------------------------------------------------------------------------------
     def start(self) -> None:
@@ -526,7 +553,8 @@ class RobotStation:
         state_every = 1.0 / self.cfg.state_hz
         next_state = 0.0
         robot = self.loop.robot
-        advance = getattr(robot, "advance_to", None)
+        sim = simulated(robot)  # the simulator runs in real time here; a real arm runs by itself
+        advance = None if sim is None else sim.advance_to
         t0_wall, t0_sim = self.clock(), self.loop.clock.now_s()
         while not self._stop.is_set():
             try:

@@ -131,6 +131,20 @@ class Robot(Protocol):
     def close(self) -> None: ...
 
 
+class SimulatedClock(Protocol):
+    def now_s(self) -> float: ...
+
+
+@runtime_checkable
+class SimulatedRobot(Robot, Protocol):
+    """A robot that declares `clock = "simulated"`: it runs on its own clock, which moves only when
+    advanced (the MuJoCo arm)."""
+
+    clock: SimulatedClock
+
+    def advance_to(self, t_s: float) -> None: ...
+
+
 def checked_command(arm: ArmModel, joints_deg, speed_deg_s: float) -> list[float]:
     """What every real backend checks before it sends anything: 4 finite D-H angles inside the arm's limits
     and a positive speed. The safety gate upstream already keeps commands inside; this is the last line."""

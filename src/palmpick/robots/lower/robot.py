@@ -65,7 +65,7 @@ class LowerRobot:
         self.params = board_params(config, watchdog_ms)
         self.expected_hash = params_hash(self.params)
         self.capabilities = Capabilities(
-            can_pick=True, reports_fruit_held=False, name=f"lower computer on {port}"
+            can_pick=True, reports_fruit_held=False, name=f"lower computer on {port}", serial_lines=True
         )
         self.firmware: dict[str, str] = {}
         self.harvest_reports: list[Reply] = []

@@ -57,7 +57,9 @@ class SimRobot:
         self.cfg = cfg
         self.scene = scene
         self.clock = clock or SimClock()
-        self.capabilities = Capabilities(can_pick=True, reports_fruit_held=True, name="sim (MuJoCo)")
+        self.capabilities = Capabilities(
+            can_pick=True, reports_fruit_held=True, name="sim (MuJoCo)", clock="simulated", camera=True
+        )
         self.xml = build_mjcf(cfg, scene)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)

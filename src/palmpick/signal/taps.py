@@ -16,13 +16,37 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   It starts the double-tap duration of Table 4 and the palm gate's window; the 20 % level it replaced
   dated every onset 1-9 frames late (later for slower strokes).
 - The palm must stay slow during the tap (`max_palm_speed_mm_s` over onset..recognition): a sweeping,
-  waving or clapping hand produces dips but not taps.
+  waving or clapping hand produces dips but not taps. The gate is the maximum over the window of a running
+  median of the palm's speed over `palm_gate_median` successive spans: a bad palm sample spoils the span that
+  ends at it and the one that starts there, a span apart; two adjacent bad ones two neighbouring spans. A
+  median of 5 outvotes both, so one or two bad frames the outlier stage let through cannot veto a tap, while
+  a sweep, a wave or a flap stays fast over several spans and still vetoes it (flapping.json's fastest
+  median is 157 mm/s against the 150 gate: the thinnest margin in the recordings).
+- The detector sees a cleaned hand (palmpick.signal.outliers.HandOutliers, its own stage, whatever the
+  configurable [filter] stages are): a frame whose palm departs from its constant-velocity prediction by
+  more than `outlier_jump_mm` + 0.5 `outlier_accel_mm_s2` dt^2 (the tracker re-fitting its hand model
+  10-30 mm away) is rejected for that hand, for the fingertips' dips and the palm gate alike, up to
+  `outlier_max_hold` frames in a row (then it is a real displacement); a jump small enough to pass is found
+  at the next frame and its palm leaves the gate. A single fingertip sample whose dip stands more than
+  `tip_spike_mm` above (or below) both its neighbours (each at most `tip_spike_gap_s` away) is clipped to
+  the nearer neighbour when the next sample arrives (no latency: a tap is judged only on its way back up),
+  and a sample breaking away toward the palm waits one frame before it may end a tap: a one-frame spike is
+  no tap and cuts none in two, while a real tap's lowest point sits within ~1 mm of its neighbours in the
+  recordings (5-9 mm only for a 30 mm, 50 ms stroke at 54 fps, which the clip then measures a few mm
+  shallower). Both are counted (`rejected_frames`, `clipped_tips`, `rejected_per_s`), never dropped
+  silently.
+- A tap's depth is measured between levels, the medians over `level_span_s` around its lowest point and
+  around the rest's minimum, not between single samples (at 200 fps noise alone spanned ~8 mm), and a tap
+  has width: the sample before its lowest point already lies in its top half (a one-sample bump of noise,
+  or a spike riding the start of a stroke, has it at the bottom).
 - Dips of several fingers of one hand are one tap (fingers merged) when each bottoms out within `group_s` of
   another finger of the tap and the whole tap spans at most 2 `group_s`: in finger-tap-54fps's second tap the
   index, middle, ring and pinky bottom out in turn over 0.36 s. A finger already in a tap that dips again
   starts a new tap.
 - A double tap is two taps of one hand that share a finger whose two lowest points lie `min_gap_s` ..
-  `window_s` apart. A tap is used by at most one double tap.
+  `window_s` apart, the deeper at most `max_depth_ratio` (3) times the shallower: a double tap repeats one
+  stroke (the real taps: 41.8 and 34.5 mm), while an 8 mm flicker of noise beside a real 35 mm tap of a
+  following finger made a false pick at 60 fps. A tap is used by at most one double tap.
 - A frame whose timestamp does not advance, or with a non-finite palm or fingertip, raises SignalError and
   changes nothing.
 
@@ -39,9 +63,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from palmpick.errors import ConfigError
-from palmpick.fields import number, reject_unknown, table
+from palmpick.fields import integer, number, reject_unknown, table
 from palmpick.hand.frame import Hand, HandFrame
 from palmpick.signal.base import SignalError
+from palmpick.signal.outliers import HandOutliers
 
 
 @dataclass(frozen=True)
@@ -58,6 +83,21 @@ class TapConfig:
     group_s: float = 0.25
     window_s: float = 0.40
     min_gap_s: float = 0.08
+    # the detector's own outlier stage: a palm within 8 mm of its constant-velocity prediction plus
+    # 0.5 a dt^2 at 1 g is a hand's palm. 1 g, not the filter's 3 g: a reach's peak is ~5.8 A / T^2, 5.4 m/s^2
+    # for 150 mm in 0.4 s, and at 3 g a frame the tracker dropped (36 ms) lets a 20 mm jump through (19 mm of
+    # allowance) and its velocity then rejects the good frames after it. In ../shared/data/leap 1 g rejects
+    # no more than 3 frames of any recording beyond the glitches 3 g rejects (docs/hand-input.md).
+    outlier_jump_mm: float = 8.0
+    outlier_accel_mm_s2: float = 10_000.0
+    outlier_max_hold: int = 3
+    tip_spike_mm: float = 5.0
+    # the clip and its wait look at three samples no further apart than this each: a one-frame spike at
+    # >= 54 fps, even next to a dropped frame (37 ms); across a longer loss the neighbours say nothing
+    tip_spike_gap_s: float = 0.04
+    palm_gate_median: int = 5  # odd; 1 = the plain maximum
+    level_span_s: float = 0.02  # a tap's depth between medians over this span (see _finger_tap)
+    max_depth_ratio: float = 3.0  # the deeper tap of a double tap at most this many times the shallower
 
     def __post_init__(self) -> None:
         f = "trigger.tap."
@@ -73,6 +113,16 @@ class TapConfig:
         number(self.group_s, f + "group_s", lo=0.0, hi=1.0)
         number(self.window_s, f + "window_s", lo=0.0, lo_open=True, hi=2.0)
         number(self.min_gap_s, f + "min_gap_s", lo=0.0)
+        number(self.outlier_jump_mm, f + "outlier_jump_mm", lo=0.0, lo_open=True)
+        number(self.outlier_accel_mm_s2, f + "outlier_accel_mm_s2", lo=0.0)
+        integer(self.outlier_max_hold, f + "outlier_max_hold", lo=0, hi=100)
+        number(self.tip_spike_mm, f + "tip_spike_mm", lo=0.0, lo_open=True)
+        number(self.tip_spike_gap_s, f + "tip_spike_gap_s", lo=0.0, lo_open=True, hi=1.0)
+        integer(self.palm_gate_median, f + "palm_gate_median", lo=1, hi=21)
+        number(self.level_span_s, f + "level_span_s", lo=0.0, hi=0.1)
+        number(self.max_depth_ratio, f + "max_depth_ratio", lo=1.0)
+        if self.palm_gate_median % 2 == 0:
+            raise ConfigError(f + "palm_gate_median", f"must be odd, got {self.palm_gate_median}")
         if self.min_gap_s >= self.window_s:
             raise ConfigError(
                 f + "min_gap_s", f"must be below window_s {self.window_s}, got {self.min_gap_s}"
@@ -185,6 +235,9 @@ class TapDetector:
 
     def __init__(self, cfg: TapConfig | None = None):
         self.cfg = cfg or TapConfig()
+        c = self.cfg
+        self.outliers = HandOutliers(c.outlier_jump_mm, c.outlier_accel_mm_s2, c.outlier_max_hold)
+        self._frame_ts: deque[int] = deque(maxlen=512)  # device timestamps of the last second's frames
         self.reset()
 
     def reset(self) -> None:
@@ -192,9 +245,30 @@ class TapDetector:
         self._palms: dict[str, deque] = {}
         self._taps: dict[str, list[Tap]] = {}
         self._last_t: int | None = None
+        self.outliers.reset()
+
+    @property
+    def rejected_frames(self) -> int:
+        """Hand frames the outlier stage kept from the detector, since construction."""
+        return self.outliers.rejected_frames
+
+    @property
+    def clipped_tips(self) -> int:
+        return self.outliers.clipped_tips
+
+    def rejected_per_s(self) -> float:
+        """Rejected hand frames and clipped fingertip samples over the last second of device time."""
+        return self.outliers.per_s(self._last_t) if self._last_t is not None else 0.0
+
+    def frame_rate_hz(self) -> float:
+        """The tracker's frame rate over the last second of device time (0 until two frames came)."""
+        ts = self._frame_ts
+        if len(ts) < 2 or ts[-1] <= ts[0]:
+            return 0.0
+        return (len(ts) - 1) / ((ts[-1] - ts[0]) * 1e-6)
 
     def palm_speed(self, hk: str, t_from_us: int) -> float:
-        """Max palm speed (mm/s) since t_from_us, each over >= `speed_span_s`.
+        """Palm speed (mm/s) since t_from_us: the max of the running median of speeds over >= `speed_span_s`.
 
         The span keeps sensor noise out of the gate: 1 mm of palm noise over 60 ms reads as ~25 mm/s per axis,
         while a wave or a flap (>= 500 mm/s at its middle) stays far above the gate over any span this short.
@@ -205,7 +279,7 @@ class TapDetector:
             return 0.0
         ts = np.fromiter((h[0] for h in hist), dtype=np.int64, count=len(hist))
         ps = np.array([h[1] for h in hist])
-        best = 0.0
+        speeds: list[float] = []
         j = 0
         for i in range(len(ts)):
             if ts[i] < t_from_us:
@@ -213,7 +287,13 @@ class TapDetector:
             while j < i and ts[i] - ts[j + 1] >= span:
                 j += 1
             if j < i and ts[i] - ts[j] >= span:
-                best = max(best, float(np.linalg.norm(ps[i] - ps[j])) / ((ts[i] - ts[j]) * 1e-6))
+                speeds.append(float(np.linalg.norm(ps[i] - ps[j])) / ((ts[i] - ts[j]) * 1e-6))
+        if not speeds:
+            return 0.0
+        m = min(self.cfg.palm_gate_median, len(speeds) - (1 - len(speeds) % 2))  # odd, at most all of them
+        best = 0.0
+        for a in range(len(speeds) - m + 1):
+            best = max(best, sorted(speeds[a : a + m])[m // 2])
         return best
 
     @staticmethod
@@ -232,9 +312,14 @@ class TapDetector:
         self._check(frame, self._last_t)  # before any state changes
         t = frame.timestamp_us
         self._last_t = t
+        fts = self._frame_ts
+        fts.append(t)
+        while t - fts[0] > 1_000_000:
+            fts.popleft()
         new_taps: list[Tap] = []
         doubles: list[DoubleTap] = []
         horizon = int((cfg.max_down_s + cfg.max_up_s + 0.3) * 1e6)
+        gap_us = int(cfg.tip_spike_gap_s * 1e6)
         seen_hands = set()
         for hand in frame.hands:
             hk = hand_key(hand)
@@ -243,6 +328,11 @@ class TapDetector:
             ph = self._palms.setdefault(hk, deque(maxlen=512))
             if ph and t - ph[-1][0] > horizon:
                 ph.clear()  # the hand was gone: its old motion says nothing about now
+                self.outliers.forget(hk)
+            if not self.outliers.accept(hk, t, palm):
+                continue  # counted there: neither this palm nor these fingertips' dips reach the detector
+            if self.outliers.retro and ph:
+                ph.pop()  # the frame before was the outlier: its palm leaves the gate (its dips meet the clip)
             ph.append((t, palm))
             while ph and t - ph[0][0] > horizon:
                 ph.popleft()
@@ -266,6 +356,13 @@ class TapDetector:
                 while tr.t and t - tr.t[0] > horizon:
                     tr.t.popleft()
                     tr.d.popleft()
+                if len(tr.d) >= 3 and t - tr.t[-2] <= gap_us and tr.t[-2] - tr.t[-3] <= gap_us:
+                    self._clip(tr.d, t)
+                    # a sample that breaks away from the last two by more than tip_spike_mm toward the palm may
+                    # be a spike: the next sample says (the clip above); judging the return on it would cut a
+                    # tap in the middle of its stroke into two
+                    if 2.0 * tr.d[-2] - tr.d[-3] - d > cfg.tip_spike_mm:
+                        continue
                 # nothing to judge until the dip has come back by min_return_mm from its deepest point
                 if max(tr.d) - d < cfg.min_return_mm:
                     continue
@@ -285,6 +382,25 @@ class TapDetector:
         for key in [k for k, tr in self._fingers.items() if tr.t and t - tr.t[-1] > horizon]:
             del self._fingers[key]
         return new_taps, doubles
+
+    @staticmethod
+    def _level(d: np.ndarray, ts: np.ndarray, i: int, half_us: int) -> float:
+        near = d[(ts >= ts[i] - half_us) & (ts <= ts[i] + half_us)]
+        return _median(near) if len(near) > 1 else float(d[i])
+
+    def _clip(self, dq: deque, t: int) -> None:
+        """Clip the previous dip sample to its neighbours when it stands alone more than tip_spike_mm away."""
+        a, b, c = dq[-3], dq[-2], dq[-1]
+        lim = self.cfg.tip_spike_mm
+        hi = a if a > c else c
+        lo = c if a > c else a
+        if b > hi + lim:
+            dq[-2] = hi
+        elif b < lo - lim:
+            dq[-2] = lo
+        else:
+            return
+        self.outliers.note_tip(t)
 
     def _finger_tap(self, key: tuple[str, str], tr: _FingerTrack, t: int) -> Tap | None:
         cfg = self.cfg
@@ -308,12 +424,28 @@ class TapDetector:
         for _ in range(k + 1):
             tr.t.popleft()
             tr.d.popleft()
+        # Depth between levels, not single samples: the median of the samples within level_span_s / 2 of the
+        # lowest point and of the window's minimum. At 200 fps the extremes of 100 noisy samples at rest lie
+        # ~8 mm apart (dip noise ~1.3 mm): single samples there made taps of noise. Below 1 / level_span_s
+        # fps (50 fps) each level is its one sample, as before.
+        half = int(cfg.level_span_s * 5e5)
+        base, peak = self._level(d, ts, j, half), self._level(d, ts, k, half)
+        depth = peak - base
         if not (cfg.min_depth_mm <= depth <= cfg.max_depth_mm):
+            return None
+        # A tap has width: the sample before its lowest point already lies in its top half. A one-sample
+        # bump (noise, or a fingertip spike riding the start of a stroke) has it at the bottom; a stroke
+        # sampled at least twice in its last half-down time has it up there (a 64 ms stroke at 60 fps: the
+        # frame before the lowest point is at 84 % of the depth). Judged only where both neighbours of the
+        # lowest sample are frames next to it.
+        gap = int(cfg.tip_spike_gap_s * 1e6)
+        # (next to a loss of the hand the lowest sample seen says nothing of the stroke's width)
+        if d[k - 1] < base + 0.5 * depth and ts[k] - ts[k - 1] <= gap and ts[k + 1] - ts[k] <= gap:
             return None
         # Speed of the stroke from its 20 % to its 80 % level: the window's minimum alone would date the onset
         # by whichever noisy sample happened to be lowest and make a quick tap look slow, and a 10 % level of
         # a 12 mm tap lies inside the tip's ~0.5 mm noise.
-        l20, l80 = d[j] + 0.2 * depth, d[j] + 0.8 * depth
+        l20, l80 = base + 0.2 * depth, base + 0.8 * depth
         lo = j + int(np.flatnonzero(d[j : k + 1] <= l20)[-1])
         hi = lo + int(np.flatnonzero(d[lo : k + 1] >= l80)[0])
         # crossing times interpolated between samples: at 54 fps whole frames would add up to 37 ms to a
@@ -371,6 +503,10 @@ class TapDetector:
         for first in self._taps.get(hk, []):
             if first is second or first.used:
                 continue
+            if max(first.depth_mm, second.depth_mm) > cfg.max_depth_ratio * min(
+                first.depth_mm, second.depth_mm
+            ):
+                continue  # a double tap repeats one stroke: not a noise-deep flicker beside a real tap
             # the two lowest points of the same finger, one in each tap, must lie min_gap_s..window_s apart
             common = {
                 f

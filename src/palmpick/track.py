@@ -142,6 +142,13 @@ class FramePath:
         self.filter.reset()
         self.trigger.reset()
 
+    def tracker_stats(self) -> dict[str, Any]:
+        """The tracker's frame rate and the frames the detector's outlier stage rejected (the hand panel's
+        readout); empty when the detector is the operator station's (it ran there)."""
+        if isinstance(self.trigger, PickTrigger):
+            return self.trigger.tracker_stats()
+        return {}
+
     def set_gesture(self, gesture: str) -> None:
         """The harvest gesture the operator chose (paper 2.8.3, the settings window): a new trigger."""
         current = self.trigger

@@ -436,7 +436,7 @@ class ControlLoop:
                 "hand/raw",
                 t_us,
                 {"palm": list(hand.palm_position), "side": hand.side, "confidence": hand.confidence}
-                | self.trigger.tracker_stats(),
+                | self.path.tracker_stats(),
             )
         if why is not None:
             return None, why

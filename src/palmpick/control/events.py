@@ -56,7 +56,7 @@ class EventBus:
 class LoopControl(Protocol):
     """What an operator interface may ask of a running loop."""
 
-    def set_mode(self, mode: str) -> None: ...  # "zero" | "ready" | "drop"
+    def set_mode(self, mode: str) -> None: ...  # a control/modes.py Mode the operator may ask for
 
     def set_collaborative(self, on: bool) -> None: ...
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from palmpick.control.pick_config import PickSequence
+from palmpick.robots.base import PICK_AT_REST, PickPhase
 
 log = logging.getLogger(__name__)
 
@@ -21,7 +22,7 @@ Pose = tuple[float, float, float, float]
 
 @dataclass(frozen=True)
 class PickOutputs:
-    phase: str
+    phase: PickPhase
     gripper_us: int
     twist_us: int
     knife_on: bool
@@ -32,7 +33,7 @@ class PickOutputs:
 class PickRunner:
     def __init__(self, seq: PickSequence) -> None:
         self.seq = seq
-        self.phase = "idle"
+        self.phase: PickPhase = PickPhase.IDLE
         self.picks_done = 0
         self.error: str | None = None
         self._t0 = 0.0  # start of the current phase
@@ -73,7 +74,7 @@ class PickRunner:
 
     @property
     def running(self) -> bool:
-        return self.phase not in ("idle", "done", "aborted")
+        return self.phase not in PICK_AT_REST
 
     def start(self, t_s: float, hold_deg: Pose, return_deg: Pose) -> None:
         if self.running:
@@ -83,29 +84,29 @@ class PickRunner:
         self._knife_s = 0.0
         self._knife_since = None
         self.error = None
-        self._enter("closing", t_s)
+        self._enter(PickPhase.CLOSING, t_s)
 
     def stop(self, t_s: float, why: str = "stop") -> None:
         """Knife off first, then the phase ends; the arm holds where it is (the robot's job)."""
         self._knife_off(t_s)
         if self.running:
             self.error = why
-            self._enter("aborted", t_s)
+            self._enter(PickPhase.ABORTED, t_s)
 
     @property
     def speed_deg_s(self) -> float:
         """The carry speed, never above the moving speed the host last sent (speed_cap_deg_s)."""
         return min(self.seq.carry_speed_deg_s, self.speed_cap_deg_s)
 
-    def _enter(self, phase: str, t_s: float) -> None:
+    def _enter(self, phase: PickPhase, t_s: float) -> None:
         log.debug("pick phase %s -> %s at %.3f s", self.phase, phase, t_s)
         self.phase = phase
         self._t0 = t_s
         drop = self.seq.drop_pose_deg
-        if phase == "carrying":  # back out of the tree, swing over, down to the basket
+        if phase == PickPhase.CARRYING:  # back out of the tree, swing over, down to the basket
             self._path = [*self._via(self._hold[0]), *self._via(drop[0]), drop]
 
-        elif phase == "returning":
+        elif phase == PickPhase.RETURNING:
             self._path = [*self._via(drop[0]), *self._via(self._return[0]), self._return]
 
     def _knife_off(self, t_s: float) -> None:
@@ -122,12 +123,12 @@ class PickRunner:
         el_ms = (t_s - self._t0) * 1000.0
         goal: Pose | None = None
         speed = self.speed_deg_s
-        if self.phase == "closing":
+        if self.phase == PickPhase.CLOSING:
             self.gripper_us = s.gripper_closed_us
             goal = self._hold
             if el_ms >= s.close_ms:
-                self._enter("cutting", t_s)
-        if self.phase == "cutting":
+                self._enter(PickPhase.CUTTING, t_s)
+        if self.phase == PickPhase.CUTTING:
             goal = self._hold
             # interlock: gripper closed (commanded, and its closing time has passed), bounded on-time
             may_cut = (
@@ -137,30 +138,30 @@ class PickRunner:
                 self._knife_since = t_s
             if (t_s - self._t0) * 1000.0 >= s.cut_ms or not may_cut:
                 self._knife_off(t_s)
-                self._enter("twisting", t_s)
-        if self.phase == "twisting":
+                self._enter(PickPhase.TWISTING, t_s)
+        if self.phase == PickPhase.TWISTING:
             goal = self._hold
             self.twist_us = s.twist_twisted_us
             if (t_s - self._t0) * 1000.0 >= s.twist_ms:
-                self._enter("carrying", t_s)
-        if self.phase == "carrying":
+                self._enter(PickPhase.CARRYING, t_s)
+        if self.phase == PickPhase.CARRYING:
             # the stalk is off: untwist on the way so the jaws open sideways over the basket
             self.twist_us = s.twist_neutral_us
             goal, arrived = self._move(measured_deg)
             if arrived:
-                self._enter("releasing", t_s)
+                self._enter(PickPhase.RELEASING, t_s)
             elif (t_s - self._t0) * 1000.0 >= s.move_timeout_ms:  # the firmware's t_move_max, the same rule
                 self.stop(t_s, "carry_timeout")
-        if self.phase == "releasing":
+        if self.phase == PickPhase.RELEASING:
             goal = s.drop_pose_deg
             self.gripper_us = s.gripper_open_us
             if (t_s - self._t0) * 1000.0 >= s.release_ms:
-                self._enter("returning", t_s)
-        if self.phase == "returning":
+                self._enter(PickPhase.RETURNING, t_s)
+        if self.phase == PickPhase.RETURNING:
             goal, arrived = self._move(measured_deg)
             if arrived:
                 self.picks_done += 1
-                self._enter("done", t_s)
+                self._enter(PickPhase.DONE, t_s)
             elif (t_s - self._t0) * 1000.0 >= s.move_timeout_ms:
                 self.stop(t_s, "return_timeout")
         knife = self._knife_since is not None

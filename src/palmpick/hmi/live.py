@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from palmpick.config import RobotConfig
+from palmpick.control.modes import Mode
 from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
 from palmpick.hmi.drag_hand import DraggedHand
@@ -268,7 +269,7 @@ class LiveSession:
         return f"{why}: {old.robot.capabilities.name}"
 
     def _refuse_during_pick(self, what: str) -> None:
-        if self._opened is not None and self.loop.modes.mode == "drop":
+        if self._opened is not None and self.loop.modes.mode == Mode.DROP:
             raise PalmpickError(f"{what}: a pick is running: wait for it to end, or press the emergency stop")
 
     def _event(self, event: str, opened: OpenedRobot, detail: str = "") -> None:

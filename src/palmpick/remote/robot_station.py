@@ -32,7 +32,7 @@ from typing import Any
 
 from palmpick.config import RobotConfig
 from palmpick.control.loop import CAUSE_REMOTE_ESTOP, ControlLoop
-from palmpick.control.modes import StopLatched
+from palmpick.control.modes import Mode, StopLatched
 from palmpick.fields import is_integer
 from palmpick.hand.frame import HandFrame
 from palmpick.remote import keys
@@ -235,7 +235,7 @@ class RobotStation:
             self.stats.last_hold = {"hold": reason} | extra
             self.hold_reason = reason
             try:
-                if self.loop.modes.mode == "ready":
+                if self.loop.modes.mode == Mode.READY:
                     self.loop.set_collaborative(False)
             except ValueError as exc:
                 log.warning("hold: %s", exc)
@@ -525,7 +525,7 @@ class RobotStation:
             joints = list(self.loop.robot.state().joints_deg)
         if first:
             self._status("estop", by=by)
-        return {"stopped": mode == "stopped", "mode": mode, "joints_deg": joints, "by": by}
+        return {"stopped": mode == Mode.STOPPED, "mode": mode, "joints_deg": joints, "by": by}
 
     def _estop_from(self, key: str, payload) -> tuple[str, tuple[str, int] | None]:
         """Who asked; a stop that cannot be parsed still stops (safety first), it just cannot be deduplicated."""

@@ -14,11 +14,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 from palmpick.config import RobotConfig
 from palmpick.control.clock import Clock, WallClock
 from palmpick.control.events import EventBus
+from palmpick.link.transport import Direction, SerialLink
 from palmpick.robots.base import Robot, SimulatedRobot
 
 if TYPE_CHECKING:
@@ -28,6 +29,12 @@ if TYPE_CHECKING:
     from palmpick.track import Detector
 
 Wait = Callable[[float], None]
+
+
+class LineRobot(Protocol):
+    """A robot that declares `serial_lines`: it talks the lower computer's line protocol over `link`."""
+
+    link: SerialLink
 
 
 class Stamp:
@@ -58,8 +65,12 @@ def watch_serial(robot: Robot, publish: Callable[[str, int, dict[str, Any]], Non
     for the page's sent/received areas (paper 2.8.3) and the recording. No-op for other robots."""
     if not robot.capabilities.serial_lines:
         return
-    link = robot.link  # type: ignore[attr-defined] - declared by capabilities.serial_lines
-    link.on_line = lambda direction, line: publish(f"serial/{direction}", stamp.us, {"line": line})
+    link = cast(LineRobot, robot).link  # declared by capabilities.serial_lines
+
+    def on_line(direction: Direction, line: str) -> None:
+        publish(f"serial/{direction}", stamp.us, {"line": line})
+
+    link.on_line = on_line
 
 
 def open_recorder(
@@ -112,7 +123,7 @@ def build_session(
     clock, wait = clock_for(robot)
     loop = ControlLoop(
         cfg,
-        robot,  # type: ignore[arg-type] - None: the session starts with no robot (`serve --robot none`)
+        robot,  # type: ignore[arg-type]  # None: the session starts with no robot (`serve --robot none`)
         clock,
         loop_mode=loop_mode,
         wait=wait,

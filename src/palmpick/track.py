@@ -142,6 +142,10 @@ class FramePath:
         self.filter.reset()
         self.trigger.reset()
 
+    def gesture(self) -> str | None:
+        """The harvest gesture this path's trigger detects; None when the operator's station detects it."""
+        return self.trigger.cfg.gesture if isinstance(self.trigger, PickTrigger) else None
+
     def tracker_stats(self) -> dict[str, Any]:
         """The tracker's frame rate and the frames the detector's outlier stage rejected (the hand panel's
         readout); empty when the detector is the operator station's (it ran there)."""

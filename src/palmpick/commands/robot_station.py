@@ -63,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")  # the camera renders headless
     from palmpick.config import load_config
     from palmpick.remote.robot_station import RobotStation, station_session
+    from palmpick.session import simulated
 
     priority = set_priority(args.priority)  # before any thread starts: threads inherit it
     cfg = load_config(args.config)
@@ -118,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         | {
             "max_step_ratio": ls.max_step_ratio,
             "picks": [{"accepted": p.accepted, "refusal": p.refusal, "result": p.result} for p in loop.picks],
-            "sim_violations": getattr(robot, "violations", None),
+            "sim_violations": None if simulated(robot) is None else robot.violations,  # type: ignore[attr-defined]
             "joints_deg": list(robot.state().joints_deg),
             "mode": loop.modes.mode,
         }

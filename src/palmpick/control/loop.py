@@ -222,7 +222,7 @@ class ControlLoop:
         self.tracking = False
         self._acks_since_pick = []
         self.path.reset()
-        self._latch(CAUSE_BOARD_AT_CONNECT if getattr(state, "stopped", False) else CAUSE_CONNECTED)
+        self._latch(CAUSE_BOARD_AT_CONNECT if state.stopped else CAUSE_CONNECTED)
         self._publish("safety", 0, {"hold": "robot_switched"})
         self._publish(
             "mode", 0, {"mode": Mode.STOPPED, "collaborative": False, "robot": robot.capabilities.name}
@@ -230,7 +230,7 @@ class ControlLoop:
 
     def detach(self, why: str = "disconnected") -> None:
         """No robot from now on (the interface's Disconnect, or a robot lost): stopped until attach()."""
-        self.robot = None  # type: ignore[assignment] - the session runs no frame through a detached loop
+        self.robot = None  # type: ignore[assignment]  # the session runs no frame through a detached loop
         self.safety.emergency_stop()
         self.tracking = False
         self._latch(why)
@@ -312,7 +312,7 @@ class ControlLoop:
             raise ValueError("no robot is connected: connect one before resetting the stop")
         self.robot.reset_stop()
         state = self.robot.state()
-        if getattr(state, "stopped", False):
+        if state.stopped:
             raise RobotStopped(
                 f"{self.robot.capabilities.name} still reports its stop latched after the reset"
             )
@@ -351,12 +351,8 @@ class ControlLoop:
         """The clutch gesture: a fist (grabStrength >= 0.8, released below 0.5) holds the arm while the
         hand re-centres; off when the pick trigger itself is the grab gesture."""
         g = hand.grab_strength
-        if (
-            getattr(self.trigger, "cfg", None) is None
-            or self.trigger.cfg.gesture == "grab"
-            or g is None
-            or not math.isfinite(g)
-        ):
+        # (no gesture known here: the operator's station detects it, and may be detecting the grab)
+        if self.path.gesture() in (None, "grab") or g is None or not math.isfinite(g):
             return False
         was = self._fist
         self._fist = g >= CLUTCH_ON if not was else g >= CLUTCH_OFF
@@ -379,7 +375,7 @@ class ControlLoop:
         self.stats.frames += 1
         state = self.robot.state()
         self.measured = state.joints_deg
-        if getattr(state, "stopped", False) and self.modes.mode != Mode.STOPPED:
+        if state.stopped and self.modes.mode != Mode.STOPPED:
             # the robot's own stop is latched behind the loop's back (a board that rebooted): stop here too
             self.safety.emergency_stop(state.joints_deg)
             self._latch(CAUSE_BOARD_STOPPED)
@@ -588,7 +584,8 @@ class ControlLoop:
             )
             return
         try:
-            self.robot.start_pick(return_deg=tuple(float(x) for x in self.ready_deg))
+            r = [float(x) for x in self.ready_deg]
+            self.robot.start_pick(return_deg=(r[0], r[1], r[2], r[3]))
         except RobotStopped as exc:
             rec.accepted, rec.refusal = False, "robot_stopped"
             log.warning("%s", exc)

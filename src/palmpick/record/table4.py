@@ -5,7 +5,7 @@ Definitions (DESIGN.md, `demo --json` per_fruit, paper section 3):
 - response_ms: command sent -> acknowledgement received (the paper's "response time of manipulator":
   host receive, process, send, lower computer's processing), averaged over the acks of that fruit's
   targeting window: a "c" line on serial/tx to its "A <seq>" reply on serial/rx (host clock, the
-  recorder's log time), or the robot's own Ack.response_s on joints/ack (record/acks.py), or a
+  recorder's log time), or the robot's own Ack.response_s on joints/ack (control/loop.py), or a
   response_ms / response_s in joints/command or joints/state.
 - double_tap_ms: the first tap's onset -> the pick trigger ("response time of double-click command"), as
   the trigger event reports it (tap events carry no onset).

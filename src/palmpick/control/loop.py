@@ -3,8 +3,14 @@
 Streaming at the sensor's rate is the default; `stop_and_wait` reproduces the paper's timer, which takes the
 next frame only after the lower computer's feedback (`busy_until_s` tells the caller when). The loop owns
 the modes (control/modes.py), sends every joint command through the SafetyGate, starts the pick sequence
-on the trigger when the gate allows it, and publishes every stage on the EventBus (control/events.py).
-It implements LoopControl for the operator interface.
+on the trigger when the gate allows it, and publishes every stage on the EventBus (control/events.py),
+each command's acknowledgement too ("joints/ack", Table 4's response time). It implements LoopControl for
+the operator interface.
+
+The frame path itself (steering hand, filter, mapping, IK, trigger) is track.py's, the one replay runs; the
+loop calls its stages one by one and keeps what is its own between them: the ramp to the ready pose, the
+modes, the clutch, the holds, the safety gate and the robot. Its settings (the settings window's) are the
+table SETTINGS at the end: each a small check and its effect.
 
 The stop latches (control/modes.py, docs/protocol.md "The stop latches"): an emergency stop, a robot that
 reports its own stop latched (the lower computer boots stopped) or refuses motion for it, a robot just

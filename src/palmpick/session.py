@@ -56,7 +56,7 @@ def clock_for(robot: Robot | None) -> tuple[Clock, Wait | None]:
     or the wall clock (waiting = sleeping: None, the loop's default)."""
     sim = simulated(robot)
     if sim is not None:
-        return cast(Clock, sim.clock), lambda dt: sim.advance_to(sim.clock.now_s() + dt)
+        return sim.clock, lambda dt: sim.advance_to(sim.clock.now_s() + dt)
     return WallClock(), None
 
 

@@ -42,6 +42,8 @@ class Detector(Protocol):
 
     def update(self, frame: HandFrame) -> tuple[list[Tap], Pick | None]: ...
 
+    def tracker_stats(self) -> dict[str, Any]: ...
+
 
 def steering_hand(frame: HandFrame, side: str = "right") -> tuple[Hand | None, Rule]:
     """The hand that steers, and the rule that chose it (shown in the output).
@@ -149,9 +151,7 @@ class FramePath:
     def tracker_stats(self) -> dict[str, Any]:
         """The tracker's frame rate and the frames the detector's outlier stage rejected (the hand panel's
         readout); empty when the detector is the operator station's (it ran there)."""
-        if isinstance(self.trigger, PickTrigger):
-            return self.trigger.tracker_stats()
-        return {}
+        return self.trigger.tracker_stats()
 
     def set_gesture(self, gesture: str) -> None:
         """The harvest gesture the operator chose (paper 2.8.3, the settings window): a new trigger."""

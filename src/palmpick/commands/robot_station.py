@@ -13,16 +13,21 @@ import signal
 import threading
 import time
 
-from palmpick.commands._common import FRUITS, SEED, add_config_option, emit, output_file, positive_float
+from palmpick.commands._common import (
+    add_config_option,
+    add_robot_option,
+    add_tree_options,
+    emit,
+    output_file,
+    positive_float,
+)
 from palmpick.commands._remote_args import add_zenoh_options, zenoh_options
 from palmpick.errors import ConfigError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--id", default="r1", help="this robot's id, its key in palmpick/robot/<id> (default r1)")
-    p.add_argument(
-        "--robot", default="sim", help="sim (default: the MuJoCo arm) or serial:PORT (the lower computer)"
-    )
+    add_robot_option(p, ("sim", "serial", "dynamixel"))
     p.add_argument(
         "--operator",
         action="append",
@@ -31,8 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="an operator allowed to drive (its certificate CN; needs --tls-dir); repeat for more",
     )
     p.add_argument("--watchers", action="store_true", help="peers not listed may watch state and camera")
-    p.add_argument("--fruits", type=FRUITS, default=6, help="fruit on the simulated tree (default 6)")
-    p.add_argument("--seed", type=SEED, default=1, help="the simulated tree's seed (default 1)")
+    add_tree_options(p, fruits=6, seed=1)
     p.add_argument("--no-camera", action="store_true", help="do not publish the robot's camera")
     p.add_argument(
         "--record", metavar="FILE.mcap", type=output_file(".mcap"), help="record the session (MCAP)"
@@ -119,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         | {
             "max_step_ratio": ls.max_step_ratio,
             "picks": [{"accepted": p.accepted, "refusal": p.refusal, "result": p.result} for p in loop.picks],
-            "sim_violations": None if simulated(robot) is None else robot.violations,  # type: ignore[attr-defined]
+            "sim_violations": None if simulated(robot) is None else robot.violations,
             "joints_deg": list(robot.state().joints_deg),
             "mode": loop.modes.mode,
         }

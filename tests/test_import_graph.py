@@ -150,12 +150,15 @@ MAY_IMPORT: dict[str, set[str]] = {
     "link": FOUNDATION | {"config"},  # the board's parameter table comes from the robot config
     "config": FOUNDATION
     | {"arm", "board_config", "control", "hand", "mapping", "remote", "signal"},  # sections
-    "pipeline": FOUNDATION | {"arm", "config", "hand", "mapping", "signal"},
-    "control": FOUNDATION | {"arm", "config", "hand", "mapping", "robots", "signal"},
+    "track": FOUNDATION | {"arm", "hand", "mapping", "signal"},  # the frame path, below replay and control
+    "pipeline": FOUNDATION | {"arm", "config", "hand", "mapping", "signal", "track"},
+    "control": FOUNDATION | {"arm", "config", "hand", "mapping", "robots", "signal", "track"},
     "robots": FOUNDATION | {"arm", "config", "control", "hand", "link", "mapping"},
     "record": FOUNDATION | {"config", "control", "hand"},
-    "hmi": FOUNDATION | {"arm", "camera", "config", "control", "hand", "link", "record", "robots", "signal"},
-    "remote": FOUNDATION | {"config", "control", "hand", "hmi", "pipeline", "robots", "signal"},
+    "session": FOUNDATION | {"config", "control", "link", "record", "robots", "signal", "track"},
+    "hmi": FOUNDATION
+    | {"arm", "camera", "config", "control", "hand", "link", "record", "robots", "session", "signal"},
+    "remote": FOUNDATION | {"config", "control", "hand", "hmi", "robots", "session", "signal", "track"},
     "benchmarks": FOUNDATION
     | {
         "arm",
@@ -169,15 +172,15 @@ MAY_IMPORT: dict[str, set[str]] = {
         "remote",
         "robots",
         "signal",
+        "track",
     },
     "commands": FOUNDATION
     | {"arm", "camera", "config", "control", "hand", "hmi", "link", "mapping", "pipeline", "record", "remote"}
-    | {"robots", "signal", "benchmarks"},
+    | {"robots", "session", "signal", "track", "benchmarks"},
     "cli": FOUNDATION | {"commands"},
 }
 # Upward edges the code still has, each to be taken out (then delete it here: the test says when).
 PENDING = {
-    ("palmpick.control.loop", "palmpick.pipeline"),  # the frame path below control
     ("palmpick.signal.series", "palmpick.pipeline"),
 }
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from palmpick.arm.kinematics import solve
+from palmpick.arm.selection import solve
 from palmpick.config import load_config
 from palmpick.control.loop import ControlLoop
 from palmpick.control.modes import MODES, Mode

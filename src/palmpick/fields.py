@@ -27,7 +27,7 @@ def is_integer(value: Any) -> TypeGuard[int]:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def is_finite_vector(value: Any, n: int) -> bool:
+def is_finite_vector(value: Any, n: int) -> TypeGuard[Sequence[float]]:
     """A list or tuple of exactly n finite numbers."""
     return isinstance(value, list | tuple) and len(value) == n and all(is_finite_number(x) for x in value)
 

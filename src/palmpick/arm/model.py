@@ -39,7 +39,7 @@ def _pair(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float]:
     value = raw.get(key)
     if not is_finite_vector(value, 2):
         raise ConfigError(f"{field}.{key}", f"must be [low, high] in degrees, got {value!r}")
-    lo, hi = (float(v) for v in value)  # type: ignore[union-attr]  # is_finite_vector: two numbers
+    lo, hi = (float(v) for v in value)  # is_finite_vector: two numbers
     if lo >= hi:
         raise ConfigError(f"{field}.{key}", f"low {lo} must be below high {hi}")
     return lo, hi

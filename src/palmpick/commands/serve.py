@@ -23,7 +23,7 @@ from palmpick.commands._common import (
     removed_on_error,
     tcp_port,
 )
-from palmpick.errors import UsageError
+from palmpick.errors import PalmpickError, UsageError
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -78,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
         live = start_live(
             cfg, args.robot, args.hand, options, record, args.fruits, args.seed, camera_spec=args.camera
         )
+    if live.interface is None:  # start_live serves the page before it returns
+        raise PalmpickError("palmpick serve: the interface did not start")
     emit({"url": live.interface.url, "robot": args.robot, "hand": args.hand, "record": record})
     if args.open:
         import webbrowser

@@ -17,10 +17,13 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from palmpick.errors import DeviceNotFound
 from palmpick.link.codec import LINE_MAX, BadLine, LinkError, Refused, Reply, encode, parse_reply
+
+if TYPE_CHECKING:  # pyserial is the hw extra, imported when a port opens
+    from serial import Serial
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +79,7 @@ class SerialLink:
         self.timeout_s, self.retries, self.reconnect_s = timeout_s, retries, reconnect_s
         self.stats = LinkStats()
         self.events: deque[Reply] = deque(maxlen=64)  # 'D' and 'B' lines, in arrival order
-        self._ser = None
+        self._ser: Serial | None = None  # pyserial's port while open
         self._buf = bytearray()
         self._seq = int.from_bytes(os.urandom(2), "little") % 60000 + 1
         self.reconnected = False  # set on every reconnect; the owner clears it after re-sending params
@@ -141,8 +144,11 @@ class SerialLink:
             self._last_cached = data
         if data[:1] in _ONCE:
             self._once_sent.append(data)
+        ser = self._ser
+        if ser is None:
+            raise _Gone("the port was closed")
         try:
-            self._ser.write(data)
+            ser.write(data)
         except (serial.SerialException, OSError) as exc:
             raise _Gone(str(exc)) from exc
         if self.on_line is not None:
@@ -163,19 +169,22 @@ class SerialLink:
                 self._buf.clear()
                 self.stats.bad_lines += 1
             remaining = deadline - time.monotonic()
+            ser = self._ser  # None once closed from another thread: the link is gone
+            if ser is None:
+                raise _Gone("the port was closed")
             try:
                 if remaining <= 0:
                     # A last look before calling it a timeout: bytes that arrived while this process was
                     # held up (a loaded host) are an answer, not a loss.
-                    waiting = self._ser.in_waiting
+                    waiting = ser.in_waiting
                     if not waiting:
                         return None
-                    self._buf.extend(self._ser.read(waiting))
+                    self._buf.extend(ser.read(waiting))
                     if b"\n" not in self._buf:
                         return None
                     continue
-                self._ser.timeout = remaining
-                chunk = self._ser.read(max(1, self._ser.in_waiting))
+                ser.timeout = remaining
+                chunk = ser.read(max(1, ser.in_waiting))
             except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
                 raise _Gone(str(exc)) from exc
             self._buf.extend(chunk)

@@ -1,4 +1,4 @@
-"""Dragging the 3D hand gizmo with the mouse (issue 7), in Debian's chromium on the real loop and the
+"""Dragging the 3D hand gizmo with the mouse, in Debian's chromium on the real loop and the
 MuJoCo arm: press on one of the gizmo's arrows, drag, release; the dragged hand's palm, the page's hand
 readout and the loop's target follow.
 

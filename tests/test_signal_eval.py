@@ -1,4 +1,4 @@
-"""The trigger's targets on labelled generated sessions (issue 4: >= 99 % detected, no false pick, latency
+"""The trigger's targets on labelled generated sessions (>= 99 % detected, no false pick, latency
 <= 120 ms median), through the same functions `palmpick bench signal` reports."""
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Default: the MuJoCo robot and the synthetic operator, at the wall clock's pace, with the operator
 interface in the browser. `--headless` runs as fast as the host steps the physics and prints the
-operational test of the paper's Table 4; the last line (with --json) is the report DESIGN.md specifies.
+operational test of the paper's Table 4; the last line (with --json) is the report docs/architecture.md describes.
 Other hands (`--hand leap`, `--hand replay:FILE`) steer the simulated arm through the same loop; a real
 arm (`--robot serial:PORT`) needs a real or recorded hand. The robot and hand in use are printed first;
 nothing switches silently.

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, Protocol
 
-# Topics and the payload keys each carries (units as in DESIGN.md: Leap mm for the hand, m and D-H deg
+# Topics and the payload keys each carries (units as in docs/architecture.md, "Units and frames": Leap mm for the hand, m and D-H deg
 # for the arm).
 TOPICS = {
     "hand/raw": "the steering hand as received: palm, fingers, side, confidence (Leap mm)",

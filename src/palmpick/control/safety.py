@@ -1,6 +1,6 @@
 """Safety, enforced in one place whatever the backend: every joint command passes through SafetyGate.
 
-Rules (issue 5): joint limits (with a margin); each step bounded by the servo's top speed and the
+Rules: joint limits (with a margin); each step bounded by the servo's top speed and the
 configured moving speed (paper 2.8.3's settings window) over the elapsed time, itself capped after a gap
 so a stream that comes back after a loss never jumps; a lost, unsure or out-of-box hand holds; an
 unreachable target holds the last good pose and says why; keep-out volumes on the target and along the

@@ -7,7 +7,7 @@ Every LoopControl request from the page takes the same lock, so a mode change or
 the middle of a frame. The runner also publishes the measured joints ("joints/state") at `state_hz`, so
 the page and the recording see the arm between picks too.
 
-Robots and hands are named as DESIGN.md's CLI says (`--robot sim | serial:PORT | dynamixel:PORT`, `--hand
+Robots and hands are named as the CLI names them (docs/architecture.md) (`--robot sim | serial:PORT | dynamixel:PORT`, `--hand
 dragged | synthetic | leap | replay:FILE`); an unknown name or a missing device is an error that names it,
 never a silent switch to something else.
 

@@ -1,7 +1,7 @@
 """The paper's Table 4 for one recorded session: per pick, the manipulator's response time, the
 double-tap duration and the targeting time, and their averages.
 
-Definitions (DESIGN.md, `demo --json` per_fruit, paper section 3):
+Definitions (docs/architecture.md, "What the commands print"; `demo --json` per_fruit, paper section 3):
 - response_ms: command sent -> acknowledgement received (the paper's "response time of manipulator":
   host receive, process, send, lower computer's processing), averaged over the acks of that fruit's
   targeting window: a "c" line on serial/tx to its "A <seq>" reply on serial/rx (host clock, the
@@ -196,7 +196,7 @@ def table4(session: Session) -> Table4:
                 n_empty += empty
                 rows.append(PickRow(no=len(rows) + 1, picked=picked, empty=empty, **pending))
                 pending = None
-                # the next fruit's targeting starts at this pick's end (DESIGN.md: targeting_s)
+                # the next fruit's targeting starts at this pick's end (docs/architecture.md: targeting_s)
                 window_start, tap_onsets, acks = ev.timestamp_us, [], []
     if pending is not None:
         rows.append(PickRow(no=len(rows) + 1, picked=None, **pending))

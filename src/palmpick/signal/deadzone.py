@@ -1,7 +1,7 @@
 """The paper's static dead zone (2.7, Table 3).
 
 The paper measured the still palm's fluctuation at six places: on average 2.0 mm (X) x 1.4 mm (Z) x 1.9 mm (Y)
-(Table 3; its printed averages do not follow from its rows, see DESIGN.md) and ignores palm motion within that
+(Table 3; its printed averages do not follow from its rows, see docs/paper-notes.md) and ignores palm motion within that
 range. Here: the output holds at an anchor until the input leaves an axis-aligned box of half those widths
 around it; then the output takes the input and the box re-anchors there. At rest this gives exactly zero motion;
 during a move it costs at most one half-width of position (a lag of half-width / speed).

@@ -1,4 +1,4 @@
-"""The filter figures of issue 4, measured on a filtered palm against its noise-free path (Leap mm).
+"""The filter figures (docs/results.md, Signal), measured on a filtered palm against its noise-free path (Leap mm).
 
 - rest path length per second: how far the output wanders while the true palm is still (after `settle_s`);
 - lag: the shift of the true path that best explains the output during reaches (least squares over shifts

@@ -10,7 +10,7 @@ FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/
                -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.ino')
 FUZZ_SECONDS ?= 60
 # `setup` installs everything `make test` uses; `setup-demo` only what the demo needs (scripts/setup.sh says
-# what and why: the simulator, the interface, no compilers, no chromium).
+# what and why: the simulator, the interface and the IK's C extension; no firmware toolchains, no chromium).
 setup:
 	@bash scripts/setup.sh all
 

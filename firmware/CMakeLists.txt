@@ -85,6 +85,7 @@ add_executable(firmware_tests
   test/test_harvest.cpp
   test/test_controller.cpp
   test/test_latch.cpp
+  test/board_doubles.hpp
 )
 target_link_libraries(firmware_tests PRIVATE pp_emu GTest::gtest_main)
 include(GoogleTest)

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "board_doubles.hpp"
 #include "bus_stream.hpp"
 #include "controller.hpp"
 #include "crc16.hpp"
@@ -12,33 +13,10 @@
 
 using namespace pp;
 using namespace pp::emu;
+using namespace pp::test;
 
 namespace {
 
-struct Fifo : ByteStream {
-  std::deque<uint8_t> in;
-  std::string out;
-  int available() override { return static_cast<int>(in.size()); }
-  int read() override {
-    if (in.empty()) return -1;
-    const int c = in.front();
-    in.pop_front();
-    return c;
-  }
-  size_t write(const uint8_t* d, size_t n) override {
-    out.append(reinterpret_cast<const char*>(d), n);
-    return n;
-  }
-};
-struct Gate : DigitalOut {
-  bool high = false;
-  const EmuBusStream* bus = nullptr;  // when set: the bus bytes written so far, at the gate's last low
-  uint64_t bus_bytes_at_low = 0;
-  void write(bool h) override {
-    high = h;
-    if (!h && bus) bus_bytes_at_low = bus->bytes_on_wire();
-  }
-};
 // The controller's clock: the monotonic clock plus a jump the test makes (the emulated servos and the wire
 // keep real time; the watchdog, the pick's phases and the knife's on-time follow this clock).
 struct TestClock : Clock {
@@ -47,33 +25,10 @@ struct TestClock : Clock {
   uint32_t micros() override { return static_cast<uint32_t>(now_us() + jump_us); }
   void advance_ms(uint32_t ms) { jump_us += ms * 1000ull; }
 };
-struct Pwm : PwmOut {
-  uint16_t us = 0;
-  void pulse_us(uint16_t v) override { us = v; }
-};
-
-std::string with_crc(const std::string& body) {
-  char tail[8];
-  std::snprintf(tail, sizeof(tail), "*%04X",
-                crc16_ccitt(reinterpret_cast<const uint8_t*>(body.data()), body.size()));
-  return body + tail;
-}
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> t;
-  size_t i = 0;
-  while (i < s.size()) {
-    size_t j = s.find(' ', i);
-    if (j == std::string::npos) j = s.size();
-    t.push_back(s.substr(i, j - i));
-    i = j + 1;
-  }
-  return t;
-}
 
 struct Board {
   ServoBus servos;
-  Fifo host;
+  HostFifo host;
   Gate knife;
   Pwm twist, gripper;
   TestClock clock;
@@ -331,7 +286,7 @@ TEST(Controller, StopKillsTheKnifeFirst) {
 
 TEST(Controller, MissingServoIsNamed) {
   ServoBus servos;
-  Fifo host;
+  HostFifo host;
   Gate knife;
   Pwm twist, gripper;
   MonotonicClock clock;

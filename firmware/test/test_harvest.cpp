@@ -2,19 +2,13 @@
 
 #include <vector>
 
+#include "board_doubles.hpp"
 #include "harvest.hpp"
 
 using namespace pp;
+using namespace pp::test;
 
 namespace {
-struct Gate : DigitalOut {
-  bool high = false;
-  void write(bool h) override { high = h; }
-};
-struct Pwm : PwmOut {
-  uint16_t us = 0;
-  void pulse_us(uint16_t v) override { us = v; }
-};
 struct Arm : ArmMotion {
   int32_t target[4] = {};
   bool at_target = false;

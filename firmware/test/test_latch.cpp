@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "board_doubles.hpp"
 #include "bus_stream.hpp"
 #include "controller.hpp"
 #include "crc16.hpp"
@@ -15,24 +16,9 @@
 
 using namespace pp;
 using namespace pp::emu;
+using namespace pp::test;
 
 namespace {
-
-struct HostFifo : ByteStream {
-  std::deque<uint8_t> in;
-  std::string out;
-  int available() override { return static_cast<int>(in.size()); }
-  int read() override {
-    if (in.empty()) return -1;
-    const int c = in.front();
-    in.pop_front();
-    return c;
-  }
-  size_t write(const uint8_t* d, size_t n) override {
-    out.append(reinterpret_cast<const char*>(d), n);
-    return n;
-  }
-};
 
 // The bus as the controller sees it, with every instruction it put on the wire counted: a goal is written
 // only by WRITE_DATA (0x03) or SYNC_WRITE (0x83) starting at Goal Position (addr 30).
@@ -57,22 +43,6 @@ struct CountingBus : ByteStream {
     return n;
   }
 };
-
-struct Gate : DigitalOut {
-  bool high = false;
-  void write(bool h) override { high = h; }
-};
-struct Pwm : PwmOut {
-  uint16_t us = 0;
-  void pulse_us(uint16_t v) override { us = v; }
-};
-
-std::string with_crc(const std::string& body) {
-  char tail[8];
-  std::snprintf(tail, sizeof(tail), "*%04X",
-                crc16_ccitt(reinterpret_cast<const uint8_t*>(body.data()), body.size()));
-  return body + tail;
-}
 
 // A board straight out of begin(), with the host's parameters sent (so motion is refused for the stop, not
 // for missing parameters).

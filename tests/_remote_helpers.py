@@ -3,9 +3,11 @@ connection attempt, the recording to replay."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import subprocess
+from collections.abc import Iterator
 from pathlib import Path
 
 from tests._wait import until
@@ -92,3 +94,35 @@ def expired_cert(pki: Path, name: str, out: Path) -> tuple[Path, Path]:
     )
     assert dates.stdout.strip() == "notAfter=Feb  1 00:00:00 2020 GMT", dates.stdout
     return pem, key
+
+
+@contextlib.contextmanager
+def sim_station(config) -> Iterator[tuple]:
+    """A robot station "r1" on the MuJoCo arm (2 fruit, seed 1) listening on a free loopback port, and a
+    factory of operator stations connected to it (each opened and waiting for the robot); all closed after.
+    Yields (station, robot, operator, port)."""
+    from palmpick.remote.operator_station import OperatorStation
+    from palmpick.remote.robot_station import RobotStation, station_loop
+    from palmpick.remote.zsession import ZenohOptions
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.sim.scene import make_scene
+
+    port = free_port()
+    robot = SimRobot(config, make_scene(config, 2, 1))
+    st = RobotStation("r1", station_loop(config, robot), ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",)))
+    st.start()
+    ops = []
+
+    def operator(name="op-a"):
+        op = OperatorStation(name, "r1", ZenohOptions(connect=(f"tcp/127.0.0.1:{port}",)), config)
+        op.open()
+        op.wait_for_robot(10.0)
+        ops.append(op)
+        return op
+
+    try:
+        yield st, robot, operator, port
+    finally:
+        for op in ops:
+            op.close()
+        st.close()

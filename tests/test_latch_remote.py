@@ -12,9 +12,7 @@ import pytest
 
 from palmpick.remote import keys
 from palmpick.remote.messages import decode
-from palmpick.remote.operator_station import OperatorStation
-from palmpick.remote.zsession import ZenohOptions
-from tests._remote_helpers import free_port, wait_for
+from tests._remote_helpers import sim_station, wait_for
 from tests.conftest import need_extra, run_cli
 
 need_extra("zenoh")  # tests/conftest.py's one rule: skipped locally, failed under CI=true
@@ -23,28 +21,8 @@ need_extra("mujoco")
 
 @pytest.fixture
 def rig(config):
-    from palmpick.remote.robot_station import RobotStation, station_loop
-    from palmpick.robots.sim.robot import SimRobot
-    from palmpick.robots.sim.scene import make_scene
-
-    port = free_port()
-    robot = SimRobot(config, make_scene(config, 2, 1))
-    loop = station_loop(config, robot)
-    st = RobotStation("r1", loop, ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",)))
-    st.start()
-    ops = []
-
-    def operator(name="op-a"):
-        op = OperatorStation(name, "r1", ZenohOptions(connect=(f"tcp/127.0.0.1:{port}",)), config)
-        op.open()
-        op.wait_for_robot(10.0)
-        ops.append(op)
-        return op
-
-    yield st, robot, operator, port
-    for op in ops:
-        op.close()
-    st.close()
+    with sim_station(config) as (st, robot, operator, port):
+        yield st, robot, operator, port
 
 
 def _engaged_and_tracking(op, st):

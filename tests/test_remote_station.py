@@ -2,7 +2,8 @@
 
 Both stations run in this process (the separate-process runs are in test_remote_processes.py), so the
 test can look at the loop and the arm directly: what arrives stale, reordered or malformed is never
-acted on; silence holds the arm within 150 ms and it stays held until the operator re-engages; the
+acted on; silence holds the arm (after the silence timeout, never before; how long it takes is
+`palmpick bench remote`'s) and it stays held until the operator re-engages; the
 resumption does not jump; the e-stop is acknowledged whoever holds the lease; the lease keeps one
 operator.
 """
@@ -19,7 +20,7 @@ from palmpick.hand.sources.replay import read_recording
 from palmpick.remote.messages import Sender
 from palmpick.remote.operator_station import LeaseRefused, OperatorStation
 from palmpick.remote.zsession import ZenohOptions
-from tests._remote_helpers import free_port, recording, wait_for
+from tests._remote_helpers import free_port, recording, sim_station, wait_for
 from tests.conftest import need_extra
 
 need_extra("zenoh")
@@ -28,28 +29,8 @@ need_extra("mujoco")
 
 @pytest.fixture
 def rig(config):
-    from palmpick.remote.robot_station import RobotStation, station_loop
-    from palmpick.robots.sim.robot import SimRobot
-    from palmpick.robots.sim.scene import make_scene
-
-    port = free_port()
-    robot = SimRobot(config, make_scene(config, 2, 1))
-    loop = station_loop(config, robot)
-    st = RobotStation("r1", loop, ZenohOptions(listen=(f"tcp/127.0.0.1:{port}",)))
-    st.start()
-    ops = []
-
-    def operator(name="op-a"):
-        op = OperatorStation(name, "r1", ZenohOptions(connect=(f"tcp/127.0.0.1:{port}",)), config)
-        op.open()
-        op.wait_for_robot(10.0)
-        ops.append(op)
-        return op
-
-    yield st, robot, operator
-    for op in ops:
-        op.close()
-    st.close()
+    with sim_station(config) as (st, robot, operator, port):
+        yield st, robot, operator
 
 
 def _frames():

@@ -213,23 +213,19 @@ def _other_hand(args: argparse.Namespace, cfg) -> int:
     )
     wall0 = time.perf_counter()
     loop.start()
-    if loop.stop_latched:
-        # The lower computer boots stopped and its stop latches (docs/protocol.md, "The stop latches"): only
-        # an operator's deliberate Reset releases it, never a command's start-up. A live or recorded hand has
-        # no scripted operator to press it, so the demo refuses to start, and moves nothing.
-        cause = loop.modes.stop_cause
-        close = getattr(source, "close", None)
-        if close:
-            close()
-        robot.close()
-        raise InputError(
-            f"the robot's stop is latched ({cause}): press Reset stop in `palmpick serve --robot "
-            f"{args.robot}` (or send `palmpick operator --send-reset` to its robot station), then run the "
-            "demo again"
-        )
-    loop.set_collaborative(True)
     t0 = None
     try:
+        if loop.stop_latched:
+            # The lower computer boots stopped and its stop latches (docs/protocol.md, "The stop latches"):
+            # only an operator's deliberate Reset releases it, never a command's start-up. A live or recorded
+            # hand has no scripted operator to press it, so the demo refuses to start, and moves nothing.
+            robot.close()
+            raise InputError(
+                f"the robot's stop is latched ({loop.stop_cause}): press Reset stop in `palmpick serve "
+                f"--robot {args.robot}` (or send `palmpick operator --send-reset` to its robot station), then "
+                "run the demo again"
+            )
+        loop.set_collaborative(True)
         for frame in source:
             if sim is not None:
                 if t0 is None:

@@ -14,7 +14,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from palmpick.robots.spec import BAUD_RATES
+from palmpick.config import PROTOCOL1_BAUDS
 
 log = logging.getLogger(__name__)
 
@@ -48,7 +48,7 @@ class CommunicationPanel:
         self._busy = threading.Lock()
         fixed = "the robot is chosen when palmpick starts (--robot)" if connect is None else None
         self.port_text = gui.add_text(label, port, hint=hint)
-        bauds = tuple(str(b) for b in BAUD_RATES)
+        bauds = tuple(str(b) for b in PROTOCOL1_BAUDS)
         self.baud = gui.add_dropdown(
             "Baud rate", bauds, initial_value=str(baud) if str(baud) in bauds else bauds[0]
         )

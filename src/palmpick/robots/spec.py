@@ -31,8 +31,6 @@ ROBOT_KINDS = {
     "none": ("none", "no robot: connect one in the page's Communication panel"),
 }
 ROBOTS = tuple(ROBOT_KINDS[k][0] for k in ("sim", "serial", "dynamixel"))  # what open_robot opens
-# what a host serial link and a Dynamixel bus run at (Protocol 1.0 e-manual baud table, the paper's 1 Mbps)
-BAUD_RATES = (1_000_000, 500_000, 400_000, 250_000, 200_000, 115_200, 57_600, 9_600)
 
 
 @dataclass(frozen=True)
@@ -67,8 +65,14 @@ def parse_robot_spec(text: str, baud: int | None = None) -> RobotSpec:
             baud = int(b)
         except ValueError:
             raise PalmpickError(f"robot {text!r}: baud {b!r} is not a number") from None
-    if baud is not None and baud not in BAUD_RATES:
-        raise PalmpickError(f"robot {text!r}: baud {baud} is not one of {', '.join(map(str, BAUD_RATES))}")
+    # the one table of rates a host link and a Dynamixel bus run at (config.py: the e-manuals' Protocol 1.0
+    # list); imported here, not at the top: the config pulls in numpy and the arm, a spec parse needs neither
+    from palmpick.config import PROTOCOL1_BAUDS
+
+    if baud is not None and baud not in PROTOCOL1_BAUDS:
+        raise PalmpickError(
+            f"robot {text!r}: baud {baud} is not one of {', '.join(map(str, PROTOCOL1_BAUDS))}"
+        )
     return RobotSpec(kind, port, baud)
 
 

@@ -481,9 +481,6 @@ def test_kernel_trig_matches_libm():
     ]:
         assert _ik.atan2(y, x) == pytest.approx(math.atan2(y, x), abs=5e-16)  # 1 ulp of pi
         assert math.copysign(1.0, _ik.atan2(y, x)) == math.copysign(1.0, math.atan2(y, x))
-    for a in rng.uniform(-4 * math.pi, 4 * math.pi, 20_000):
-        s, c = _ik.sincos(a)
-        assert abs(s - math.sin(a)) < 1e-15 and abs(c - math.cos(a)) < 1e-15
 
 
 def test_the_plain_x86_64_build_answers_as_the_avx2_one(arm, tmp_path):

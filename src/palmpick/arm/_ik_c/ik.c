@@ -87,8 +87,8 @@ static int ik_exact(double px, double py, double pz, const double* ref, int has_
   return best < 1e300 ? 0 : worst;
 }
 
-/* ---- the batch: the branch-free pass over a chunk (vectorised), then the exact pass where it said so ----
- */
+/* ---- the batch: the branch-free pass four targets at a time (vectorised), then the exact pass where it
+ * said so ---- */
 
 typedef struct {
   const double *t, *prev;
@@ -100,26 +100,49 @@ typedef struct {
   const ik_params* P;
 } chunk;
 
-#define BLOCK 256
+#if defined(__clang__)
+#define SHUF(a, b, i, j, k, l) __builtin_shufflevector(a, b, i, j, k, l)
+#else
+#define SHUF(a, b, i, j, k, l) __builtin_shuffle(a, b, ((v4m){i, j, k, l}))
+#endif
 
-/* The branch-free pass over BLOCK targets in structure-of-arrays form, four at a time (ik_lane4.h): one
- * body compiled twice, for AVX2+FMA (one ymm register per vector) and for plain x86-64 (two xmm), chosen
- * by the CPU's features at the first call (by feature, not model: an EPYC is no "haswell" to gcc). */
-#define BLOCK_LANES_BODY                                                                                \
-  for (int i = 0; i < n; i += 4) {                                                                      \
-    v4d px, py, pz, f0, f1, f2, f3, q0, q1, q2, q3;                                                     \
-    memcpy(&px, x + i, 32), memcpy(&py, y + i, 32), memcpy(&pz, z + i, 32);                             \
-    memcpy(&f0, r0 + i, 32), memcpy(&f1, r1 + i, 32), memcpy(&f2, r2 + i, 32), memcpy(&f3, r3 + i, 32); \
-    v4m done = ik_lane4(px, py, pz, f0, f1, f2, f3, P, &q0, &q1, &q2, &q3);                             \
-    memcpy(o0 + i, &q0, 32), memcpy(o1 + i, &q1, 32), memcpy(o2 + i, &q2, 32), memcpy(o3 + i, &q3, 32); \
-    for (int k = 0; k < 4; ++k) code[i + k] = done[k] ? 0 : IK_EXACT;                                   \
+/* rows (a0..a3 of a, ...) into columns, in registers: the (N, 4) joints and references */
+#define TRANSPOSE4(a, b, c, d)                                              \
+  do {                                                                      \
+    v4d lo_ab = SHUF(a, b, 0, 4, 2, 6), hi_ab = SHUF(a, b, 1, 5, 3, 7);     \
+    v4d lo_cd = SHUF(c, d, 0, 4, 2, 6), hi_cd = SHUF(c, d, 1, 5, 3, 7);     \
+    a = SHUF(lo_ab, lo_cd, 0, 1, 4, 5), b = SHUF(hi_ab, hi_cd, 0, 1, 4, 5); \
+    c = SHUF(lo_ab, lo_cd, 2, 3, 6, 7), d = SHUF(hi_ab, hi_cd, 2, 3, 6, 7); \
+  } while (0)
+
+/* The branch-free pass over n targets (a multiple of 4) straight from the (N, 3) targets and (N, 4) or (4,)
+ * references to the (N, 4) joints and the codes (0, or IK_EXACT for the exact pass): ik_lane4 on four
+ * at a time, the rows turned into lanes and back by shuffles. One body compiled twice, for AVX2+FMA (one
+ * ymm register per vector) and for plain x86-64 (two xmm), chosen by the CPU's features at the first call
+ * (by feature, not model: an EPYC is no "haswell" to gcc). */
+#define BLOCK_LANES_BODY                                                                               \
+  v4d f0 = V4(ref[0]), f1 = V4(ref[1]), f2 = V4(ref[2]), f3 = V4(ref[3]);                              \
+  for (Py_ssize_t i = 0; i < n; i += 4) {                                                              \
+    v4d a, b, c, px, py, pz, q0, q1, q2, q3;                                                           \
+    memcpy(&a, t + 3 * i, 32), memcpy(&b, t + 3 * i + 4, 32), memcpy(&c, t + 3 * i + 8, 32);           \
+    px = SHUF(SHUF(a, b, 0, 3, 6, 7), c, 0, 1, 2, 5); /* x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3 */    \
+    py = SHUF(SHUF(a, b, 1, 4, 7, 0), c, 0, 1, 2, 6);                                                  \
+    pz = SHUF(SHUF(a, b, 2, 5, 0, 0), c, 0, 1, 4, 7);                                                  \
+    if (ref_stride) {                                                                                  \
+      const double* rp = ref + 4 * i;                                                                  \
+      memcpy(&f0, rp, 32), memcpy(&f1, rp + 4, 32), memcpy(&f2, rp + 8, 32), memcpy(&f3, rp + 12, 32); \
+      TRANSPOSE4(f0, f1, f2, f3);                                                                      \
+    }                                                                                                  \
+    v4m done = ik_lane4(px, py, pz, f0, f1, f2, f3, P, &q0, &q1, &q2, &q3);                            \
+    TRANSPOSE4(q0, q1, q2, q3);                                                                        \
+    double* o = out + 4 * i;                                                                           \
+    memcpy(o, &q0, 32), memcpy(o + 4, &q1, 32), memcpy(o + 8, &q2, 32), memcpy(o + 12, &q3, 32);       \
+    for (int k = 0; k < 4; ++k) codes[i + k] = (int8_t)~done[k]; /* 0 done, -1 = IK_EXACT */           \
   }
 
-#define BLOCK_LANES_ARGS                                                                                    \
-  const double *restrict x, const double *restrict y, const double *restrict z, const double *restrict r0,  \
-      const double *restrict r1, const double *restrict r2, const double *restrict r3, double *restrict o0, \
-      double *restrict o1, double *restrict o2, double *restrict o3, int *restrict code, int n,             \
-      const ik_params *restrict P
+#define BLOCK_LANES_ARGS                                                                      \
+  const double *restrict t, const double *restrict ref, int ref_stride, double *restrict out, \
+      int8_t *restrict codes, Py_ssize_t n, const ik_params *restrict P
 
 static void block_lanes_generic(BLOCK_LANES_ARGS) {
   BLOCK_LANES_BODY
@@ -148,32 +171,22 @@ static int use_avx2(void) {
 
 static void chunk_lanes(const chunk* c) {
   const ik_params P = *c->P;
-  double x[BLOCK], y[BLOCK], z[BLOCK], r[4][BLOCK], o[4][BLOCK];
-  int code[BLOCK];
-  const double* pv = c->has_prev ? c->prev : P.zero;
-  Py_ssize_t ps = c->has_prev ? c->prev_stride : 0;
-  if (ps == 0) /* one reference for every target: filled once */
-    for (int i = 0; i < BLOCK; ++i) r[0][i] = pv[0], r[1][i] = pv[1], r[2][i] = pv[2], r[3][i] = pv[3];
-  for (Py_ssize_t lo = c->lo; lo < c->hi; lo += BLOCK) {
-    int n = (int)(c->hi - lo < BLOCK ? c->hi - lo : BLOCK);
-    const double* t = c->t + 3 * lo;
-    for (int i = 0; i < n; ++i) x[i] = t[3 * i], y[i] = t[3 * i + 1], z[i] = t[3 * i + 2];
-    if (ps) {
-      const double* ref = pv + ps * lo;
-      for (int i = 0; i < n; ++i)
-        r[0][i] = ref[4 * i], r[1][i] = ref[4 * i + 1], r[2][i] = ref[4 * i + 2], r[3][i] = ref[4 * i + 3];
+  const double* ref = c->has_prev ? c->prev : P.zero;
+  int stride = c->has_prev && c->prev_stride;
+  Py_ssize_t lo = c->lo, n4 = (c->hi - lo) & ~(Py_ssize_t)3, rest = c->hi - lo - n4;
+  block_lanes(c->t + 3 * lo, stride ? ref + 4 * lo : ref, stride, c->out + 4 * lo, c->codes + lo, n4, &P);
+  if (rest) { /* the last targets in a vector of four: copies of the first of them in the spare lanes */
+    double t[12], r[16], o[16];
+    int8_t codes[4];
+    Py_ssize_t first = lo + n4;
+    for (int k = 0; k < 4; ++k) {
+      Py_ssize_t i = first + (k < rest ? k : 0);
+      memcpy(t + 3 * k, c->t + 3 * i, 24);
+      if (stride) memcpy(r + 4 * k, ref + 4 * i, 32);
     }
-    for (int i = n; i < ((n + 3) & ~3); ++i) { /* the last vector's spare lanes: a copy, results unused */
-      x[i] = x[0], y[i] = y[0], z[i] = z[0];
-      r[0][i] = r[0][0], r[1][i] = r[1][0], r[2][i] = r[2][0], r[3][i] = r[3][0];
-    }
-    block_lanes(x, y, z, r[0], r[1], r[2], r[3], o[0], o[1], o[2], o[3], code, n, &P);
-    double* out = c->out + 4 * lo;
-    int8_t* codes = c->codes + lo;
-    for (int i = 0; i < n; ++i) {
-      out[4 * i] = o[0][i], out[4 * i + 1] = o[1][i], out[4 * i + 2] = o[2][i], out[4 * i + 3] = o[3][i];
-      codes[i] = (int8_t)code[i];
-    }
+    block_lanes(t, stride ? r : ref, stride, o, codes, 4, &P);
+    memcpy(c->out + 4 * first, o, (size_t)rest * 32);
+    memcpy(c->codes + first, codes, (size_t)rest);
   }
 }
 
@@ -287,7 +300,8 @@ static int Solver_init(Solver* self, PyObject* args, PyObject* kw) {
   P->inv2a1a2 = 1.0 / (2.0 * P->a1 * P->a2);
   P->a1sq_a2sq = P->a1 * P->a1 + P->a2 * P->a2;
   P->Bconst = -P->d1 - P->a3 * P->sphi;
-  for (int i = 0; i < 4; ++i) P->off_rad[i] = P->off[i] * IK_RAD;
+  P->a3c = P->a3 * P->cphi;
+  P->zc = P->d1 + P->a3 * P->sphi;
   return 0;
 }
 
@@ -449,12 +463,6 @@ static PyObject* py_atan2(PyObject* m, PyObject* const* args, Py_ssize_t nargs) 
   return PyFloat_FromDouble(ik_atan2(PyFloat_AsDouble(args[0]), PyFloat_AsDouble(args[1])));
 }
 
-static PyObject* py_sincos(PyObject* m, PyObject* arg) {
-  double s, c;
-  ik_sincos(PyFloat_AsDouble(arg), &s, &c);
-  return Py_BuildValue("(dd)", s, c);
-}
-
 static PyObject* py_simd(PyObject* m, PyObject* unused) {
 #if defined(__GNUC__) && defined(__x86_64__)
   return PyUnicode_FromString(use_avx2() ? "avx2+fma" : "x86-64");
@@ -466,7 +474,6 @@ static PyObject* py_simd(PyObject* m, PyObject* unused) {
 static PyMethodDef module_methods[] = {
     {"simd", (PyCFunction)py_simd, METH_NOARGS, "the instruction set the batch runs on"},
     {"atan2", (PyCFunction)(void (*)(void))py_atan2, METH_FASTCALL, "the kernel's atan2"},
-    {"sincos", (PyCFunction)py_sincos, METH_O, "the kernel's (sin, cos)"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -302,6 +302,10 @@ static int Solver_init(Solver* self, PyObject* args, PyObject* kw) {
   P->Bconst = -P->d1 - P->a3 * P->sphi;
   P->a3c = P->a3 * P->cphi;
   P->zc = P->d1 + P->a3 * P->sphi;
+  double wlo = fmax(P->wlo, P->lim[0]), whi = fmin(P->whi, P->lim[1]);
+  double wmid = (0.5 * (wlo + whi) + P->off[0]) * IK_RAD;
+  P->wmid_c = cos(wmid), P->wmid_s = sin(wmid);
+  P->elbow_up = 0.5 * (fmax(-P->t3max, P->lim[4]) + fmin(0.0, P->lim[5])) + P->off[2] > 0.0;
   return 0;
 }
 

@@ -36,6 +36,8 @@ typedef struct {
   double zero[4];  /* zero pose (deg): the smoothness reference with no previous state */
   /* derived */
   double inv2a1a2, a1sq_a2sq, Bconst, a3c, zc;
+  double wmid_c, wmid_s; /* the direction of the middle of the waist's range (ik_lane4's first pass) */
+  int elbow_up;          /* theta3's range lies above 0 (ik_lane4's first pass) */
 } ik_params;
 
 #define IK_EPS 1e-9

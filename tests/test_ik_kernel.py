@@ -1,7 +1,7 @@
 """The compiled IK kernel's own parts (arm/_ik_c): its atan2 against libm, its four-lane form against its
-one-target form, the passes that give each lane its own candidates (arms whose waist range is wider than
-half a turn, or whose elbow's range lies on the other side of theta3 = 0, so that a lane has two waist
-angles or two elbows to try), ties, step 2 inside the fast pass, and bad input among good targets.
+one-target form, the lanes the four-lane pass hands to the one-target pass (arms whose waist range is
+wider than half a turn, or whose elbow's range lies on the other side of theta3 = 0, so that a lane has two
+waist angles or two elbows to try), ties, step 2 inside the fast pass, and bad input among good targets.
 
 The comparisons with the detailed path (selection.solve) reuse tests/test_arm_kinematics.py's rule: the
 same reason and the same joints to 1e-9 deg, except on a range's edge where two correct closed forms may
@@ -63,14 +63,14 @@ def test_atan2_is_libm_to_2_ulp_in_every_octant():
 
 def _wide_waist(arm):
     """The waist's range and limits widened to [-90, 270] deg: both waist angles of eq. (6) pass in most
-    lanes, and the first pass takes waist 1 wherever py < 0 (the range's middle points along +y)."""
+    lanes, and the four-lane pass takes waist angle 1 wherever py < 0 (the range's middle points along +y)."""
     joints = (replace(arm.joints[0], limits_deg=(-90.0, 270.0)), *arm.joints[1:])
     return replace(arm, waist_range_deg=(-90.0, 270.0), joints=joints)
 
 
 def _elbow_offset(arm):
     """A theta3 offset of 100 deg: the elbow's D-H range is [-50, 100] deg, on the positive side of 0, so
-    the first pass takes +|theta3| and both elbows pass wherever |theta3| < 50 deg."""
+    the four-lane pass takes +|theta3| and both elbows pass wherever |theta3| < 50 deg."""
     dh = (*arm.dh[:2], replace(arm.dh[2], theta_offset_deg=100.0), arm.dh[3])
     return replace(arm, dh=dh)
 
@@ -196,9 +196,9 @@ def _single(a, p, ref):
 
 @pytest.mark.parametrize("name", ["wide waist", "elbow offset"])
 def test_a_tie_goes_to_the_first_branch_in_the_papers_order(arm, name):
-    # two survivors at exactly the same distance from the previous state: whichever the kernel's first
-    # pass computes, the answer is the first in the branch order (waist 0 before 1, elbow -|theta3| before
-    # +|theta3|), as the one-target pass and the detailed path's stable sort give it. Each path's tie is
+    # two survivors at exactly the same distance from the previous state: whichever candidate the
+    # four-lane pass computes, the answer is the first in the branch order (waist 0 before 1, elbow
+    # -|theta3| before +|theta3|), as the one-target pass and the detailed path's stable sort give it. Each path's tie is
     # made from its own joints (each candidate chosen by a reference at itself): the AVX2 build's FMA and
     # the one-target pass round the last bit differently.
     a = ARMS[name](arm)

@@ -133,11 +133,11 @@ typedef struct {
       memcpy(&f0, rp, 32), memcpy(&f1, rp + 4, 32), memcpy(&f2, rp + 8, 32), memcpy(&f3, rp + 12, 32); \
       TRANSPOSE4(f0, f1, f2, f3);                                                                      \
     }                                                                                                  \
-    v4m done = ik_lane4(px, py, pz, f0, f1, f2, f3, P, &q0, &q1, &q2, &q3);                            \
+    v4m again, done = ik_lane4(px, py, pz, f0, f1, f2, f3, P, &q0, &q1, &q2, &q3, &again);             \
     TRANSPOSE4(q0, q1, q2, q3);                                                                        \
     double* o = out + 4 * i;                                                                           \
     memcpy(o, &q0, 32), memcpy(o + 4, &q1, 32), memcpy(o + 8, &q2, 32), memcpy(o + 12, &q3, 32);       \
-    for (int k = 0; k < 4; ++k) codes[i + k] = (int8_t)~done[k]; /* 0 done, -1 = IK_EXACT */           \
+    for (int k = 0; k < 4; ++k) codes[i + k] = (int8_t)((again[k] - 1) & ~done[k]); /* 0, -1, -2 */    \
   }
 
 #define BLOCK_LANES_ARGS                                                                      \
@@ -193,19 +193,23 @@ static void chunk_lanes(const chunk* c) {
 static void* run_chunk(void* arg) {
   const chunk* c = arg;
   chunk_lanes(c);
-  /* a non-finite target or reference never passes the fast pass (its comparisons are false): only the
-     targets it left need looking at */
+  /* a non-finite target or reference passes neither ik_lane4 nor ik_lane (their comparisons are false):
+     only the targets the four-lane pass left need looking at; ik_lane takes those with more than one
+     candidate, ik_exact what is left */
   for (Py_ssize_t i = c->lo; i < c->hi; ++i) {
-    if (c->codes[i] != IK_EXACT) continue;
+    int code = c->codes[i];
+    if (code == 0) continue;
     double px = c->t[3 * i], py = c->t[3 * i + 1], pz = c->t[3 * i + 2];
     const double* ref = c->has_prev ? c->prev + c->prev_stride * i : c->P->zero;
+    double* out = c->out + 4 * i;
     int finite_ref = isfinite(ref[0]) && isfinite(ref[1]) && isfinite(ref[2]) && isfinite(ref[3]);
     if (!(isfinite(px) && isfinite(py) && isfinite(pz) && finite_ref)) {
-      c->out[4 * i] = c->out[4 * i + 1] = c->out[4 * i + 2] = c->out[4 * i + 3] = NAN;
+      out[0] = out[1] = out[2] = out[3] = NAN;
       c->codes[i] = 8; /* bad_input */
-    } else {
-      c->codes[i] = (int8_t)ik_exact(px, py, pz, ref, c->has_prev, c->P, c->out + 4 * i);
+      continue;
     }
+    if (code == IK_AGAIN) code = ik_lane(px, py, pz, ref[0], ref[1], ref[2], ref[3], c->P, out);
+    c->codes[i] = (int8_t)(code ? ik_exact(px, py, pz, ref, c->has_prev, c->P, out) : 0);
   }
   return NULL;
 }

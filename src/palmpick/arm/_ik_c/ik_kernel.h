@@ -36,8 +36,8 @@ typedef struct {
   double zero[4];  /* zero pose (deg): the smoothness reference with no previous state */
   /* derived */
   double inv2a1a2, a1sq_a2sq, Bconst, a3c, zc;
-  double wmid_c, wmid_s; /* the direction of the middle of the waist's range (ik_lane4's first pass) */
-  int elbow_up;          /* theta3's range lies above 0 (ik_lane4's first pass) */
+  double wmid_c, wmid_s; /* the direction of the middle of the waist's range (ik_lane4's candidate) */
+  int elbow_up;          /* theta3's range lies above 0 (ik_lane4's candidate) */
 } ik_params;
 
 #define IK_EPS 1e-9
@@ -46,6 +46,8 @@ typedef struct {
 #define IK_RAD (3.14159265358979323846 / 180.0)
 /* a lane that the branch-free pass leaves to the exact pass (nothing survived, the snap, the z0 axis) */
 #define IK_EXACT (-1)
+/* a lane with more than one candidate, that the four-lane pass leaves to ik_lane (ik_lane4.h) */
+#define IK_AGAIN (-2)
 
 /* atan2 with one division, correct to ~1 ulp for finite arguments (NaN in, NaN out).
  * With a = min(|y|, |x|) and b = max(|y|, |x|), the octant's k pi/4 plus atan(t), t = a/b below tan(pi/8),

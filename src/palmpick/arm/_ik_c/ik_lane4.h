@@ -75,90 +75,68 @@ IK_INLINE v4m v4_elbow_ok(v4d q2, const ik_params* P) {
          v4_inside(q2, P->lim[4], P->lim[5]);
 }
 
-/* ik_lane for four targets: a mask of the lanes done (q0..q3 hold their joints); the rest need ik_exact.
+/* ik_lane for four targets: the lanes done (q0..q3 hold their joints) and, in *again, the lanes that have
+ * more than one candidate, for ik_lane to solve one by one; the rest need ik_exact.
  *
- * Each lane evaluates only its own candidates that pass the waist check (eq. 6's two waist angles) and, of
- * those, the elbows that pass the elbow check; one pass computes one candidate in every lane, its waist and
- * elbow signs chosen per lane by masks. The first pass takes the waist angle that points the same way as
- * the middle of the waist's range (the one that passes where only one can: a test on px, py, known long
- * before atan2(py, px) is) and the elbow on the side of theta3's range (a constant), so that neither waits
- * for an atan2: the three atan2 of a target run side by side. The checks decide afterwards whether the
- * chosen candidate counts and whether a lane has another one (a waist range wider than half a turn or a
- * target on its edge; theta3 within the tolerance of 0), which a second pass then computes. With a
- * candidate per lane instead of a branch per vector, a vector whose lanes want different waist angles (the
- * arm reaching back over its base, theta2 > 90 deg, in some of them) costs one pass, not two. Of two
- * candidates at the same distance the first in ik_lane's order (waist 0, 1; elbow -|theta3|, +|theta3|)
- * wins, as there. */
+ * One pass computes one candidate in every lane, its waist and elbow signs chosen per lane by masks: the
+ * waist angle of eq. (6) that points the same way as the middle of the waist's range (the one that passes
+ * where only one can: a test on px, py, known long before atan2(py, px) is) and the elbow on the side of
+ * theta3's range (a constant), so that neither waits for an atan2 and the three atan2 of a target run side
+ * by side. The waist and elbow checks (steps 1 and 3) then decide whether that candidate counts and
+ * whether the lane has another one: its other waist angle or its other elbow passing them too (a waist
+ * range wider than half a turn or a target on its edge; theta3 within the tolerance of 0 on this arm),
+ * where ik_lane then evaluates every candidate of the lane in the paper's order. A vector whose lanes want
+ * different waist angles (the arm reaching back over its base, theta2 > 90 deg, in some of them) costs one
+ * pass, not two, and the loop has no branch that depends on the data. */
 IK_INLINE v4m ik_lane4(v4d px, v4d py, v4d pz, v4d ref0, v4d ref1, v4d ref2, v4d ref3, const ik_params* P,
-                       v4d* q0o, v4d* q1o, v4d* q2o, v4d* q3o) {
-  const v4m none = {0, 0, 0, 0};
+                       v4d* q0o, v4d* q1o, v4d* q2o, v4d* q3o, v4m* again) {
   v4d r = v4_sqrt(px * px + py * py), rinv = 1.0 / r;
   v4m special = (v4_abs(px) < 1e-15) & (v4_abs(py) < 1e-15);
   if (P->snap > 0.5) special |= (px == 0.0) | (v4_abs(py) >= P->tpi * v4_abs(px));
   v4d base = v4_atan2(py, px) * IK_DEG;
   v4d B = P->Bconst + pz;
-  v4d best = V4(1e300), rank = V4(4.0), nan = V4(NAN), b0 = nan, b1 = nan, b2 = nan, b3 = nan;
   const double tol2 = P->fktol * P->fktol;
   v4d q0w[2] = {v4_wrap_near(base) - P->off[0], v4_wrap_near(base + 180.0) - P->off[0]};
   v4m wok[2] = {v4_inside(q0w[0], P->wlo, P->whi) & v4_inside(q0w[0], P->lim[0], P->lim[1]),
                 v4_inside(q0w[1], P->wlo, P->whi) & v4_inside(q0w[1], P->lim[0], P->lim[1])}; /* (3) */
-  v4m w1 = px * P->wmid_c + py * P->wmid_s < 0.0; /* lanes whose first pass takes waist 1 */
-  v4m todo = ~none;                               /* lanes whose first pass is still to come */
-  for (int wpass = 0; wpass < 2; ++wpass) {
-    if (wpass) { /* the other waist angle where it passes too */
-      todo = (v4m)SEL(w1, (v4d)wok[0], (v4d)wok[1]);
-      w1 = ~w1;
-      if (!v4_any(todo)) break;
-    }
-    v4m flip = w1 & SIGNBIT;
-    v4d q0 = SEL(w1, q0w[1], q0w[0]);
-    v4m waist = (v4m)SEL(w1, (v4d)wok[1], (v4d)wok[0]);
-    v4d A = v4_xor(r, flip) - P->a3c; /* eq. (7): px c1 + py s1 = +-r */
-    v4d rho2 = A * A + B * B;
-    v4d c3 = (rho2 - P->a1sq_a2sq) * P->inv2a1a2; /* eq. (11) */
-    v4m reach = todo & (c3 >= -1.0 - IK_C3_ROUNDING) & (c3 <= 1.0 + IK_C3_ROUNDING);
-    if (!v4_any(reach)) continue;
-    v4d rho_inv = 1.0 / rho2;
-    c3 = SEL(c3 > 1.0, V4(1.0), SEL(c3 < -1.0, V4(-1.0), c3));
-    v4d one_c = 1.0 - c3 * c3;
-    v4d s3abs = v4_sqrt(SEL(one_c > 0.0, one_c, V4(0.0))); /* eq. (12) */
-    v4d t3abs = v4_atan2(s3abs, c3);
-    v4d k1 = P->a2 * c3 + P->a1;
-    v4d dw = v4_wrap(q0 - ref0);
-    v4d c1 = v4_xor(px * rinv, flip), s1 = v4_xor(py * rinv, flip);
-    v4d kr = v4_and(w1, V4(2.0)); /* the rank of waist 1's candidates */
-    for (int epass = 0; epass < 2; ++epass) {
-      int up = P->elbow_up ^ epass; /* this pass's elbow: +|theta3| (1) or -|theta3| (0) */
-      v4m neg = up ? none : SIGNBIT;
-      v4d t3 = v4_xor(t3abs, neg), s3 = v4_xor(s3abs, neg);
-      v4d q2 = t3 * IK_DEG - P->off[2];
-      v4m ok = reach & v4_elbow_ok(q2, P); /* (1), (3) */
-      if (epass && !v4_any(ok)) break;
-      v4d k2 = P->a2 * s3;
-      v4d Y = k1 * B - k2 * A, X = k1 * A + k2 * B;
-      v4d t2 = v4_atan2(Y, X); /* eqs. (15)-(16), corrected */
-      v4d q1 = t2 * IK_DEG - P->off[1];
-      v4d q3 = v4_wrap((P->phi - t2 - t3) * IK_DEG) - P->off[3];
-      ok &= waist & v4_inside(q3, P->lim[6], P->lim[7]) & v4_inside(q1, 0.0, 180.0) &
-            v4_inside(q1, P->lim[2], P->lim[3]); /* (3) the waist, (1) the wrist, (3) theta2 */
-      v4d c2 = X * rho_inv, s2 = Y * rho_inv;    /* (2) eq. (1) from this candidate's pairs */
-      v4d c23 = c2 * c3 - s2 * s3, s23 = s2 * c3 + c2 * s3;
-      v4d reachv = P->a3c + P->a2 * c23 + P->a1 * c2;
-      v4d ex = c1 * reachv - px, ey = s1 * reachv - py, ez = P->zc + P->a2 * s23 + P->a1 * s2 - pz;
-      ok &= ex * ex + ey * ey + ez * ez <= tol2;
-      v4d d = dw * dw + (q1 - ref1) * (q1 - ref1) + (q2 - ref2) * (q2 - ref2) + (q3 - ref3) * (q3 - ref3);
-      v4d rk = kr + (up ? 1.0 : 0.0);
-      v4m take = ok & ((d < best) | ((d == best) & (rk < rank))); /* (4) */
-      best = SEL(take, d, best);
-      rank = SEL(take, rk, rank);
-      b0 = SEL(take, q0, b0);
-      b1 = SEL(take, q1, b1);
-      b2 = SEL(take, q2, b2);
-      b3 = SEL(take, q3, b3);
-    }
-  }
-  *q0o = b0, *q1o = b1, *q2o = b2, *q3o = b3;
-  return (best < 1e300) & ~special;
+  v4m w1 = px * P->wmid_c + py * P->wmid_s < 0.0; /* the lanes on waist angle 1 */
+  v4m flip = w1 & SIGNBIT;
+  v4d q0 = SEL(w1, q0w[1], q0w[0]);
+  v4m waist = (v4m)SEL(w1, (v4d)wok[1], (v4d)wok[0]), other_waist = (v4m)SEL(w1, (v4d)wok[0], (v4d)wok[1]);
+  v4d A = v4_xor(r, flip) - P->a3c; /* eq. (7): px c1 + py s1 = +-r */
+  v4d rho2 = A * A + B * B;
+  v4d c3 = (rho2 - P->a1sq_a2sq) * P->inv2a1a2; /* eq. (11) */
+  v4m reach = (c3 >= -1.0 - IK_C3_ROUNDING) & (c3 <= 1.0 + IK_C3_ROUNDING);
+  v4d rho_inv = 1.0 / rho2;
+  c3 = SEL(c3 > 1.0, V4(1.0), SEL(c3 < -1.0, V4(-1.0), c3));
+  v4d one_c = 1.0 - c3 * c3;
+  v4d s3abs = v4_sqrt(SEL(one_c > 0.0, one_c, V4(0.0))); /* eq. (12) */
+  v4d t3abs = v4_atan2(s3abs, c3);
+  v4d k1 = P->a2 * c3 + P->a1;
+  v4m down = P->elbow_up ? (v4m){0, 0, 0, 0} : SIGNBIT; /* the elbow: -|theta3| or +|theta3| */
+  v4d t3 = v4_xor(t3abs, down), s3 = v4_xor(s3abs, down);
+  v4d q2 = t3 * IK_DEG - P->off[2], q2other = -t3 * IK_DEG - P->off[2];
+  v4m ok = waist & reach & v4_elbow_ok(q2, P); /* (3) the waist, (1) and (3) the elbow */
+  v4d k2 = P->a2 * s3;
+  v4d Y = k1 * B - k2 * A, X = k1 * A + k2 * B;
+  v4d t2 = v4_atan2(Y, X); /* eqs. (15)-(16), corrected */
+  v4d q1 = t2 * IK_DEG - P->off[1];
+  v4d q3 = v4_wrap((P->phi - t2 - t3) * IK_DEG) - P->off[3];
+  ok &= v4_inside(q3, P->lim[6], P->lim[7]) & v4_inside(q1, 0.0, 180.0) &
+        v4_inside(q1, P->lim[2], P->lim[3]); /* (1) the wrist, (3) theta2 */
+  v4d c1 = v4_xor(px * rinv, flip), s1 = v4_xor(py * rinv, flip);
+  v4d c2 = X * rho_inv, s2 = Y * rho_inv; /* (2) eq. (1) from this candidate's pairs */
+  v4d c23 = c2 * c3 - s2 * s3, s23 = s2 * c3 + c2 * s3;
+  v4d reachv = P->a3c + P->a2 * c23 + P->a1 * c2;
+  v4d ex = c1 * reachv - px, ey = s1 * reachv - py, ez = P->zc + P->a2 * s23 + P->a1 * s2 - pz;
+  ok &= ex * ex + ey * ey + ez * ez <= tol2;
+  /* (4): the nearest of one candidate is itself; the distance is the one the choice would use */
+  v4d dw = v4_wrap(q0 - ref0);
+  v4d d = dw * dw + (q1 - ref1) * (q1 - ref1) + (q2 - ref2) * (q2 - ref2) + (q3 - ref3) * (q3 - ref3);
+  ok &= d < 1e300;
+  *again = (other_waist | (waist & reach & v4_elbow_ok(q2other, P))) & ~special;
+  *q0o = q0, *q1o = q1, *q2o = q2, *q3o = q3;
+  return ok & ~special & ~*again;
 }
 
 #endif

@@ -238,23 +238,36 @@ static int n_threads(Py_ssize_t n) {
   return (int)(by_size < cpus ? by_size : cpus);
 }
 
+/* The threads take blocks of SHARE targets from one counter until none is left, rather than one fixed
+ * share each: a thread that the machine delays (another process on its core) leaves its blocks to the
+ * others instead of making every call wait for it. */
+#define SHARE 4096
+
+typedef struct {
+  chunk base;
+  Py_ssize_t n, next; /* next: the first target no thread has taken (atomic) */
+  void* (*fn)(void*);
+} shared_work;
+
+static void* take_blocks(void* arg) {
+  shared_work* w = arg;
+  for (;;) {
+    Py_ssize_t lo = __atomic_fetch_add(&w->next, SHARE, __ATOMIC_RELAXED);
+    if (lo >= w->n) return NULL;
+    chunk c = w->base;
+    c.lo = lo, c.hi = lo + SHARE < w->n ? lo + SHARE : w->n;
+    w->fn(&c);
+  }
+}
+
 static void run_parallel(chunk base, Py_ssize_t n, int threads, void* (*fn)(void*)) {
-  chunk parts[MAX_THREADS];
+  shared_work w = {base, n, 0, fn};
   pthread_t ids[MAX_THREADS];
   int started[MAX_THREADS] = {0};
-  for (int k = 0; k < threads; ++k) {
-    parts[k] = base;
-    parts[k].lo = n * k / threads;
-    parts[k].hi = n * (k + 1) / threads;
-  }
-  for (int k = 1; k < threads; ++k) started[k] = pthread_create(&ids[k], NULL, fn, &parts[k]) == 0;
-  fn(&parts[0]);
-  for (int k = 1; k < threads; ++k) {
-    if (started[k])
-      pthread_join(ids[k], NULL);
-    else
-      fn(&parts[k]); /* no thread to be had: this one does it */
-  }
+  for (int k = 1; k < threads; ++k) started[k] = pthread_create(&ids[k], NULL, take_blocks, &w) == 0;
+  take_blocks(&w); /* with no thread to be had, this one takes every block */
+  for (int k = 1; k < threads; ++k)
+    if (started[k]) pthread_join(ids[k], NULL);
 }
 
 /* ---- the Python type ---- */
@@ -293,7 +306,8 @@ static int Solver_init(Solver* self, PyObject* args, PyObject* kw) {
   P->d1 = v[0], P->a1 = v[1], P->a2 = v[2], P->a3 = v[3];
   P->t3max = v[4], P->tpi = v[5], P->snap = v[6], P->wlo = v[7], P->whi = v[8];
   memcpy(P->lim, v + 9, sizeof P->lim);
-  P->fktol = v[17], P->phi = v[18], P->fallback = v[19];
+  /* the pitch in [-pi, pi]: theta4 = phi - theta2 - theta3 then stays within ik_wrap_near's range */
+  P->fktol = v[17], P->phi = remainder(v[18], 6.283185307179586), P->fallback = v[19];
   memcpy(P->off, v + 20, sizeof P->off);
   memcpy(P->zero, v + 24, sizeof P->zero);
   if (!(P->a1 > 0 && P->a2 > 0)) {

@@ -4,13 +4,16 @@
  *
  * No trig call: every output angle is one atan2 of an algebraic pair (the waist atan2(py, px) of eq. 6;
  * theta3 = atan2(|s3|, c3) of eqs. 11-13 for both elbows; theta2 = atan2(k1 B - k2 A, k1 A + k2 B) of eqs.
- * 14-16), so a target costs 3 atan2 where one waist branch and one elbow pass steps 1 and 3 (at most 7),
- * each with one division. Step 2 (eq. 1's FK) needs no sin or cos either: each joint's cosine and sine are
- * its pair divided by the pair's length, which the closed form already has (r for the waist, 1 for c3 and
- * s3, A^2 + B^2 for theta2's pair, since (k1 A + k2 B)^2 + (k1 B - k2 A)^2 = (k1^2 + k2^2)(A^2 + B^2) and
- * k1^2 + k2^2 = A^2 + B^2 by eq. 11), and theta2 + theta3 + theta4 is the pitch phi. Every helper is correct
- * to ~1 ulp where the kernel uses it (tests/test_ik_kernel.py and tests/test_arm_kinematics.py compare the
- * kernel with libm and with the detailed path joint by joint).
+ * 14-16; theta4 = phi - theta2 - theta3), so a target costs 3 atan2 where one waist angle and one elbow pass
+ * steps 1 and 3 (at most 7), each with one division. Step 2 (eq. 1's FK) needs no sin or cos either: each
+ * joint's cosine and sine are its pair divided by the pair's length, which the closed form already has:
+ * (px, py) / r for the waist (its sign per waist angle), (c3, s3) itself, and theta2's pair over A^2 + B^2,
+ * since (k1 A + k2 B)^2 + (k1 B - k2 A)^2 = (k1^2 + k2^2)(A^2 + B^2) and k1^2 + k2^2 = A^2 + B^2 by eq. 11;
+ * theta2 + theta3 + theta4 is the pitch phi. The check so evaluates eq. (1) for the candidate's own branch
+ * (its waist sign, elbow sign and theta2 pair); that each reported angle is its pair's angle is the atan2's
+ * accuracy (2 ulp against libm, tests/test_ik_kernel.py). Every helper is correct to ~1 ulp where the kernel
+ * uses it (tests/test_ik_kernel.py and tests/test_arm_kinematics.py compare the kernel with libm and with
+ * the detailed path joint by joint, and FK of its answers with the targets).
  */
 #ifndef PALMPICK_IK_KERNEL_H
 #define PALMPICK_IK_KERNEL_H
@@ -91,7 +94,8 @@ IK_INLINE double ik_wrap(double a) {
   return w <= -180.0 ? w + 360.0 : w;
 }
 
-/* the same for |a| < 540 (the waist's branches: atan2 in degrees, plus 180 for the second) */
+/* the same for |a| < 540: the waist's angles (atan2 in degrees, plus 180 for the second) and theta4
+ * (phi - theta2 - theta3 in degrees, with |phi| <= pi) */
 IK_INLINE double ik_wrap_near(double a) {
   double w = a > 180.0 ? a - 360.0 : a;
   return w <= -180.0 ? w + 360.0 : w;
@@ -123,7 +127,7 @@ IK_INLINE int ik_lane(double px, double py, double pz, double ref0, double ref1,
   if (((fabs(px) < 1e-15) & (fabs(py) < 1e-15)) |
       ((P->snap > 0.5) & ((px == 0.0) | (fabs(py) >= P->tpi * fabs(px)))))
     return IK_EXACT;
-  double r = sqrt(px * px + py * py), rinv = 1.0 / r;
+  double r = sqrt(px * px + py * py);
   double base = ik_atan2(py, px) * IK_DEG; /* eq. (6) */
   double B = P->Bconst + pz;               /* pz - d1 - a3 sin(phi) */
   double best = 1e300, b0 = NAN, b1 = NAN, b2 = NAN, b3 = NAN, tol2 = P->fktol * P->fktol;
@@ -141,7 +145,6 @@ IK_INLINE int ik_lane(double px, double py, double pz, double ref0, double ref1,
     double t3abs = ik_atan2(s3abs, c3);
     double k1 = P->a2 * c3 + P->a1;
     double dw = ik_wrap(q0 - ref0);
-    double c1 = k ? -px * rinv : px * rinv, s1 = k ? -py * rinv : py * rinv;
     for (int j = 0; j < 2; ++j) {
       double t3 = j ? t3abs : -t3abs;
       double q2 = t3 * IK_DEG - P->off[2];
@@ -154,15 +157,16 @@ IK_INLINE int ik_lane(double px, double py, double pz, double ref0, double ref1,
       double Y = k1 * B - k2 * A, X = k1 * A + k2 * B;
       double t2 = ik_atan2(Y, X); /* eqs. (15)-(16), corrected */
       double q1 = t2 * IK_DEG - P->off[1];
-      double q3 = ik_wrap((P->phi - t2 - t3) * IK_DEG) - P->off[3];
+      double q3 = ik_wrap_near((P->phi - t2 - t3) * IK_DEG) - P->off[3]; /* |phi| <= pi (Solver) */
       int ok = ik_inside(q3, P->lim[6], P->lim[7]) & ik_inside(q1, 0.0, 180.0) &
                ik_inside(q1, P->lim[2], P->lim[3]); /* (1) the wrist, (3) theta2 */
-      /* (2) eq. (1) with c1 s1, c2 s2, c23 s23 and c234 s234 = cos, sin phi of this candidate */
+      /* (2) eq. (1) with this candidate's pairs: x, y = (c1, s1) (a3 c234 + a2 c23 + a1 c2), the waist's
+         (c1, s1) = +-(px, py) / r, so the horizontal error is |+-reach - r|; c234, s234 = cos, sin phi */
       double c2 = X * rho_inv, s2 = Y * rho_inv;
       double c23 = c2 * c3 - s2 * s3, s23 = s2 * c3 + c2 * s3;
       double reach = P->a3c + P->a2 * c23 + P->a1 * c2;
-      double ex = c1 * reach - px, ey = s1 * reach - py, ez = P->zc + P->a2 * s23 + P->a1 * s2 - pz;
-      ok &= ex * ex + ey * ey + ez * ez <= tol2;
+      double eh = (k ? -reach : reach) - r, ez = P->zc + P->a2 * s23 + P->a1 * s2 - pz;
+      ok &= eh * eh + ez * ez <= tol2;
       double d = dw * dw + (q1 - ref1) * (q1 - ref1) + (q2 - ref2) * (q2 - ref2) + (q3 - ref3) * (q3 - ref3);
       if (ok & (d < best)) { /* (4) */
         best = d;

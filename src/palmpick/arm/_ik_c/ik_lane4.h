@@ -90,7 +90,7 @@ IK_INLINE v4m v4_elbow_ok(v4d q2, const ik_params* P) {
  * pass, not two, and the loop has no branch that depends on the data. */
 IK_INLINE v4m ik_lane4(v4d px, v4d py, v4d pz, v4d ref0, v4d ref1, v4d ref2, v4d ref3, const ik_params* P,
                        v4d* q0o, v4d* q1o, v4d* q2o, v4d* q3o, v4m* again) {
-  v4d r = v4_sqrt(px * px + py * py), rinv = 1.0 / r;
+  v4d r = v4_sqrt(px * px + py * py);
   v4m special = (v4_abs(px) < 1e-15) & (v4_abs(py) < 1e-15);
   if (P->snap > 0.5) special |= (px == 0.0) | (v4_abs(py) >= P->tpi * v4_abs(px));
   v4d base = v4_atan2(py, px) * IK_DEG;
@@ -121,15 +121,15 @@ IK_INLINE v4m ik_lane4(v4d px, v4d py, v4d pz, v4d ref0, v4d ref1, v4d ref2, v4d
   v4d Y = k1 * B - k2 * A, X = k1 * A + k2 * B;
   v4d t2 = v4_atan2(Y, X); /* eqs. (15)-(16), corrected */
   v4d q1 = t2 * IK_DEG - P->off[1];
-  v4d q3 = v4_wrap((P->phi - t2 - t3) * IK_DEG) - P->off[3];
+  v4d q3 = v4_wrap_near((P->phi - t2 - t3) * IK_DEG) - P->off[3]; /* |phi| <= pi (Solver) */
   ok &= v4_inside(q3, P->lim[6], P->lim[7]) & v4_inside(q1, 0.0, 180.0) &
         v4_inside(q1, P->lim[2], P->lim[3]); /* (1) the wrist, (3) theta2 */
-  v4d c1 = v4_xor(px * rinv, flip), s1 = v4_xor(py * rinv, flip);
-  v4d c2 = X * rho_inv, s2 = Y * rho_inv; /* (2) eq. (1) from this candidate's pairs */
+  /* (2) eq. (1) from this candidate's pairs (ik_lane) */
+  v4d c2 = X * rho_inv, s2 = Y * rho_inv;
   v4d c23 = c2 * c3 - s2 * s3, s23 = s2 * c3 + c2 * s3;
   v4d reachv = P->a3c + P->a2 * c23 + P->a1 * c2;
-  v4d ex = c1 * reachv - px, ey = s1 * reachv - py, ez = P->zc + P->a2 * s23 + P->a1 * s2 - pz;
-  ok &= ex * ex + ey * ey + ez * ez <= tol2;
+  v4d eh = v4_xor(reachv, flip) - r, ez = P->zc + P->a2 * s23 + P->a1 * s2 - pz;
+  ok &= eh * eh + ez * ez <= tol2;
   /* (4): the nearest of one candidate is itself; the distance is the one the choice would use */
   v4d dw = v4_wrap(q0 - ref0);
   v4d d = dw * dw + (q1 - ref1) * (q1 - ref1) + (q2 - ref2) * (q2 - ref2) + (q3 - ref3) * (q3 - ref3);

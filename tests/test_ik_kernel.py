@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from palmpick.arm import _ik
-from palmpick.arm.kinematics import BRANCHES, fk
+from palmpick.arm.kinematics import BRANCHES, fk, wrap_deg
 from palmpick.arm.selection import (
     FK_TOLERANCE_M,
     REASONS,
@@ -269,3 +269,21 @@ def test_bad_input_among_good_targets_changes_no_neighbour(arm):
         reasons[REASONS[codes[i]]] = reasons.get(REASONS[codes[i]], 0) + 1
     print(reasons)
     assert reasons["bad_input"] == len(bad) and reasons[None] > 30 and reasons.get("out_of_reach", 0) > 3
+
+
+@pytest.mark.parametrize("pitch", [200.0, -190.0, 540.0])
+def test_a_pitch_beyond_half_a_turn_is_the_same_pitch(arm, pitch):
+    # the kernel takes the pitch modulo a turn (theta4's wrap assumes |phi| <= pi): the same answers as
+    # the detailed path with the pitch as given. The wrist's limits are opened to +-400 deg so that a
+    # theta4 wrapped a turn too far would pass its limit check and show, not go to the exact pass.
+    arm = replace(arm, joints=(*arm.joints[:3], replace(arm.joints[3], limits_deg=(-400.0, 400.0))))
+    rng = np.random.default_rng(21)
+    q = rng.uniform(arm.limits_deg[:, 0], arm.limits_deg[:, 1], (300, 4))
+    q[:, 3] = wrap_deg(pitch - q[:, 1] - q[:, 2])
+    targets = np.concatenate([fk(arm, q), rng.uniform(-0.6, 0.6, (60, 3))])
+    joints, codes = solve_batch(arm, targets, None, pitch)
+    singles = [solve_point(arm, *map(float, p), None, pitch) for p in targets]
+    _assert_same_as_detailed(arm, targets, None, pitch, joints, codes, singles)
+    solved = int(np.sum(codes == 0))
+    print(f"pitch {pitch}: {solved} of {len(targets)} solved")
+    assert solved > 50

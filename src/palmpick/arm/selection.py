@@ -11,9 +11,9 @@ An unreachable target gives joints_deg None and the reason, never an exception.
 
 solve() is the detailed path (every candidate and every reason). solve_batch, solve_point and solve_fast
 give the same answer and reason through the compiled kernel (arm/_ik_c/ik.c, built at install), which
-applies steps 1 and 3 to all four branches, takes the nearest of those that pass (step 4) and puts it
-through FK (step 2); the nearest such candidate that lands is the nearest survivor of all three, and any
-target where it does not land, or nothing passes, is solved again with the steps in the paper's order.
+applies steps 1, 2 and 3 to every branch that passes the waist and elbow checks and takes the nearest
+survivor (step 4): a survivor passes all three steps whatever their order. Any target where nothing
+survives (whose reason must be told in the paper's order) is solved again with the steps in that order.
 """
 
 from __future__ import annotations

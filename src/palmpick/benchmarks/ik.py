@@ -545,3 +545,46 @@ def render_markdown(result: dict) -> str:
         f"starts from the ready pose {[round(v, 1) for v in result['start_deg']]} deg."
     )
     return "\n".join(rows)
+
+
+# The goals the results document measures palmpick against (docs/results.md): ratios to the reference peer
+GOALS = {"batch_vs_reference": 1000.0, "single_vs_reference": 30.0}
+GOAL_MAX_ERR_MM = 1e-6  # printed as 1e-06
+
+
+def render_goals(result: dict) -> str:
+    """The results document's "against the goals" list from the same run's JSON: each goal met or not."""
+    pp, ratios, m = result["palmpick"], result.get("ratios", {}), result["machine"]
+    ref = ratios.get("reference_peer")
+    if ref is None:
+        return "- No peer solved 100 % of its targets in this run: no reference, no ratio."
+    ref_us = result["peers"][ref]["us"]
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "**not met**"
+
+    batch, single = ratios["batch_vs_reference"], ratios["single_vs_reference"]
+    la = m.get("load_average_end", m["load_average"])
+    lines = [
+        f"From the run above (load average {m['load_average'][0]:.2f} at the start, {la[0]:.2f} at the end):",
+        f"- Batch: the goal is >= {GOALS['batch_vs_reference']:,.0f}x the reference peer ({ref}, {ref_us:.3g} us), "
+        f"{ref_us / GOALS['batch_vs_reference'] * 1000:.1f} ns a target. palmpick takes "
+        f"{pp['batch_us'] * 1000:.1f} ns a target on {pp['threads']} threads ({pp['simd']}): {batch:,.0f}x, "
+        f"{verdict(batch >= GOALS['batch_vs_reference'])}. CPU time {pp['batch_cpu_us'] * 1000:.1f} ns a target, "
+        f"{pp['batch_cpu_us'] / pp['batch_us']:.2f}x the wall time (the threads ran side by side that much).",
+        f"- One target at a time from Python (`solve_point`, plain floats, the previous answer as the smoothness "
+        f"reference): {pp['single_us']:.3f} us a call, {single:,.0f}x (goal {GOALS['single_vs_reference']:.0f}x): "
+        f"{verdict(single >= GOALS['single_vs_reference'])}. `solve_fast`, the same with a numpy array in and out, "
+        f"costs {pp['single_ndarray_us']:.2f} us.",
+        f"- Position error: at most {pp['max_err_mm']:.1e} mm over the {pp['targets']:,} targets (goal below "
+        f"{GOAL_MAX_ERR_MM:.0e} mm): {verdict(pp['max_err_mm'] < GOAL_MAX_ERR_MM)}; {pp['solved'] * 100:.0f} % solved.",
+        f"- The floor is {pp['floor_us'] * 1000:.2f} ns a target: palmpick's batch is "
+        f"{1 / pp['floor_fraction']:.0f}x its floor.",
+    ]
+    before = result.get("palmpick_numba_before", {})
+    if "batch_us" in before:
+        lines.append(
+            f"- The previous numba kernel on the same batch: {before['batch_us'] * 1000:.0f} ns a target, "
+            f"{before['batch_us'] / pp['batch_us']:.1f}x the C kernel's time."
+        )
+    return "\n".join(lines)

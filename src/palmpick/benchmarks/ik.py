@@ -570,8 +570,10 @@ def render_goals(result: dict) -> str:
         f"- Batch: the goal is >= {GOALS['batch_vs_reference']:,.0f}x the reference peer ({ref}, {ref_us:.3g} us), "
         f"{ref_us / GOALS['batch_vs_reference'] * 1000:.1f} ns a target. palmpick takes "
         f"{pp['batch_us'] * 1000:.1f} ns a target on {pp['threads']} threads ({pp['simd']}): {batch:,.0f}x, "
-        f"{verdict(batch >= GOALS['batch_vs_reference'])}. CPU time {pp['batch_cpu_us'] * 1000:.1f} ns a target, "
-        f"{pp['batch_cpu_us'] / pp['batch_us']:.2f}x the wall time (the threads ran side by side that much).",
+        f"{verdict(batch >= GOALS['batch_vs_reference'])}. CPU time (every thread) {pp['batch_cpu_us'] * 1000:.1f} ns "
+        f"a target, {pp['batch_cpu_us'] / pp['batch_us']:.2f}x the wall time ({pp['threads']} would be every thread "
+        f"busy throughout; below 1, the machine kept them waiting); against the reference's CPU time, "
+        f"{ratios['batch_cpu_vs_reference_cpu']:,.0f}x.",
         f"- One target at a time from Python (`solve_point`, plain floats, the previous answer as the smoothness "
         f"reference): {pp['single_us']:.3f} us a call, {single:,.0f}x (goal {GOALS['single_vs_reference']:.0f}x): "
         f"{verdict(single >= GOALS['single_vs_reference'])}. `solve_fast`, the same with a numpy array in and out, "

@@ -1,6 +1,7 @@
-/* ik_lane (ik_kernel.h) for four targets at once, in GCC's vector extensions: the same operations in the
- * same order, lane by lane, with masks for its conditions. Compiled for AVX2+FMA (one ymm register per
- * vector) and for plain x86-64 (two xmm registers) in ik.c, chosen by the CPU's features. */
+/* ik_lane's closed form (ik_kernel.h) for four targets at once, in GCC's vector extensions: the same
+ * operations on each candidate, lane by lane, with masks for its conditions (ik_lane4 says which candidate
+ * each lane takes). Compiled for AVX2+FMA (one ymm register per vector) and for plain x86-64 (two xmm
+ * registers) in ik.c, chosen by the CPU's features. */
 #ifndef PALMPICK_IK_LANE4_H
 #define PALMPICK_IK_LANE4_H
 
@@ -130,7 +131,8 @@ IK_INLINE v4m ik_lane4(v4d px, v4d py, v4d pz, v4d ref0, v4d ref1, v4d ref2, v4d
   v4d reachv = P->a3c + P->a2 * c23 + P->a1 * c2;
   v4d eh = v4_xor(reachv, flip) - r, ez = P->zc + P->a2 * s23 + P->a1 * s2 - pz;
   ok &= eh * eh + ez * ez <= tol2;
-  /* (4): the nearest of one candidate is itself; the distance is the one the choice would use */
+  /* (4): the nearest of one candidate is itself; its distance is the one the choice would compare (a
+     reference with a NaN fails it) */
   v4d dw = v4_wrap(q0 - ref0);
   v4d d = dw * dw + (q1 - ref1) * (q1 - ref1) + (q2 - ref2) * (q2 - ref2) + (q3 - ref3) * (q3 - ref3);
   ok &= d < 1e300;

@@ -87,8 +87,8 @@ static int ik_exact(double px, double py, double pz, const double* ref, int has_
   return best < 1e300 ? 0 : worst;
 }
 
-/* ---- the batch: the branch-free pass over a chunk (vectorised), then the exact pass where it said so ----
- */
+/* ---- the batch: the branch-free pass four targets at a time (vectorised), then the exact pass where it
+ * said so ---- */
 
 typedef struct {
   const double *t, *prev;
@@ -100,26 +100,49 @@ typedef struct {
   const ik_params* P;
 } chunk;
 
-#define BLOCK 256
+#if defined(__clang__)
+#define SHUF(a, b, i, j, k, l) __builtin_shufflevector(a, b, i, j, k, l)
+#else
+#define SHUF(a, b, i, j, k, l) __builtin_shuffle(a, b, ((v4m){i, j, k, l}))
+#endif
 
-/* The branch-free pass over BLOCK targets in structure-of-arrays form, four at a time (ik_lane4.h): one
- * body compiled twice, for AVX2+FMA (one ymm register per vector) and for plain x86-64 (two xmm), chosen
- * by the CPU's features at the first call (by feature, not model: an EPYC is no "haswell" to gcc). */
-#define BLOCK_LANES_BODY                                                                                \
-  for (int i = 0; i < n; i += 4) {                                                                      \
-    v4d px, py, pz, f0, f1, f2, f3, q0, q1, q2, q3;                                                     \
-    memcpy(&px, x + i, 32), memcpy(&py, y + i, 32), memcpy(&pz, z + i, 32);                             \
-    memcpy(&f0, r0 + i, 32), memcpy(&f1, r1 + i, 32), memcpy(&f2, r2 + i, 32), memcpy(&f3, r3 + i, 32); \
-    v4m done = ik_lane4(px, py, pz, f0, f1, f2, f3, P, &q0, &q1, &q2, &q3);                             \
-    memcpy(o0 + i, &q0, 32), memcpy(o1 + i, &q1, 32), memcpy(o2 + i, &q2, 32), memcpy(o3 + i, &q3, 32); \
-    for (int k = 0; k < 4; ++k) code[i + k] = done[k] ? 0 : IK_EXACT;                                   \
+/* rows (a0..a3 of a, ...) into columns, in registers: the (N, 4) joints and references */
+#define TRANSPOSE4(a, b, c, d)                                              \
+  do {                                                                      \
+    v4d lo_ab = SHUF(a, b, 0, 4, 2, 6), hi_ab = SHUF(a, b, 1, 5, 3, 7);     \
+    v4d lo_cd = SHUF(c, d, 0, 4, 2, 6), hi_cd = SHUF(c, d, 1, 5, 3, 7);     \
+    a = SHUF(lo_ab, lo_cd, 0, 1, 4, 5), b = SHUF(hi_ab, hi_cd, 0, 1, 4, 5); \
+    c = SHUF(lo_ab, lo_cd, 2, 3, 6, 7), d = SHUF(hi_ab, hi_cd, 2, 3, 6, 7); \
+  } while (0)
+
+/* The branch-free pass over n targets (a multiple of 4) straight from the (N, 3) targets and (N, 4) or (4,)
+ * references to the (N, 4) joints and the codes (0, or IK_EXACT for the exact pass): ik_lane4 on four
+ * at a time, the rows turned into lanes and back by shuffles. One body compiled twice, for AVX2+FMA (one
+ * ymm register per vector) and for plain x86-64 (two xmm), chosen by the CPU's features at the first call
+ * (by feature, not model: an EPYC is no "haswell" to gcc). */
+#define BLOCK_LANES_BODY                                                                               \
+  v4d f0 = V4(ref[0]), f1 = V4(ref[1]), f2 = V4(ref[2]), f3 = V4(ref[3]);                              \
+  for (Py_ssize_t i = 0; i < n; i += 4) {                                                              \
+    v4d a, b, c, px, py, pz, q0, q1, q2, q3;                                                           \
+    memcpy(&a, t + 3 * i, 32), memcpy(&b, t + 3 * i + 4, 32), memcpy(&c, t + 3 * i + 8, 32);           \
+    px = SHUF(SHUF(a, b, 0, 3, 6, 7), c, 0, 1, 2, 5); /* x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3 */    \
+    py = SHUF(SHUF(a, b, 1, 4, 7, 0), c, 0, 1, 2, 6);                                                  \
+    pz = SHUF(SHUF(a, b, 2, 5, 0, 0), c, 0, 1, 4, 7);                                                  \
+    if (ref_stride) {                                                                                  \
+      const double* rp = ref + 4 * i;                                                                  \
+      memcpy(&f0, rp, 32), memcpy(&f1, rp + 4, 32), memcpy(&f2, rp + 8, 32), memcpy(&f3, rp + 12, 32); \
+      TRANSPOSE4(f0, f1, f2, f3);                                                                      \
+    }                                                                                                  \
+    v4m again, done = ik_lane4(px, py, pz, f0, f1, f2, f3, P, &q0, &q1, &q2, &q3, &again);             \
+    TRANSPOSE4(q0, q1, q2, q3);                                                                        \
+    double* o = out + 4 * i;                                                                           \
+    memcpy(o, &q0, 32), memcpy(o + 4, &q1, 32), memcpy(o + 8, &q2, 32), memcpy(o + 12, &q3, 32);       \
+    for (int k = 0; k < 4; ++k) codes[i + k] = (int8_t)((again[k] - 1) & ~done[k]); /* 0, -1, -2 */    \
   }
 
-#define BLOCK_LANES_ARGS                                                                                    \
-  const double *restrict x, const double *restrict y, const double *restrict z, const double *restrict r0,  \
-      const double *restrict r1, const double *restrict r2, const double *restrict r3, double *restrict o0, \
-      double *restrict o1, double *restrict o2, double *restrict o3, int *restrict code, int n,             \
-      const ik_params *restrict P
+#define BLOCK_LANES_ARGS                                                                      \
+  const double *restrict t, const double *restrict ref, int ref_stride, double *restrict out, \
+      int8_t *restrict codes, Py_ssize_t n, const ik_params *restrict P
 
 static void block_lanes_generic(BLOCK_LANES_ARGS) {
   BLOCK_LANES_BODY
@@ -148,51 +171,45 @@ static int use_avx2(void) {
 
 static void chunk_lanes(const chunk* c) {
   const ik_params P = *c->P;
-  double x[BLOCK], y[BLOCK], z[BLOCK], r[4][BLOCK], o[4][BLOCK];
-  int code[BLOCK];
-  const double* pv = c->has_prev ? c->prev : P.zero;
-  Py_ssize_t ps = c->has_prev ? c->prev_stride : 0;
-  if (ps == 0) /* one reference for every target: filled once */
-    for (int i = 0; i < BLOCK; ++i) r[0][i] = pv[0], r[1][i] = pv[1], r[2][i] = pv[2], r[3][i] = pv[3];
-  for (Py_ssize_t lo = c->lo; lo < c->hi; lo += BLOCK) {
-    int n = (int)(c->hi - lo < BLOCK ? c->hi - lo : BLOCK);
-    const double* t = c->t + 3 * lo;
-    for (int i = 0; i < n; ++i) x[i] = t[3 * i], y[i] = t[3 * i + 1], z[i] = t[3 * i + 2];
-    if (ps) {
-      const double* ref = pv + ps * lo;
-      for (int i = 0; i < n; ++i)
-        r[0][i] = ref[4 * i], r[1][i] = ref[4 * i + 1], r[2][i] = ref[4 * i + 2], r[3][i] = ref[4 * i + 3];
+  const double* ref = c->has_prev ? c->prev : P.zero;
+  int stride = c->has_prev && c->prev_stride;
+  Py_ssize_t lo = c->lo, n4 = (c->hi - lo) & ~(Py_ssize_t)3, rest = c->hi - lo - n4;
+  block_lanes(c->t + 3 * lo, stride ? ref + 4 * lo : ref, stride, c->out + 4 * lo, c->codes + lo, n4, &P);
+  if (rest) { /* the last targets in a vector of four: copies of the first of them in the spare lanes */
+    double t[12], r[16], o[16];
+    int8_t codes[4];
+    Py_ssize_t first = lo + n4;
+    for (int k = 0; k < 4; ++k) {
+      Py_ssize_t i = first + (k < rest ? k : 0);
+      memcpy(t + 3 * k, c->t + 3 * i, 24);
+      if (stride) memcpy(r + 4 * k, ref + 4 * i, 32);
     }
-    for (int i = n; i < ((n + 3) & ~3); ++i) { /* the last vector's spare lanes: a copy, results unused */
-      x[i] = x[0], y[i] = y[0], z[i] = z[0];
-      r[0][i] = r[0][0], r[1][i] = r[1][0], r[2][i] = r[2][0], r[3][i] = r[3][0];
-    }
-    block_lanes(x, y, z, r[0], r[1], r[2], r[3], o[0], o[1], o[2], o[3], code, n, &P);
-    double* out = c->out + 4 * lo;
-    int8_t* codes = c->codes + lo;
-    for (int i = 0; i < n; ++i) {
-      out[4 * i] = o[0][i], out[4 * i + 1] = o[1][i], out[4 * i + 2] = o[2][i], out[4 * i + 3] = o[3][i];
-      codes[i] = (int8_t)code[i];
-    }
+    block_lanes(t, stride ? r : ref, stride, o, codes, 4, &P);
+    memcpy(c->out + 4 * first, o, (size_t)rest * 32);
+    memcpy(c->codes + first, codes, (size_t)rest);
   }
 }
 
 static void* run_chunk(void* arg) {
   const chunk* c = arg;
   chunk_lanes(c);
-  /* a non-finite target or reference never passes the fast pass (its comparisons are false): only the
-     targets it left need looking at */
+  /* a non-finite target or reference passes neither ik_lane4 nor ik_lane (their comparisons are false):
+     only the targets the four-lane pass left need looking at; ik_lane takes those with more than one
+     candidate, ik_exact what is left */
   for (Py_ssize_t i = c->lo; i < c->hi; ++i) {
-    if (c->codes[i] != IK_EXACT) continue;
+    int code = c->codes[i];
+    if (code == 0) continue;
     double px = c->t[3 * i], py = c->t[3 * i + 1], pz = c->t[3 * i + 2];
     const double* ref = c->has_prev ? c->prev + c->prev_stride * i : c->P->zero;
+    double* out = c->out + 4 * i;
     int finite_ref = isfinite(ref[0]) && isfinite(ref[1]) && isfinite(ref[2]) && isfinite(ref[3]);
     if (!(isfinite(px) && isfinite(py) && isfinite(pz) && finite_ref)) {
-      c->out[4 * i] = c->out[4 * i + 1] = c->out[4 * i + 2] = c->out[4 * i + 3] = NAN;
+      out[0] = out[1] = out[2] = out[3] = NAN;
       c->codes[i] = 8; /* bad_input */
-    } else {
-      c->codes[i] = (int8_t)ik_exact(px, py, pz, ref, c->has_prev, c->P, c->out + 4 * i);
+      continue;
     }
+    if (code == IK_AGAIN) code = ik_lane(px, py, pz, ref[0], ref[1], ref[2], ref[3], c->P, out);
+    c->codes[i] = (int8_t)(code ? ik_exact(px, py, pz, ref, c->has_prev, c->P, out) : 0);
   }
   return NULL;
 }
@@ -221,23 +238,36 @@ static int n_threads(Py_ssize_t n) {
   return (int)(by_size < cpus ? by_size : cpus);
 }
 
+/* The threads take blocks of SHARE targets from one counter until none is left, rather than one fixed
+ * share each: a thread that the machine delays (another process on its core) leaves its blocks to the
+ * others instead of making every call wait for it. */
+#define SHARE 4096
+
+typedef struct {
+  chunk base;
+  Py_ssize_t n, next; /* next: the first target no thread has taken (atomic) */
+  void* (*fn)(void*);
+} shared_work;
+
+static void* take_blocks(void* arg) {
+  shared_work* w = arg;
+  for (;;) {
+    Py_ssize_t lo = __atomic_fetch_add(&w->next, SHARE, __ATOMIC_RELAXED);
+    if (lo >= w->n) return NULL;
+    chunk c = w->base;
+    c.lo = lo, c.hi = lo + SHARE < w->n ? lo + SHARE : w->n;
+    w->fn(&c);
+  }
+}
+
 static void run_parallel(chunk base, Py_ssize_t n, int threads, void* (*fn)(void*)) {
-  chunk parts[MAX_THREADS];
+  shared_work w = {base, n, 0, fn};
   pthread_t ids[MAX_THREADS];
   int started[MAX_THREADS] = {0};
-  for (int k = 0; k < threads; ++k) {
-    parts[k] = base;
-    parts[k].lo = n * k / threads;
-    parts[k].hi = n * (k + 1) / threads;
-  }
-  for (int k = 1; k < threads; ++k) started[k] = pthread_create(&ids[k], NULL, fn, &parts[k]) == 0;
-  fn(&parts[0]);
-  for (int k = 1; k < threads; ++k) {
-    if (started[k])
-      pthread_join(ids[k], NULL);
-    else
-      fn(&parts[k]); /* no thread to be had: this one does it */
-  }
+  for (int k = 1; k < threads; ++k) started[k] = pthread_create(&ids[k], NULL, take_blocks, &w) == 0;
+  take_blocks(&w); /* with no thread to be had, this one takes every block */
+  for (int k = 1; k < threads; ++k)
+    if (started[k]) pthread_join(ids[k], NULL);
 }
 
 /* ---- the Python type ---- */
@@ -276,7 +306,8 @@ static int Solver_init(Solver* self, PyObject* args, PyObject* kw) {
   P->d1 = v[0], P->a1 = v[1], P->a2 = v[2], P->a3 = v[3];
   P->t3max = v[4], P->tpi = v[5], P->snap = v[6], P->wlo = v[7], P->whi = v[8];
   memcpy(P->lim, v + 9, sizeof P->lim);
-  P->fktol = v[17], P->phi = v[18], P->fallback = v[19];
+  /* the pitch in [-pi, pi]: theta4 = phi - theta2 - theta3 then stays within ik_wrap_near's range */
+  P->fktol = v[17], P->phi = remainder(v[18], 6.283185307179586), P->fallback = v[19];
   memcpy(P->off, v + 20, sizeof P->off);
   memcpy(P->zero, v + 24, sizeof P->zero);
   if (!(P->a1 > 0 && P->a2 > 0)) {
@@ -287,7 +318,12 @@ static int Solver_init(Solver* self, PyObject* args, PyObject* kw) {
   P->inv2a1a2 = 1.0 / (2.0 * P->a1 * P->a2);
   P->a1sq_a2sq = P->a1 * P->a1 + P->a2 * P->a2;
   P->Bconst = -P->d1 - P->a3 * P->sphi;
-  for (int i = 0; i < 4; ++i) P->off_rad[i] = P->off[i] * IK_RAD;
+  P->a3c = P->a3 * P->cphi;
+  P->zc = P->d1 + P->a3 * P->sphi;
+  double wlo = fmax(P->wlo, P->lim[0]), whi = fmin(P->whi, P->lim[1]);
+  double wmid = (0.5 * (wlo + whi) + P->off[0]) * IK_RAD;
+  P->wmid_c = cos(wmid), P->wmid_s = sin(wmid);
+  P->elbow_up = 0.5 * (fmax(-P->t3max, P->lim[4]) + fmin(0.0, P->lim[5])) + P->off[2] > 0.0;
   return 0;
 }
 
@@ -449,12 +485,6 @@ static PyObject* py_atan2(PyObject* m, PyObject* const* args, Py_ssize_t nargs) 
   return PyFloat_FromDouble(ik_atan2(PyFloat_AsDouble(args[0]), PyFloat_AsDouble(args[1])));
 }
 
-static PyObject* py_sincos(PyObject* m, PyObject* arg) {
-  double s, c;
-  ik_sincos(PyFloat_AsDouble(arg), &s, &c);
-  return Py_BuildValue("(dd)", s, c);
-}
-
 static PyObject* py_simd(PyObject* m, PyObject* unused) {
 #if defined(__GNUC__) && defined(__x86_64__)
   return PyUnicode_FromString(use_avx2() ? "avx2+fma" : "x86-64");
@@ -466,7 +496,6 @@ static PyObject* py_simd(PyObject* m, PyObject* unused) {
 static PyMethodDef module_methods[] = {
     {"simd", (PyCFunction)py_simd, METH_NOARGS, "the instruction set the batch runs on"},
     {"atan2", (PyCFunction)(void (*)(void))py_atan2, METH_FASTCALL, "the kernel's atan2"},
-    {"sincos", (PyCFunction)py_sincos, METH_O, "the kernel's (sin, cos)"},
     {NULL, NULL, 0, NULL},
 };
 

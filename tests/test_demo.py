@@ -48,7 +48,7 @@ def test_every_pick_event_is_reported(demo12):
 
 
 def test_same_seed_same_tree_and_operator(config):
-    from palmpick.robots.sim.mission import Mission
+    from palmpick.mission.harvest import Mission
 
     a, b = Mission(config, 4, 3), Mission(config, 4, 3)
     assert a.scene.fruits == b.scene.fruits

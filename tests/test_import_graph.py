@@ -156,6 +156,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     "robots": FOUNDATION | {"arm", "config", "control", "hand", "link", "mapping"},
     "record": FOUNDATION | {"config", "control", "hand"},
     "session": FOUNDATION | {"config", "control", "link", "record", "robots", "signal", "track"},
+    # the synthetic harvesting mission: a scene, an operator, and the session they run in
+    "mission": FOUNDATION | {"arm", "config", "control", "hand", "mapping", "robots", "session"},
     "hmi": FOUNDATION
     | {"arm", "camera", "config", "control", "hand", "link", "record", "robots", "session", "signal"},
     "remote": FOUNDATION | {"config", "control", "hand", "hmi", "robots", "session", "signal", "track"},
@@ -176,7 +178,7 @@ MAY_IMPORT: dict[str, set[str]] = {
     },
     "commands": FOUNDATION
     | {"arm", "camera", "config", "control", "hand", "hmi", "link", "mapping", "pipeline", "record", "remote"}
-    | {"robots", "session", "signal", "track", "benchmarks"},
+    | {"robots", "session", "signal", "track", "benchmarks", "mission"},
     "cli": FOUNDATION | {"commands"},
 }
 # Upward edges the code still has, each to be taken out (then delete it here: the test says when).

@@ -113,20 +113,26 @@ def build_session(
     loop_mode: LoopMode = "stream",
     filter: FilterChain | None = None,
     trigger: Detector | None = None,
+    bus: EventBus | None = None,
+    wait: Wait | None = None,
 ) -> Session:
     """The loop on `robot` with the robot's clock, the recorder (when `record` names a file) and the serial
-    tap. `filter` / `trigger`: the frame path's stages when not the config's (the remote robot station's)."""
+    tap. `filter` / `trigger`: the frame path's stages when not the config's (the remote robot station's).
+    `bus`: the loop's event bus when the caller made it first (else a new one). `wait`: how the loop waits
+    when it is not the robot's own way (the synthetic mission's: the physics runs on, and a watched run also
+    lets the wall clock pass)."""
     # the loop (numba's keep-out kernel, the compiled IK) loads when a session is built, not when a command
     # module is imported (`palmpick --help` stays fast)
     from palmpick.control.loop import ControlLoop
 
-    clock, wait = clock_for(robot)
+    clock, robot_wait = clock_for(robot)
     loop = ControlLoop(
         cfg,
         robot,  # type: ignore[arg-type]  # None: the session starts with no robot (`serve --robot none`)
         clock,
+        bus=bus,
         loop_mode=loop_mode,
-        wait=wait,
+        wait=wait if wait is not None else robot_wait,
         filter=filter,
         trigger=trigger,
     )

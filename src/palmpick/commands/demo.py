@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _synthetic(args: argparse.Namespace, cfg) -> int:
-    from palmpick.robots.sim.mission import Mission
+    from palmpick.mission.harvest import Mission
 
     lock = threading.RLock()
     mission = Mission(
@@ -109,9 +109,12 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
     from palmpick.session import open_recorder
 
     # every event of the loop (each ack's response time too, for the report's Table 4) and every raw frame
-    # of the operator (palmpick.record)
-    recorder = open_recorder(args.record, cfg, mission.loop.bus, {"command": "demo", "seed": str(args.seed)})
-    if ui is not None or recorder is not None:
+    # of the operator (palmpick.record), on the mission's session
+    session = mission.session
+    session.recorder = open_recorder(
+        args.record, cfg, session.loop.bus, {"command": "demo", "seed": str(args.seed)}
+    )
+    if ui is not None or session.recorder is not None:
         # the operator's raw frames on the bus ("hand/frame"): the page's hand monitor and the recording
         from palmpick.record.leap_json import FRAME_TOPIC, frame_to_leap_json
 
@@ -132,8 +135,7 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
     finally:
         if ui is not None:
             ui.close()
-        if recorder is not None:
-            recorder.close()
+        session.close_recorder()
     if not args.json:
         print(f"{'fruit':8} {'targeting s':>12} {'double tap ms':>14} {'response ms':>12} picked basket")
         for f in report["per_fruit"]:

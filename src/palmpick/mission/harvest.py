@@ -25,12 +25,13 @@ import numpy as np
 from palmpick.arm.kinematics import fk
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
-from palmpick.control.loop import ControlLoop
+from palmpick.control.loop import LoopMode
 from palmpick.hand.frame import HandFrame
 from palmpick.mapping import MappingConfig
 from palmpick.robots.sim.drive import DriveStats, take_frame
 from palmpick.robots.sim.robot import SimRobot
 from palmpick.robots.sim.scene import make_scene
+from palmpick.session import build_session
 
 log = logging.getLogger(__name__)
 
@@ -122,7 +123,7 @@ class Mission:
         cfg: RobotConfig,
         n_fruits: int,
         seed: int,
-        loop_mode: str = "stream",
+        loop_mode: LoopMode = "stream",
         bus: EventBus | None = None,
         on_frame: Callable[[HandFrame], None] | None = None,
         realtime: bool = False,
@@ -133,7 +134,9 @@ class Mission:
         self.cfg = cfg
         self.scene = make_scene(cfg, n_fruits, seed)
         self.sim = SimRobot(cfg, self.scene)
-        self.loop = ControlLoop(cfg, self.sim, self.sim.clock, bus=bus, loop_mode=loop_mode, wait=self._wait)
+        # the session on the simulator's clock, as every command builds it; waiting is the mission's own
+        self.session = build_session(cfg, self.sim, bus=bus, loop_mode=loop_mode, wait=self._wait)
+        self.loop = self.session.loop
         self.op = SyntheticOperator(seed=seed, t0_us=T0_US)
         self.stats = DriveStats()
         self.on_frame = on_frame
@@ -245,5 +248,5 @@ class Mission:
             res.note = f"pick {accepted.result or 'unfinished'}, fruit held: {accepted.fruit_held}"
 
 
-def run_headless(cfg: RobotConfig, fruits: int, seed: int, loop_mode: str = "stream") -> MissionReport:
+def run_headless(cfg: RobotConfig, fruits: int, seed: int, loop_mode: LoopMode = "stream") -> MissionReport:
     return Mission(cfg, fruits, seed, loop_mode=loop_mode).run()

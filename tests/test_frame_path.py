@@ -26,13 +26,13 @@ from palmpick.config import load_config
 from palmpick.control.loop import ControlLoop
 from palmpick.control.modes import MODES, Mode
 from palmpick.hand.sources.replay import read_recording
+from palmpick.hand.steering import steering_hand
 from palmpick.mapping import Mapper
 from palmpick.pipeline import Pipeline
 from palmpick.robots.base import PICK_PHASES, PickPhase
 from palmpick.robots.sim.robot import SimRobot
 from palmpick.robots.sim.scene import make_scene
 from palmpick.signal.splice import splice_double_tap
-from palmpick.track import steering_hand
 from tests.hand_fixtures import data_file
 
 ROOT = Path(__file__).parents[1]
@@ -126,7 +126,7 @@ def test_replay_and_the_loop_run_the_same_frame_path(rel, record_property):
 
 
 def test_the_steering_hand_of_replay_is_the_loops():
-    # one rule, one place: pipeline.py re-exports the frame path's
+    # one rule, one place (hand/steering.py): pipeline.py re-exports it
     from palmpick import pipeline
 
     assert pipeline.steering_hand is steering_hand

@@ -22,7 +22,7 @@ OPERATOR = """
     import sys, json
     from palmpick.config import load_config
     from palmpick.hand.sources.replay import read_recording
-    from palmpick.pipeline import steering_hand
+    from palmpick.hand.steering import steering_hand
     from palmpick.remote.messages import Sender, encode, hand_body
     from palmpick.remote.remote_trigger import pick_event
     from palmpick.signal.chain import FilterChain

@@ -14,7 +14,7 @@ except ImportError:
 
 from palmpick.cli import main
 from palmpick.hand.frame import Hand, HandFrame
-from palmpick.pipeline import steering_hand
+from palmpick.hand.steering import steering_hand
 
 
 def _run(capsys, *args: str) -> list[dict]:

@@ -181,10 +181,6 @@ MAY_IMPORT: dict[str, set[str]] = {
     | {"robots", "session", "signal", "track", "benchmarks", "mission"},
     "cli": FOUNDATION | {"commands"},
 }
-# Upward edges the code still has, each to be taken out (then delete it here: the test says when).
-PENDING = {
-    ("palmpick.signal.series", "palmpick.pipeline"),
-}
 
 
 def _package(module: str) -> str:
@@ -195,18 +191,13 @@ def _package(module: str) -> str:
 def test_every_package_imports_only_what_the_module_map_allows():
     graph = import_graph()
     assert {_package(m) for m in graph} == set(MAY_IMPORT), "a package is missing from MAY_IMPORT"
-    bad, seen_pending = [], set()
+    bad = []
     for module, targets in sorted(graph.items()):
         for target in sorted(targets):
             src, dst = _package(module), _package(target)
             if src == dst or dst in MAY_IMPORT[src]:
                 continue
-            if (module, target) in PENDING:
-                seen_pending.add((module, target))
-                continue
             bad.append(f"{module} -> {target} ({src} may import {sorted(MAY_IMPORT[src])})")
     for line in bad:
         print(line)
     assert not bad, f"{len(bad)} import(s) against the module map"
-    gone = PENDING - seen_pending
-    assert not gone, f"these upward imports are gone: delete them from PENDING: {sorted(gone)}"

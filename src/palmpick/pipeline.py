@@ -21,7 +21,8 @@ from palmpick.config import RobotConfig, load_config
 from palmpick.hand.config import SIDES
 from palmpick.hand.frame import HandFrame
 from palmpick.hand.intake import FrameStats
-from palmpick.track import FramePath, steering_hand
+from palmpick.hand.steering import steering_hand
+from palmpick.track import FramePath
 
 __all__ = ["Pipeline", "run", "steering_hand"]
 

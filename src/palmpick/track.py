@@ -16,22 +16,19 @@ Everything here is imported when the path is built: nothing is imported while fr
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from palmpick.arm.model import ArmModel
 from palmpick.arm.selection import solve_fast
-from palmpick.hand.config import SIDES
 from palmpick.hand.frame import Hand, HandFrame, InteractionBox
+from palmpick.hand.steering import Rule, steering_hand
 from palmpick.mapping import Mapper, MappingConfig, MapResult
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain, FilterConfig
 from palmpick.signal.taps import Tap
 from palmpick.signal.trigger import Pick, PickTrigger, TriggerConfig
-
-Side = Literal["left", "right"]
-Rule = Literal["only", "side", "x_order", "none"]
 
 
 class Detector(Protocol):
@@ -43,29 +40,6 @@ class Detector(Protocol):
     def update(self, frame: HandFrame) -> tuple[list[Tap], Pick | None]: ...
 
     def tracker_stats(self) -> dict[str, Any]: ...
-
-
-def steering_hand(frame: HandFrame, side: str = "right") -> tuple[Hand | None, Rule]:
-    """The hand that steers, and the rule that chose it (shown in the output).
-
-    - one hand in view: it steers, whatever its side ("only");
-    - several: the one of the configured side ("side");
-    - several and no side sent (protocol v1): the one farthest toward that side along x ("x_order"): the
-      Leap's +x is the operator's right.
-    """
-    if side not in SIDES:
-        raise ValueError(f"side must be one of {SIDES}")
-    if not frame.hands:
-        return None, "none"
-    if len(frame.hands) == 1:
-        return frame.hands[0], "only"
-    h = frame.hand(side)  # type: ignore[arg-type]
-    if h is not None:
-        return h, "side"
-    if all(x.side is None for x in frame.hands):
-        pick = max if side == "right" else min
-        return pick(frame.hands, key=lambda x: x.palm_position[0]), "x_order"
-    return None, "none"  # two hands, both of the other side: no steering hand
 
 
 @dataclass

@@ -38,12 +38,13 @@ from palmpick.control.pick import PickRunner
 from palmpick.control.safety import Command, SafetyGate
 from palmpick.control.safety_config import KeepOutBox
 from palmpick.hand.frame import Hand, HandFrame
+from palmpick.hand.steering import steering_hand
 from palmpick.mapping import Mapper
 from palmpick.robots.base import PICK_AT_REST, Ack, Robot, RobotState, RobotStopped
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain
 from palmpick.signal.trigger import GESTURES, Pick
-from palmpick.track import Detector, FramePath, steering_hand
+from palmpick.track import Detector, FramePath
 
 log = logging.getLogger(__name__)
 

@@ -45,7 +45,7 @@ def stance(normal: Sequence[float] | None, grab: float | None = None) -> str:
 
 def hand_from_leap_frame(frame: dict[str, Any] | None, side: str = "right") -> dict[str, Any] | None:
     """The steering hand of a raw Leap JSON frame ("hand/frame"), in hand_monitor's terms: the only hand,
-    or the one of `side` when there are several (as palmpick.pipeline.steering_hand chooses)."""
+    or the one of `side` when there are several (as palmpick.hand.steering.steering_hand chooses)."""
     if not frame or not isinstance(frame.get("hands"), list) or not frame["hands"]:
         return None
     hands = [h for h in frame["hands"] if isinstance(h, dict)]

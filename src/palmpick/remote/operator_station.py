@@ -25,6 +25,7 @@ from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
 from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
+from palmpick.hand.steering import steering_hand
 from palmpick.remote import keys
 from palmpick.remote.config import RemoteConfig
 from palmpick.remote.messages import MessageError, Sender, decode, decode_image, encode, hand_body
@@ -33,7 +34,6 @@ from palmpick.remote.zsession import ZenohOptions, open_session
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain
 from palmpick.signal.trigger import PickTrigger
-from palmpick.track import steering_hand
 
 log = logging.getLogger(__name__)
 

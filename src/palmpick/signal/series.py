@@ -7,14 +7,13 @@ from collections.abc import Iterable
 import numpy as np
 
 from palmpick.hand.frame import HandFrame
+from palmpick.hand.steering import steering_hand  # the loop's and replay's rule: plots show what steers
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain, FilterConfig
 
 
 def palm_series(frames: Iterable[HandFrame], prefer: str = "right") -> tuple[np.ndarray, np.ndarray]:
     """(t_us (N,), palm (N, 3) Leap mm with NaN rows for frames without a steering hand)."""
-    from palmpick.pipeline import steering_hand  # the replay pipeline's rule, so plots show what steers
-
     ts, ps = [], []
     for f in frames:
         h, _rule = steering_hand(f, prefer)

@@ -9,6 +9,7 @@ import pytest
 
 from palmpick.control.loop import ControlLoop
 from palmpick.control.modes import StopLatched
+from palmpick.control.payloads import to_json
 from palmpick.robots.sim.drive import DriveStats, take_frame
 from palmpick.robots.sim.robot import SimRobot
 from palmpick.robots.sim.scene import make_scene
@@ -31,7 +32,7 @@ class Rig:
             **loop_kw,
         )
         self.events = []
-        self.loop.bus.subscribe(lambda topic, ts, p: self.events.append((topic, ts, p)))
+        self.loop.bus.subscribe(lambda topic, ts, p: self.events.append((topic, ts, to_json(p))))
         self.commands = []
         self.stats = DriveStats()
         self.k = 0
@@ -51,7 +52,7 @@ class Rig:
             before = self.loop.stats.commands
             take_frame(self.loop, self.sim, f, T0, self.stats)
             if self.loop.stats.commands > before:
-                out.append({**self.loop.latest["joints/command"], "t": self.sim.clock.now_s()})
+                out.append({**to_json(self.loop.latest["joints/command"]), "t": self.sim.clock.now_s()})
         self.commands += out
         return out
 

@@ -58,7 +58,7 @@ def test_hostile_streams_move_the_arm_and_never_break_limits_speed_or_keepout(co
         loop = ControlLoop(config, sim, sim.clock)
         loop.bus.subscribe(
             lambda topic, _ts, p: (
-                published.__setitem__("target", np.asarray(p["target_m"])) if topic == "target" else None
+                published.__setitem__("target", np.asarray(p.target_m)) if topic == "target" else None
             )
         )
         loop.start()

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from palmpick.control.loop import ControlLoop
+from palmpick.control.payloads import Hold
 from palmpick.hand.sources.replay import read_recording
 from palmpick.robots.sim.robot import SimRobot
 from palmpick.robots.sim.scene import make_scene
@@ -33,9 +34,7 @@ def run(config, rel: str, max_frames: int = 1500):
     sim = SimRobot(config, make_scene(config, 0, 0), initial_deg=ready)
     loop = ControlLoop(config, sim, sim.clock, wait=lambda dt: sim.advance_to(sim.clock.now_s() + dt))
     holds = Counter()
-    loop.bus.subscribe(
-        lambda topic, ts, p: holds.update([p["hold"]]) if topic == "safety" and "hold" in p else None
-    )
+    loop.bus.subscribe(lambda topic, ts, p: holds.update([p.hold]) if isinstance(p, Hold) else None)
     loop.start()
     loop.set_collaborative(True)
     t0 = None

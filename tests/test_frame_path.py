@@ -25,6 +25,7 @@ from palmpick.arm.selection import solve
 from palmpick.config import load_config
 from palmpick.control.loop import ControlLoop
 from palmpick.control.modes import MODES, Mode
+from palmpick.control.payloads import to_json
 from palmpick.hand.sources.replay import read_recording
 from palmpick.hand.steering import steering_hand
 from palmpick.mapping import Mapper
@@ -60,7 +61,7 @@ def _run_loop(cfg, frames):
     sim = SimRobot(cfg, make_scene(cfg, 0, 0), initial_deg=ready)  # a short ramp: the recordings are short
     loop = ControlLoop(cfg, sim, sim.clock, wait=lambda dt: sim.advance_to(sim.clock.now_s() + dt))
     events: list[tuple[str, dict]] = []
-    loop.bus.subscribe(lambda topic, _ts, p: events.append((topic, p)))
+    loop.bus.subscribe(lambda topic, _ts, p: events.append((topic, to_json(p))))
     loop.start()
     loop.set_collaborative(True)
     t0 = frames[0].timestamp_us

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from palmpick.control.modes import StopLatched
+from palmpick.control.payloads import JointsState, to_json
 from palmpick.errors import PalmpickError
 from palmpick.hmi.live import start_live
 from palmpick.hmi.server import ServeOptions
@@ -42,8 +43,8 @@ def _near(q, goal, tol: float = 0.6) -> bool:
 
 
 def _measured(live):
-    st = live.interface.state.view().payload("joints/state")
-    return None if st is None else st.get("joints_deg")
+    st = live.interface.state.view().event("joints/state", JointsState)
+    return None if st is None else st.joints_deg
 
 
 def test_connect_switches_the_simulator_for_the_lower_computer_and_back(
@@ -67,7 +68,7 @@ def test_connect_switches_the_simulator_for_the_lower_computer_and_back(
         assert live.robot is not sim and live.loop.robot is live.robot
         # the new arm waits, stopped, for the operator: it never moves by itself
         assert live.loop.modes.mode == "stopped"
-        assert (live.loop.latest.get("safety") or {}).get("hold") == "robot_switched"
+        assert to_json(live.loop.latest.get("safety") or {}).get("hold") == "robot_switched"
         before = motion.n
         time.sleep(0.6)
         assert motion.n == before

@@ -23,8 +23,8 @@ def test_dragging_the_gizmo_steers_the_arm() -> None:
     try:
         live.interface.control.set_mode("ready")
         assert _until(lambda: live.loop.tracking)
-        assert _until(lambda: (live.loop.latest.get("target") or {}).get("target_m") is not None)
-        x_centre = live.loop.latest["target"]["target_m"][0]
+        assert _until(lambda: live.loop.latest.get("target") is not None)
+        x_centre = live.loop.latest["target"].target_m[0]
         assert x_centre == pytest.approx(0.0, abs=0.01)  # the box's centre maps to theta = 90 deg (eq. 28)
 
         moved = scene3d.leap_to_scene((60.0, 200.0, 0.0))  # 60 mm to the operator's right
@@ -50,7 +50,7 @@ def test_dragging_the_gizmo_steers_the_arm() -> None:
         asyncio.run(drag())
         assert _until(lambda: live.interface.extras.dragged_hand.palm == pytest.approx((60.0, 200.0, 0.0)), 5)
         # hand to the right -> waist toward 30 deg -> the target moves to +x0, and the arm follows it
-        assert _until(lambda: live.loop.latest["target"]["target_m"][0] > 0.03, 10)
+        assert _until(lambda: live.loop.latest["target"].target_m[0] > 0.03, 10)
         q1 = np.array(live.robot.joints_deg())
         assert _until(lambda: live.robot.joints_deg()[0] < 85.0, 10), q1  # the waist turned
     finally:

@@ -260,7 +260,7 @@ def _drag_x(browser, live) -> None:
     assert until(lambda: live.loop.tracking, 30), "the loop never started tracking the hand"
     centre = mapper.map(BOX.center, BOX).target_m
     assert until(lambda: _target_on_page(page) == pytest.approx(centre, abs=0.002)), _target_on_page(page)
-    target_before = np.array(live.loop.latest["target"]["target_m"])
+    target_before = np.array(live.loop.latest["target"].target_m)
 
     # 50 mm to the operator's right along the red (x) arrow: scene x0 is Leap x
     d = _drag_arrow(page, live, 0, 0.05, "hmi-gizmo")
@@ -277,7 +277,7 @@ def _drag_x(browser, live) -> None:
     # 7 mm: the loop's filter ends in the paper's dead zone (2 mm wide in x), which may hold the filtered
     # palm up to that much short of the hand, and 2 mm of palm is 6 mm of target at this radius.
     want = np.array(mapper.map(d.palm_after, BOX).target_m)
-    assert until(lambda: np.allclose(live.loop.latest["target"]["target_m"], want, atol=0.007), 15), (
+    assert until(lambda: np.allclose(live.loop.latest["target"].target_m, want, atol=0.007), 15), (
         live.loop.latest["target"],
         want,
     )
@@ -285,10 +285,10 @@ def _drag_x(browser, live) -> None:
     assert until(
         lambda: (
             (t := _target_on_page(page))
-            and t == pytest.approx(live.loop.latest["target"]["target_m"], abs=0.0015)
+            and t == pytest.approx(live.loop.latest["target"].target_m, abs=0.0015)
         )
     ), (_target_on_page(page), live.loop.latest["target"])
-    after = np.array(live.loop.latest["target"]["target_m"])
+    after = np.array(live.loop.latest["target"].target_m)
     assert after[0] - target_before[0] > 0.05, (target_before, after)
     assert np.hypot(*after[:2]) == pytest.approx(np.hypot(*target_before[:2]), abs=0.003)
     assert after[2] == pytest.approx(target_before[2], abs=0.003)

@@ -10,6 +10,15 @@ import numpy as np
 import pytest
 
 from palmpick.arm.kinematics import fk, frame_origins
+from palmpick.control.payloads import (
+    JointsAck,
+    JointsCommand,
+    JointsState,
+    ModeChange,
+    SettingChanged,
+    StateReport,
+    Target,
+)
 from palmpick.hand.sources.replay import read_recording
 from palmpick.hmi import readouts, scene3d
 from palmpick.hmi.drag_hand import BOX, DraggedHand, DraggedHandError
@@ -59,9 +68,9 @@ def test_hand_monitor_says_when_no_hand() -> None:
 
 def test_arm_monitor_and_serial_areas() -> None:
     text = readouts.arm_monitor(
-        {"joints_deg": [90, 60, -60, 0], "speed_deg_s": 60.0},
-        {"joints_deg": [89.5, 61.25, -59.0, 0.0], "pick_phase": "cutting", "picks_done": 2},
-        {"target_m": [0.0, 0.34, 0.09], "reachable": False, "reason": "theta3_range"},
+        JointsCommand((90, 60, -60, 0), 60.0, False, None),
+        StateReport((89.5, 61.25, -59.0, 0.0), "cutting", 2, None, False),
+        Target((0.0, 0.34, 0.09), (False, False, False), False, "theta3_range"),
     )
     assert "**Measured**: θ1   89.50°, θ2   61.25°, θ3  -59.00°, θ4    0.00°" in text
     assert "**Target** (m): (0.000, 0.340, 0.090) — unreachable" in text and "**Hold**: theta3_range" in text
@@ -74,18 +83,16 @@ def test_arm_monitor_and_serial_areas() -> None:
 def test_state_keeps_mode_apart_from_settings_and_counts_the_hand_rate() -> None:
     now = [100.0]
     st = InterfaceState(log_lines=3, clock=lambda: now[0])
-    st("mode", 0, {"mode": "ready", "collaborative": True})
-    st(
-        "mode", 0, {"setting": "moving_speed_deg_s", "value": 30.0}
-    )  # control/loop.py reports settings on "mode"
+    st("mode", 0, ModeChange("ready", True))
+    st("mode", 0, SettingChanged("moving_speed_deg_s", 30.0))  # control/loop.py reports settings on "mode"
     for i in range(5):
         st("serial/tx", i, {"line": f"c{i}"})
     for i in range(30):
         now[0] = 100.0 + i / 30
         st("hand/raw", i, {"palm": [0, 200, 0]})
     v = st.view()
-    assert v.payload("mode") == {"mode": "ready", "collaborative": True}
-    assert v.payload("mode/setting")["value"] == 30.0
+    assert v.payload("mode") == ModeChange("ready", True)
+    assert v.event("mode/setting", SettingChanged).value == 30.0
     assert [line for _, line in v.tx] == ["c2", "c3", "c4"]
     assert v.hand_rate_hz == 30.0
 
@@ -99,13 +106,14 @@ def test_self_check_judges_each_unit(config) -> None:
     for k in range(40):
         now[0] = k / 40
         st("hand/raw", k, {"palm": [0, 200, 0]})
-    st("joints/command", 1, {"joints_deg": [90, 60, -60, 0]})
-    st("joints/state", 2, {"joints_deg": [90, 60.5, -60, 0], "response_ms": 74.4})
+    st("joints/command", 1, JointsCommand((90, 60, -60, 0), 60.0, False, None))
+    st("joints/state", 2, JointsState((90, 60.5, -60, 0), "idle"))
+    st("joints/ack", 2, JointsAck(1, 74.4, (90, 60.5, -60, 0), (0,)))  # the robot's response
     items = {i.name: i for i in self_check(st.view(), config.arm, 1.0)}
     assert all(i.ok for i in items.values()), items
     assert "response 74.4 ms" in items["communication"].detail
     # a joint beyond its limit and an arm that does not follow its command fail their checks
-    st("joints/state", 3, {"joints_deg": [90, 60, -160, 0]})
+    st("joints/state", 3, JointsState((90, 60, -160, 0), "idle"))
     items = {i.name: i for i in self_check(st.view(), config.arm, 3.0)}
     assert not items["operating range"].ok and not items["manipulator motion"].ok
     assert not items["Leap data"].ok  # and the hand went quiet 2 s ago

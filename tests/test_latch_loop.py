@@ -10,6 +10,7 @@ import pytest
 
 from palmpick.control.loop import CAUSE_CONNECTED, CAUSE_ESTOP, CAUSE_REMOTE_ESTOP, ControlLoop
 from palmpick.control.modes import ModeMachine, StopLatched
+from palmpick.control.payloads import to_json
 from palmpick.robots.base import RobotStopped
 from palmpick.robots.sim.robot import SimRobot
 from palmpick.robots.sim.scene import make_scene
@@ -24,7 +25,7 @@ class Rig:
         self.sim = SimRobot(cfg, make_scene(cfg, 1, 2))
         self.loop = ControlLoop(cfg, self.sim, self.sim.clock, wait=self._wait)
         self.events: list[tuple[str, dict]] = []
-        self.loop.bus.subscribe(lambda topic, _t, p: self.events.append((topic, p)))
+        self.loop.bus.subscribe(lambda topic, _t, p: self.events.append((topic, to_json(p))))
         self.k = 0
 
     def _wait(self, dt: float) -> None:

@@ -10,6 +10,7 @@ import pytest
 from palmpick.control.clock import SimClock
 from palmpick.control.loop import CAUSE_BOARD_AT_CONNECT, CAUSE_BOARD_STOPPED, ControlLoop
 from palmpick.control.modes import StopLatched
+from palmpick.control.payloads import to_json
 from palmpick.link.codec import FLAG_STOPPED, Refused
 from palmpick.link.params import servo_cdeg
 from palmpick.robots.base import RobotStopped
@@ -128,7 +129,9 @@ def test_the_loop_stays_stopped_against_a_fresh_board_until_the_operator_resets(
     clock = SimClock()  # the loop's clock, stepped by the test
     loop = ControlLoop(quick_cfg, robot, clock, wait=lambda s: clock.advance_to(clock.now_s() + s))
     stops: list[dict] = []
-    loop.bus.subscribe(lambda topic, t_us, payload: stops.append(payload) if topic == "stop" else None)
+    loop.bus.subscribe(
+        lambda topic, t_us, payload: stops.append(to_json(payload)) if topic == "stop" else None
+    )
     try:
         loop.start()
         assert loop.modes.mode == "stopped" and loop.stop_cause == CAUSE_BOARD_AT_CONNECT

@@ -16,6 +16,7 @@ import time
 import numpy as np
 import pytest
 
+from palmpick.control.payloads import to_json
 from palmpick.hand.sources.replay import read_recording
 from palmpick.remote.messages import Sender
 from palmpick.remote.operator_station import LeaseRefused, OperatorStation
@@ -390,7 +391,9 @@ def test_a_failing_backend_holds_says_why_and_the_watchdog_lives_on(rig):
     op = operator()
     _engage(op, st)
     errors = []
-    op.bus.subscribe(lambda topic, t, p: errors.append(p) if p.get("hold") == "robot_error" else None)
+    op.bus.subscribe(
+        lambda topic, t, p: errors.append(to_json(p)) if to_json(p).get("hold") == "robot_error" else None
+    )
     real = robot.command_joints
 
     def broken(*a, **k):

@@ -121,12 +121,14 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
         bus = mission.loop.bus
         mission.on_frame = lambda f: bus.publish(FRAME_TOPIC, f.timestamp_us, frame_to_leap_json(f))
 
-    def on_pick(topic: str, ts: int, payload: dict) -> None:
-        if topic == "pick" and "result" in payload:
+    from palmpick.control.payloads import Payload, PickFinished, to_json
+
+    def on_pick(topic: str, ts: int, payload: Payload) -> None:
+        if isinstance(payload, PickFinished):
             _say(
                 args,
-                {"type": "pick", "timestamp": ts, **payload},
-                f"  pick {payload['result']}, fruit held: {payload['fruit_held']}",
+                {"type": "pick", "timestamp": ts, **to_json(payload)},
+                f"  pick {payload.result}, fruit held: {payload.fruit_held}",
             )
 
     mission.loop.bus.subscribe(on_pick)

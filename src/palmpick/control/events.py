@@ -2,14 +2,17 @@
 
 The loop publishes every stage of the data path as events (topic, device timestamp, payload); the
 session recorder (record/) and the operator interface (hmi/) subscribe. The interface steers the loop
-only through LoopControl. Payloads are plain JSON-able dicts so they can be recorded, sent over a
-WebSocket or over Zenoh unchanged.
+only through LoopControl. The payloads of the topics the interface and the recorder read are frozen
+dataclasses (control/payloads.py), the others JSON-able dicts; `payloads.to_json` makes the JSON form
+where an event leaves the process (the recording, Zenoh).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from typing import Any, Protocol
+
+from palmpick.control.payloads import Json, Payload
 
 # Topics and the payload keys each carries (units as in docs/architecture.md, "Units and frames": Leap mm for the hand, m and D-H deg
 # for the arm).
@@ -29,7 +32,7 @@ TOPICS = {
     "connection": "the robot the session drives: connected / disconnected / lost, its spec and name",
 }
 
-Listener = Callable[[str, int, dict[str, Any]], None]
+Listener = Callable[[str, int, Payload], None]
 
 
 class EventBus:
@@ -42,7 +45,7 @@ class EventBus:
         self._listeners.append(listener)
         return lambda: self._listeners.remove(listener) if listener in self._listeners else None
 
-    def publish(self, topic: str, timestamp_us: int, payload: dict[str, Any]) -> None:
+    def publish(self, topic: str, timestamp_us: int, payload: Payload) -> None:
         for listener in list(self._listeners):
             try:
                 listener(topic, timestamp_us, payload)
@@ -64,6 +67,6 @@ class LoopControl(Protocol):
 
     def reset(self) -> Any: ...  # the operator's explicit Reset of a latched stop (control/loop.py)
 
-    def set_setting(self, key: str, value: Any) -> None: ...  # moving speed, steering hand, trigger...
+    def set_setting(self, key: str, value: Json) -> None: ...  # moving speed, steering hand, trigger...
 
-    def snapshot(self) -> dict[str, Any]: ...  # the latest of every topic, for a newly opened page
+    def snapshot(self) -> dict[str, Payload]: ...  # the latest of every topic, for a newly opened page

@@ -34,6 +34,22 @@ from palmpick.config import RobotConfig
 from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
 from palmpick.control.modes import HOLDING, Mode, ModeMachine, StopLatched
+from palmpick.control.payloads import (
+    Hold,
+    JointsAck,
+    JointsCommand,
+    JointsState,
+    ModeChange,
+    Payload,
+    PickFinished,
+    PickRefused,
+    PickTriggered,
+    RobotModeChange,
+    SettingChanged,
+    StopReset,
+    StopSet,
+    Target,
+)
 from palmpick.control.pick import PickRunner
 from palmpick.control.safety import Command, SafetyGate
 from palmpick.control.safety_config import KeepOutBox
@@ -162,7 +178,7 @@ class ControlLoop:
         self._acks_since_pick: list[float] = []  # ack times while targeting this fruit (Table 4's response)
         self._held_during_pick = False  # the robot reported the fruit held during this pick
         self._frame_us = 0  # the device timestamp of the frame being run: stamps the acks
-        self.latest: dict[str, Any] = {}
+        self.latest: dict[str, Payload] = {}  # the newest payload of every topic (a new page's snapshot)
         self.measured: tuple[float, float, float, float] | None = None
 
     @property
@@ -197,11 +213,7 @@ class ControlLoop:
             # a board that reports its stop latched at connect (it boots so): the host stays stopped too
             self.safety.emergency_stop(state.joints_deg)
             self._latch(CAUSE_BOARD_AT_CONNECT)
-        self._publish(
-            "mode",
-            0,
-            {"mode": self.modes.mode, "collaborative": False, "robot": self.robot.capabilities.name},
-        )
+        self._publish("mode", 0, RobotModeChange(self.modes.mode, False, robot=self.robot.capabilities.name))
 
     def attach(
         self,
@@ -230,10 +242,8 @@ class ControlLoop:
         self._acks_since_pick = []
         self.path.reset()
         self._latch(CAUSE_BOARD_AT_CONNECT if state.stopped else CAUSE_CONNECTED)
-        self._publish("safety", 0, {"hold": "robot_switched"})
-        self._publish(
-            "mode", 0, {"mode": Mode.STOPPED, "collaborative": False, "robot": robot.capabilities.name}
-        )
+        self._publish("safety", 0, Hold("robot_switched"))
+        self._publish("mode", 0, RobotModeChange(Mode.STOPPED, False, robot=robot.capabilities.name))
 
     def detach(self, why: str = "disconnected") -> None:
         """No robot from now on (the interface's Disconnect, or a robot lost): stopped until attach()."""
@@ -241,8 +251,8 @@ class ControlLoop:
         self.safety.emergency_stop()
         self.tracking = False
         self._latch(why)
-        self._publish("safety", 0, {"hold": why})
-        self._publish("mode", 0, {"mode": Mode.STOPPED, "collaborative": False, "robot": None})
+        self._publish("safety", 0, Hold(why))
+        self._publish("mode", 0, RobotModeChange(Mode.STOPPED, False, robot=None))
 
     def park(self, period_s: float = 0.01, timeout_s: float = 20.0) -> bool:
         """At exit: ramp to the zero pose (the arm straight up, 2.8.2) at the limited speed; True if arrived.
@@ -277,14 +287,14 @@ class ControlLoop:
             self.tracking = False
             if mode == Mode.READY:
                 self.modes.collaborative = True
-            self._publish("mode", 0, {"mode": mode, "collaborative": self.modes.collaborative})
+            self._publish("mode", 0, ModeChange(mode, self.modes.collaborative))
 
     def set_collaborative(self, on: bool) -> None:
         """The "Switch On" button (Fig. 11): on -> picking ready mode; off -> the arm holds where it is."""
         if on and self.modes.mode != Mode.READY:
             self.set_mode(Mode.READY)
         self.modes.collaborative = bool(on)
-        self._publish("mode", 0, {"mode": self.modes.mode, "collaborative": self.modes.collaborative})
+        self._publish("mode", 0, ModeChange(self.modes.mode, self.modes.collaborative))
 
     def emergency_stop(self, cause: str = CAUSE_ESTOP) -> None:
         """Knife off first (the robot's stop does that), then hold; latched, with its cause, until reset()."""
@@ -293,8 +303,8 @@ class ControlLoop:
         self.safety.emergency_stop(measured)
         self.tracking = False
         self._latch(cause)
-        self._publish("safety", 0, {"hold": "emergency_stop"})
-        self._publish("mode", 0, {"mode": Mode.STOPPED, "collaborative": False})
+        self._publish("safety", 0, Hold("emergency_stop"))
+        self._publish("mode", 0, ModeChange(Mode.STOPPED, False))
 
     @property
     def stop_latched(self) -> bool:
@@ -331,8 +341,8 @@ class ControlLoop:
         self.path.reset()
         cause = self.modes.reset(f"reset by {by}")
         log.info("stop (%s) reset by %s: idle, the arm holds where it is", cause, by)
-        self._publish("stop", 0, {"latched": False, "cleared": cause, "by": by})
-        self._publish("mode", 0, {"mode": Mode.IDLE, "collaborative": False})
+        self._publish("stop", 0, StopReset(cause, by))
+        self._publish("mode", 0, ModeChange(Mode.IDLE, False))
         return cause
 
     def _latch(self, cause: str) -> None:
@@ -340,7 +350,7 @@ class ControlLoop:
         self.tracking = False
         self.modes.change(Mode.STOPPED, cause)
         log.warning("stop latched: %s", cause)
-        self._publish("stop", 0, {"latched": True, "cause": cause})
+        self._publish("stop", 0, StopSet(cause))
 
     def set_setting(self, key: str, value: Any) -> None:
         """One setting of the settings window (SETTINGS: its name -> its check-and-apply); a bad value is
@@ -349,9 +359,9 @@ class ControlLoop:
         if apply is None:
             raise ValueError(f"unknown setting {key!r}")
         apply(self, value)
-        self._publish("mode", 0, {"setting": key, "value": value})
+        self._publish("mode", 0, SettingChanged(key, value))
 
-    def snapshot(self) -> dict[str, Any]:
+    def snapshot(self) -> dict[str, Payload]:
         return dict(self.latest)
 
     def _fist_clutch(self, hand: Hand) -> bool:
@@ -386,7 +396,7 @@ class ControlLoop:
             # the robot's own stop is latched behind the loop's back (a board that rebooted): stop here too
             self.safety.emergency_stop(state.joints_deg)
             self._latch(CAUSE_BOARD_STOPPED)
-            self._publish("mode", t_us, {"mode": Mode.STOPPED, "collaborative": False})
+            self._publish("mode", t_us, ModeChange(Mode.STOPPED, False))
         mode = self.modes.mode
         if mode in HOLDING:
             return None
@@ -407,11 +417,7 @@ class ControlLoop:
                 self._last_target_m = None
                 self._segment_start_s = now
                 self.path.reset()
-                self._publish(
-                    "mode",
-                    t_us,
-                    {"mode": Mode.READY, "tracking": True, "collaborative": self.modes.collaborative},
-                )
+                self._publish("mode", t_us, ModeChange(Mode.READY, self.modes.collaborative, tracking=True))
             return sent
         hand, _rule = steering_hand(frame, self.hand_side)
         joints, why = self._track(frame, hand, t_us)
@@ -467,15 +473,10 @@ class ControlLoop:
                 self._reanchor = False
             target = target + self._offset_m
         q, reason = self.path.solve(target, self._last_good)
+        x, y, z = (float(v) for v in target)
+        c = m.clamped
         self._publish(
-            "target",
-            t_us,
-            {
-                "target_m": target.tolist(),
-                "clamped": list(m.clamped),
-                "reachable": q is not None,
-                "reason": reason,
-            },
+            "target", t_us, Target((x, y, z), (bool(c[0]), bool(c[1]), bool(c[2])), q is not None, reason)
         )
         if q is None:
             return None, f"unreachable:{reason}"
@@ -521,7 +522,7 @@ class ControlLoop:
             log.warning("%s", exc)
             self.safety.emergency_stop(self.measured)
             self._latch(CAUSE_BOARD_STOPPED)
-            self._publish("mode", t_us, {"mode": Mode.STOPPED, "collaborative": False})
+            self._publish("mode", t_us, ModeChange(Mode.STOPPED, False))
             return None
         self._publish_ack(ack)
         self.stats.commands += 1
@@ -530,32 +531,24 @@ class ControlLoop:
         self._acks_since_pick.append(ack.response_s)
         if self.loop_mode == "stop_and_wait":
             self.busy_until_s = self.clock.now_s()  # the ack has come: the next frame may be taken
+        q = cmd.joints_deg
         self._publish(
             "joints/command",
             t_us,
-            {
-                "joints_deg": list(cmd.joints_deg),
-                "speed_deg_s": cmd.speed_deg_s,
-                "held": cmd.held,
-                "reason": cmd.reason,
-            },
+            JointsCommand((q[0], q[1], q[2], q[3]), cmd.speed_deg_s, cmd.held, cmd.reason),
         )
         if cmd.held:
-            self._publish("safety", t_us, {"hold": cmd.reason})
+            self._publish("safety", t_us, Hold(cmd.reason))
         return cmd
 
     def _publish_ack(self, ack: Ack) -> None:
         """Each command's acknowledgement on the bus (the recorder's Table 4 response time), stamped with
         the device timestamp of the frame being run."""
+        q = [float(x) for x in ack.joints_deg]  # measured when acknowledged
         self.bus.publish(
             ACK_TOPIC,
             self._frame_us,
-            {
-                "seq": ack.seq,
-                "response_ms": 1000.0 * ack.response_s,
-                "joints_deg": [float(x) for x in ack.joints_deg],  # measured when acknowledged
-                "error_bits": list(ack.error_bits),
-            },
+            JointsAck(ack.seq, 1000.0 * ack.response_s, (q[0], q[1], q[2], q[3]), tuple(ack.error_bits)),
         )
 
     # -- the pick ------------------------------------------------------------------------------------
@@ -585,10 +578,8 @@ class ControlLoop:
         )
         self.picks.append(rec)
         if refusal is not None:
-            self._publish("safety", t_us, {"refused": "pick", "reason": refusal})
-            self._publish(
-                "pick", t_us, {"trigger": self._trigger_event(trig), "accepted": False, "reason": refusal}
-            )
+            self._publish("safety", t_us, PickRefused(refusal))
+            self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), False, refusal))
             return
         try:
             r = [float(x) for x in self.ready_deg]
@@ -598,17 +589,13 @@ class ControlLoop:
             log.warning("%s", exc)
             self.safety.emergency_stop(state.joints_deg)
             self._latch(CAUSE_BOARD_STOPPED)
-            self._publish(
-                "pick",
-                t_us,
-                {"trigger": self._trigger_event(trig), "accepted": False, "reason": "robot_stopped"},
-            )
-            self._publish("mode", t_us, {"mode": Mode.STOPPED, "collaborative": False})
+            self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), False, "robot_stopped"))
+            self._publish("mode", t_us, ModeChange(Mode.STOPPED, False))
             return
         self.modes.change(Mode.DROP, "pick trigger")
         self.tracking = False
-        self._publish("pick", t_us, {"trigger": self._trigger_event(trig), "accepted": True})
-        self._publish("mode", t_us, {"mode": Mode.DROP, "collaborative": self.modes.collaborative})
+        self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), True))
+        self._publish("mode", t_us, ModeChange(Mode.DROP, self.modes.collaborative))
 
     def request_pick(self) -> None:
         """The operator asks for the pick sequence (fruit dropping mode) without the gesture; refused, with
@@ -637,21 +624,17 @@ class ControlLoop:
             self.modes.change(Mode.READY, f"pick {state.pick_phase}")
             self.tracking = False
             self._held_during_pick = False
-            self._publish(
-                "pick", t_us, {"result": state.pick_phase, "fruit_held": rec.fruit_held if rec else None}
-            )
-            self._publish("mode", t_us, {"mode": Mode.READY, "collaborative": self.modes.collaborative})
+            self._publish("pick", t_us, PickFinished(state.pick_phase, rec.fruit_held if rec else None))
+            self._publish("mode", t_us, ModeChange(Mode.READY, self.modes.collaborative))
         elif state.fruit_held:
             self._held_during_pick = True
-        self._publish(
-            "joints/state", t_us, {"joints_deg": list(state.joints_deg), "pick_phase": state.pick_phase}
-        )
+        self._publish("joints/state", t_us, JointsState(state.joints_deg, state.pick_phase))
 
     @staticmethod
     def _trigger_event(trig: Pick | None) -> dict[str, Any]:
         return {"type": "pick", "source": "operator"} if trig is None else trig.as_event()
 
-    def _publish(self, topic: str, t_us: int, payload: dict[str, Any]) -> None:
+    def _publish(self, topic: str, t_us: int, payload: Payload) -> None:
         self.latest[topic] = payload
         self.bus.publish(topic, t_us, payload)
 

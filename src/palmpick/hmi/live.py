@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 from palmpick.config import RobotConfig
 from palmpick.control.modes import Mode
+from palmpick.control.payloads import Connection, ConnectionKind, StateReport
 from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
 from palmpick.hmi.drag_hand import DraggedHand
@@ -205,7 +206,7 @@ class LiveSession:
         finally:
             self._switching.release()
 
-    def _release(self, why: str, detail: str = "", only: Any = None) -> str:
+    def _release(self, why: ConnectionKind, detail: str = "", only: Robot | None = None) -> str:
         with self.lock:
             old = self._opened
             if old is None or (only is not None and old.robot is not only):
@@ -225,14 +226,8 @@ class LiveSession:
         if self._opened is not None and self.loop.modes.mode == Mode.DROP:
             raise PalmpickError(f"{what}: a pick is running: wait for it to end, or press the emergency stop")
 
-    def _event(self, event: str, opened: OpenedRobot, detail: str = "") -> None:
-        payload = {
-            "event": event,
-            "robot": str(opened.spec),
-            "name": opened.robot.capabilities.name,
-        }
-        if detail:
-            payload["detail"] = detail
+    def _event(self, event: ConnectionKind, opened: OpenedRobot, detail: str = "") -> None:
+        payload = Connection(event, str(opened.spec), opened.robot.capabilities.name, detail or None)
         self.loop.bus.publish("connection", self.stamp.us, payload)
 
     def _show(self, view: RobotView) -> None:
@@ -287,13 +282,7 @@ class LiveSession:
         self.loop.bus.publish(
             "joints/state",
             t_us,
-            {
-                "joints_deg": list(st.joints_deg),
-                "pick_phase": st.pick_phase,
-                "picks_done": st.picks_done,
-                "fruit_held": st.fruit_held,
-                "knife_on": st.knife_on,
-            },
+            StateReport(st.joints_deg, st.pick_phase, st.picks_done, st.fruit_held, st.knife_on),
         )
 
     def alive(self) -> bool:

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from palmpick.control.loop import ControlLoop
+    from palmpick.control.payloads import Payload
 from palmpick.errors import PalmpickError
 
 
@@ -56,6 +57,6 @@ class LockedControl:
                 self._needs_robot("a keep-out box")
             self._loop.set_setting(key, value)
 
-    def snapshot(self) -> dict[str, Any]:
+    def snapshot(self) -> dict[str, Payload]:
         with self._lock:
             return self._loop.snapshot()

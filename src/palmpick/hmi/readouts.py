@@ -1,7 +1,8 @@
 """What the page shows, as text, from the latest loop events: the paper's monitoring areas (2.8.3: palm
 centre, stance, left/right, finger count, gesture, fingertip coordinates; the data sent and received)
-and palmpick's additions (the arm, the target, why it holds). Pure functions of the event payloads, so
-they are tested without a browser and the page only places them.
+and palmpick's additions (the arm, the target, why it holds). Pure functions of the event payloads (the
+typed ones of control/payloads.py, the hand's JSON), so they are tested without a browser and the page
+only places them.
 """
 
 from __future__ import annotations
@@ -10,6 +11,17 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+from palmpick.control.payloads import (
+    JointsCommand,
+    JointsState,
+    ModeChange,
+    Payload,
+    PickRefused,
+    StateReport,
+    StopReset,
+    StopSet,
+    Target,
+)
 from palmpick.hand.frame import FINGER_NAMES
 
 
@@ -118,60 +130,53 @@ def hand_monitor(
     )
 
 
-def arm_monitor(
-    command: dict[str, Any] | None, state: dict[str, Any] | None, target: dict[str, Any] | None
-) -> str:
+def arm_monitor(command: JointsCommand | None, state: JointsState | None, target: Target | None) -> str:
     """Joint angles (D-H deg, eq. 1), the target and why the arm holds."""
 
-    def joints(p: dict[str, Any] | None) -> str:
-        q = p.get("joints_deg") if p else None
-        if not isinstance(q, list | tuple) or len(q) != 4:
+    def joints(p: JointsCommand | JointsState | None) -> str:
+        if p is None:
             return "—"
-        return ", ".join(
-            f"θ{i + 1} {x:7.2f}°" if isinstance(x, int | float) else f"θ{i + 1} —" for i, x in enumerate(q)
-        )
+        return ", ".join(f"θ{i + 1} {x:7.2f}°" for i, x in enumerate(p.joints_deg))
 
     lines = [f"**Measured**: {joints(state)}", f"**Commanded**: {joints(command)}"]
-    if command and isinstance(command.get("speed_deg_s"), int | float):
-        lines.append(f"**Speed**: {command['speed_deg_s']:.0f} °/s")
-    if target:
-        t = _vec(target.get("target_m"))
+    if command is not None:
+        lines.append(f"**Speed**: {command.speed_deg_s:.0f} °/s")
+    if target is not None:
         lines.append(
-            f"**Target** (m): {_fmt3(t, 3)}" + ("" if target.get("reachable", True) else " — unreachable")
+            f"**Target** (m): {_fmt3(target.target_m, 3)}" + ("" if target.reachable else " — unreachable")
         )
-        if target.get("reason"):
-            lines.append(f"**Hold**: {target['reason']}")
-    if state:
-        phase = state.get("pick_phase") or state.get("phase")
-        if phase:
-            lines.append(f"**Pick phase**: {phase}")
-        if state.get("picks_done") is not None:
-            lines.append(f"**Picks done**: {state['picks_done']}")
+        if target.reason:
+            lines.append(f"**Hold**: {target.reason}")
+    if state is not None:
+        if state.pick_phase:
+            lines.append(f"**Pick phase**: {state.pick_phase}")
+        if isinstance(state, StateReport):
+            lines.append(f"**Picks done**: {state.picks_done}")
     return "  \n".join(lines)
 
 
-def status_line(mode: dict[str, Any] | None, safety: dict[str, Any] | None, robot: str, hand: str) -> str:
-    m = (mode or {}).get("mode", "?")
-    collab = (mode or {}).get("collaborative")
+def status_line(mode: ModeChange | None, safety: Payload | None, robot: str, hand: str) -> str:
+    m = mode.mode if mode is not None else "?"
+    collab = mode is not None and mode.collaborative
     out = f"**Mode**: {m} · collaborative {'on' if collab else 'off'} · robot: {robot} · hand: {hand}"
-    if safety and safety.get("reason"):
-        out += f"  \n**Safety**: {safety['reason']}"
+    if isinstance(safety, PickRefused):
+        out += f"  \n**Safety**: {safety.reason}"
     return out
 
 
-def stop_banner(stop: dict[str, Any] | None, mode: dict[str, Any] | None) -> str:
+def stop_banner(stop: Payload | None, mode: ModeChange | None) -> str:
     """The latched stop as a state with its cause (control/loop.py, the "stop" topic), or the idle hold a
     Reset left; empty otherwise."""
-    m = (mode or {}).get("mode")
-    if (stop or {}).get("latched") or m == "stopped":
-        cause = (stop or {}).get("cause") if (stop or {}).get("latched") else None
+    m = mode.mode if mode is not None else None
+    if isinstance(stop, StopSet) or m == "stopped":
+        cause = stop.cause if isinstance(stop, StopSet) else None
         return (
             f"**STOPPED (latched)**: {cause or 'stopped'}.  \n"
             "Nothing moves until **Reset stop** is pressed and confirmed; the reset moves nothing, then "
             "pick a mode."
         )
     if m == "idle":
-        by = (stop or {}).get("by")
+        by = stop.by if isinstance(stop, StopReset) else None
         return f"**Stop reset**{f' by {by}' if by else ''}: idle, the arm holds where it is. Pick a mode."
     return ""
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from palmpick.arm.model import ArmModel
+from palmpick.control.payloads import JointsAck, JointsCommand, JointsState, Target
 from palmpick.hmi.state import View
 
 STALE_S = 2.0  # no acknowledgement / no hand frame for this long: that unit fails the check
@@ -26,16 +27,16 @@ def self_check(view: View, arm: ArmModel, now: float) -> list[CheckItem]:
     # either topic proves the robot answers
     ages = [a for a in (view.age_s("joints/state", now), view.age_s("joints/command", now)) if a is not None]
     age = min(ages) if ages else None
-    state = view.payload("joints/state") or {}
-    resp = state.get("response_ms")
+    state = view.event("joints/state", JointsState)
+    ack = view.event("joints/ack", JointsAck)  # the last command's acknowledgement: the robot's response
+    resp = ack.response_ms if ack is not None else None
     items.append(
         CheckItem(
             "communication",
             age is not None and age <= STALE_S,
             "no reply from the robot yet"
             if age is None
-            else f"last reply {age:.1f} s ago"
-            + (f", response {resp:.1f} ms" if isinstance(resp, int | float) else ""),
+            else f"last reply {age:.1f} s ago" + (f", response {resp:.1f} ms" if resp is not None else ""),
         )
     )
     hages = [a for a in (view.age_s("hand/frame", now), view.age_s("hand/raw", now)) if a is not None]
@@ -49,23 +50,21 @@ def self_check(view: View, arm: ArmModel, now: float) -> list[CheckItem]:
             else f"{view.hand_rate_hz:.0f} frames/s, last {hage:.1f} s ago",
         )
     )
-    q = state.get("joints_deg")
     lim = arm.limits_deg
-    target = view.payload("target") or {}
-    if isinstance(q, list) and len(q) == 4 and all(isinstance(x, int | float) for x in q):
+    target = view.event("target", Target)
+    if state is not None:
+        q = state.joints_deg
         inside = all(lim[i][0] - 1e-6 <= q[i] <= lim[i][1] + 1e-6 for i in range(4))
         detail = "joints within their limits" if inside else "a joint is outside its limits"
-        if target and target.get("reachable") is False:
-            detail += f"; target unreachable ({target.get('reason', '?')})"
+        if target is not None and not target.reachable:
+            detail += f"; target unreachable ({target.reason or '?'})"
         items.append(CheckItem("operating range", inside, detail))
     else:
         items.append(CheckItem("operating range", False, "no joint state yet"))
-    cmd = (view.payload("joints/command") or {}).get("joints_deg")
+    command = view.event("joints/command", JointsCommand)
     cage = view.age_s("joints/command", now)
-    if isinstance(q, list) and isinstance(cmd, list) and len(cmd) == 4 and len(q) == 4:
-        err = max(
-            abs(float(a) - float(b)) for a, b in zip(q, cmd, strict=True) if a is not None and b is not None
-        )
+    if state is not None and command is not None:
+        err = max(abs(a - b) for a, b in zip(state.joints_deg, command.joints_deg, strict=True))
         settled = cage is not None and cage > 1.0  # a fresh command is still being driven toward
         ok = err <= TRACK_TOL_DEG or not settled
         items.append(CheckItem("manipulator motion", ok, f"measured vs commanded: {err:.1f}° max"))

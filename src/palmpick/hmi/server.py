@@ -35,13 +35,13 @@ import numpy as np
 from palmpick.arm.kinematics import frame_origins
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus, LoopControl
+from palmpick.control.payloads import JointsCommand, JointsState, ModeChange, PickFinished, Target
 from palmpick.errors import ConfigError
 from palmpick.hmi import readouts, scene3d
 from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
 from palmpick.hmi.keepout_panel import KeepOutPanel
 from palmpick.hmi.locked_control import LockedControl
-from palmpick.hmi.payloads import Joints, PickDone, Target, collaborative
 from palmpick.hmi.robot_view import RobotView
 from palmpick.hmi.security import AccessPolicy
 from palmpick.hmi.selfcheck import format_check, self_check
@@ -134,7 +134,7 @@ class OperatorInterface:
         for topic, item in snap.items():
             if isinstance(item, dict) and "payload" in item:
                 self.state(topic, int(item.get("timestamp", 0)), item["payload"])
-            elif isinstance(item, dict):
+            elif item is not None:
                 self.state(topic, 0, item)
         self._thread = threading.Thread(target=self._refresh_loop, name="hmi-refresh", daemon=True)
         self._thread.start()
@@ -313,8 +313,8 @@ class OperatorInterface:
 
     def _collab_changed(self) -> None:
         want = bool(self.collab.value)
-        mode = self.state.view().payload("mode")
-        if collaborative(mode) == want:
+        mode = self.state.view().event("mode", ModeChange)
+        if mode is not None and mode.collaborative == want:
             return  # the page caught up with the loop (or the loop already is there): nothing to ask
         if not self._call(f"collaborative {'on' if want else 'off'}", self.control.set_collaborative, want):
             self.collab.value = not want  # refused: show the loop's state, not the click
@@ -467,7 +467,7 @@ class OperatorInterface:
                 log.exception("closing the camera failed")
 
     def _render(self, view) -> None:
-        mode = view.payload("mode")
+        mode = view.event("mode", ModeChange)
         banner = readouts.stop_banner(view.payload("stop"), mode)
         _show(self.latch_md, banner)
         latched = banner.startswith("**STOPPED")
@@ -480,35 +480,33 @@ class OperatorInterface:
             readouts.status_line(mode, view.payload("safety"), self.extras.robot.name, self.extras.hand_name),
         )
         state, command, target = (
-            view.payload("joints/state"),
-            view.payload("joints/command"),
-            view.payload("target"),
+            view.event("joints/state", JointsState),
+            view.event("joints/command", JointsCommand),
+            view.event("target", Target),
         )
         _show(self.arm_md, readouts.arm_monitor(command, state, target))
         # the raw frame (fingers, stance) when the source publishes it; else the loop's steering palm
-        raw = readouts.hand_from_leap_frame(view.payload("hand/frame"), self.steering_side) or view.payload(
+        raw = readouts.hand_from_leap_frame(view.json("hand/frame"), self.steering_side) or view.json(
             "hand/raw"
         )
-        if view.age_s("hand/frame", time.monotonic()) is not None and view.payload("hand/frame") is not None:
-            if not view.payload("hand/frame").get("hands"):
+        frame = view.json("hand/frame")
+        if view.age_s("hand/frame", time.monotonic()) is not None and frame is not None:
+            if not frame.get("hands"):
                 raw = None  # the newest frame has no hand: say so, not the last hand seen
-        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture, view.payload("hand/raw")))
+        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture, view.json("hand/raw")))
         _show(self.tx_md, readouts.serial_log(view.tx))
         _show(self.rx_md, readouts.serial_log(view.rx))
-        collab = collaborative(mode)
-        if collab is not None and collab != self.collab.value:
-            self.collab.value = collab
-        for payload, node in ((state, self.arm_line), (command, self.arm_ghost)):
-            joints = Joints.read(payload)
+        if mode is not None and mode.collaborative != self.collab.value:
+            self.collab.value = mode.collaborative
+        for joints, node in ((state, self.arm_line), (command, self.arm_ghost)):
             if joints is not None:
                 pts = frame_origins(self.config.arm, joints.joints_deg)
                 node.points = scene3d.segments(pts)
                 if node is self.arm_line:
                     self.tool.position = pts[-1]
-        aim = Target.read(target)
-        if aim is not None:
-            self.target.position = aim.target_m
-            self.target.color = BLUE if aim.reachable else RED
+        if target is not None:
+            self.target.position = target.target_m
+            self.target.color = BLUE if target.reachable else RED
             self.target.visible = True
         palm = readouts._vec(readouts._first(raw or {}, "palm", "palm_mm", "palm_position", "palmPosition"))
         self.palm_node.visible = palm is not None
@@ -523,8 +521,8 @@ class OperatorInterface:
             if tips_m:
                 self.tips_node.points = np.asarray(tips)
                 self.tips_node.visible = True
-        done = PickDone.read(view.payload("pick"))
-        if done is not None and done.fruit in self.fruit_nodes:
+        done = view.event("pick", PickFinished)
+        if done is not None and done.result == "done" and done.fruit in self.fruit_nodes:
             self.fruit_nodes[done.fruit].color = GREEN
 
     def _move_fruit(self, positions: np.ndarray) -> None:

@@ -10,16 +10,19 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
+from palmpick.control.payloads import Event, Payload, PickTriggered, SettingChanged
 from palmpick.hmi.readouts import serial_line
+
+E = TypeVar("E", bound=Event)
 
 
 @dataclass
 class View:
     """A copy of the interface state at one instant."""
 
-    latest: dict[str, tuple[int, dict[str, Any]]] = field(default_factory=dict)  # topic -> (ts_us, payload)
+    latest: dict[str, tuple[int, Payload]] = field(default_factory=dict)  # topic -> (ts_us, payload)
     received_at: dict[str, float] = field(default_factory=dict)  # topic -> host monotonic s of last event
     tx: list[tuple[int, str]] = field(default_factory=list)
     rx: list[tuple[int, str]] = field(default_factory=list)
@@ -28,9 +31,21 @@ class View:
     counts: dict[str, int] = field(default_factory=dict)
     version: int = 0
 
-    def payload(self, topic: str) -> dict[str, Any] | None:
+    def payload(self, topic: str) -> Payload | None:
         item = self.latest.get(topic)
         return item[1] if item else None
+
+    def event(self, topic: str, kind: type[E]) -> E | None:
+        """The topic's payload as the typed event `kind` (control/payloads.py), or None when there is none
+        (or it is another kind: "pick" is a trigger or an end, "safety" a hold or a refusal)."""
+        p = self.payload(topic)
+        return p if isinstance(p, kind) else None
+
+    def json(self, topic: str) -> dict[str, Any] | None:
+        """The payload of a topic that carries JSON dicts (the hand's, the taps', the serial lines'); None
+        when there is none, or when the topic's payload is a typed event (read it with `payload`)."""
+        p = self.payload(topic)
+        return p if isinstance(p, dict) else None
 
     def age_s(self, topic: str, now: float) -> float | None:
         t = self.received_at.get(topic)
@@ -49,9 +64,9 @@ class InterfaceState:
         self._hand_times: deque[float] = deque(maxlen=240)  # the loop's steering palm (only while tracking)
         self._frame_times: deque[float] = deque(maxlen=240)  # the source's raw frames, when published
 
-    def __call__(self, topic: str, timestamp_us: int, payload: dict[str, Any]) -> None:
+    def __call__(self, topic: str, timestamp_us: int, payload: Payload) -> None:
         now = self._clock()
-        if topic == "mode" and "mode" not in payload:
+        if isinstance(payload, SettingChanged):
             topic = "mode/setting"  # control/loop.py reports a changed setting on "mode" too
         with self._lock:
             v = self._v
@@ -59,7 +74,11 @@ class InterfaceState:
             v.received_at[topic] = now
             v.counts[topic] = v.counts.get(topic, 0) + 1
             v.version += 1
-            if topic == "serial/tx":
+            if isinstance(payload, PickTriggered):
+                v.last_gesture = "double tap → pick"
+            elif not isinstance(payload, dict):
+                pass  # the other typed events only update `latest`
+            elif topic == "serial/tx":
                 self._tx.append((timestamp_us, serial_line(payload)))
             elif topic == "serial/rx":
                 self._rx.append((timestamp_us, serial_line(payload)))
@@ -69,8 +88,6 @@ class InterfaceState:
                 self._hand_times.append(now)
             elif topic == "tap":
                 v.last_gesture = f"tap ({', '.join(map(str, payload.get('fingers', [])))})"
-            elif topic == "pick" and payload.get("result") is None:
-                v.last_gesture = "double tap → pick"
 
     def view(self) -> View:
         now = self._clock()

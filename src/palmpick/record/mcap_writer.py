@@ -31,6 +31,7 @@ from mcap.writer import CompressionType, Writer
 from palmpick import __version__
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
+from palmpick.control.payloads import Event, Payload, to_json
 from palmpick.errors import ConfigError
 from palmpick.hand.frame import HandFrame
 from palmpick.record.schemas import schema_for
@@ -122,7 +123,7 @@ class SessionRecorder:
         self._flusher.start()
 
     # -- the listener -------------------------------------------------------------------------------
-    def __call__(self, topic: str, timestamp_us: int, payload: dict[str, Any]) -> None:
+    def __call__(self, topic: str, timestamp_us: int, payload: Payload) -> None:
         if isinstance(timestamp_us, bool) or not isinstance(timestamp_us, int) or timestamp_us < 0:
             self.dropped += 1
             log.warning(
@@ -131,16 +132,18 @@ class SessionRecorder:
                 timestamp_us,
             )
             return
-        if not isinstance(payload, dict):
+        if not isinstance(payload, dict | Event):
             self.dropped += 1
             log.warning(
-                "not recorded: %s event whose payload is %s, not a dict", topic, type(payload).__name__
+                "not recorded: %s event whose payload is %s, not an event or a dict",
+                topic,
+                type(payload).__name__,
             )
             return
         with self._lock:
             if self._closed:
                 return
-            self._write(topic, timestamp_us, payload)
+            self._write(topic, timestamp_us, to_json(payload))
 
     def attach(self, bus: EventBus) -> Callable[[], None]:
         """Subscribe to a loop's bus; returns the unsubscribe function."""

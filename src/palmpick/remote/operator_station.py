@@ -23,6 +23,7 @@ import numpy as np
 
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
+from palmpick.control.payloads import Payload, PayloadError, from_json
 from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
 from palmpick.hand.steering import steering_hand
@@ -354,12 +355,17 @@ class OperatorStation:
             return
         if env.src != self.robot_id or not isinstance(payload, dict):
             return
+        try:  # another process's JSON: checked here, once, so the page reads typed fields
+            event = from_json(topic, payload)
+        except PayloadError as exc:
+            log.debug("state/%s dropped: %s", topic, exc)
+            return
         with self._lock:
             self.latest[topic] = payload
             self.latest_t_ns[topic] = env.t_ns
             if topic == "safety" and payload.get("hold") in STATION_HOLDS:
                 self.station_holds.append((env.t_ns, payload))
-        self.bus.publish(topic, t_us, payload)
+        self.bus.publish(topic, t_us, event)
         if topic in ("safety", "pick", "lease", "mode", "stop", "station"):
             self.on_event(topic, payload)
 
@@ -407,9 +413,16 @@ class RemoteControl:
     def set_setting(self, key: str, value: Any) -> None:
         self._ask({"action": "set_setting", "key": key, "value": value})
 
-    def snapshot(self) -> dict[str, Any]:
+    def snapshot(self) -> dict[str, Payload]:
         try:
-            return self._ask({"action": "snapshot"}).get("snapshot") or {}
+            snap = self._ask({"action": "snapshot"}).get("snapshot") or {}
         except (RemoteError, ValueError) as exc:
             log.warning("snapshot: %s", exc)
-            return dict(self.station.latest)
+            snap = dict(self.station.latest)
+        out: dict[str, Payload] = {}
+        for topic, payload in snap.items() if isinstance(snap, dict) else ():
+            try:  # the robot's JSON, checked as its state messages are
+                out[topic] = from_json(topic, payload)
+            except PayloadError as exc:
+                log.warning("snapshot: %s left out: %s", topic, exc)
+        return out

@@ -33,6 +33,7 @@ from typing import Any
 from palmpick.config import RobotConfig
 from palmpick.control.loop import CAUSE_REMOTE_ESTOP, ControlLoop
 from palmpick.control.modes import Mode, StopLatched
+from palmpick.control.payloads import Hold, Payload, to_json
 from palmpick.fields import is_integer
 from palmpick.hand.frame import HandFrame
 from palmpick.remote import keys
@@ -204,10 +205,10 @@ class RobotStation:
         except MessageError as exc:
             log.warning("state/%s not sent: %s", topic, exc)
 
-    def _forward(self, topic: str, t_us: int, payload: dict[str, Any]) -> None:
-        """The loop's EventBus -> state/<topic> (the topics operators watch)."""
+    def _forward(self, topic: str, t_us: int, payload: Payload) -> None:
+        """The loop's EventBus -> state/<topic> (the topics operators watch), as JSON."""
         if topic in self._pub:
-            self._put(topic, payload, t_us)
+            self._put(topic, to_json(payload), t_us)
 
     def _status(self, what: str, **extra: Any) -> None:
         body = {
@@ -239,7 +240,7 @@ class RobotStation:
                     self.loop.set_collaborative(False)
             except ValueError as exc:
                 log.warning("hold: %s", exc)
-            self.loop.bus.publish("safety", self._idle_t_us, {"hold": reason} | extra)
+            self.loop.bus.publish("safety", self._idle_t_us, Hold(reason, extra))
         self._status("hold", reason=reason, **extra)
 
     # -- the operator's stream ----------------------------------------------------------------------------
@@ -397,7 +398,7 @@ class RobotStation:
             return
         if action == "snapshot":  # watching needs no lease
             with self.lock:
-                snap = self.loop.snapshot()
+                snap = {topic: to_json(p) for topic, p in self.loop.snapshot().items()}
             self._reply(query, {"ok": True, "snapshot": snap, "holder": self.lease.holder})
             return
         with self.lock:
@@ -587,7 +588,7 @@ class RobotStation:
                         log.exception("the loop failed on an idle frame")
                         self.hold_reason = "robot_error"
                         self.loop.bus.publish(
-                            "safety", self._idle_t_us, {"hold": "robot_error", "error": str(exc)}
+                            "safety", self._idle_t_us, Hold("robot_error", {"error": str(exc)})
                         )
         if silent is not None:
             self.stats.holds_on_silence += 1

@@ -12,27 +12,29 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any, TypeGuard
+from typing import Any, TypeGuard, TypeVar, cast
 
 from palmpick.errors import ConfigError
 
+T = TypeVar("T")
 
-def is_finite_number(value: Any) -> bool:
+
+def is_finite_number(value: object) -> TypeGuard[int | float]:
     """An int or float that is finite (booleans are not numbers here, though Python counts them as ints)."""
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def is_integer(value: Any) -> TypeGuard[int]:
+def is_integer(value: object) -> TypeGuard[int]:
     """An int that is not a boolean (a float 3.0 is not an integer here: a count or id is written whole)."""
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def is_finite_vector(value: Any, n: int) -> TypeGuard[Sequence[float]]:
+def is_finite_vector(value: object, n: int) -> TypeGuard[Sequence[float]]:
     """A list or tuple of exactly n finite numbers."""
     return isinstance(value, list | tuple) and len(value) == n and all(is_finite_number(x) for x in value)
 
 
-def table(raw: Any, field: str) -> Mapping[str, Any]:
+def table(raw: object, field: str) -> Mapping[str, Any]:
     """A TOML table; an absent one (None) is empty, so every key takes its default."""
     if raw is None:
         return {}
@@ -60,7 +62,7 @@ def reject_unknown(raw: Mapping[str, Any], known: Iterable[str], field: str) -> 
     raise ConfigError(field, f"unknown keys {unknown} ({hint})")
 
 
-def required(raw: Mapping[str, Any], key: str, field: str) -> Any:
+def required(raw: Mapping[str, Any], key: str, field: str) -> Any:  # a TOML value, checked by the caller
     if key not in raw:
         raise ConfigError(f"{field}.{key}", "missing")
     return raw[key]
@@ -76,7 +78,7 @@ def _range(lo: float | None, hi: float | None, lo_open: bool, unit: str) -> str:
 
 
 def number(
-    value: Any,
+    value: object,
     field: str,
     *,
     lo: float | None = None,
@@ -93,7 +95,9 @@ def number(
     return v
 
 
-def integer(value: Any, field: str, *, lo: int | None = None, hi: int | None = None, unit: str = "") -> int:
+def integer(
+    value: object, field: str, *, lo: int | None = None, hi: int | None = None, unit: str = ""
+) -> int:
     if not is_integer(value):
         raise ConfigError(field, f"must be an integer, got {value!r}")
     if (lo is not None and value < lo) or (hi is not None and value > hi):
@@ -101,13 +105,13 @@ def integer(value: Any, field: str, *, lo: int | None = None, hi: int | None = N
     return value
 
 
-def boolean(value: Any, field: str) -> bool:
+def boolean(value: object, field: str) -> bool:
     if not isinstance(value, bool):
         raise ConfigError(field, f"must be true or false, got {value!r}")
     return value
 
 
-def vector(value: Any, field: str, n: int = 3, *, positive: bool = False) -> tuple[float, ...]:
+def vector(value: object, field: str, n: int = 3, *, positive: bool = False) -> tuple[float, ...]:
     if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != n:
         raise ConfigError(field, f"must be a list of {n} numbers, got {value!r}")
     return tuple(
@@ -116,14 +120,14 @@ def vector(value: Any, field: str, n: int = 3, *, positive: bool = False) -> tup
     )
 
 
-def vec3(values: Iterable[Any]) -> tuple[float, float, float]:
+def vec3(values: Iterable[float | str]) -> tuple[float, float, float]:
     """Three numbers as a float triple (a position, a size); ValueError if there are not exactly three."""
     x, y, z = (float(v) for v in values)
     return (x, y, z)
 
 
-def choice(value: Any, field: str, options: Sequence[Any]) -> Any:
+def choice(value: object, field: str, options: Sequence[T]) -> T:
     # `True in (1, -1)` holds in Python: a boolean is never one of the options
     if isinstance(value, bool) or value not in options:
         raise ConfigError(field, f"must be one of {list(options)}, got {value!r}")
-    return value
+    return cast(T, value)  # equal to one of `options`

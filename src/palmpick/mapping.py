@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from palmpick.errors import ConfigError
 from palmpick.fields import boolean, number, reject_unknown, table, vector
@@ -70,7 +71,7 @@ class MappingConfig:
             )
 
     @classmethod
-    def from_dict(cls, raw: Any, field_name: str = "mapping") -> MappingConfig:
+    def from_dict(cls, raw: object, field_name: str = "mapping") -> MappingConfig:
         raw = dict(table(raw, field_name))
         if "clamp_margin_mm" in raw:
             # It once set a flag nothing acted on, beside the margin the safety layer does hold by: two
@@ -121,7 +122,7 @@ class Mapper:
             return device_box
         return self.cfg.box
 
-    def map(self, palm_mm: Any, device_box: InteractionBox | None = None) -> MapResult:
+    def map(self, palm_mm: ArrayLike, device_box: InteractionBox | None = None) -> MapResult:
         p = np.asarray(palm_mm, dtype=float).reshape(-1)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"palm position must be 3 finite numbers (mm), got {palm_mm!r}")

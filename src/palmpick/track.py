@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from palmpick.arm.model import ArmModel
 from palmpick.arm.selection import solve_fast
@@ -92,7 +93,7 @@ class FramePath:
         self.trigger: Detector = detector if detector is not None else PickTrigger(trigger)
 
     # -- the stages, one by one (the loop's way) -----------------------------------------------------
-    def smooth(self, t_us: int, palm_mm: Any) -> np.ndarray:
+    def smooth(self, t_us: int, palm_mm: ArrayLike) -> np.ndarray:
         """The filter chain; raises SignalError for a sample it cannot take."""
         return self.filter.update(t_us, palm_mm)
 
@@ -104,7 +105,7 @@ class FramePath:
             palm_mm = centre + gain * (palm_mm - centre)
         return self.mapper.map(palm_mm, box)
 
-    def solve(self, target_m: Any, seed_deg: Any) -> tuple[np.ndarray | None, str | None]:
+    def solve(self, target_m: ArrayLike, seed_deg: ArrayLike | None) -> tuple[np.ndarray | None, str | None]:
         """IK with the four-step choice (eqs. 6-22): the nearest valid solution to the seed, or why none."""
         return solve_fast(self.arm, target_m, seed_deg)
 
@@ -137,7 +138,7 @@ class FramePath:
         self.trigger = PickTrigger(replace(current.cfg, gesture=gesture))
 
     # -- all of it (replay's way) --------------------------------------------------------------------
-    def step(self, frame: HandFrame, side: str, seed_deg: Any) -> Tracked:
+    def step(self, frame: HandFrame, side: str, seed_deg: ArrayLike | None) -> Tracked:
         """One frame through every stage. A frame with no steering hand restarts the filter (the hand
         vanished: never smooth across the gap from a stale palm); an unreachable target gives no joints
         and its reason, never a forced solution."""

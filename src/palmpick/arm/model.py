@@ -29,10 +29,19 @@ from palmpick.fields import (
 N_JOINTS = 4
 
 
-def _num(raw: Mapping[str, Any], key: str, field: str, default: float | None = None, **bounds: Any) -> float:
-    """raw[key] as a finite number (within `bounds`, palmpick.fields.number's); no default: required."""
+def _num(
+    raw: Mapping[str, Any],
+    key: str,
+    field: str,
+    default: float | None = None,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+) -> float:
+    """raw[key] as a finite number (within palmpick.fields.number's bounds); no default: required."""
     value = required(raw, key, field) if default is None else raw.get(key, default)
-    return number(value, f"{field}.{key}", **bounds)
+    return number(value, f"{field}.{key}", lo=lo, hi=hi, lo_open=lo_open)
 
 
 def _pair(raw: Mapping[str, Any], key: str, field: str) -> tuple[float, float]:

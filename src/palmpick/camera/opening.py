@@ -15,7 +15,12 @@ from palmpick.errors import DeviceNotFound
 log = logging.getLogger(__name__)
 
 
-def open_camera(spec: str | int | CameraSpec, *, root: str | Path = "/", **options: Any) -> UsbCamera | None:
+def open_camera(
+    spec: str | int | CameraSpec,
+    *,
+    root: str | Path = "/",
+    **options: Any,  # UsbCamera's keywords
+) -> UsbCamera | None:
     """The camera a spec names, started, or None for `none` and for an `auto` that finds nothing.
 
     `auto` takes the first capture device that opens and logs why there is none; a named device, file or
@@ -35,7 +40,11 @@ def open_camera(spec: str | int | CameraSpec, *, root: str | Path = "/", **optio
     return UsbCamera(parsed, **options)
 
 
-def auto_camera(*, root: str | Path = "/", **options: Any) -> tuple[UsbCamera | None, str]:
+def auto_camera(
+    *,
+    root: str | Path = "/",
+    **options: Any,  # UsbCamera's keywords
+) -> tuple[UsbCamera | None, str]:
     """(camera, "") for the first capture device that opens, else (None, the reason)."""
     found = find_cameras(root)
     if not found:

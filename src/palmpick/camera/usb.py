@@ -29,6 +29,10 @@ from palmpick.errors import ConfigError, DeviceNotFound
 log = logging.getLogger(__name__)
 
 
+# an OpenCV cv2.VideoCapture: cv2 is read without types here (pyproject.toml's mypy overrides)
+Capture = Any
+
+
 @dataclass(frozen=True)
 class Frame:
     image: np.ndarray  # HxWx3 uint8 RGB, read-only: every reader shares it
@@ -159,7 +163,7 @@ class UsbCamera:
         if kind == "file" and not os.path.isfile(target):
             raise DeviceNotFound(f"camera file {target}: not found")
 
-    def _open(self) -> Any:
+    def _open(self) -> Capture:
         cv2, target = self._cv2, self.spec.target
         if self.spec.kind == "device":
             cap = cv2.VideoCapture(target, cv2.CAP_V4L2)
@@ -189,7 +193,7 @@ class UsbCamera:
         return cap
 
     # -- the grabber thread -----------------------------------------------------------------------------
-    def _run(self, cap: Any) -> None:
+    def _run(self, cap: Capture) -> None:
         cv2 = self._cv2
         delay = self.backoff_s[0]
         min_gap = 1.0 / self.fps
@@ -253,7 +257,7 @@ class UsbCamera:
             if cap is not None:
                 cap.release()
 
-    def _file_period(self, cap: Any) -> float:
+    def _file_period(self, cap: Capture) -> float:
         if self.spec.kind != "file":
             return 0.0
         rate = cap.get(self._cv2.CAP_PROP_FPS)
@@ -295,12 +299,12 @@ class UsbCamera:
                 self._error = error
 
 
-def _check_int(field: str, value: Any, low: int, high: int) -> None:
+def _check_int(field: str, value: object, low: int, high: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
         raise ConfigError(field, f"must be a whole number of pixels in {low}..{high}; got {value!r}")
 
 
-def _check_range(field: str, value: Any, low: float, high: float) -> None:
+def _check_range(field: str, value: object, low: float, high: float) -> None:
     """low < value <= high, a real number."""
     if isinstance(value, bool) or not isinstance(value, int | float) or not low < value <= high:
         raise ConfigError(field, f"must be a number in ({low:g}, {high:g}]; got {value!r}")

@@ -27,7 +27,7 @@ from palmpick.errors import InputError
 IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".eps", ".ps")
 
 
-def _clean(value: Any) -> Any:
+def _clean(value: object) -> object:
     # JSON has no NaN/Infinity: those become null rather than invalid JSON.
     if isinstance(value, float):
         return value if math.isfinite(value) else None

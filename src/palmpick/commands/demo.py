@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, cast
 
 from palmpick.commands._common import (
     add_config_option,
@@ -29,6 +29,7 @@ from palmpick.errors import InputError, PalmpickError
 
 if TYPE_CHECKING:
     from palmpick.hand.frame import HandFrame
+    from palmpick.robots.sim.robot import SimRobot
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -208,7 +209,8 @@ def _other_hand(args: argparse.Namespace, cfg) -> int:
     robot = open_robot(args.robot, cfg, args.fruits, args.seed).robot
     # the simulated arm runs on the frames' clock, a real one on the wall clock (in_basket, violations:
     # the simulator's own counters, for the report)
-    sim: Any = simulated(robot)
+    # the one simulated robot is the MuJoCo arm, whose basket and violation counters the report reads
+    sim = cast("SimRobot | None", simulated(robot))
     loop = build_session(cfg, robot, loop_mode=args.loop_mode).loop
     _say(
         args,

@@ -10,9 +10,9 @@ where an event leaves the process (the recording, Zenoh).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Protocol
 
-from palmpick.control.payloads import Json, Payload
+from palmpick.control.payloads import Payload
 
 # Topics and the payload keys each carries (units as in docs/architecture.md, "Units and frames": Leap mm for the hand, m and D-H deg
 # for the arm).
@@ -65,8 +65,9 @@ class LoopControl(Protocol):
 
     def emergency_stop(self) -> None: ...
 
-    def reset(self) -> Any: ...  # the operator's explicit Reset of a latched stop (control/loop.py)
+    # the operator's explicit Reset of a latched stop (control/loop.py); returns the cause it cleared
+    def reset(self) -> str | None: ...
 
-    def set_setting(self, key: str, value: Json) -> None: ...  # moving speed, steering hand, trigger...
+    def set_setting(self, key: str, value: object) -> None: ...  # moving speed, steering hand, trigger...
 
     def snapshot(self) -> dict[str, Payload]: ...  # the latest of every topic, for a newly opened page

@@ -28,8 +28,9 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from palmpick.arm.selection import solve_fast, warm
+from palmpick.arm.selection import warm
 from palmpick.config import RobotConfig
 from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
@@ -79,11 +80,6 @@ MappingMode = Literal["absolute", "clutch"]
 MAPPINGS: tuple[MappingMode, ...] = get_args(MappingMode)
 ACK_TOPIC = "joints/ack"  # each command's acknowledgement (Table 4's response time)
 SENSITIVITY = (0.25, 2.0)  # the settings window's range of the hand -> arm gain
-
-
-def ik(arm: Any, target_m: Any, prev_deg: Any) -> tuple[np.ndarray | None, str | None]:
-    """IK with the four-step choice (eqs. 6-22): the nearest valid solution to prev, or why none."""
-    return solve_fast(arm, target_m, prev_deg)
 
 
 @dataclass
@@ -352,7 +348,7 @@ class ControlLoop:
         log.warning("stop latched: %s", cause)
         self._publish("stop", 0, StopSet(cause))
 
-    def set_setting(self, key: str, value: Any) -> None:
+    def set_setting(self, key: str, value: object) -> None:
         """One setting of the settings window (SETTINGS: its name -> its check-and-apply); a bad value is
         refused with the reason and changes nothing."""
         apply = SETTINGS.get(key)
@@ -484,7 +480,7 @@ class ControlLoop:
         self._last_target_m = target
         return self._last_good, None
 
-    def _gate(self, target: Any, why: str | None) -> Command:
+    def _gate(self, target: ArrayLike | None, why: str | None) -> Command:
         now = self.clock.now_s()
         dt = 0.0 if self._last_t is None else now - self._last_t
         self._last_t = now
@@ -640,46 +636,46 @@ class ControlLoop:
 
 
 # -- the settings window: each setting's check and its effect ------------------------------------------
-def _moving_speed(loop: ControlLoop, value: Any) -> None:
+def _moving_speed(loop: ControlLoop, value: object) -> None:
     loop.safety.set_moving_speed(value)
 
 
-def _clutch(loop: ControlLoop, value: Any) -> None:
+def _clutch(loop: ControlLoop, value: object) -> None:
     loop.set_clutch(bool(value))
 
 
-def _hand_side(loop: ControlLoop, value: Any) -> None:
+def _hand_side(loop: ControlLoop, value: object) -> None:
     if value not in ("left", "right"):
         raise ValueError(f"hand_side must be left or right, got {value!r}")
     loop.hand_side = value
 
 
-def _loop_mode(loop: ControlLoop, value: Any) -> None:
+def _loop_mode(loop: ControlLoop, value: object) -> None:
     if value not in LOOP_MODES:
         raise ValueError(f"loop_mode must be one of {LOOP_MODES}, got {value!r}")
     loop.loop_mode = value
 
 
-def _sensitivity(loop: ControlLoop, value: Any) -> None:
-    gain = float(value)
+def _sensitivity(loop: ControlLoop, value: object) -> None:
+    gain = float(value) if isinstance(value, int | float | str) else math.nan
     if not math.isfinite(gain) or not SENSITIVITY[0] <= gain <= SENSITIVITY[1]:
         raise ValueError(f"sensitivity must be in {SENSITIVITY}, got {value!r}")
     loop.sensitivity = gain  # the safety gate still bounds every step: a new gain never jumps
 
 
-def _trigger_gesture(loop: ControlLoop, value: Any) -> None:
+def _trigger_gesture(loop: ControlLoop, value: object) -> None:
     if value not in GESTURES:
         raise ValueError(f"trigger_gesture must be one of {GESTURES}, got {value!r}")
     loop.path.set_gesture(value)  # the operator chooses the harvest gesture (paper 2.8.3, settings window)
 
 
-def _keepout_add(loop: ControlLoop, value: Any) -> None:
+def _keepout_add(loop: ControlLoop, value: object) -> None:
     # a box {name, min_m, max_m} in frame {0}, checked as the robot config's are
     box = KeepOutBox.from_dict(value, "keepout_add")
     loop.safety.add_keepout(box, loop.robot.state().joints_deg)
 
 
-def _keepout_replace(loop: ControlLoop, value: Any) -> None:
+def _keepout_replace(loop: ControlLoop, value: object) -> None:
     # {name, min_m, max_m, config_boxes?}: move or resize a box; the config's only when unlocked
     if not isinstance(value, dict):
         raise ValueError(f"keepout_replace needs {{name, min_m, max_m}}, got {value!r}")
@@ -688,7 +684,7 @@ def _keepout_replace(loop: ControlLoop, value: Any) -> None:
     loop.safety.replace_keepout(box, loop.robot.state().joints_deg, config_boxes=unlocked)
 
 
-def _keepout_remove(loop: ControlLoop, value: Any) -> None:
+def _keepout_remove(loop: ControlLoop, value: object) -> None:
     # a name (a box added at run time), or {name, config_boxes: true} for a robot config's box
     if isinstance(value, dict):
         loop.safety.remove_keepout(str(value.get("name")), config_boxes=value.get("config_boxes") is True)
@@ -696,14 +692,14 @@ def _keepout_remove(loop: ControlLoop, value: Any) -> None:
         loop.safety.remove_keepout(str(value))
 
 
-def _mapping(loop: ControlLoop, value: Any) -> None:
+def _mapping(loop: ControlLoop, value: object) -> None:
     if value not in MAPPINGS:
         raise ValueError(f"mapping must be one of {MAPPINGS}, got {value!r}")
     loop.mapping = value
     loop._offset_m = np.zeros(3)  # noqa: SLF001 - a new mapping starts without the clutch's offset
 
 
-SETTINGS: dict[str, Callable[[ControlLoop, Any], None]] = {
+SETTINGS: dict[str, Callable[[ControlLoop, object], None]] = {
     "moving_speed_deg_s": _moving_speed,
     "clutch": _clutch,
     "hand_side": _hand_side,

@@ -22,7 +22,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, ClassVar, Literal, TypeAlias, TypeGuard
+from typing import Any, ClassVar, Literal, TypeAlias, TypeGuard, TypeVar
 
 Joints4: TypeAlias = tuple[float, float, float, float]  # theta1..theta4, D-H deg (eq. 1)
 Vec3: TypeAlias = tuple[float, float, float]
@@ -31,15 +31,16 @@ Json: TypeAlias = Any
 ConnectionKind = Literal["connected", "disconnected", "lost"]
 CONNECTION_KINDS: tuple[ConnectionKind, ...] = ("connected", "disconnected", "lost")
 
+T = TypeVar("T")
 _OMIT = {"omit_none": True}
 _SPREAD = {"spread": True}
 
 
-def _omitted_when_none() -> Any:
+def _omitted_when_none() -> Any:  # dataclasses.field's own return type: the field's value
     return field(default=None, metadata=_OMIT)
 
 
-def _spread() -> Any:
+def _spread() -> Any:  # (as above)
     return field(default_factory=dict, metadata=_SPREAD)
 
 
@@ -210,7 +211,7 @@ class Connection(Event):
 Payload: TypeAlias = Event | dict[str, Any]  # a typed event, or a topic that carries JSON as it is made
 
 
-def _plain(value: Any) -> Any:
+def _plain(value: object) -> Json:
     if isinstance(value, Enum):
         return value.value
     if isinstance(value, tuple | list):
@@ -246,13 +247,20 @@ def _numbers(d: dict[str, Any], key: str, n: int) -> tuple[float, ...]:
     return tuple(float(x) for x in v)
 
 
-def _typed(d: dict[str, Any], key: str, kind: type, optional: bool = False) -> Any:
+def _typed(d: dict[str, Any], key: str, kind: type[T]) -> T:
     v = d.get(key)
-    if v is None and optional:
-        return None
     if not isinstance(v, kind) or (kind is int and isinstance(v, bool)):
-        raise PayloadError(f"{key} must be {kind.__name__}{' or null' if optional else ''}, got {v!r}")
+        raise PayloadError(f"{key} must be {kind.__name__}, got {v!r}")
     return v
+
+
+def _optional(d: dict[str, Any], key: str, kind: type[T]) -> T | None:
+    if d.get(key) is None:
+        return None
+    try:
+        return _typed(d, key, kind)
+    except PayloadError as exc:
+        raise PayloadError(f"{exc} (or null)") from None
 
 
 def _joints(d: dict[str, Any]) -> Joints4:
@@ -268,7 +276,7 @@ def _state(d: dict[str, Any]) -> JointsState:
         q,
         phase,
         _typed(d, "picks_done", int),
-        _typed(d, "fruit_held", bool, optional=True),
+        _optional(d, "fruit_held", bool),
         _typed(d, "knife_on", bool),
     )
 
@@ -277,9 +285,7 @@ def _command(d: dict[str, Any]) -> JointsCommand:
     speed = d.get("speed_deg_s")
     if not _is_number(speed):
         raise PayloadError(f"speed_deg_s must be a finite number, got {speed!r}")
-    return JointsCommand(
-        _joints(d), float(speed), _typed(d, "held", bool), _typed(d, "reason", str, optional=True)
-    )
+    return JointsCommand(_joints(d), float(speed), _typed(d, "held", bool), _optional(d, "reason", str))
 
 
 def _target(d: dict[str, Any]) -> Target:
@@ -295,19 +301,19 @@ def _target(d: dict[str, Any]) -> Target:
         (t[0], t[1], t[2]),
         (clamped[0], clamped[1], clamped[2]),
         _typed(d, "reachable", bool),
-        _typed(d, "reason", str, optional=True),
+        _optional(d, "reason", str),
     )
 
 
 def _pick(d: dict[str, Any]) -> PickTriggered | PickFinished:
     if "trigger" in d:
         return PickTriggered(
-            _typed(d, "trigger", dict), _typed(d, "accepted", bool), _typed(d, "reason", str, optional=True)
+            _typed(d, "trigger", dict), _typed(d, "accepted", bool), _optional(d, "reason", str)
         )
     return PickFinished(
         _typed(d, "result", str),
-        _typed(d, "fruit_held", bool, optional=True),
-        _typed(d, "fruit", str, optional=True),
+        _optional(d, "fruit_held", bool),
+        _optional(d, "fruit", str),
     )
 
 
@@ -315,9 +321,9 @@ def _mode(d: dict[str, Any]) -> ModeChange | SettingChanged:
     if "setting" in d:
         return SettingChanged(_typed(d, "setting", str), d.get("value"))
     mode, collab = _typed(d, "mode", str), _typed(d, "collaborative", bool)
-    tracking = _typed(d, "tracking", bool, optional=True)
+    tracking = _optional(d, "tracking", bool)
     if "robot" in d:
-        return RobotModeChange(mode, collab, tracking, robot=_typed(d, "robot", str, optional=True))
+        return RobotModeChange(mode, collab, tracking, robot=_optional(d, "robot", str))
     return ModeChange(mode, collab, tracking)
 
 
@@ -327,22 +333,20 @@ def _safety(d: dict[str, Any]) -> Hold | PickRefused:
             raise PayloadError(f"refused must be 'pick', got {d['refused']!r}")
         return PickRefused(_typed(d, "reason", str))
     detail = {k: v for k, v in d.items() if k != "hold"}
-    return Hold(_typed(d, "hold", str, optional=True), detail)
+    return Hold(_optional(d, "hold", str), detail)
 
 
 def _stop(d: dict[str, Any]) -> StopSet | StopReset:
     if _typed(d, "latched", bool):
         return StopSet(_typed(d, "cause", str))
-    return StopReset(_typed(d, "cleared", str, optional=True), _typed(d, "by", str))
+    return StopReset(_optional(d, "cleared", str), _typed(d, "by", str))
 
 
 def _connection(d: dict[str, Any]) -> Connection:
     kind = d.get("event")
     if kind not in CONNECTION_KINDS:
         raise PayloadError(f"event must be one of {CONNECTION_KINDS}, got {kind!r}")
-    return Connection(
-        kind, _typed(d, "robot", str), _typed(d, "name", str), _typed(d, "detail", str, optional=True)
-    )
+    return Connection(kind, _typed(d, "robot", str), _typed(d, "name", str), _optional(d, "detail", str))
 
 
 def _ack(d: dict[str, Any]) -> JointsAck:

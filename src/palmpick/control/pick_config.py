@@ -13,10 +13,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from palmpick.errors import ConfigError
 from palmpick.fields import choice, integer, is_finite_vector, number, reject_unknown, table
+
+if TYPE_CHECKING:
+    from palmpick.arm.model import ArmModel
 
 PWM_MIN_US, PWM_MAX_US = 500, 2500  # paper 2.1: 0.5-2.5 ms pulses
 READY_RULES = ("box_centre", "pose")
@@ -131,7 +134,7 @@ class PickSequence:
             )
         return seq
 
-    def check_against(self, arm: Any, field: str = "pick") -> None:
+    def check_against(self, arm: ArmModel, field: str = "pick") -> None:
         """Poses must lie inside the arm's joint limits (arm: palmpick.arm.model.ArmModel)."""
         poses = {"drop_pose_deg": self.drop_pose_deg, "ready_pose_deg": self.ready_pose_deg}
         if self.carry_via_deg is not None:

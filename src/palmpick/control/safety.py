@@ -106,7 +106,7 @@ class SafetyGate:
             raise RuntimeError("SafetyGate.reset(measured) must be called before the first command")
         return self._last
 
-    def set_moving_speed(self, deg_s: float) -> None:
+    def set_moving_speed(self, deg_s: object) -> None:  # the settings window's value, checked here
         if not (isinstance(deg_s, int | float) and math.isfinite(deg_s) and 1.0 <= deg_s <= 1000.0):
             raise ValueError(f"moving speed must be 1..1000 deg/s, got {deg_s!r}")
         self.moving_speed = float(deg_s)

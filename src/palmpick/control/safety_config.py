@@ -45,7 +45,7 @@ class KeepOutBox:
     max_m: tuple[float, float, float]
 
     @classmethod
-    def from_dict(cls, raw: Mapping[str, Any], field: str) -> KeepOutBox:
+    def from_dict(cls, raw: object, field: str) -> KeepOutBox:
         raw = table(raw, field)
         reject_unknown(raw, {"name", "min_m", "max_m"}, field)
         name = raw.get("name")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 from urllib.parse import urlparse
 
 from palmpick.errors import ConfigError
@@ -30,7 +29,7 @@ class HandConfig:
             raise ConfigError("hand.reconnect_s", f"must be 0.01..60 s, got {r!r}")
 
     @classmethod
-    def from_dict(cls, raw: Any, field_name: str = "hand") -> HandConfig:
+    def from_dict(cls, raw: object, field_name: str = "hand") -> HandConfig:
         if raw is None:
             return cls()
         if not isinstance(raw, dict):

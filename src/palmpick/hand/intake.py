@@ -58,7 +58,7 @@ class FrameIntake:
         # debug, not warning: a bad stream drops many frames and the summary reports the count
         log.debug("%s: dropped a frame (%s): %s", self.source, reason, message)
 
-    def accept(self, obj: Any) -> HandFrame | None:
+    def accept(self, obj: object) -> HandFrame | None:
         """A HandFrame, or None for a message that is not a frame (version, event) or a dropped one."""
         if isinstance(obj, dict) and "id" not in obj and "timestamp" not in obj:
             if "version" in obj:

@@ -34,7 +34,7 @@ class FrameError(PalmpickError, ValueError):
         super().__init__(f"{field}: {message}")
 
 
-def _number(value: Any, field: str, *, lo: float | None = None, hi: float | None = None) -> float:
+def _number(value: object, field: str, *, lo: float | None = None, hi: float | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise FrameError("bad_type", field, f"expected a number, got {type(value).__name__}")
     v = float(value)
@@ -45,7 +45,7 @@ def _number(value: Any, field: str, *, lo: float | None = None, hi: float | None
     return v
 
 
-def _integer(value: Any, field: str) -> int:
+def _integer(value: object, field: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise FrameError("bad_type", field, f"expected an integer, got {type(value).__name__}")
     if isinstance(value, float):
@@ -57,7 +57,7 @@ def _integer(value: Any, field: str) -> int:
 _NUM = (float, int)
 
 
-def _vec3(value: Any, field: str, limit: float) -> Vec3:
+def _vec3(value: object, field: str, limit: float) -> Vec3:
     # Fast path for the common, good case (a frame has ~40 vectors at 110 Hz); NaN fails every
     # comparison and inf the range, so anything unusual takes the checked path below and its message.
     if type(value) is list and len(value) == 3:
@@ -79,7 +79,7 @@ def _vec3(value: Any, field: str, limit: float) -> Vec3:
     return (x, y, z)
 
 
-def _unit(value: Any, field: str) -> Vec3:
+def _unit(value: object, field: str) -> Vec3:
     v = _vec3(value, field, 2.0)
     n = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
     # The service sends unit vectors (|v| = 1 to 1e-5 in every stored file); anything far off is garbage.
@@ -93,7 +93,7 @@ def _opt(obj: Mapping[str, Any], key: str, field: str, conv, *args, **kw):
     return None if value is None else conv(value, f"{field}.{key}", *args, **kw)
 
 
-def _parse_hand(raw: Any, field: str) -> tuple[Hand, Mapping[str, Any]]:
+def _parse_hand(raw: object, field: str) -> tuple[Hand, Mapping[str, Any]]:
     if not isinstance(raw, Mapping):
         raise FrameError("bad_type", field, "a hand must be an object")
     if "id" not in raw or "palmPosition" not in raw:
@@ -116,7 +116,7 @@ def _parse_hand(raw: Any, field: str) -> tuple[Hand, Mapping[str, Any]]:
     return hand, raw
 
 
-def _parse_pointable(raw: Any, field: str) -> tuple[int, int | None, Finger] | None:
+def _parse_pointable(raw: object, field: str) -> tuple[int, int | None, Finger] | None:
     """(hand id, type or None, Finger); None for a tool or a pointable that belongs to no hand."""
     if not isinstance(raw, Mapping):
         raise FrameError("bad_type", field, "a pointable must be an object")
@@ -165,7 +165,7 @@ def _check_gesture(g: Mapping[str, Any], field: str) -> None:
             _number(g[key], f"{field}.{key}")
 
 
-def parse_frame(obj: Any, typer: FingerTyper | None = None) -> HandFrame:
+def parse_frame(obj: object, typer: FingerTyper | None = None) -> HandFrame:
     """Check and convert one Leap JSON frame. Raises FrameError; never returns a half-valid frame.
 
     Fingers without a `type` (protocol v1) get one inferred from the hand's geometry

@@ -93,7 +93,7 @@ def device_event(streaming: bool = True) -> dict[str, Any]:
     return {"event": {"type": "deviceEvent", "state": state}}
 
 
-def _objects(value: Any) -> list[dict[str, Any]]:
+def _objects(value: object) -> list[dict[str, Any]]:
     # a recording may hold broken frames (the fake serves them to test clients): strip what is there
     return [x for x in value if isinstance(x, dict)] if isinstance(value, list) else []
 

@@ -34,7 +34,7 @@ def serial_ports() -> list[str]:
 class CommunicationPanel:
     def __init__(
         self,
-        gui: Any,
+        gui: Any,  # viser's GUI handle (viser is read without types: pyproject.toml)
         port: str,
         baud: int,
         connect: Callable[[str, int], str] | None,

@@ -36,7 +36,7 @@ def parse_corner(text: str) -> list[float]:
 class KeepOutPanel:
     def __init__(
         self,
-        gui: Any,
+        gui: Any,  # viser's GUI and scene handles (viser is read without types: pyproject.toml)
         scene: Any,
         config_boxes: tuple[tuple[str, Any, Any], ...],
         call: Callable[..., bool],

@@ -25,7 +25,7 @@ import threading
 import time
 from collections.abc import Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from palmpick.config import RobotConfig
 from palmpick.control.modes import Mode
@@ -54,7 +54,7 @@ NO_CAMERA = "no robot connected: no camera"
 __all__ = ["ROBOTS", "LiveSession", "LockedControl", "open_hand", "start_live"]
 
 
-def open_hand(spec: str) -> Any:
+def open_hand(spec: str) -> Iterable[HandFrame]:
     if spec == "dragged":
         return DraggedHand()
     if spec.startswith("replay:"):

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from palmpick.control.loop import ControlLoop
@@ -51,7 +51,7 @@ class LockedControl:
             self._needs_robot("reset")
             return self._loop.reset(by="interface")
 
-    def set_setting(self, key: str, value: Any) -> None:
+    def set_setting(self, key: str, value: object) -> None:
         with self._lock:
             if key in ("keepout_add", "keepout_replace"):  # the gate checks a box against where the arm is
                 self._needs_robot("a keep-out box")

@@ -25,13 +25,13 @@ from palmpick.control.payloads import (
 from palmpick.hand.frame import FINGER_NAMES
 
 
-def _vec(v: Any) -> list[float] | None:
+def _vec(v: object) -> list[float] | None:
     if isinstance(v, list | tuple) and len(v) == 3 and all(isinstance(x, int | float) for x in v):
         return [float(x) for x in v]
     return None
 
 
-def _first(p: dict[str, Any], *keys: str) -> Any:
+def _first(p: dict[str, Any], *keys: str) -> Any:  # a JSON value of the hand's payloads
     for k in keys:
         if k in p and p[k] is not None:
             return p[k]

@@ -19,6 +19,7 @@ from palmpick.config import RobotConfig
 from palmpick.fields import vec3
 
 if TYPE_CHECKING:
+    from palmpick.camera.usb import UsbCamera
     from palmpick.robots.sim.robot import SimRobot
     from palmpick.robots.spec import OpenedRobot
 
@@ -88,7 +89,7 @@ class SharedCamera:
 
     def __init__(self, spec: str = "auto") -> None:
         self.spec = spec
-        self._cam: Any = None
+        self._cam: UsbCamera | None = None
         self._render: Callable | None = None
         self._lock = threading.Lock()
 

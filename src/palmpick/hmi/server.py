@@ -301,7 +301,7 @@ class OperatorInterface:
             self.gizmo.on_update(self._gizmo_event)
 
     # -- actions -------------------------------------------------------------------------------------
-    def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> bool:
+    def _call(self, what: str, fn: Callable[..., object], *args: object) -> bool:
         try:
             fn(*args)
         except Exception as exc:  # noqa: BLE001 - every refusal is shown, none changes anything
@@ -351,7 +351,7 @@ class OperatorInterface:
         if self._call(f"steering hand = {side}", self.control.set_setting, "hand_side", side):
             self.steering_side = side
 
-    def _setting(self, key: str, value: Any) -> None:
+    def _setting(self, key: str, value: object) -> None:
         self._call(f"{key} = {value}", self.control.set_setting, key, value)
 
     def _tap(self) -> None:
@@ -361,7 +361,7 @@ class OperatorInterface:
                 "✔ double tap" if hand.double_tap() else "⚠️ a double tap is still under way"
             )
 
-    def _gizmo_event(self, event: Any) -> None:
+    def _gizmo_event(self, event: Any) -> None:  # viser's transform-control event
         self._drag()
         if getattr(event, "phase", None) == "end":  # viser 1.x: "start", "update", "end"
             self._drag_end()

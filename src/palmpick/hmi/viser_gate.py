@@ -58,7 +58,7 @@ def _guard(policy: AccessPolicy, inner):
     return process_request
 
 
-def _guarded_serve(*args: Any, **kwargs: Any):
+def _guarded_serve(*args: Any, **kwargs: Any):  # websockets.serve's own arguments, passed on
     policy = _pending
     if policy is None:
         # A ViserServer built elsewhere in this process: it gets the strictest policy (loopback pages
@@ -73,12 +73,12 @@ def _guarded_serve(*args: Any, **kwargs: Any):
 class _Forward(types.ModuleType):
     """A module view: every attribute of `real`, except the ones given."""
 
-    def __init__(self, real: types.ModuleType, **override: Any) -> None:
+    def __init__(self, real: types.ModuleType, **override: Any) -> None:  # module attributes
         super().__init__(real.__name__)
         self._real = real
         self.__dict__.update(override)
 
-    def __getattr__(self, name: str) -> Any:
+    def __getattr__(self, name: str) -> Any:  # whatever the real module holds
         return getattr(self._real, name)
 
 

@@ -22,7 +22,7 @@ FRAME_TOPIC = "hand/frame"
 Sink = Callable[[str, int, dict[str, Any]], None]
 
 
-def _put(d: dict[str, Any], key: str, value: Any) -> None:
+def _put(d: dict[str, Any], key: str, value: object) -> None:
     if value is not None:
         d[key] = list(value) if isinstance(value, tuple) else value
 

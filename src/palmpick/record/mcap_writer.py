@@ -31,7 +31,7 @@ from mcap.writer import CompressionType, Writer
 from palmpick import __version__
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
-from palmpick.control.payloads import Event, Payload, to_json
+from palmpick.control.payloads import Event, Json, Payload, to_json
 from palmpick.errors import ConfigError
 from palmpick.hand.frame import HandFrame
 from palmpick.record.schemas import schema_for
@@ -64,7 +64,7 @@ class RecordSettings:
             raise ConfigError("record.chunk_size", f"must be an int >= 1024 bytes, got {self.chunk_size!r}")
 
 
-def _jsonable(value: Any) -> Any:
+def _jsonable(value: object) -> Json:
     # JSON has no NaN: a non-finite float is recorded as null (as the CLI prints it).
     if isinstance(value, float):
         return value if math.isfinite(value) else None

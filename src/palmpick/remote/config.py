@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 from palmpick.errors import ConfigError
 from palmpick.fields import boolean, integer, number, reject_unknown, table
@@ -43,7 +42,7 @@ class RemoteConfig:
         number(self.estop_retry_ms, "remote.estop_retry_ms", lo=5.0, hi=1000.0)
 
     @classmethod
-    def from_dict(cls, raw: Any, field_name: str = "remote") -> RemoteConfig:
+    def from_dict(cls, raw: object, field_name: str = "remote") -> RemoteConfig:
         raw = dict(table(raw, field_name))
         reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
         if "camera_size" in raw and isinstance(raw["camera_size"], list):

@@ -84,7 +84,7 @@ def encode(env: Envelope) -> bytes:
         raise MessageError(f"{env.kind}: {exc}") from exc
 
 
-def _int(doc: dict, key: str, lo: int | None = None, default: Any = None) -> int:
+def _int(doc: dict, key: str, lo: int | None = None, default: int | None = None) -> int:
     v = doc.get(key, default)
     if not is_integer(v) or (lo is not None and v < lo):
         raise MessageError(f"{key} must be an integer{'' if lo is None else f' >= {lo}'}, got {v!r}")
@@ -128,7 +128,7 @@ def _no_constant(name: str) -> float:
     raise MessageError(f"{name} is not a number palmpick accepts")
 
 
-def _vec3(v: Any, what: str) -> tuple[float, float, float]:
+def _vec3(v: object, what: str) -> tuple[float, float, float]:
     if not is_finite_vector(v, 3):
         raise MessageError(f"{what} must be 3 finite numbers, got {v!r}")
     return (float(v[0]), float(v[1]), float(v[2]))

@@ -5,10 +5,8 @@ the lease of the one named; Disconnect releases the lease (the robot holds)."""
 
 from __future__ import annotations
 
-from typing import Any
-
 from palmpick.hmi.robot_view import RobotView
-from palmpick.hmi.server import Extras
+from palmpick.hmi.server import Extras, OperatorInterface
 from palmpick.remote import keys
 from palmpick.remote.operator_station import OperatorStation, discover_robots
 
@@ -16,7 +14,7 @@ from palmpick.remote.operator_station import OperatorStation, discover_robots
 class RobotSwitch:
     def __init__(self, station: OperatorStation) -> None:
         self.station = station
-        self.interface: Any = None  # the page, once built: told of each switch
+        self.interface: OperatorInterface | None = None  # the page, once built: told of each switch
 
     def connect(self, text: str, _baud: int | None = None) -> str:
         robot = keys.check_name(text.strip(), "robot id")

@@ -403,14 +403,16 @@ class RemoteControl:
     def emergency_stop(self) -> None:
         self.station.emergency_stop()
 
-    def reset(self) -> Any:
-        """The page's confirmed Reset: the robot's latched stop released; it moves nothing."""
+    def reset(self) -> str | None:
+        """The page's confirmed Reset: the robot's latched stop released; it moves nothing. Returns the
+        cause the robot cleared (None: it was not stopped)."""
         rep = self.station.reset_stop()
         if not rep.get("ok"):
             raise ValueError(f"robot {self.station.robot_id}: {rep.get('error')}")
-        return rep.get("cleared")
+        cleared = rep.get("cleared")
+        return cleared if isinstance(cleared, str) else None
 
-    def set_setting(self, key: str, value: Any) -> None:
+    def set_setting(self, key: str, value: object) -> None:
         self._ask({"action": "set_setting", "key": key, "value": value})
 
     def snapshot(self) -> dict[str, Payload]:

@@ -210,7 +210,7 @@ class RobotStation:
         if topic in self._pub:
             self._put(topic, to_json(payload), t_us)
 
-    def _status(self, what: str, **extra: Any) -> None:
+    def _status(self, what: str, **extra: float | str | None) -> None:
         body = {
             "event": what,
             "robot": self.robot_id,
@@ -222,7 +222,7 @@ class RobotStation:
         self._put("station", body)
         self.on_event({"type": "station"} | body)
 
-    def _hold(self, reason: str, **extra: Any) -> None:
+    def _hold(self, reason: str, **extra: float | str | None) -> None:
         """Stop following the hand: the loop's collaborative switch off holds the arm where it is."""
         with self.lock:
             since = (self.clock() - self._last_applied_s) * 1000.0

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from palmpick.errors import ConfigError
 from palmpick.fields import boolean, choice, integer, number, reject_unknown, table, vector
@@ -106,7 +107,7 @@ class FilterConfig:
         number(self.max_gap_s, "filter.max_gap_s", lo=0.0, lo_open=True)
 
     @classmethod
-    def from_dict(cls, raw: Any, field_name: str = "filter") -> FilterConfig:
+    def from_dict(cls, raw: object, field_name: str = "filter") -> FilterConfig:
         raw = table(raw, field_name)
         reject_unknown(raw, {"stages", "max_gap_s", *_SUB}, field_name)
         kwargs: dict[str, Any] = {}
@@ -171,7 +172,7 @@ class FilterChain:
             s.reset()
         self._last_t = None
 
-    def update(self, t_us: int, xyz: Any) -> np.ndarray:
+    def update(self, t_us: int, xyz: ArrayLike) -> np.ndarray:
         x = check_sample(t_us, xyz, self._last_t)  # validated before any stage changes
         if self._last_t is not None and int(t_us) - self._last_t > self._max_gap_us:
             self.reset()

@@ -41,7 +41,7 @@ class TriggerConfig:
         number(self.hold_s, "trigger.hold_s", lo=0.0, hi=5.0)
 
     @classmethod
-    def from_dict(cls, raw: Any, field_name: str = "trigger") -> TriggerConfig:
+    def from_dict(cls, raw: object, field_name: str = "trigger") -> TriggerConfig:
         raw = table(raw, field_name)
         reject_unknown(raw, set(cls.__dataclass_fields__), field_name)
         kwargs = {k: v for k, v in raw.items() if k != "tap"}

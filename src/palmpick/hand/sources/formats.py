@@ -37,7 +37,7 @@ class BadItem:
     detail: str
 
 
-def unpack_frame(layout: list[Any], packed: Any) -> dict[str, Any]:
+def unpack_frame(layout: list[Any], packed: object) -> dict[str, Any]:
     """One formatVersion 2 frame (positional array) -> the frame dict it was packed from.
 
     Layout entries: a key name, {name: [[keys]]} (a list of packed objects) or {name: [keys]} (one packed
@@ -85,7 +85,7 @@ def decode_lz(text: str) -> str:
     return out
 
 
-def _iter_container(doc: Any, name: str) -> Iterator[dict[str, Any] | BadItem]:
+def _iter_container(doc: object, name: str) -> Iterator[dict[str, Any] | BadItem]:
     if isinstance(doc, list):
         frames, version = doc, None
     elif isinstance(doc, dict) and isinstance(doc.get("frames"), list):

@@ -59,14 +59,18 @@ def import_leap(name: str = "leap") -> ModuleType:
     return mod
 
 
-def _vec(v: Any) -> list[float]:
+# a struct, event or listener of Ultraleap's `leap` bindings (leapc-python-api), which ship no types
+LeapValue = Any
+
+
+def _vec(v: LeapValue) -> list[float]:
     try:
         return [float(v.x), float(v.y), float(v.z)]
     except AttributeError:
         return [float(c) for c in v]
 
 
-def _side(hand_type: Any) -> str | None:
+def _side(hand_type: LeapValue) -> str | None:
     text = str(getattr(hand_type, "name", hand_type)).lower()
     if text.endswith("left"):
         return "left"
@@ -81,7 +85,7 @@ def _unit(a: list[float], b: list[float]) -> list[float] | None:
     return [c / n for c in d] if n > 1e-9 else None
 
 
-def tracking_event_to_leap_json(event: Any) -> dict[str, Any]:
+def tracking_event_to_leap_json(event: LeapValue) -> dict[str, Any]:
     """One LeapC tracking event as a Leap v6 WebSocket frame (see the module text)."""
     hands, pointables = [], []
     for hand in event.hands:
@@ -152,7 +156,7 @@ class LeapCSource:
         if self.on_event is not None:
             self.on_event(event)
 
-    def _on_tracking(self, event: Any) -> None:
+    def _on_tracking(self, event: LeapValue) -> None:
         try:
             msg = tracking_event_to_leap_json(event)
         except Exception as exc:  # noqa: BLE001 - a malformed event is a dropped frame, not a dead thread
@@ -172,26 +176,26 @@ class LeapCSource:
                     self._queue.get_nowait()
                     self.overruns += 1
 
-    def _listener(self) -> Any:
+    def _listener(self) -> LeapValue:
         source = self
 
         class _Listener(self.leap.Listener):  # type: ignore[name-defined]
-            def on_connection_event(self, event: Any) -> None:
+            def on_connection_event(self, event: LeapValue) -> None:
                 source._report({"type": "connected", "via": "leapc"})
 
-            def on_connection_lost_event(self, event: Any) -> None:
+            def on_connection_lost_event(self, event: LeapValue) -> None:
                 source._report({"type": "disconnected", "via": "leapc"})
 
-            def on_device_event(self, event: Any) -> None:
+            def on_device_event(self, event: LeapValue) -> None:
                 serial = None
                 with contextlib.suppress(Exception):
                     serial = event.device.get_info().serial
                 source._report({"type": "deviceEvent", "state": {"attached": True, "serial": serial}})
 
-            def on_device_lost_event(self, event: Any) -> None:
+            def on_device_lost_event(self, event: LeapValue) -> None:
                 source._report({"type": "deviceEvent", "state": {"attached": False}})
 
-            def on_tracking_event(self, event: Any) -> None:
+            def on_tracking_event(self, event: LeapValue) -> None:
                 source._on_tracking(event)
 
         return _Listener()

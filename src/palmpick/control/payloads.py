@@ -26,7 +26,7 @@ from typing import Any, ClassVar, Literal, TypeAlias, TypeGuard, TypeVar
 
 Joints4: TypeAlias = tuple[float, float, float, float]  # theta1..theta4, D-H deg (eq. 1)
 Vec3: TypeAlias = tuple[float, float, float]
-# a value as json.loads gives it: the shape of an event from another process before it is checked
+# a JSON value (what json.dumps takes and json.loads gives): any of its shapes
 Json: TypeAlias = Any
 ConnectionKind = Literal["connected", "disconnected", "lost"]
 CONNECTION_KINDS: tuple[ConnectionKind, ...] = ("connected", "disconnected", "lost")
@@ -155,7 +155,7 @@ class SettingChanged(Event):
 
     topic: ClassVar[str] = "mode"
     setting: str
-    value: Json  # the value as the operator gave it (a number, a side, a keep-out box as JSON)
+    value: object  # the value as the operator gave it (a number, a side, a keep-out box as JSON)
 
 
 @dataclass(frozen=True)
@@ -236,7 +236,7 @@ def to_json(payload: Payload) -> dict[str, Any]:
 
 
 # ---- JSON from another process, checked --------------------------------------------------------------
-def _is_number(x: Json) -> TypeGuard[int | float]:
+def _is_number(x: object) -> TypeGuard[int | float]:
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
@@ -375,7 +375,7 @@ _READERS = {
 TYPED_TOPICS = frozenset(_READERS)
 
 
-def from_json(topic: str, payload: Json) -> Payload:
+def from_json(topic: str, payload: object) -> Payload:
     """A payload another process sent for `topic`, checked: the typed event for a typed topic (PayloadError
     when it is not what the topic carries), the dict itself for the others."""
     if not isinstance(payload, dict):

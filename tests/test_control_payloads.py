@@ -109,6 +109,7 @@ FORMAT = [
 @pytest.mark.parametrize(("event", "recorded"), FORMAT, ids=[type(e).__name__ for e, _ in FORMAT])
 def test_the_json_form_is_the_recording_format_and_reads_back(event, recorded):
     assert to_json(event) == recorded
+    assert list(to_json(event)) == list(recorded)  # in the same order too: the recorded bytes are the same
     assert json.loads(json.dumps(to_json(event))) == recorded  # plain JSON: lists, not tuples or enums
     assert from_json(event.topic, recorded) == event  # a remote robot's JSON gives the same event
 

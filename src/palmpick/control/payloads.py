@@ -138,8 +138,9 @@ class ModeChange(Event):
 
     topic: ClassVar[str] = "mode"
     mode: str
+    # (declared here, given by keyword: the JSON keeps the loop's key order, mode, tracking, collaborative)
+    tracking: bool | None = field(default=None, kw_only=True, metadata=_OMIT)
     collaborative: bool
-    tracking: bool | None = _omitted_when_none()
 
 
 @dataclass(frozen=True)
@@ -323,8 +324,8 @@ def _mode(d: dict[str, Any]) -> ModeChange | SettingChanged:
     mode, collab = _typed(d, "mode", str), _typed(d, "collaborative", bool)
     tracking = _optional(d, "tracking", bool)
     if "robot" in d:
-        return RobotModeChange(mode, collab, tracking, robot=_optional(d, "robot", str))
-    return ModeChange(mode, collab, tracking)
+        return RobotModeChange(mode, collab, tracking=tracking, robot=_optional(d, "robot", str))
+    return ModeChange(mode, collab, tracking=tracking)
 
 
 def _safety(d: dict[str, Any]) -> Hold | PickRefused:

@@ -1,6 +1,6 @@
 """Building a session: the control loop on a robot, with the robot's clock, its recorder and the taps on
-its traffic, wired the same way for `palmpick demo`, `palmpick serve` (hmi/live.py) and `palmpick
-robot-station` (remote/robot_station.py).
+its traffic, wired the same way for `palmpick demo` (its synthetic mission too: mission/harvest.py),
+`palmpick serve` (hmi/live.py) and `palmpick robot-station` (remote/robot_station.py).
 
 The robot says what it is (robots/base.py `Capabilities`): a simulated arm runs its own clock, which moves
 only when advanced, so the loop's clock is the robot's and waiting means letting the physics run; a real arm

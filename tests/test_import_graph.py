@@ -156,6 +156,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     "robots": FOUNDATION | {"arm", "config", "control", "hand", "link", "mapping"},
     "record": FOUNDATION | {"config", "control", "hand"},
     "session": FOUNDATION | {"config", "control", "link", "record", "robots", "signal", "track"},
+    # the synthetic harvesting mission: a scene, an operator, and the session they run in
+    "mission": FOUNDATION | {"arm", "config", "control", "hand", "mapping", "robots", "session"},
     "hmi": FOUNDATION
     | {"arm", "camera", "config", "control", "hand", "link", "record", "robots", "session", "signal"},
     "remote": FOUNDATION | {"config", "control", "hand", "hmi", "robots", "session", "signal", "track"},
@@ -176,12 +178,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     },
     "commands": FOUNDATION
     | {"arm", "camera", "config", "control", "hand", "hmi", "link", "mapping", "pipeline", "record", "remote"}
-    | {"robots", "session", "signal", "track", "benchmarks"},
+    | {"robots", "session", "signal", "track", "benchmarks", "mission"},
     "cli": FOUNDATION | {"commands"},
-}
-# Upward edges the code still has, each to be taken out (then delete it here: the test says when).
-PENDING = {
-    ("palmpick.signal.series", "palmpick.pipeline"),
 }
 
 
@@ -193,18 +191,13 @@ def _package(module: str) -> str:
 def test_every_package_imports_only_what_the_module_map_allows():
     graph = import_graph()
     assert {_package(m) for m in graph} == set(MAY_IMPORT), "a package is missing from MAY_IMPORT"
-    bad, seen_pending = [], set()
+    bad = []
     for module, targets in sorted(graph.items()):
         for target in sorted(targets):
             src, dst = _package(module), _package(target)
             if src == dst or dst in MAY_IMPORT[src]:
                 continue
-            if (module, target) in PENDING:
-                seen_pending.add((module, target))
-                continue
             bad.append(f"{module} -> {target} ({src} may import {sorted(MAY_IMPORT[src])})")
     for line in bad:
         print(line)
     assert not bad, f"{len(bad)} import(s) against the module map"
-    gone = PENDING - seen_pending
-    assert not gone, f"these upward imports are gone: delete them from PENDING: {sorted(gone)}"

@@ -16,22 +16,20 @@ Everything here is imported when the path is built: nothing is imported while fr
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal, Protocol
+from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from palmpick.arm.model import ArmModel
 from palmpick.arm.selection import solve_fast
-from palmpick.hand.config import SIDES
 from palmpick.hand.frame import Hand, HandFrame, InteractionBox
+from palmpick.hand.steering import Rule, steering_hand
 from palmpick.mapping import Mapper, MappingConfig, MapResult
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain, FilterConfig
 from palmpick.signal.taps import Tap
 from palmpick.signal.trigger import Pick, PickTrigger, TriggerConfig
-
-Side = Literal["left", "right"]
-Rule = Literal["only", "side", "x_order", "none"]
 
 
 class Detector(Protocol):
@@ -43,29 +41,6 @@ class Detector(Protocol):
     def update(self, frame: HandFrame) -> tuple[list[Tap], Pick | None]: ...
 
     def tracker_stats(self) -> dict[str, Any]: ...
-
-
-def steering_hand(frame: HandFrame, side: str = "right") -> tuple[Hand | None, Rule]:
-    """The hand that steers, and the rule that chose it (shown in the output).
-
-    - one hand in view: it steers, whatever its side ("only");
-    - several: the one of the configured side ("side");
-    - several and no side sent (protocol v1): the one farthest toward that side along x ("x_order"): the
-      Leap's +x is the operator's right.
-    """
-    if side not in SIDES:
-        raise ValueError(f"side must be one of {SIDES}")
-    if not frame.hands:
-        return None, "none"
-    if len(frame.hands) == 1:
-        return frame.hands[0], "only"
-    h = frame.hand(side)  # type: ignore[arg-type]
-    if h is not None:
-        return h, "side"
-    if all(x.side is None for x in frame.hands):
-        pick = max if side == "right" else min
-        return pick(frame.hands, key=lambda x: x.palm_position[0]), "x_order"
-    return None, "none"  # two hands, both of the other side: no steering hand
 
 
 @dataclass
@@ -118,7 +93,7 @@ class FramePath:
         self.trigger: Detector = detector if detector is not None else PickTrigger(trigger)
 
     # -- the stages, one by one (the loop's way) -----------------------------------------------------
-    def smooth(self, t_us: int, palm_mm: Any) -> np.ndarray:
+    def smooth(self, t_us: int, palm_mm: ArrayLike) -> np.ndarray:
         """The filter chain; raises SignalError for a sample it cannot take."""
         return self.filter.update(t_us, palm_mm)
 
@@ -130,7 +105,7 @@ class FramePath:
             palm_mm = centre + gain * (palm_mm - centre)
         return self.mapper.map(palm_mm, box)
 
-    def solve(self, target_m: Any, seed_deg: Any) -> tuple[np.ndarray | None, str | None]:
+    def solve(self, target_m: ArrayLike, seed_deg: ArrayLike | None) -> tuple[np.ndarray | None, str | None]:
         """IK with the four-step choice (eqs. 6-22): the nearest valid solution to the seed, or why none."""
         return solve_fast(self.arm, target_m, seed_deg)
 
@@ -163,7 +138,7 @@ class FramePath:
         self.trigger = PickTrigger(replace(current.cfg, gesture=gesture))
 
     # -- all of it (replay's way) --------------------------------------------------------------------
-    def step(self, frame: HandFrame, side: str, seed_deg: Any) -> Tracked:
+    def step(self, frame: HandFrame, side: str, seed_deg: ArrayLike | None) -> Tracked:
         """One frame through every stage. A frame with no steering hand restarts the filter (the hand
         vanished: never smooth across the gap from a stale palm); an unreachable target gives no joints
         and its reason, never a forced solution."""

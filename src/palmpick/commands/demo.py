@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, cast
 
 from palmpick.commands._common import (
     add_config_option,
@@ -29,6 +29,7 @@ from palmpick.errors import InputError, PalmpickError
 
 if TYPE_CHECKING:
     from palmpick.hand.frame import HandFrame
+    from palmpick.robots.sim.robot import SimRobot
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -87,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _synthetic(args: argparse.Namespace, cfg) -> int:
-    from palmpick.robots.sim.mission import Mission
+    from palmpick.mission.harvest import Mission
 
     lock = threading.RLock()
     mission = Mission(
@@ -109,21 +110,26 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
     from palmpick.session import open_recorder
 
     # every event of the loop (each ack's response time too, for the report's Table 4) and every raw frame
-    # of the operator (palmpick.record)
-    recorder = open_recorder(args.record, cfg, mission.loop.bus, {"command": "demo", "seed": str(args.seed)})
-    if ui is not None or recorder is not None:
+    # of the operator (palmpick.record), on the mission's session
+    session = mission.session
+    session.recorder = open_recorder(
+        args.record, cfg, session.loop.bus, {"command": "demo", "seed": str(args.seed)}
+    )
+    if ui is not None or session.recorder is not None:
         # the operator's raw frames on the bus ("hand/frame"): the page's hand monitor and the recording
         from palmpick.record.leap_json import FRAME_TOPIC, frame_to_leap_json
 
         bus = mission.loop.bus
         mission.on_frame = lambda f: bus.publish(FRAME_TOPIC, f.timestamp_us, frame_to_leap_json(f))
 
-    def on_pick(topic: str, ts: int, payload: dict) -> None:
-        if topic == "pick" and "result" in payload:
+    from palmpick.control.payloads import Payload, PickFinished, to_json
+
+    def on_pick(topic: str, ts: int, payload: Payload) -> None:
+        if isinstance(payload, PickFinished):
             _say(
                 args,
-                {"type": "pick", "timestamp": ts, **payload},
-                f"  pick {payload['result']}, fruit held: {payload['fruit_held']}",
+                {"type": "pick", "timestamp": ts, **to_json(payload)},
+                f"  pick {payload.result}, fruit held: {payload.fruit_held}",
             )
 
     mission.loop.bus.subscribe(on_pick)
@@ -132,8 +138,7 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
     finally:
         if ui is not None:
             ui.close()
-        if recorder is not None:
-            recorder.close()
+        session.close_recorder()
     if not args.json:
         print(f"{'fruit':8} {'targeting s':>12} {'double tap ms':>14} {'response ms':>12} picked basket")
         for f in report["per_fruit"]:
@@ -204,7 +209,8 @@ def _other_hand(args: argparse.Namespace, cfg) -> int:
     robot = open_robot(args.robot, cfg, args.fruits, args.seed).robot
     # the simulated arm runs on the frames' clock, a real one on the wall clock (in_basket, violations:
     # the simulator's own counters, for the report)
-    sim: Any = simulated(robot)
+    # the one simulated robot is the MuJoCo arm, whose basket and violation counters the report reads
+    sim = cast("SimRobot | None", simulated(robot))
     loop = build_session(cfg, robot, loop_mode=args.loop_mode).loop
     _say(
         args,

@@ -23,8 +23,10 @@ import numpy as np
 
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
+from palmpick.control.payloads import Payload, PayloadError, from_json
 from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
+from palmpick.hand.steering import steering_hand
 from palmpick.remote import keys
 from palmpick.remote.config import RemoteConfig
 from palmpick.remote.messages import MessageError, Sender, decode, decode_image, encode, hand_body
@@ -33,7 +35,6 @@ from palmpick.remote.zsession import ZenohOptions, open_session
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain
 from palmpick.signal.trigger import PickTrigger
-from palmpick.track import steering_hand
 
 log = logging.getLogger(__name__)
 
@@ -354,12 +355,17 @@ class OperatorStation:
             return
         if env.src != self.robot_id or not isinstance(payload, dict):
             return
+        try:  # another process's JSON: checked here, once, so the page reads typed fields
+            event = from_json(topic, payload)
+        except PayloadError as exc:
+            log.debug("state/%s dropped: %s", topic, exc)
+            return
         with self._lock:
             self.latest[topic] = payload
             self.latest_t_ns[topic] = env.t_ns
             if topic == "safety" and payload.get("hold") in STATION_HOLDS:
                 self.station_holds.append((env.t_ns, payload))
-        self.bus.publish(topic, t_us, payload)
+        self.bus.publish(topic, t_us, event)
         if topic in ("safety", "pick", "lease", "mode", "stop", "station"):
             self.on_event(topic, payload)
 
@@ -397,19 +403,28 @@ class RemoteControl:
     def emergency_stop(self) -> None:
         self.station.emergency_stop()
 
-    def reset(self) -> Any:
-        """The page's confirmed Reset: the robot's latched stop released; it moves nothing."""
+    def reset(self) -> str | None:
+        """The page's confirmed Reset: the robot's latched stop released; it moves nothing. Returns the
+        cause the robot cleared (None: it was not stopped)."""
         rep = self.station.reset_stop()
         if not rep.get("ok"):
             raise ValueError(f"robot {self.station.robot_id}: {rep.get('error')}")
-        return rep.get("cleared")
+        cleared = rep.get("cleared")
+        return cleared if isinstance(cleared, str) else None
 
-    def set_setting(self, key: str, value: Any) -> None:
+    def set_setting(self, key: str, value: object) -> None:
         self._ask({"action": "set_setting", "key": key, "value": value})
 
-    def snapshot(self) -> dict[str, Any]:
+    def snapshot(self) -> dict[str, Payload]:
         try:
-            return self._ask({"action": "snapshot"}).get("snapshot") or {}
+            snap = self._ask({"action": "snapshot"}).get("snapshot") or {}
         except (RemoteError, ValueError) as exc:
             log.warning("snapshot: %s", exc)
-            return dict(self.station.latest)
+            snap = dict(self.station.latest)
+        out: dict[str, Payload] = {}
+        for topic, payload in snap.items() if isinstance(snap, dict) else ():
+            try:  # the robot's JSON, checked as its state messages are
+                out[topic] = from_json(topic, payload)
+            except PayloadError as exc:
+                log.warning("snapshot: %s left out: %s", topic, exc)
+        return out

@@ -156,6 +156,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     "robots": FOUNDATION | {"arm", "config", "control", "hand", "link", "mapping"},
     "record": FOUNDATION | {"config", "control", "hand"},
     "session": FOUNDATION | {"config", "control", "link", "record", "robots", "signal", "track"},
+    # the synthetic missions' operator models (mission/operators.py): a person's view of the arm and the tree
+    "mission": FOUNDATION | {"arm", "config", "hand", "mapping"},
     "hmi": FOUNDATION
     | {"arm", "camera", "config", "control", "hand", "link", "record", "robots", "session", "signal"},
     "remote": FOUNDATION | {"config", "control", "hand", "hmi", "robots", "session", "signal", "track"},
@@ -182,6 +184,9 @@ MAY_IMPORT: dict[str, set[str]] = {
 # Upward edges the code still has, each to be taken out (then delete it here: the test says when).
 PENDING = {
     ("palmpick.signal.series", "palmpick.pipeline"),
+    # the mission itself moves to mission/harvest.py: then this edge is inside the package
+    ("palmpick.robots.sim.mission", "palmpick.mission.operators"),
+    ("palmpick.robots.sim.mission", "palmpick.mission.station"),
 }
 
 

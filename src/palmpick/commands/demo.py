@@ -42,6 +42,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         seeds="the tree and the operator",
     )
     p.add_argument("--headless", action="store_true", help="no interface; as fast as the physics runs")
+    p.add_argument(
+        "--operator",
+        choices=("human", "oracle"),
+        help="the synthetic operator (--hand synthetic): human (default: a person's perception, movements "
+        "and reaction times) or oracle (the exact inverse of eq. 28 on the true fruit)",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object per line; the last is the report")
     p.add_argument(
         "--loop-mode",
@@ -77,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
     from palmpick.robots.spec import parse_robot_spec
 
     parse_robot_spec(args.robot)  # an unknown robot is named before anything opens
+    if args.operator is not None and args.hand != "synthetic":
+        raise PalmpickError(f"--operator is the synthetic operator's: --hand {args.hand} has its own")
     if args.hand == "synthetic":
         if args.robot != "sim":
             raise PalmpickError(
@@ -91,7 +99,13 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
 
     lock = threading.RLock()
     mission = Mission(
-        cfg, args.fruits, args.seed, loop_mode=args.loop_mode, realtime=not args.headless, lock=lock
+        cfg,
+        args.fruits,
+        args.seed,
+        loop_mode=args.loop_mode,
+        realtime=not args.headless,
+        lock=lock,
+        operator=args.operator or "human",
     )
     _say(
         args,
@@ -99,10 +113,12 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
             "type": "start",
             "robot": mission.sim.capabilities.name,
             "hand": "synthetic",
+            "operator": mission.operator.name,
             "fruits": args.fruits,
             "seed": args.seed,
         },
-        f"palmpick demo: robot {mission.sim.capabilities.name}, hand synthetic operator (seed {args.seed}), "
+        f"palmpick demo: robot {mission.sim.capabilities.name}, hand synthetic {mission.operator.name} operator "
+        f"(seed {args.seed}), "
         f"{args.fruits} fruit",
     )
     ui = None if args.headless else _open_interface(args, cfg, mission, lock)

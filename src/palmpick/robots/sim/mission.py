@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -27,7 +26,8 @@ from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
 from palmpick.control.loop import ControlLoop
 from palmpick.hand.frame import HandFrame
-from palmpick.mapping import MappingConfig
+from palmpick.mission.operators import Operator, make_operator
+from palmpick.mission.station import OperatorIO
 from palmpick.robots.sim.drive import DriveStats, take_frame
 from palmpick.robots.sim.robot import SimRobot
 from palmpick.robots.sim.scene import make_scene
@@ -36,29 +36,8 @@ log = logging.getLogger(__name__)
 
 T0_US = 1_000_000  # the synthetic operator's first timestamp
 SETTLE_S = 0.5  # the tree settles before the operator starts
-AIM_TOL_M = 0.008  # the operator taps once the gripper is this close to the fruit and still
-AIM_CORRECTIONS = 6
 TAP_TRIES = 3
 PICK_TIMEOUT_S = 30.0
-
-
-def palm_for_target(target_m, cfg: MappingConfig) -> np.ndarray:
-    """Where the operator puts the palm to point the arm at target_m: eq. (28) read backwards (the
-    normalised form, the configured box). The person does this by eye; the model does it exactly."""
-    x, y, z = (float(v) for v in target_m)
-    theta = math.degrees(math.atan2(y, x))
-    r = math.hypot(x, y)
-    c = np.asarray(cfg.box_center_mm, dtype=float)
-    half = np.asarray(cfg.box_size_mm, dtype=float) / 2
-    lo, hi = c - half, c + half
-    u = np.array(
-        [
-            1.0 - (cfg.theta_end_deg - theta) / (cfg.theta_end_deg - cfg.theta_start_deg),
-            1.0 - (cfg.z_top_m - z) / (cfg.z_top_m - cfg.z_bottom_m),
-            (cfg.r_far_m - r) / (cfg.r_far_m - cfg.r_near_m),
-        ]
-    )
-    return lo + np.clip(u, 0.0, 1.0) * (hi - lo)
 
 
 @dataclass
@@ -69,7 +48,15 @@ class FruitResult:
     response_ms: float | None = None
     picked: bool = False
     in_basket: bool = False
-    tries: int = 0
+    tries: int = 0  # double taps made
+    attempts: int = 0  # picks started on this fruit (a person tries again when one misses)
+    corrections: int = 0  # the operator's submovements after its first reach
+    aim_error_mm: float | None = (
+        None  # the truth at the (last) double tap: the gripper's miss, for the report
+    )
+    cycle_s: float | None = None  # ready (or the previous pick's return) to this fruit detached (Table 4)
+    wrong_fruit: str | None = None  # a pick that detached another fruit than this one
+    empty_picks: int = 0  # picks of this fruit that ran to their end with nothing in the jaws
     note: str | None = None
 
     def as_json(self) -> dict[str, Any]:
@@ -79,8 +66,13 @@ class FruitResult:
             "targeting_s": round(self.targeting_s, 3) if ok and self.targeting_s is not None else None,
             "double_tap_ms": round(self.double_tap_ms, 1) if ok and self.double_tap_ms is not None else None,
             "response_ms": round(self.response_ms, 3) if ok and self.response_ms is not None else None,
+            "cycle_s": round(self.cycle_s, 3) if ok and self.cycle_s is not None else None,
             "picked": ok,
             "in_basket": self.in_basket,
+            "attempts": self.attempts,
+            "corrections": self.corrections,
+            "aim_error_mm": None if self.aim_error_mm is None else round(self.aim_error_mm, 1),
+            "wrong_fruit": self.wrong_fruit,
             "note": self.note,
         }
 
@@ -98,12 +90,15 @@ class MissionReport:
     parked: bool = False
     robot: str = ""
     hand: str = ""
+    operator: str = ""
 
     def as_json(self) -> dict[str, Any]:
         return {
             "fruits": self.fruits,
             "picked": sum(f.picked for f in self.per_fruit),
             "in_basket": sum(f.in_basket for f in self.per_fruit),
+            "picks_empty": sum(f.empty_picks for f in self.per_fruit),
+            "wrong_fruit": sum(f.wrong_fruit is not None for f in self.per_fruit),
             "limit_violations": self.limit_violations,
             "sim_seconds": round(self.sim_seconds, 3),
             "wall_seconds": round(self.wall_seconds, 3),
@@ -113,6 +108,7 @@ class MissionReport:
             "parked": self.parked,
             "robot": self.robot,
             "hand": self.hand,
+            "operator": self.operator,
         }
 
 
@@ -127,14 +123,16 @@ class Mission:
         on_frame: Callable[[HandFrame], None] | None = None,
         realtime: bool = False,
         lock: threading.RLock | None = None,
+        operator: str | Operator = "human",
     ) -> None:
-        from palmpick.hand.sources.synthetic import SyntheticOperator
-
+        """`operator`: "human" (the human-like model, mission/human.py), "oracle" (the exact aim,
+        mission/oracle.py) or an Operator."""
         self.cfg = cfg
         self.scene = make_scene(cfg, n_fruits, seed)
         self.sim = SimRobot(cfg, self.scene)
         self.loop = ControlLoop(cfg, self.sim, self.sim.clock, bus=bus, loop_mode=loop_mode, wait=self._wait)
-        self.op = SyntheticOperator(seed=seed, t0_us=T0_US)
+        self.operator = make_operator(operator, seed, cfg) if isinstance(operator, str) else operator
+        self.op = self.operator.make_hand(seed, T0_US)
         self.stats = DriveStats()
         self.on_frame = on_frame
         self.realtime = realtime  # pace the frames on the wall clock (someone is watching)
@@ -181,7 +179,10 @@ class Mission:
         self.loop.start()
         self.loop.set_collaborative(True)  # "Switch On" (Fig. 11): picking ready mode
         report = MissionReport(
-            fruits=len(self.scene.fruits), robot=self.sim.capabilities.name, hand="synthetic"
+            fruits=len(self.scene.fruits),
+            robot=self.sim.capabilities.name,
+            hand="synthetic",
+            operator=self.operator.name,
         )
         self._dwell_until(lambda: self.loop.tracking, 15.0)
         left = list(range(len(self.scene.fruits)))
@@ -207,43 +208,88 @@ class Mission:
         report.dropped_waiting = self.stats.dropped_waiting
         return report
 
+    def _operator_io(self) -> OperatorIO:
+        return OperatorIO(
+            hand=self.op,
+            play=self._pump,
+            now_s=self.sim.clock.now_s,
+            fruit_m=lambda k: self.sim.fruit_positions()[k],
+            joints_deg=self.sim.joints_deg,
+            cfg=self.cfg,
+        )
+
     def _pick_one(self, i: int, res: FruitResult) -> None:
-        mcfg = self.cfg.mapping
-        # reach the fruit, then correct by eye: move the hand by what the gripper still misses, mapped back
-        # into the box (a person watching the arm does this; the mapping amplifies hand sway ~3x)
-        self._pump(self.op.reach(palm_for_target(self.sim.fruit_positions()[i], mcfg)))
-        for _ in range(AIM_CORRECTIONS):
-            self._dwell_until(self._arm_still, 2.0)
-            fruit, grip = self.sim.fruit_positions()[i], self._gripper_m()
-            if np.linalg.norm(fruit - grip) < AIM_TOL_M:
-                break
-            delta = palm_for_target(fruit, mcfg) - palm_for_target(grip, mcfg)
-            self._pump(self.op.reach(self.op.position + delta))
+        """The operator aims and confirms (mission/operators.py); a pick that leaves the fruit on its stalk
+        is tried again, up to the operator's attempts. The cycle runs from the segment's start (the arm
+        ready, or back from the previous pick) of the first try to the stalk cut (the simulator's)."""
+        io = self._operator_io()
+        first_rec = len(self.loop.picks)
+        for _ in range(self.operator.attempts):
+            res.attempts += 1
+            hanging = int(sum(self.sim.on_stalk()))
+            aim = self.operator.aim(io, i, hanging)
+            res.corrections += aim.corrections
+            if not aim.on_target:
+                res.note = "the operator gave up aiming"
+                return
+            res.aim_error_mm = 1000.0 * float(
+                np.linalg.norm(self.sim.fruit_positions()[i] - self._gripper_m())
+            )
+            accepted = self._confirm(res)
+            if accepted is None:
+                return
+            cut_before = set(self.sim.cut)
+            # the stalk cut, to the frame (the cycle's end), then the pick's end and the arm back at ready
+            self._dwell_until(
+                lambda a=accepted: i in self.sim.cut or a.done_s is not None,  # type: ignore[misc]
+                PICK_TIMEOUT_S,
+                step_s=self.op.dt_s,
+            )
+            detached_s = self.sim.clock.now_s() if i in self.sim.cut else None
+            done = self._dwell_until(
+                lambda a=accepted: a.done_s is not None and self.loop.tracking,  # type: ignore[misc]
+                PICK_TIMEOUT_S,
+            )
+            res.targeting_s = accepted.targeting_s
+            res.double_tap_ms = accepted.double_tap_ms
+            res.response_ms = accepted.response_ms
+            res.picked = bool(
+                done and accepted.result == "done" and accepted.fruit_held and i in self.sim.cut
+            )
+            others = sorted(set(self.sim.cut) - cut_before - {i})
+            if others:
+                res.wrong_fruit = self.scene.fruits[others[0]].name
+            if done and accepted.result == "done" and not accepted.fruit_held:
+                res.empty_picks += 1
+            if res.picked and detached_s is not None:
+                start = self.loop.picks[first_rec]
+                res.cycle_s = detached_s - (start.trigger_s - start.targeting_s)
+                res.note = None
+                return
+            res.note = f"pick {accepted.result or 'unfinished'}, fruit held: {accepted.fruit_held}"
+            if not done or i in self.sim.cut:
+                return  # a stalled pick, or the fruit cut and dropped: nothing to try again
+
+    def _confirm(self, res: FruitResult):
+        """The double tap, tried again (after a pause) when the loop refuses or misses it."""
         n_before = len(self.loop.picks)
-        accepted = None
         for _ in range(TAP_TRIES):
             res.tries += 1
-            self._pump(self.op.tap(2, 0.3))
+            self.operator.double_tap(self._operator_io())
             self._dwell_until(lambda n=n_before: len(self.loop.picks) > n, 0.4)  # type: ignore[misc]
             recs = self.loop.picks[n_before:]
             accepted = next((r for r in recs if r.accepted), None)
             if accepted is not None:
-                break
+                return accepted
             if recs:
                 res.note = f"refused: {recs[-1].refusal}"
             n_before = len(self.loop.picks)
             self._pump(self.op.dwell(0.5))
-        if accepted is None:
-            res.note = res.note or "no double tap recognised"
-            return
-        done = self._dwell_until(lambda: accepted.done_s is not None and self.loop.tracking, PICK_TIMEOUT_S)
-        res.targeting_s = accepted.targeting_s
-        res.double_tap_ms = accepted.double_tap_ms
-        res.response_ms = accepted.response_ms
-        res.picked = bool(done and accepted.result == "done" and accepted.fruit_held)
-        if not res.picked:
-            res.note = f"pick {accepted.result or 'unfinished'}, fruit held: {accepted.fruit_held}"
+        res.note = res.note or "no double tap recognised"
+        return None
 
 
-def run_headless(cfg: RobotConfig, fruits: int, seed: int, loop_mode: str = "stream") -> MissionReport:
-    return Mission(cfg, fruits, seed, loop_mode=loop_mode).run()
+def run_headless(
+    cfg: RobotConfig, fruits: int, seed: int, loop_mode: str = "stream", operator: str = "human"
+) -> MissionReport:
+    return Mission(cfg, fruits, seed, loop_mode=loop_mode, operator=operator).run()

@@ -1,0 +1,115 @@
+"""The human-like operator: a person at the paper's station, seen as a seeded model (operator_params.py).
+
+A fruit's turn goes as a person's does:
+1. find the fruit in the views and decide on it (Hick-Hyman over the fruit still hanging);
+2. look (perception.py): the fruit's offset from the gripper, as the two views show it, with a person's
+   errors; if it looks within the acceptance radius, double-tap; else
+3. move the palm by that offset taken back through the person's model of eq. 28 (the inverse mapping of
+   what they believe, inverse_mapping.py), in one minimum-jerk submovement (Flash & Hogan 1985) of Fitts'
+   duration whose endpoint scatters in proportion to its amplitude (Meyer et al. 1988), more along the
+   movement than across it (Gordon et al. 1994);
+4. watch the arm follow until it looks still, take in what is seen (a visual reaction time), go to 2.
+
+The hand keeps Table 3's tremor and sway throughout (the "paper" noise profile); its double tap is the
+synthetic hand's tap model at an onset-to-onset interval that gives Table 4's 312-367 ms. The model reads
+the scene only through Eyes.look (and the one bit "the arm still moves", operators.wait_still); the truth
+the mission keeps (aim errors, detachment) is for the report and the tests, never fed back.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from palmpick.arm.model import ArmModel
+from palmpick.hand.sources.synthetic.operator import SyntheticOperator
+from palmpick.mission.inverse_mapping import palm_for_target
+from palmpick.mission.operator_params import HumanParams, clipped_normal
+from palmpick.mission.perception import Eyes, Percept
+from palmpick.mission.station import Aim, OperatorIO, wait_still
+
+log = logging.getLogger(__name__)
+
+
+class HumanOperator:
+    name = "human"
+
+    def __init__(self, seed: int, arm: ArmModel, params: HumanParams | None = None) -> None:
+        self.p = params or HumanParams()
+        self.attempts = self.p.attempts
+        # the person's own streams, apart from the hand's (whose noise the SyntheticOperator draws)
+        self.rng = np.random.default_rng([seed, 0x6875])
+        self.eyes = Eyes(self.p, arm, np.random.default_rng([seed, 0x6579]))
+        self.looks: list[Percept] = []  # every look, in order (for the tests and the report)
+        self.submoves: list[tuple[np.ndarray, np.ndarray]] = []  # (intended, reached) palm, Leap mm
+
+    def make_hand(self, seed: int, t0_us: int) -> SyntheticOperator:
+        return SyntheticOperator(seed=seed, t0_us=t0_us, noise=self.p.noise_profile)
+
+    # -- the parts ------------------------------------------------------------------------------------
+    def decision_s(self, hanging: int) -> float:
+        return self.p.hick_a_s + self.p.hick_b_s * math.log2(max(hanging, 1) + 1)
+
+    def reaction_s(self) -> float:
+        return clipped_normal(self.rng, self.p.reaction_s, self.p.reaction_range_s)
+
+    def look(self, io: OperatorIO, fruit: int) -> Percept:
+        seen = self.eyes.look(io.fruit_m(fruit), io.joints_deg())
+        self.looks.append(seen)
+        return seen
+
+    def palm_goal(self, io: OperatorIO, seen: Percept) -> np.ndarray:
+        """Where the palm should go for what was seen: the believed offset through the believed mapping."""
+        mcfg = io.cfg.mapping
+        g = seen.gripper_mm / 1000.0
+        delta = palm_for_target(g + seen.offset_mm / 1000.0, mcfg) - palm_for_target(g, mcfg)
+        return io.hand.position + delta
+
+    def endpoint(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Where a submovement aimed at goal ends: N(goal, sd along = k_along D, across = k_across D)."""
+        v = goal - start
+        dist = float(np.linalg.norm(v))
+        if dist < 1e-9:
+            return goal.copy()
+        u = v / dist
+        z = self.rng.normal(size=3)
+        across = z - u * float(u @ z)  # a 2-D normal in the plane across the movement, sd 1 per axis
+        along = self.rng.normal()
+        return goal + dist * (self.p.endpoint_along_frac * along * u + self.p.endpoint_across_frac * across)
+
+    def submove_s(self, dist_mm: float) -> float:
+        """Fitts' law for the palm movement."""
+        return self.p.fitts_a_s + self.p.fitts_b_s * math.log2(dist_mm / self.p.fitts_width_mm + 1.0)
+
+    def submove(self, io: OperatorIO, goal: np.ndarray) -> None:
+        start = io.hand.position.copy()
+        end = self.endpoint(start, goal)
+        dist = float(np.linalg.norm(goal - start))
+        io.play(io.hand.reach(end, duration_s=self.submove_s(dist), corrective=False))
+        self.submoves.append((goal.copy(), io.hand.position.copy()))
+
+    # -- the Operator interface ------------------------------------------------------------------------
+    def aim(self, io: OperatorIO, fruit: int, hanging: int) -> Aim:
+        p = self.p
+        io.dwell(self.decision_s(hanging))  # find the fruit and choose it (the arm is at its ready pose)
+        for k in range(p.max_corrections + 1):
+            if k:
+                wait_still(io, p.still_mm_s, p.still_window_s, p.still_timeout_s)
+            seen = self.look(io, fruit)
+            if k:
+                io.dwell(self.reaction_s())  # what was seen takes this long to become a movement
+            believed = float(np.linalg.norm(seen.offset_mm))
+            if believed <= p.accept_radius_mm:
+                return Aim(True, k, believed)
+            goal = self.palm_goal(io, seen)
+            if float(np.linalg.norm(goal - io.hand.position)) < p.min_submove_mm:
+                continue  # too small to make: look again
+            self.submove(io, goal)
+        log.info("the operator gives up on fruit %d after %d corrections", fruit, p.max_corrections)
+        return Aim(False, p.max_corrections, None)
+
+    def double_tap(self, io: OperatorIO) -> None:
+        interval = clipped_normal(self.rng, self.p.tap_interval_s, self.p.tap_interval_range_s)
+        io.play(io.hand.tap(2, interval))

@@ -1,0 +1,56 @@
+"""What an operator model may use of the running mission (OperatorIO), what it answers (Aim), and the
+watching of the arm until it looks still that every operator does between its movements."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from palmpick.config import RobotConfig
+from palmpick.hand.frame import HandFrame
+from palmpick.hand.sources.synthetic.operator import SyntheticOperator
+
+
+@dataclass
+class OperatorIO:
+    hand: SyntheticOperator
+    play: Callable[[Iterator[HandFrame]], None]  # the loop takes these frames, the physics runs between
+    now_s: Callable[[], float]
+    fruit_m: Callable[[int], np.ndarray]  # the truth: for perception (or the oracle) only
+    joints_deg: Callable[[], tuple[float, float, float, float]]
+    cfg: RobotConfig
+
+    def dwell(self, seconds: float) -> None:
+        self.play(self.hand.dwell(seconds))
+
+
+@dataclass(frozen=True)
+class Aim:
+    on_target: bool  # the operator believes the gripper is on the fruit (it will tap)
+    corrections: int  # submovements after the first reach
+    believed_mm: float | None = None  # how far off the operator believed it was when it decided
+
+
+def wait_still(io: OperatorIO, speed_mm_s: float, window_s: float, timeout_s: float) -> bool:
+    """Hold the hand still until the gripper has moved less than speed_mm_s * window_s over the last
+    window_s (True), or timeout_s passed (False). One frame at a time: the arm is watched as it runs."""
+    from palmpick.arm.kinematics import fk
+
+    arm = io.cfg.arm
+    t_end = io.now_s() + timeout_s
+    seen: list[tuple[float, np.ndarray]] = [(io.now_s(), fk(arm, io.joints_deg()))]
+    step = io.hand.dt_s
+    while True:
+        io.dwell(step)
+        now, here = io.now_s(), fk(arm, io.joints_deg())
+        seen.append((now, here))
+        while len(seen) > 2 and seen[1][0] <= now - window_s:
+            seen.pop(0)
+        if seen[0][0] <= now - window_s + 1e-9:
+            moved = max(float(np.linalg.norm(here - p)) for _, p in seen)
+            if 1000.0 * moved < speed_mm_s * window_s:
+                return True
+        if now >= t_end:
+            return False

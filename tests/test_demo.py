@@ -14,7 +14,10 @@ FRUIT_KEYS = {"targeting_s", "double_tap_ms", "response_ms", "picked"}
 
 @pytest.fixture(scope="module")
 def demo12():
-    out = run_cli("demo", "--headless", "--fruits", "12", "--seed", "7", "--json", timeout=600)
+    # the exact-aim operator: this tests the report and the loop, not the operator model (test_operator_human*)
+    out = run_cli(
+        "demo", "--headless", "--operator", "oracle", "--fruits", "12", "--seed", "7", "--json", timeout=600
+    )
     assert out.returncode == 0, out.stderr
     lines = [json.loads(line) for line in out.stdout.splitlines()]
     return lines
@@ -23,6 +26,7 @@ def demo12():
 def test_report_contract_and_the_issue_target(demo12):
     first, report = demo12[0], demo12[-1]
     assert first["type"] == "start" and first["robot"] == "sim (MuJoCo)" and first["hand"] == "synthetic"
+    assert first["operator"] == report["operator"] == "oracle"
     assert KEYS <= set(report)
     assert report["fruits"] == 12 and len(report["per_fruit"]) == 12
     assert report["in_basket"] >= 11
@@ -50,7 +54,7 @@ def test_every_pick_event_is_reported(demo12):
 def test_same_seed_same_tree_and_operator(config):
     from palmpick.robots.sim.mission import Mission
 
-    a, b = Mission(config, 4, 3), Mission(config, 4, 3)
+    a, b = Mission(config, 4, 3, operator="oracle"), Mission(config, 4, 3, operator="oracle")
     assert a.scene.fruits == b.scene.fruits
     fa = list(a.op.reach((30.0, 220.0, 10.0)))
     fb = list(b.op.reach((30.0, 220.0, 10.0)))

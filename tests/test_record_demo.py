@@ -39,6 +39,8 @@ def demo(tmp_path_factory):
             "palmpick.cli",
             "demo",
             "--headless",
+            "--operator",
+            "oracle",  # the report and the replay are tested here, not the operator model
             "--fruits",
             "3",
             "--seed",

@@ -95,8 +95,8 @@ class HumanOperator:
         p = self.p
         io.dwell(self.decision_s(hanging))  # find the fruit and choose it (the arm is at its ready pose)
         for k in range(p.max_corrections + 1):
-            if k:
-                wait_still(io, p.still_mm_s, p.still_window_s, p.still_timeout_s)
+            if k:  # watch the arm (and the fruit it may have knocked) come to rest
+                wait_still(io, p.still_mm_s, p.still_window_s, p.still_timeout_s, fruit)
             seen = self.look(io, fruit)
             if k:
                 io.dwell(self.reaction_s())  # what was seen takes this long to become a movement

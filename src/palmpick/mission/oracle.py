@@ -3,10 +3,11 @@
 It knows every fruit's place in arm coordinates, so the targeting time it gives measures the loop (filter lag,
 speed limit, settling), not a person: the reference the human-like operator (human.py) is compared with.
 
-It reads the error only once the arm has settled (the gripper moving less than SETTLE_MM over SETTLE_S): read
-while the arm still follows the hand through the filter, the error includes the way still to go, and a
-correction by it overshoots, by more each time (the fault of the first version, which read it at the first
-instant the joints were slower than 2 deg/s).
+It reads the error once the joints turn slower than 2 deg/s. That instant can come while the arm still
+follows the hand through the filter, and the hand's sway (the "recorded" profile, up to 6.5 mm sd, ~3x at
+the gripper through eq. 28) moves the arm by more than its 8 mm tolerance: its corrections then chase both
+and may grow (measured: waiting for a settled gripper instead made it slower, not closer; see
+docs/results.md). It is the reference for the loop, kept as it was.
 """
 
 from __future__ import annotations
@@ -16,19 +17,22 @@ import numpy as np
 from palmpick.arm.kinematics import fk
 from palmpick.hand.sources.synthetic.operator import SyntheticOperator
 from palmpick.mission.inverse_mapping import palm_for_target
-from palmpick.mission.station import Aim, OperatorIO, wait_still
+from palmpick.mission.station import Aim, OperatorIO
 
 AIM_TOL_M = 0.008  # taps once the gripper is this close to the fruit and settled
 AIM_CORRECTIONS = 6
-SETTLE_MM_S = 5.0  # settled: the gripper moves less than this (mm/s) over SETTLE_S
-SETTLE_S = 0.3
-SETTLE_TIMEOUT_S = 2.0
+STILL_DEG_S = 2.0  # "the arm is still": every joint slower than this
+STILL_TIMEOUT_S = 2.0
+STILL_STEP_S = 0.05
 TAP_INTERVAL_S = 0.3
 
 
 class OracleOperator:
     name = "oracle"
     attempts = 1
+
+    def __init__(self) -> None:
+        self.errors: list[list[float]] = []  # per aim: the error (mm) read before each correction
 
     def make_hand(self, seed: int, t0_us: int) -> SyntheticOperator:
         return SyntheticOperator(seed=seed, t0_us=t0_us)
@@ -39,15 +43,24 @@ class OracleOperator:
         # the box (the mapping amplifies hand sway ~3x)
         io.play(io.hand.reach(palm_for_target(io.fruit_m(fruit), mcfg)))
         err = float("inf")
+        seen: list[float] = []
+        self.errors.append(seen)
         for k in range(AIM_CORRECTIONS):
-            wait_still(io, SETTLE_MM_S, SETTLE_S, SETTLE_TIMEOUT_S)
+            self._wait_still(io)
             target, grip = io.fruit_m(fruit), fk(io.cfg.arm, io.joints_deg())
             err = float(np.linalg.norm(target - grip))
+            seen.append(1000.0 * err)
             if err < AIM_TOL_M:
                 return Aim(True, k, 1000.0 * err)
             delta = palm_for_target(target, mcfg) - palm_for_target(grip, mcfg)
             io.play(io.hand.reach(io.hand.position + delta))
         return Aim(True, AIM_CORRECTIONS, 1000.0 * err)  # it taps anyway, as the first version did
+
+    @staticmethod
+    def _wait_still(io: OperatorIO) -> None:
+        t_end = io.now_s() + STILL_TIMEOUT_S
+        while float(np.max(np.abs(io.joint_speeds_deg_s()))) >= STILL_DEG_S and io.now_s() < t_end:
+            io.dwell(STILL_STEP_S)
 
     def double_tap(self, io: OperatorIO) -> None:
         io.play(io.hand.tap(2, TAP_INTERVAL_S))

@@ -170,9 +170,6 @@ class Mission:
     def _gripper_m(self) -> np.ndarray:
         return fk(self.cfg.arm, self.sim.joints_deg())
 
-    def _arm_still(self) -> bool:
-        return bool(np.max(np.abs(np.degrees(self.sim.data.qvel[self.sim._jv]))) < 2.0)
-
     def run(self) -> MissionReport:
         wall0 = time.perf_counter()
         self.sim.advance_to(SETTLE_S)
@@ -215,6 +212,7 @@ class Mission:
             now_s=self.sim.clock.now_s,
             fruit_m=lambda k: self.sim.fruit_positions()[k],
             joints_deg=self.sim.joints_deg,
+            joint_speeds_deg_s=lambda: np.degrees(self.sim.data.qvel[self.sim._jv]),
             cfg=self.cfg,
         )
 

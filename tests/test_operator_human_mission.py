@@ -1,0 +1,96 @@
+"""The human-like operator on the simulated tree (the real loop, MuJoCo arm and synthetic hand): it aims
+only through its perception, its perception errs as stated, and with assistance off its cycle per fruit is
+the paper's (Table 4: 8.3 s mean, 7.1 and 6.5 s after training)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.conftest import need_extra
+
+need_extra("mujoco")
+
+from palmpick.arm.kinematics import fk  # noqa: E402
+from palmpick.mission.human import HumanOperator  # noqa: E402
+from palmpick.mission.operator_params import HumanParams  # noqa: E402
+from palmpick.robots.sim.mission import Mission  # noqa: E402
+
+PAPER_CYCLE_S = (6.5, 8.3)  # Table 4 and the text under it: the trained groups' 6.5 and 7.1, the first 8.3
+# The model's spread, measured over seeds 1-5 with 6 fruit each (30 fruit, docs/results.md): cycle sd
+# ~2.7 s across fruit. The test's one seed averages N fruit, so its mean is known to sd / sqrt(N):
+MODEL_CYCLE_SD_S = 2.7
+N_FRUIT = 6
+SEED = 7  # not among the seeds the spread was measured on
+
+
+@pytest.fixture(scope="module")
+def human_run(config):
+    m = Mission(config, N_FRUIT, SEED, operator="human")
+    op = m.operator
+    assert isinstance(op, HumanOperator)
+    seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (truth, belief, covariance) of each look
+    look = op.eyes.look
+
+    def recording_look(fruit_m, joints_deg):
+        # the truth is recorded beside what the person saw: the model itself only gets the belief
+        p = look(fruit_m, joints_deg)
+        seen.append((1000.0 * (np.asarray(fruit_m) - fk(config.arm, joints_deg)), p.offset_mm, p.cov_mm2))
+        return p
+
+    op.eyes.look = recording_look  # type: ignore[method-assign]
+    report = m.run()
+    return m, report.as_json(), seen
+
+
+def test_cycle_per_fruit_is_the_papers(human_run, record_property):
+    _, rep, _ = human_run
+    cycles = [f["cycle_s"] for f in rep["per_fruit"]]
+    print("cycles", cycles, "targeting", [f["targeting_s"] for f in rep["per_fruit"]])
+    assert all(c is not None for c in cycles), rep["per_fruit"]
+    mean = float(np.mean(cycles))
+    tol = 2 * MODEL_CYCLE_SD_S / np.sqrt(len(cycles))  # two standard errors of a mean of N fruit
+    record_property("cycle_mean_s", round(mean, 2))
+    print(f"mean cycle {mean:.2f} s over {len(cycles)} fruit; paper {PAPER_CYCLE_S}, +-{tol:.2f} s")
+    assert PAPER_CYCLE_S[0] - tol <= mean <= PAPER_CYCLE_S[1] + tol
+    for f in rep["per_fruit"]:
+        # the cycle is the targeting (to the double tap) plus the close and the cut to the stalk severed:
+        # close_ms 400 and the simulator's 0.2 s of knife on a held fruit
+        assert f["cycle_s"] - f["targeting_s"] == pytest.approx(0.6, abs=0.05)
+        assert 312 <= f["double_tap_ms"] <= 367  # Table 4's range
+
+
+def test_every_fruit_picked_none_on_air(human_run):
+    _, rep, _ = human_run
+    assert rep["in_basket"] == rep["picked"] == N_FRUIT
+    assert rep["picks_empty"] == 0 and rep["wrong_fruit"] == 0 and rep["limit_violations"] == 0
+    for f in rep["per_fruit"]:
+        # the gripper's true miss when it tapped: inside what the jaws take (a fruit's radius)
+        assert f["aim_error_mm"] < 26.0
+        assert f["corrections"] >= 1  # it did not land the first reach by knowing the answer
+
+
+def test_perception_errs_in_the_mission_as_stated(human_run, record_property):
+    """Every look's error (belief - truth) against its stated covariance: the squared Mahalanobis distance
+    of a 3-D normal averages 3 (chi-square, 3 dof; the mean of n has sd sqrt(6 / n))."""
+    _, _, seen = human_run
+    d2 = np.array([float((b - t) @ np.linalg.solve(c, b - t)) for t, b, c in seen])
+    n = len(d2)
+    record_property("looks", n)
+    print(f"{n} looks, mean squared Mahalanobis distance {d2.mean():.2f} (3 expected)")
+    assert n >= 20
+    assert abs(d2.mean() - 3.0) < 4 * np.sqrt(6.0 / n)
+    errs = np.array([np.linalg.norm(b - t) for t, b, _ in seen])
+    assert np.median(errs) > 1.0  # the person's eyes do err
+
+
+def test_exact_eyes_and_hands_tap_within_the_acceptance_radius(config):
+    """Perception sds 0, endpoint scatter 0: the operator taps with the gripper truly within its acceptance
+    radius (up to what the still hand's Table 3 sway moves the arm between the look and the tap)."""
+    params = HumanParams().exact()
+    m = Mission(config, 2, 3, operator=HumanOperator(3, config.arm, params))
+    rep = m.run().as_json()
+    errs = [f["aim_error_mm"] for f in rep["per_fruit"]]
+    print("exact operator's aim errors (mm)", errs)
+    assert rep["in_basket"] == 2
+    assert all(e <= params.accept_radius_mm for e in errs)

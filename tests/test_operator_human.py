@@ -193,3 +193,40 @@ def test_bad_params_are_refused():
         HumanParams(accept_radius_mm=0.0)
     with pytest.raises(ConfigError, match="across_deg"):
         ViewNoise(-1.0, 0.1)
+
+
+class _Collect:
+    """A stand-in for the mission's OperatorIO that only keeps the frames (no loop, no physics)."""
+
+    def __init__(self, hand):
+        self.hand = hand
+        self.frames: list = []
+
+    def play(self, frames):
+        self.frames += list(frames)
+
+
+def test_its_double_taps_last_what_table_4_measured(config):
+    """The loop's own tap detector (track.FramePath) on the operator's double taps: every one within Table
+    4's 312-367 ms, their mean near its 332 ms."""
+    from palmpick.hand.sources.synthetic.operator import SyntheticOperator
+    from palmpick.track import FramePath
+
+    durations = []
+    for seed in range(20):
+        path = FramePath(filter=config.filter, mapping=config.mapping, arm=config.arm, trigger=config.trigger)
+        op = HumanOperator(seed, config.arm)
+        hand = SyntheticOperator(seed, noise=op.p.noise_profile)
+
+        io = _Collect(hand)
+        io.play(hand.dwell(1.0))
+        op.double_tap(io)  # type: ignore[arg-type]
+        io.play(hand.dwell(0.5))
+        picks = [(f, p) for f in io.frames if (p := path.detect(f).pick) is not None]
+        assert len(picks) == 1, f"seed {seed}: {len(picks)} picks"
+        f, p = picks[0]
+        durations.append((f.timestamp_us - p.onset_us) / 1000.0)
+    d = np.array(durations)
+    print(f"double taps {d.min():.0f}-{d.max():.0f} ms, mean {d.mean():.0f} ms")
+    assert d.min() >= 312 and d.max() <= 367
+    assert abs(d.mean() - 332) < 10

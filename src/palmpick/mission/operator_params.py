@@ -98,10 +98,11 @@ class HumanParams:
     min_submove_mm: float = 0.5  # a smaller correction is not made (below the hand's own sway)
     max_corrections: int = 25  # then the person gives up on this fruit (no tap on what they doubt)
     # -- confirming -------------------------------------------------------------------------------------
-    # onset-to-onset of the two taps: the loop sees the double tap ~95 ms after the second onset
-    # (signal/taps.py: at the second tap's return), so 0.215-0.27 s gives Table 4's 312-367 ms
-    tap_interval_s: tuple[float, float] = (0.237, 0.012)  # mean, sd
-    tap_interval_range_s: tuple[float, float] = (0.215, 0.27)
+    # onset-to-onset of the two taps: the loop's detector (signal/taps.py) reports the double tap 93-119 ms
+    # (mean 106) after the second onset with the synthetic hand's tap strokes (0.14-0.18 s; measured over
+    # 60 seeds), so 0.220-0.246 s (mean 0.226) gives Table 4's 312-367 ms (mean 332)
+    tap_interval_s: tuple[float, float] = (0.226, 0.008)  # mean, sd
+    tap_interval_range_s: tuple[float, float] = (0.220, 0.246)
     attempts: int = 3  # a fruit still on the tree after a pick is tried again, up to this many picks
     noise_profile: str = "paper"  # Table 3's tremor and sway (hand/sources/synthetic/noise.py)
 

@@ -18,8 +18,8 @@ from palmpick.robots.sim.mission import Mission  # noqa: E402
 
 PAPER_CYCLE_S = (6.5, 8.3)  # Table 4 and the text under it: the trained groups' 6.5 and 7.1, the first 8.3
 # The model's spread, measured over seeds 1-5 with 6 fruit each (30 fruit, docs/results.md): cycle sd
-# ~2.7 s across fruit. The test's one seed averages N fruit, so its mean is known to sd / sqrt(N):
-MODEL_CYCLE_SD_S = 2.7
+# 2.9 s across fruit (mean 7.05 s, median 6.59 s). The test's one seed averages N fruit, so its mean is known to sd / sqrt(N):
+MODEL_CYCLE_SD_S = 2.9
 N_FRUIT = 6
 SEED = 7  # not among the seeds the spread was measured on
 
@@ -86,7 +86,7 @@ def test_perception_errs_in_the_mission_as_stated(human_run, record_property):
 
 def test_exact_eyes_and_hands_tap_within_the_acceptance_radius(config):
     """Perception sds 0, endpoint scatter 0: the operator taps with the gripper truly within its acceptance
-    radius (up to what the still hand's Table 3 sway moves the arm between the look and the tap)."""
+    radius (it sees the truth, so the look it taps on tells it where the gripper is)."""
     params = HumanParams().exact()
     m = Mission(config, 2, 3, operator=HumanOperator(3, config.arm, params))
     rep = m.run().as_json()

@@ -3,7 +3,8 @@
 A fruit's turn goes as a person's does:
 1. find the fruit in the views and decide on it (Hick-Hyman over the fruit still hanging);
 2. look (perception.py): the fruit's offset from the gripper, as the two views show it, with a person's
-   errors; if it looks within the acceptance radius, double-tap; else
+   errors; if it looks within the acceptance radius, and still does on a last look as the decision
+   becomes a tap (a reaction time later), double-tap; else
 3. move the palm by that offset taken back through the person's model of eq. 28 (the inverse mapping of
    what they believe, inverse_mapping.py), in one minimum-jerk submovement (Flash & Hogan 1985) of Fitts'
    duration whose endpoint scatters in proportion to its amplitude (Meyer et al. 1988), more along the
@@ -102,7 +103,12 @@ class HumanOperator:
                 io.dwell(self.reaction_s())  # what was seen takes this long to become a movement
             believed = float(np.linalg.norm(seen.offset_mm))
             if believed <= p.accept_radius_mm:
-                return Aim(True, k, believed)
+                # the person keeps watching while the decision becomes a tap: the tap starts on a last
+                # look that still shows the gripper on the fruit (else the arm drifted off: correct again)
+                last = float(np.linalg.norm(self.look(io, fruit).offset_mm))
+                if last <= p.accept_radius_mm:
+                    return Aim(True, k, last)
+                continue
             goal = self.palm_goal(io, seen)
             if float(np.linalg.norm(goal - io.hand.position)) < p.min_submove_mm:
                 continue  # too small to make: look again

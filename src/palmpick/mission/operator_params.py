@@ -100,9 +100,10 @@ class HumanParams:
     # -- confirming -------------------------------------------------------------------------------------
     # onset-to-onset of the two taps: the loop's detector (signal/taps.py) reports the double tap 93-119 ms
     # (mean 106) after the second onset with the synthetic hand's tap strokes (0.14-0.18 s; measured over
-    # 60 seeds), so 0.220-0.246 s (mean 0.226) gives Table 4's 312-367 ms (mean 332)
-    tap_interval_s: tuple[float, float] = (0.226, 0.008)  # mean, sd
-    tap_interval_range_s: tuple[float, float] = (0.220, 0.246)
+    # 60 seeds; 90.5 ms seen once in a mission), so 0.223-0.246 s (mean 0.229) gives Table 4's 312-367 ms
+    # (mean 332)
+    tap_interval_s: tuple[float, float] = (0.229, 0.007)  # mean, sd
+    tap_interval_range_s: tuple[float, float] = (0.223, 0.246)
     attempts: int = 3  # a fruit still on the tree after a pick is tried again, up to this many picks
     noise_profile: str = "paper"  # Table 3's tremor and sway (hand/sources/synthetic/noise.py)
 

@@ -1,10 +1,12 @@
 """The headless demo: the synthetic operator picks every fruit of a seeded tree with the simulated robot.
 
-The operator (palmpick.hand.sources.synthetic.SyntheticOperator) makes the frames; this module is the
-person's intent around it, as in the paper's operational test (section 3, Table 4): switch collaboration
-on, wait for the arm at the ready point, reach the next fruit (nearest first) through the interaction box,
-watch the arm settle on it, double-tap, wait for the robot's "operation finished", go on. The robot, the
-loop, the filters, the mapping and the trigger are the real ones; only the hand is synthetic.
+The hand (palmpick.hand.sources.synthetic.SyntheticOperator) makes the frames; an operator model
+(mission/operators.py: "human", a person's perception and movements, the default; "oracle", the exact aim)
+moves it to the fruit and double-taps; this module is the session around it, as in the paper's operational
+test (section 3, Table 4): switch collaboration on, wait for the arm at the ready point, choose the next
+fruit (nearest first), let the operator aim and confirm, wait for the robot's "operation finished", try a
+fruit again that is still on its stalk, go on. The robot, the loop, the filters, the mapping and the trigger
+are the real ones; only the hand is synthetic. Each fruit's cycle runs from the arm ready to its stalk cut.
 
 Times come from the simulated clock; the physics runs only as fast as the host steps it.
 """

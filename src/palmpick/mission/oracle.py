@@ -7,7 +7,7 @@ It reads the error once the joints turn slower than 2 deg/s. That instant can co
 follows the hand through the filter, and the hand's sway (the "recorded" profile, up to 6.5 mm sd, ~3x at
 the gripper through eq. 28) moves the arm by more than its 8 mm tolerance: its corrections then chase both
 and may grow (measured: waiting for a settled gripper instead made it slower, not closer; see
-docs/results.md). It is the reference for the loop, kept as it was.
+docs/operator-model.md). It is the reference for the loop, kept as it was.
 """
 
 from __future__ import annotations

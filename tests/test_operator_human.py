@@ -230,3 +230,19 @@ def test_its_double_taps_last_what_table_4_measured(config):
     print(f"double taps {d.min():.0f}-{d.max():.0f} ms, mean {d.mean():.0f} ms")
     assert d.min() >= 312 and d.max() <= 367
     assert abs(d.mean() - 332) < 10
+
+
+def test_a_look_again_keeps_the_error_and_shows_what_moved(config):
+    """A second look a moment later errs the same way (the same cues misread): only the motion shows."""
+    from palmpick.arm.kinematics import fk
+
+    eyes = _eyes(config, HumanParams(), seed=9)
+    grip = fk(config.arm, READY_DEG)
+    fruit = grip + np.array([0.0, 0.004, -0.003])
+    first = eyes.look(fruit, READY_DEG)
+    moved = fruit + np.array([0.002, 0.0, 0.001])
+    again = eyes.look(moved, READY_DEG, again=True)
+    # (the fused weights shift a little with the lines of sight)
+    assert np.allclose(again.offset_mm - first.offset_mm, [2.0, 0.0, 1.0], atol=0.2)
+    fresh = eyes.look(fruit, READY_DEG)
+    assert not np.allclose(fresh.offset_mm, first.offset_mm)

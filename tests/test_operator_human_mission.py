@@ -32,10 +32,12 @@ def human_run(config):
     seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (truth, belief, covariance) of each look
     look = op.eyes.look
 
-    def recording_look(fruit_m, joints_deg):
-        # the truth is recorded beside what the person saw: the model itself only gets the belief
-        p = look(fruit_m, joints_deg)
-        seen.append((1000.0 * (np.asarray(fruit_m) - fk(config.arm, joints_deg)), p.offset_mm, p.cov_mm2))
+    def recording_look(fruit_m, joints_deg, again=False):
+        # the truth is recorded beside what the person saw: the model itself only gets the belief; a look
+        # again (the same error, a moment later) is not a new draw
+        p = look(fruit_m, joints_deg, again)
+        if not again:
+            seen.append((1000.0 * (np.asarray(fruit_m) - fk(config.arm, joints_deg)), p.offset_mm, p.cov_mm2))
         return p
 
     op.eyes.look = recording_look  # type: ignore[method-assign]

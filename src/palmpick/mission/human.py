@@ -56,8 +56,8 @@ class HumanOperator:
     def reaction_s(self) -> float:
         return clipped_normal(self.rng, self.p.reaction_s, self.p.reaction_range_s)
 
-    def look(self, io: OperatorIO, fruit: int) -> Percept:
-        seen = self.eyes.look(io.fruit_m(fruit), io.joints_deg())
+    def look(self, io: OperatorIO, fruit: int, again: bool = False) -> Percept:
+        seen = self.eyes.look(io.fruit_m(fruit), io.joints_deg(), again)
         self.looks.append(seen)
         return seen
 
@@ -105,7 +105,7 @@ class HumanOperator:
             if believed <= p.accept_radius_mm:
                 # the person keeps watching while the decision becomes a tap: the tap starts on a last
                 # look that still shows the gripper on the fruit (else the arm drifted off: correct again)
-                last = float(np.linalg.norm(self.look(io, fruit).offset_mm))
+                last = float(np.linalg.norm(self.look(io, fruit, again=True).offset_mm))
                 if last <= p.accept_radius_mm:
                     return Aim(True, k, last)
                 continue

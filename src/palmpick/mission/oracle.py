@@ -7,7 +7,8 @@ It reads the error once the joints turn slower than 2 deg/s. That instant can co
 follows the hand through the filter, and the hand's sway (the "recorded" profile, up to 6.5 mm sd, ~3x at
 the gripper through eq. 28) moves the arm by more than its 8 mm tolerance: its corrections then chase both
 and may grow (measured: waiting for a settled gripper instead made it slower, not closer; see
-docs/operator-model.md). It is the reference for the loop, kept as it was.
+docs/operator-model.md). That rule is kept; only its tap changed: after six corrections it reads the
+error once more and taps within 15 mm, else corrects on, and it never taps on a fruit it could not reach.
 """
 
 from __future__ import annotations
@@ -21,6 +22,11 @@ from palmpick.mission.station import Aim, OperatorIO
 
 AIM_TOL_M = 0.008  # taps once the gripper is this close to the fruit and settled
 AIM_CORRECTIONS = 6
+# after AIM_CORRECTIONS it reads the error once more and taps within this (the jaws close on a fruit up to
+# ~20 mm off their centre), and corrects on (up to MAX_CORRECTIONS) while farther: the first version tapped
+# right after its 6th correction, unread, and closed on air (seed 1, 6 fruit)
+TAP_MAX_M = 0.015
+MAX_CORRECTIONS = 18
 STILL_DEG_S = 2.0  # "the arm is still": every joint slower than this
 STILL_TIMEOUT_S = 2.0
 STILL_STEP_S = 0.05
@@ -45,16 +51,16 @@ class OracleOperator:
         err = float("inf")
         seen: list[float] = []
         self.errors.append(seen)
-        for k in range(AIM_CORRECTIONS):
+        for k in range(MAX_CORRECTIONS):
             self._wait_still(io)
             target, grip = io.fruit_m(fruit), fk(io.cfg.arm, io.joints_deg())
             err = float(np.linalg.norm(target - grip))
             seen.append(1000.0 * err)
-            if err < AIM_TOL_M:
+            if err < AIM_TOL_M or (k >= AIM_CORRECTIONS and err < TAP_MAX_M):
                 return Aim(True, k, 1000.0 * err)
             delta = palm_for_target(target, mcfg) - palm_for_target(grip, mcfg)
             io.play(io.hand.reach(io.hand.position + delta))
-        return Aim(True, AIM_CORRECTIONS, 1000.0 * err)  # it taps anyway, as the first version did
+        return Aim(False, MAX_CORRECTIONS, 1000.0 * err)  # no tap on a fruit it cannot reach
 
     @staticmethod
     def _wait_still(io: OperatorIO) -> None:

@@ -102,28 +102,30 @@ class Eyes:
         self.arm = arm
         self.rng = rng
         self.view3d_m = np.asarray(VIEW3D_POSITION_M, dtype=float)
+        self._last: tuple[tuple[str, ...], list[np.ndarray], np.ndarray] | None = None
 
     def _draw(self, cov: np.ndarray) -> np.ndarray:
         w, V = np.linalg.eigh(cov)
         return V @ (np.sqrt(np.clip(w, 0.0, None)) * self.rng.normal(size=3))
 
-    def look(self, fruit_m, joints_deg) -> Percept:
+    def look(self, fruit_m, joints_deg, again: bool = False) -> Percept:
+        """One look. `again`: a second look at a scene just seen from the same views, a fraction of a second
+        later: a person reads it with the same error (depth from the same cues misjudged the same way), so
+        only what moved in between shows; the error is drawn anew otherwise."""
         fruit = np.asarray(fruit_m, dtype=float)
         T = fk_matrix(self.arm, joints_deg)
         grip = T[:3, 3]
         offset = 1000.0 * (fruit - grip)
-        estimates: list[tuple[np.ndarray, np.ndarray]] = []
-        views = ["3d"]
-        c3 = sight_covariance(self.p.view3d, self.view3d_m, fruit)
-        estimates.append((offset + self._draw(c3), c3))
         cam_m, cam_R = gripper_camera_pose(self.arm, joints_deg)
+        covs = [("3d", sight_covariance(self.p.view3d, self.view3d_m, fruit))]
         if in_gripper_view(self.p, cam_m, cam_R, fruit):
-            cg = sight_covariance(self.p.gripper_cam, cam_m, fruit)
-            estimates.append((offset + self._draw(cg), cg))
-            views.append("gripper_cam")
-        info = sum(np.linalg.inv(c) for _, c in estimates)
-        cov = np.linalg.inv(info)
-        fused = cov @ sum(np.linalg.inv(c) @ e for e, c in estimates)
+            covs.append(("gripper_cam", sight_covariance(self.p.gripper_cam, cam_m, fruit)))
         cgrip = sight_covariance(self.p.view3d, self.view3d_m, grip)
-        gripper = 1000.0 * grip + self._draw(cgrip)
-        return Percept(fused, gripper, cov, tuple(views))
+        views = tuple(name for name, _ in covs)
+        if not (again and self._last is not None and self._last[0] == views):
+            self._last = (views, [self._draw(c) for _, c in covs], self._draw(cgrip))
+        _, errs, grip_err = self._last
+        info = sum(np.linalg.inv(c) for _, c in covs)
+        cov = np.linalg.inv(info)
+        fused = cov @ sum(np.linalg.inv(c) @ (offset + e) for (_, c), e in zip(covs, errs, strict=True))
+        return Percept(fused, 1000.0 * grip + grip_err, cov, views)

@@ -18,8 +18,8 @@ from palmpick.robots.sim.mission import Mission  # noqa: E402
 
 PAPER_CYCLE_S = (6.5, 8.3)  # Table 4 and the text under it: the trained groups' 6.5 and 7.1, the first 8.3
 # The model's spread, measured over seeds 1-5 with 6 fruit each (30 fruit, docs/results.md): cycle sd
-# 2.9 s across fruit (mean 7.05 s, median 6.59 s). The test's one seed averages N fruit, so its mean is known to sd / sqrt(N):
-MODEL_CYCLE_SD_S = 2.9
+# 3.2 s across fruit (mean 7.39 s, median 6.96 s). The test's one seed averages N fruit, so its mean is known to sd / sqrt(N):
+MODEL_CYCLE_SD_S = 3.2
 N_FRUIT = 6
 SEED = 7  # not among the seeds the spread was measured on
 

@@ -28,8 +28,32 @@ class SimCamera:
         self._renderer.update_scene(data, camera=camera)
         return self._renderer.render().copy()
 
+    def render_depth(self, data: mujoco.MjData, camera: str = "gripper_cam") -> np.ndarray:
+        """H x W float32 depth in metres along the camera's optical axis, beside render()'s RGB.
+
+        MuJoCo's Renderer reads the z-buffer and undoes the projection itself, with the model's clipping
+        planes near = vis.map.znear * stat.extent and far = vis.map.zfar * stat.extent (mujoco's
+        rendering/classic/renderer.py); a pixel that sees nothing reads `far`."""
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r} (known: {', '.join(CAMERAS)})")
+        self._renderer.enable_depth_rendering()
+        try:
+            self._renderer.update_scene(data, camera=camera)
+            return self._renderer.render().copy()
+        finally:
+            self._renderer.disable_depth_rendering()
+
     def close(self) -> None:
         self._renderer.close()
+
+
+def camera_pose(
+    model: mujoco.MjModel, data: mujoco.MjData, camera: str
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """(position in frame {0}, 3 x 3 rotation of MuJoCo's camera axes: looking along -z, y up, fovy in
+    degrees) of a camera, as of the last mj_forward / mj_step."""
+    cid = model.camera(camera).id
+    return data.cam_xpos[cid].copy(), data.cam_xmat[cid].reshape(3, 3).copy(), float(model.cam_fovy[cid])
 
 
 def png_bytes(image: np.ndarray) -> bytes:

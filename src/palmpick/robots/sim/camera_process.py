@@ -98,3 +98,85 @@ class CameraProcess:
             self._proc.join(timeout=2.0)
             if self._proc.is_alive():
                 self._proc.terminate()
+
+
+def _render_depth_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
+    """_render_worker's loop, answering each pose with RGB, depth (robots/sim/camera.py render_depth) and
+    the camera's pose and fovy at that pose, in one message."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        os.setpriority(os.PRIO_PROCESS, 0, 10)
+    except OSError:
+        pass
+    import mujoco
+
+    from palmpick.robots.sim.camera import SimCamera, camera_pose
+
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    cam = SimCamera(model, width=size[1], height=size[0])
+    conn.send_bytes(b"ready")
+    while True:
+        q = conn.recv()
+        if q is None:
+            break
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        rgb = np.ascontiguousarray(cam.render(data, camera), dtype=np.uint8)
+        depth = np.ascontiguousarray(cam.render_depth(data, camera), dtype=np.float32)
+        pos, mat, fovy = camera_pose(model, data, camera)
+        tail = np.concatenate([pos, mat.ravel(), [fovy]]).astype(np.float64)
+        conn.send_bytes(rgb.tobytes() + depth.tobytes() + tail.tobytes())
+    cam.close()
+
+
+class DepthCameraProcess(CameraProcess):
+    """CameraProcess that answers with (rgb, depth_m, cam_xpos, cam_xmat, fovy_deg) of one pose: what
+    perception needs (palmpick.perception: CameraPose.from_mujoco, CameraIntrinsics.from_fovy)."""
+
+    def __init__(
+        self,
+        robot,
+        lock: threading.RLock,
+        size: tuple[int, int] = (240, 320),
+        name: str = "gripper_cam",
+        timeout_s: float = 5.0,
+    ):
+        self.robot = robot
+        self.lock = lock
+        self.size = (int(size[0]), int(size[1]))
+        self.timeout_s = timeout_s
+        ctx = mp.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(
+            target=_render_depth_worker,
+            args=(robot.xml, self.size, name, child),
+            daemon=True,
+            name="palmpick-camera-depth",
+        )
+        self._proc.start()
+        self._ready = False
+
+    def __call__(self):  # type: ignore[override]
+        """(rgb H x W x 3, depth H x W metres, cam_xpos, cam_xmat 3 x 3, fovy_deg), or None while starting."""
+        if not self._ready:
+            if not self._conn.poll(0):
+                if not self._proc.is_alive():
+                    raise RuntimeError(f"the camera renderer exited (code {self._proc.exitcode})")
+                return None
+            if self._conn.recv_bytes() != b"ready":
+                raise RuntimeError("the camera renderer did not start")
+            self._ready = True
+        with self.lock:
+            q = self.robot.data.qpos.copy()
+        self._conn.send(q)
+        if not self._conn.poll(self.timeout_s):
+            raise RuntimeError(f"the camera renderer did not answer within {self.timeout_s} s")
+        raw = self._conn.recv_bytes()
+        h, w = self.size
+        n_rgb, n_depth = h * w * 3, h * w * 4
+        rgb = np.frombuffer(raw, dtype=np.uint8, count=n_rgb).reshape(h, w, 3)
+        depth = np.frombuffer(raw, dtype=np.float32, count=h * w, offset=n_rgb).reshape(h, w)
+        tail = np.frombuffer(raw, dtype=np.float64, offset=n_rgb + n_depth)
+        return rgb, depth, tail[:3].copy(), tail[3:12].reshape(3, 3).copy(), float(tail[12])

@@ -1,0 +1,164 @@
+"""The default fruit detector, with no learned weights: ripe colour in HSV, connected components, and a
+circle fitted to each blob's own outline.
+
+Each blob of fruit-coloured pixels (colour.py; holes from highlights filled) gives its boundary as crack
+points, the midpoints between a fruit pixel and its 4-neighbour outside. A crack point is the fruit's
+real silhouette unless what is beyond it hides the fruit: a leaf (foliage colour), anything nearer the
+camera (with a depth image: the occluder is in front of the fruit), or the image's edge. The circle is fitted
+to the rest (circle.fit_robust, which also drops the cut edges the first two tests miss, e.g. the grey
+knife without depth); the share of its outline that edge points support is the score. Crack points sit on
+the pixel grid's edges, so a clean disc's radius comes out unbiased (tests/test_perception.py checks it
+under a pixel).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from palmpick.errors import ConfigError
+from palmpick.fields import integer, number, reject_unknown, table
+from palmpick.perception.circle import arc_coverage, fit_robust
+from palmpick.perception.colour import ColourConfig, masks
+from palmpick.perception.components import fill_holes, label
+from palmpick.perception.detection import Detection, check_depth, check_image
+
+# the four neighbours (drow, dcol)
+_NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    min_area_px: int = 20  # smaller blobs are noise, or fruit too far to fit
+    min_radius_px: float = 3.0
+    min_score: float = 0.25  # at least a quarter of the outline seen
+    min_explained: float = 0.85  # share of a blob's pixels inside its circle: a blob must be round
+    occluder_depth_m: float = 0.005  # a neighbour this much nearer than the fruit's edge hides it
+    backend: str = "auto"  # connected components: auto (OpenCV when installed) | numpy | opencv
+
+    def __post_init__(self) -> None:
+        f = "perception.detector"
+        if not 1 <= self.min_area_px <= 100_000:
+            raise ConfigError(f"{f}.min_area_px", f"must be 1..100000, got {self.min_area_px}")
+        for name in ("min_score", "min_explained"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"{f}.{name}", f"must be in [0, 1], got {getattr(self, name)}")
+        if not 1.0 <= self.min_radius_px <= 1000.0:
+            raise ConfigError(f"{f}.min_radius_px", f"must be 1..1000 px, got {self.min_radius_px}")
+        if not 0.0 < self.occluder_depth_m <= 0.5:
+            raise ConfigError(f"{f}.occluder_depth_m", f"must be in (0, 0.5] m, got {self.occluder_depth_m}")
+        if self.backend not in ("auto", "numpy", "opencv"):
+            raise ConfigError(f"{f}.backend", f"must be auto, numpy or opencv, got {self.backend!r}")
+
+    @classmethod
+    def from_dict(cls, raw: Any, field_name: str = "perception.detector") -> DetectorConfig:
+        sec = dict(table(raw, field_name))
+        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
+        kw: dict[str, Any] = {}
+        if "min_area_px" in sec:
+            kw["min_area_px"] = integer(sec["min_area_px"], f"{field_name}.min_area_px", lo=1)
+        for key in ("min_radius_px", "min_score", "min_explained", "occluder_depth_m"):
+            if key in sec:
+                kw[key] = number(sec[key], f"{field_name}.{key}")
+        if "backend" in sec:
+            kw["backend"] = sec["backend"]
+        return cls(**kw)
+
+
+class ColourCircleDetector:
+    """`FruitDetector` by colour and shape (no weights). See the module docstring for the method."""
+
+    def __init__(self, colour: ColourConfig | None = None, config: DetectorConfig | None = None) -> None:
+        self.colour = colour or ColourConfig()
+        self.config = config or DetectorConfig()
+
+    def detect(self, image: np.ndarray, depth: np.ndarray | None = None) -> list[Detection]:
+        image = check_image(image)
+        h, w = image.shape[:2]
+        if depth is not None:
+            depth = check_depth(depth, (h, w))
+        fruit, leaf = masks(image, self.colour)
+        labels, n = label(fruit, self.config.backend)
+        if n == 0:
+            return []
+        flat = labels.ravel()
+        idx = np.flatnonzero(flat)
+        lab = flat[idx]
+        order = np.argsort(lab, kind="stable")
+        idx, lab = idx[order], lab[order]
+        bounds = np.searchsorted(lab, np.arange(1, n + 2))
+        found: list[Detection] = []
+        for k in range(n):
+            pix = idx[bounds[k] : bounds[k + 1]]
+            if pix.size < self.config.min_area_px:
+                continue
+            det = self._blob(pix // w, pix % w, leaf, depth, (h, w))
+            if det is not None:
+                found.append(det)
+        found.sort(key=lambda d: (-d.score, -d.radius_px))
+        return found
+
+    def _blob(
+        self,
+        rows: np.ndarray,
+        cols: np.ndarray,
+        leaf: np.ndarray,
+        depth: np.ndarray | None,
+        shape: tuple[int, int],
+    ) -> Detection | None:
+        cfg = self.config
+        h, w = shape
+        r0, c0 = int(rows.min()) - 1, int(cols.min()) - 1
+        crop = np.zeros((int(rows.max()) - r0 + 2, int(cols.max()) - c0 + 2), dtype=bool)
+        crop[rows - r0, cols - c0] = True
+        solid = fill_holes(crop, cfg.backend)
+        xs, ys = [], []
+        for dr, dc in _NEIGHBOURS:
+            # fruit pixels whose neighbour (dr, dc) is not fruit: a crack between them
+            beyond = _shifted(solid, dr, dc)
+            er, ec = np.nonzero(solid & ~beyond)
+            ir, ic = er + r0, ec + c0  # the fruit pixel, in the image
+            orow, ocol = ir + dr, ic + dc  # its neighbour beyond the crack
+            ok = (orow >= 0) & (orow < h) & (ocol >= 0) & (ocol < w)  # the image's edge hides the rest
+            ir, ic, orow, ocol = ir[ok], ic[ok], orow[ok], ocol[ok]
+            real = ~leaf[orow, ocol]
+            if depth is not None:
+                real &= depth[orow, ocol] >= depth[ir, ic] - cfg.occluder_depth_m
+            xs.append(ic[real] + dc / 2.0)
+            ys.append(ir[real] + dr / 2.0)
+        x, y = np.concatenate(xs).astype(float), np.concatenate(ys).astype(float)
+        if x.size < 8:
+            return None
+        try:
+            circle, inl = fit_robust(x, y)
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+        if not cfg.min_radius_px <= circle.r <= math.hypot(h, w):
+            return None
+        score = arc_coverage(x[inl], y[inl], circle)
+        if score < cfg.min_score:
+            return None
+        sr, sc = np.nonzero(solid)
+        inside = np.hypot(sc + c0 - circle.cx, sr + r0 - circle.cy) <= circle.r + 1.5
+        if inside.mean() < cfg.min_explained:
+            return None
+        return Detection(
+            centre_px=(circle.cx, circle.cy),
+            radius_px=circle.r,
+            score=score,
+            area_px=int(rows.size),
+            support=(rows, cols),
+        )
+
+
+def _shifted(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
+    """out[i, j] = a[i + dr, j + dc], False beyond the array."""
+    out = np.zeros_like(a)
+    h, w = a.shape
+    out[max(-dr, 0) : h - max(dr, 0), max(-dc, 0) : w - max(dc, 0)] = a[
+        max(dr, 0) : h - max(-dr, 0), max(dc, 0) : w - max(-dc, 0)
+    ]
+    return out

@@ -1,0 +1,127 @@
+"""Fruit over frames: each located fruit joins the nearest track in frame {0} within a gate, a new track is
+confirmed (and numbered) after `confirm_frames` hits and dropped after `max_misses` frames without one.
+
+Positions are in frame {0}, where a hanging fruit stays put while the camera on the gripper moves, so one
+gate holds wherever the arm is. The assignment takes the closest pair of all (track, fruit) pairs first,
+then the next among the rest, within the gate (greedy global nearest neighbour): with the gate under half
+the fruit's spacing (the scene keeps fruit 0.11 m apart, robots/sim/scene.py; the default gate is 0.04 m),
+each fruit has at most one track in reach, so this is the assignment Hungarian matching would make. Ids
+count up from 1 in the order tracks are confirmed and are never reused, so "fruit 3" stays fruit 3.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from palmpick.errors import ConfigError
+from palmpick.fields import integer, number, reject_unknown, table
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    gate_m: float = 0.04  # a detection farther than this from a track starts a new one
+    confirm_frames: int = 3  # hits before a track is confirmed and gets its id
+    max_misses: int = 5  # frames in a row without a hit before a track is dropped
+    smoothing: float = 0.5  # weight of a new position against the track's (1 = take the newest)
+
+    def __post_init__(self) -> None:
+        f = "perception.tracker"
+        if not 0.001 <= self.gate_m <= 1.0:
+            raise ConfigError(f"{f}.gate_m", f"must be 0.001..1 m, got {self.gate_m}")
+        if not 1 <= self.confirm_frames <= 1000:
+            raise ConfigError(f"{f}.confirm_frames", f"must be 1..1000, got {self.confirm_frames}")
+        if not 0 <= self.max_misses <= 1000:
+            raise ConfigError(f"{f}.max_misses", f"must be 0..1000, got {self.max_misses}")
+        if not 0.0 < self.smoothing <= 1.0:
+            raise ConfigError(f"{f}.smoothing", f"must be in (0, 1], got {self.smoothing}")
+
+    @classmethod
+    def from_dict(cls, raw: Any, field_name: str = "perception.tracker") -> TrackerConfig:
+        sec = table(raw, field_name)
+        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
+        kw: dict[str, Any] = {}
+        if "gate_m" in sec:
+            kw["gate_m"] = number(sec["gate_m"], f"{field_name}.gate_m")
+        if "smoothing" in sec:
+            kw["smoothing"] = number(sec["smoothing"], f"{field_name}.smoothing")
+        for key in ("confirm_frames", "max_misses"):
+            if key in sec:
+                kw[key] = integer(sec[key], f"{field_name}.{key}")
+        return cls(**kw)
+
+
+@dataclass
+class Track:
+    position_m: np.ndarray
+    hits: int = 1
+    misses: int = 0
+    id: int | None = None  # set when confirmed
+    last: Any = field(default=None, repr=False)  # the latest thing matched to it (a Fruit3D, say)
+
+    @property
+    def confirmed(self) -> bool:
+        return self.id is not None
+
+
+class FruitTracker:
+    def __init__(self, config: TrackerConfig | None = None) -> None:
+        self.config = config or TrackerConfig()
+        self.tracks: list[Track] = []
+        self._next_id = 1
+
+    def reset(self) -> None:
+        self.tracks.clear()
+
+    def update(self, positions_m: Sequence[Any], items: Sequence[Any] | None = None) -> list[Track]:
+        """One frame's fruit positions (N x 3, frame {0}); `items` rides along on each track as `last`.
+        Returns the confirmed tracks seen in this frame (their positions updated), in id order."""
+        pts = np.asarray(positions_m, dtype=float).reshape(-1, 3)
+        if not np.isfinite(pts).all():
+            raise ValueError("tracker: positions must be finite")
+        if items is not None and len(items) != len(pts):
+            raise ValueError(f"tracker: {len(items)} items for {len(pts)} positions")
+        cfg = self.config
+        matched_track: set[int] = set()
+        matched_pt: dict[int, int] = {}
+        if self.tracks and len(pts):
+            tp = np.array([t.position_m for t in self.tracks])
+            dist = np.linalg.norm(tp[:, None, :] - pts[None, :, :], axis=2)
+            for flat in np.argsort(dist, axis=None, kind="stable"):
+                ti, pi = divmod(int(flat), len(pts))
+                if dist[ti, pi] > cfg.gate_m:
+                    break
+                if ti in matched_track or pi in matched_pt:
+                    continue
+                matched_track.add(ti)
+                matched_pt[pi] = ti
+        seen: list[Track] = []
+        for pi, ti in matched_pt.items():
+            t = self.tracks[ti]
+            t.position_m = (1 - cfg.smoothing) * t.position_m + cfg.smoothing * pts[pi]
+            t.hits += 1
+            t.misses = 0
+            t.last = items[pi] if items is not None else None
+            if t.id is None and t.hits >= cfg.confirm_frames:
+                t.id = self._next_id
+                self._next_id += 1
+            seen.append(t)
+        for ti, t in enumerate(self.tracks):
+            if ti not in matched_track:
+                t.misses += 1
+        self.tracks = [t for t in self.tracks if t.misses <= cfg.max_misses]
+        for pi in range(len(pts)):
+            if pi not in matched_pt:
+                t = Track(pts[pi].copy(), last=items[pi] if items is not None else None)
+                if cfg.confirm_frames <= 1:
+                    t.id = self._next_id
+                    self._next_id += 1
+                    seen.append(t)
+                self.tracks.append(t)
+        return sorted((t for t in seen if t.confirmed), key=lambda t: t.id or 0)
+
+    def confirmed(self) -> list[Track]:
+        return sorted((t for t in self.tracks if t.confirmed), key=lambda t: t.id or 0)

@@ -144,12 +144,13 @@ MAY_IMPORT: dict[str, set[str]] = {
     "board_config": FOUNDATION,
     "arm": FOUNDATION,  # the maths of the paper's arm: no hands, no robots
     "camera": FOUNDATION,
+    "perception": FOUNDATION | {"arm", "camera"},  # the fruit detector, 3D location, tracker (numpy)
     "hand": FOUNDATION | {"record"},  # the recording readers (record/leap_json.py, mcap_reader.py)
     "mapping": FOUNDATION | {"hand"},
     "signal": FOUNDATION | {"hand"},
     "link": FOUNDATION | {"config"},  # the board's parameter table comes from the robot config
     "config": FOUNDATION
-    | {"arm", "board_config", "control", "hand", "mapping", "remote", "signal"},  # sections
+    | {"arm", "board_config", "control", "hand", "mapping", "perception", "remote", "signal"},  # sections
     "track": FOUNDATION | {"arm", "hand", "mapping", "signal"},  # the frame path, below replay and control
     "pipeline": FOUNDATION | {"arm", "config", "hand", "mapping", "signal", "track"},
     "control": FOUNDATION | {"arm", "config", "hand", "mapping", "robots", "signal", "track"},
@@ -167,6 +168,7 @@ MAY_IMPORT: dict[str, set[str]] = {
         "hand",
         "link",
         "mapping",
+        "perception",
         "pipeline",
         "record",
         "remote",

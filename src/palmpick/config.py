@@ -23,6 +23,7 @@ from palmpick.errors import ConfigError
 from palmpick.fields import is_integer, reject_unknown, table
 from palmpick.hand.config import HandConfig
 from palmpick.mapping import MappingConfig
+from palmpick.perception.config import PerceptionConfig
 from palmpick.remote.config import RemoteConfig
 from palmpick.signal.chain import FilterConfig
 from palmpick.signal.trigger import TriggerConfig
@@ -73,6 +74,7 @@ class RobotConfig:
     remote: RemoteConfig = field(default_factory=RemoteConfig)  # remote/config.py
     hand: HandConfig = field(default_factory=HandConfig)  # hand/config.py
     board: BoardConfig = field(default_factory=BoardConfig)  # board_config.py
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)  # perception/config.py
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     source: str = ""
 
@@ -120,6 +122,7 @@ class RobotConfig:
             remote=RemoteConfig.from_dict(raw.get("remote"), "remote"),
             hand=HandConfig.from_dict(raw.get("hand"), "hand"),
             board=BoardConfig.from_dict(raw.get("board"), "board", source),
+            perception=PerceptionConfig.from_dict(raw.get("perception"), "perception"),
             raw=raw,
             source=source,
         )

@@ -85,7 +85,6 @@ def run(
     frames: int = 200,
     scenes: int = 4,
     fruits: int = 12,
-    debug: list | None = None,
 ) -> dict[str, Any]:
     import mujoco
 
@@ -191,8 +190,6 @@ def run(
                         f3 = located[di]
                         if f3 is not None and np.linalg.norm(f3.position_m - centres[owner]) <= radii[owner]:
                             within_radius += 1
-                    elif debug is not None:
-                        debug.append((rgb.copy(), d, truth))
                 any_visible = any(t["visible"] > 0 for t in truth)
                 if not any_visible:
                     no_fruit_frames += 1

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import importlib
 
-from palmpick.commands._common import add_config_option, emit
+from palmpick.commands._common import SEED, add_config_option, emit, int_in
+
+FRAMES = int_in(1, 100_000)
 
 # kind -> "module:function(config, args) -> dict"
 KINDS = {
@@ -14,6 +16,7 @@ KINDS = {
     "latency": "palmpick.commands.bench_latency:from_cli",
     "remote": "palmpick.benchmarks.remote:from_cli",
     "loop": "palmpick.commands.bench_loop:from_cli",
+    "perception": "palmpick.benchmarks.perception:from_cli",
 }
 
 
@@ -21,6 +24,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("kind", choices=sorted(KINDS))
     p.add_argument("--json", action="store_true")
     p.add_argument("--quick", action="store_true", help="fewer targets/frames (a smoke run, not for figures)")
+    p.add_argument("--seed", type=SEED, default=None, help="perception: the first scene's seed (default 1)")
+    p.add_argument(
+        "--frames", type=FRAMES, default=None, help="perception: camera poses measured (default 200)"
+    )
     add_config_option(p)
 
 

@@ -138,7 +138,9 @@ class ColourCircleDetector:
             return None
         if not cfg.min_radius_px <= circle.r <= math.hypot(h, w):
             return None
-        score = arc_coverage(x[inl], y[inl], circle)
+        # bins of ~2 px of arc: crack points lie under a pixel apart along an outline, so a full one fills all
+        bins = int(np.clip(round(2 * math.pi * circle.r / 2), 8, 72))
+        score = arc_coverage(x[inl], y[inl], circle, bins)
         if score < cfg.min_score:
             return None
         sr, sc = np.nonzero(solid)

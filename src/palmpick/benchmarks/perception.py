@@ -102,7 +102,7 @@ def run(
     det: ColourCircleDetector = fp.detector  # type: ignore[assignment]
     diameter = fp.config.fruit_diameter_m
     h, w = SIZE
-    eligible = found = detections = true_pos = within_radius = 0
+    eligible = found = detections = true_pos = within_radius = dropped_by_size = 0
     err_depth: list[float] = []
     err_diam: list[float] = []
     err_ray: list[float] = []
@@ -163,14 +163,17 @@ def run(
                 truth = _gt(model, data, pos, pose.rotation, k, seg, fruit_geoms, radii, centres)
 
                 c0, t0 = time.process_time(), time.perf_counter()
-                dets = det.detect(rgb, depth)
-                located = [locate_with_depth(d, depth, k, pose) for d in dets]
+                # what FruitPerception.update does before the tracker: detect, place, drop implausible sizes
+                all_dets = det.detect(rgb, depth)
+                located = fp.locate(all_dets, depth, k, pose)
+                dets = [f.detection for f in located]
                 lat_ms.append((time.perf_counter() - t0) * 1e3)
                 cpu_ms.append((time.process_time() - c0) * 1e3)
 
                 n_here += 1
                 done += 1
                 detections += len(dets)
+                dropped_by_size += len(all_dets) - len(dets)
                 claimed: set[int] = set()
                 matched: dict[int, int] = {}
                 for di, d in enumerate(dets):
@@ -234,6 +237,7 @@ def run(
         "found": found,
         "recall": found / eligible if eligible else None,
         "detections": detections,
+        "detections_dropped_by_size": dropped_by_size,
         "true_positives": true_pos,
         "precision": true_pos / detections if detections else None,
         # detections placed within the fruit's own radius of its true centre (a target the assist can use)

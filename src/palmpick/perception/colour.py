@@ -22,7 +22,7 @@ from palmpick.fields import number, reject_unknown, table, vector
 class ColourConfig:
     hue_deg: tuple[float, float] = (8.0, 45.0)  # ripe citrus: orange to yellow-orange
     saturation_min: float = 0.8
-    value_min: float = 0.2  # 0..1; darker pixels carry no reliable hue
+    value_min: float = 0.08  # 0..1; darker pixels carry no reliable hue (a lit fruit's shaded rim is ~0.1)
     foliage_hue_deg: tuple[float, float] = (60.0, 170.0)  # green leaves and stalks
     foliage_saturation_min: float = 0.3
 

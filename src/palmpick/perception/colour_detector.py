@@ -153,6 +153,7 @@ class ColourCircleDetector:
             score=score,
             area_px=int(rows.size),
             support=(rows, cols),
+            edge_px=(x[inl], y[inl]),
         )
 
 

@@ -32,6 +32,9 @@ FRUIT_DIAMETER_M = 0.056  # mid of the simulated mandarins' 52-60 mm (robots/sim
 @dataclass(frozen=True)
 class PerceptionConfig:
     fruit_diameter_m: float = FRUIT_DIAMETER_M
+    # with depth, a fruit whose measured diameter is off fruit_diameter_m by more than this share is
+    # dropped: a circle fitted to the sliver of a fruit mostly hidden, or to two fruit at once
+    size_tolerance: float = 0.3
     colour: ColourConfig = field(default_factory=ColourConfig)
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
@@ -45,6 +48,10 @@ class PerceptionConfig:
         if "fruit_diameter_m" in sec:
             kw["fruit_diameter_m"] = number(
                 sec["fruit_diameter_m"], f"{field_name}.fruit_diameter_m", lo=0.005, hi=0.5, unit="m"
+            )
+        if "size_tolerance" in sec:
+            kw["size_tolerance"] = number(
+                sec["size_tolerance"], f"{field_name}.size_tolerance", lo=0.0, hi=10.0
             )
         kw["colour"] = ColourConfig.from_dict(sec.get("colour"), f"{field_name}.colour")
         kw["detector"] = DetectorConfig.from_dict(sec.get("detector"), f"{field_name}.detector")

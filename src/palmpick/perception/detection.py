@@ -28,6 +28,9 @@ class Detection:
     area_px: int = 0  # the fruit pixels found for it
     # (rows, cols) of the fruit's own pixels (occluders left out), for reading its depth; not compared
     support: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False, repr=False)
+    # (u, v) of the silhouette's points the circle was fitted to, for ranging by the cone they span
+    # (geometry.py); None: the fitted circle's own points stand in
+    edge_px: tuple[np.ndarray, np.ndarray] | None = field(default=None, compare=False, repr=False)
 
 
 @runtime_checkable

@@ -5,7 +5,8 @@ Camera frame: OpenCV's (x right, y down, z forward along the optical axis), so a
 cv2.calibrateCamera (docs/perception.md) drops in. `CameraPose` takes it to frame {0}; a MuJoCo camera looks
 along its -z with y up, and `CameraPose.from_mujoco` turns that round.
 
-A sphere of radius R whose centre is at distance D is seen under the half-angle alpha, sin(alpha) = R / D.
+A sphere of radius R whose centre is at distance D is seen as a cone of rays of half-angle alpha around the
+direction c to its centre, sin(alpha) = R / D; c and alpha come from the silhouette's edge points.
 With a depth image, each fruit pixel's ray (at angle theta from the ray through the circle's centre, theta <
 alpha) meets the sphere's near side at t = D (cos(theta) - sqrt(sin^2(alpha) - sin^2(theta))); the measured
 t gives D pixel by pixel, and the median over the fruit's inner pixels is the estimate (an occluder's pixels
@@ -99,14 +100,26 @@ class Fruit3D:
 
 
 def _half_angle(det: Detection, k: CameraIntrinsics) -> tuple[np.ndarray, float]:
-    """(unit ray through the circle's centre, the silhouette's half-angle alpha)."""
-    u, v = det.centre_px
-    r = det.radius_px
-    rays = k.rays(np.array([u, u + r, u - r, u, u]), np.array([v, v, v, v + r, v - r]))
-    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-    c = rays[0]
-    alpha = float(np.mean(np.arccos(np.clip(rays[1:] @ c, -1.0, 1.0))))
-    return c, alpha
+    """(unit axis c, half-angle alpha) of the cone of rays that grazes the fruit.
+
+    The silhouette's rays b_i all satisfy b_i . c = cos(alpha): least squares on b_i . m = 1 gives
+    m = c / cos(alpha). Off the optical axis a sphere's image is an ellipse whose centre is not the image of
+    the sphere's centre; the cone is exact there too. The rays are the detection's edge points, or 16 points
+    of its circle when it has none."""
+    if det.edge_px is not None and det.edge_px[0].size >= 5:
+        u, v = det.edge_px
+    else:
+        a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+        u = det.centre_px[0] + det.radius_px * np.cos(a)
+        v = det.centre_px[1] + det.radius_px * np.sin(a)
+    b = k.rays(u, v)
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    m, *_ = np.linalg.lstsq(b, np.ones(len(b)), rcond=None)
+    norm = float(np.linalg.norm(m))
+    if not math.isfinite(norm) or norm <= 1.0:  # cos(alpha) >= 1: no cone (a degenerate edge)
+        c = k.rays(np.array([det.centre_px[0]]), np.array([det.centre_px[1]]))[0]
+        return c / np.linalg.norm(c), 0.0
+    return m / norm, math.acos(1.0 / norm)
 
 
 def locate_with_depth(

@@ -40,10 +40,15 @@ class FruitPerception:
         intrinsics: CameraIntrinsics,
         pose: CameraPose | None = None,
     ) -> list[Fruit3D]:
+        """Each detection in 3D, in their order; those that cannot be placed (or, with depth, whose size is
+        no fruit's) left out."""
         out = []
+        r_want = self.config.fruit_diameter_m / 2
         for det in detections:
             if depth is not None:
                 f = locate_with_depth(det, depth, intrinsics, pose)
+                if f is not None and abs(f.radius_m - r_want) > self.config.size_tolerance * r_want:
+                    f = None
             else:
                 f = locate_with_diameter(det, intrinsics, self.config.fruit_diameter_m, pose)
             if f is not None:

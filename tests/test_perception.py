@@ -392,3 +392,21 @@ def test_the_config_section():
     from palmpick.config import load_config
 
     assert load_config().perception == PerceptionConfig()  # the paper's file has no section: the defaults
+
+
+def test_two_fruit_touching_in_the_image_are_split_by_depth():
+    # a near fruit overlapping a far one: one blob by colour; the depth step between them splits it, and
+    # the far one's cut edge counts as hidden, so both circles come out whole
+    near, far = (140.0, 120.0, 30.0), (185.0, 105.0, 22.0)
+    img = u8(scene_image(240, 320, [far, near]))  # near painted last: in front
+    depth = np.full((240, 320), 3.0, dtype=np.float32)
+    depth[coverage(240, 320, *far) > 0] = 0.40
+    depth[coverage(240, 320, *near) > 0] = 0.25
+    fruit = masks(img, ColourConfig())[0]
+    assert label(fruit)[1] == 1  # one blob without depth
+    found = ColourCircleDetector().detect(img, depth)
+    assert len(found) == 2
+    for cx, cy, r in (near, far):
+        best = min(found, key=lambda d: math.hypot(d.centre_px[0] - cx, d.centre_px[1] - cy))
+        assert math.hypot(best.centre_px[0] - cx, best.centre_px[1] - cy) < 1.0
+        assert abs(best.radius_px - r) < 1.0

@@ -14,6 +14,7 @@ distance D by 1 / r_px: the tolerance is D / r_px plus the footprint.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -317,3 +318,63 @@ def test_tracker_ids_are_stable_over_a_moving_camera(frames, record_property):
         max(len(c) for c in seen.values()) >= len(sweep) - 2
     )  # confirmed at the 3rd frame, then every frame
     assert max(moved.values()) > 60
+
+
+def test_the_camera_process_gives_depth_and_pose_beside_rgb(config):
+    """robots/sim/camera_process.py's DepthCameraProcess, as the interface runs it: its own process, the
+    arm's joints copied under the lock; the frame it returns places the fruit in view as the tests above."""
+    need_extra("mujoco")
+    import threading
+    import time
+
+    from palmpick.arm.selection import solve
+    from palmpick.perception import (
+        CameraIntrinsics,
+        CameraPose,
+        FruitPerception,
+        PerceptionConfig,
+        TrackerConfig,
+    )
+    from palmpick.robots.sim.camera_process import DepthCameraProcess
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.sim.scene import make_scene
+
+    scene = make_scene(config, 6, 21)  # the scene of the frames above, fruit 0 beside the knife
+    p = np.array(scene.fruits[0].position_m)
+    r, th = math.hypot(p[0], p[1]) - STANDOFF_M, math.atan2(p[1], p[0]) + math.radians(12.0)
+    q = solve(config.arm, [r * math.cos(th), r * math.sin(th), p[2] - 0.02]).joints_deg
+    robot = SimRobot(config, scene, initial_deg=q)
+    cam = DepthCameraProcess(robot, threading.RLock(), SIZE)
+    try:
+        deadline = time.monotonic() + 120.0  # the renderer's imports take seconds on a busy machine
+        frame = cam()
+        while frame is None:
+            assert time.monotonic() < deadline, "the camera process never became ready"
+            time.sleep(0.2)
+            frame = cam()
+    finally:
+        cam.close()
+    rgb, depth, pos, mat, fovy = frame
+    assert rgb.shape == (*SIZE, 3) and rgb.dtype == np.uint8 and depth.shape == SIZE
+    assert np.isfinite(depth).all() and depth.min() > 0
+    assert fovy == 70.0  # gripper_cam in robots/sim/mjcf.py
+    k = CameraIntrinsics.from_fovy(fovy, SIZE[1], SIZE[0])
+    fp = FruitPerception(PerceptionConfig(tracker=TrackerConfig(confirm_frames=1)))
+    tracks = fp.update(rgb, depth, k, CameraPose.from_mujoco(pos, mat))
+    err = min(np.linalg.norm(t.position_m - p) for t in tracks)
+    z = float(((p - pos) @ CameraPose.from_mujoco(pos, mat).rotation)[2])
+    assert err < z / k.fy, f"{err * 1e3:.2f} mm"  # one pixel's footprint (the module docstring)
+
+
+def test_bench_perception_command_line():
+    need_extra("mujoco")
+    from tests.conftest import run_cli
+
+    out = run_cli("bench", "perception", "--json", "--frames", "3", "--seed", "5", timeout=300)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["kind"] == "perception" and res["frames"] == 3 and res["seed"] == 5
+    for key in ("recall", "precision", "position_error_mm", "latency_ms", "eligible", "detections"):
+        assert key in res
+    bad = run_cli("bench", "perception", "--json", "--frames", "0")
+    assert bad.returncode == 2 and "--frames" in bad.stderr

@@ -21,6 +21,7 @@ of rays within asin(R / D) of its centre, counted on the pixel grid extended pas
 from __future__ import annotations
 
 import math
+import os
 import platform
 import time
 from typing import Any
@@ -85,7 +86,13 @@ def run(
     frames: int = 200,
     scenes: int = 4,
     fruits: int = 12,
+    misses: list | None = None,
 ) -> dict[str, Any]:
+    """The figures of the module docstring; `misses`, when given, collects (rgb, depth, fruit's truth) of
+    every counted fruit the detector missed, to look at."""
+    # headless rendering through EGL unless the user chose another back-end; before mujoco is first imported
+    # (palmpick.robots.sim does the same, but mujoco comes first here)
+    os.environ.setdefault("MUJOCO_GL", "egl")
     import mujoco
 
     from palmpick.arm.selection import solve
@@ -204,6 +211,8 @@ def run(
                         continue
                     eligible += 1
                     if fi not in matched:
+                        if misses is not None:
+                            misses.append((rgb.copy(), depth.copy(), t, all_dets))
                         continue
                     found += 1
                     d = dets[matched[fi]]
@@ -253,7 +262,11 @@ def run(
         "latency_ms": stats(lat_ms),
         "cpu_ms": stats(cpu_ms),
         "render_ms": stats(render_ms),
-        "machine": {"python": platform.python_version(), "processor": platform.machine()},
+        "machine": {
+            "python": platform.python_version(),
+            "processor": platform.machine(),
+            "load_average": os.getloadavg()[0],  # the machine is shared: latency is read against it
+        },
     }
 
 

@@ -28,6 +28,7 @@ from palmpick.perception.detection import Detection, check_depth, check_image
 
 # the four neighbours (drow, dcol)
 _NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+_DIAGONALS = ((-1, -1), (-1, 1), (1, -1), (1, 1))
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,9 @@ class DetectorConfig:
     min_score: float = 0.25  # at least a quarter of the outline seen
     min_explained: float = 0.85  # share of a blob's pixels inside its circle: a blob must be round
     occluder_depth_m: float = 0.005  # a neighbour this much nearer than the fruit's edge hides it
+    # fruit pixels this much farther than a fruit neighbour are another fruit, behind (a sphere's own depth
+    # steps by ~0.25 R between its last two pixels at the rim; robots/sim/scene.py keeps fruit 0.11 m apart)
+    split_depth_m: float = 0.02
     backend: str = "auto"  # connected components: auto (OpenCV when installed) | numpy | opencv
 
     def __post_init__(self) -> None:
@@ -50,6 +54,8 @@ class DetectorConfig:
             raise ConfigError(f"{f}.min_radius_px", f"must be 1..1000 px, got {self.min_radius_px}")
         if not 0.0 < self.occluder_depth_m <= 0.5:
             raise ConfigError(f"{f}.occluder_depth_m", f"must be in (0, 0.5] m, got {self.occluder_depth_m}")
+        if not 0.0 < self.split_depth_m <= 1.0:
+            raise ConfigError(f"{f}.split_depth_m", f"must be in (0, 1] m, got {self.split_depth_m}")
         if self.backend not in ("auto", "numpy", "opencv"):
             raise ConfigError(f"{f}.backend", f"must be auto, numpy or opencv, got {self.backend!r}")
 
@@ -60,7 +66,7 @@ class DetectorConfig:
         kw: dict[str, Any] = {}
         if "min_area_px" in sec:
             kw["min_area_px"] = integer(sec["min_area_px"], f"{field_name}.min_area_px", lo=1)
-        for key in ("min_radius_px", "min_score", "min_explained", "occluder_depth_m"):
+        for key in ("min_radius_px", "min_score", "min_explained", "occluder_depth_m", "split_depth_m"):
             if key in sec:
                 kw[key] = number(sec[key], f"{field_name}.{key}")
         if "backend" in sec:
@@ -81,6 +87,15 @@ class ColourCircleDetector:
         if depth is not None:
             depth = check_depth(depth, (h, w))
         fruit, leaf = masks(image, self.colour)
+        cut = None
+        if depth is not None:
+            # two fruit that touch in the image, one behind the other, are one blob by colour; depth tells
+            # them apart: a fruit pixel next to a fruit pixel much nearer is the far one's, at an occlusion
+            cut = np.zeros_like(fruit)
+            for dr, dc in _NEIGHBOURS + _DIAGONALS:  # the labelling is 8-connected: so is the cut
+                near = _shifted(fruit, dr, dc) & (_shifted(depth, dr, dc) < depth - self.config.split_depth_m)
+                cut |= fruit & near
+            fruit = fruit & ~cut
         labels, n = label(fruit, self.config.backend)
         if n == 0:
             return []
@@ -95,7 +110,7 @@ class ColourCircleDetector:
             pix = idx[bounds[k] : bounds[k + 1]]
             if pix.size < self.config.min_area_px:
                 continue
-            det = self._blob(pix // w, pix % w, leaf, depth, (h, w))
+            det = self._blob(pix // w, pix % w, leaf, depth, cut, (h, w))
             if det is not None:
                 found.append(det)
         found.sort(key=lambda d: (-d.score, -d.radius_px))
@@ -107,6 +122,7 @@ class ColourCircleDetector:
         cols: np.ndarray,
         leaf: np.ndarray,
         depth: np.ndarray | None,
+        cut: np.ndarray | None,
         shape: tuple[int, int],
     ) -> Detection | None:
         cfg = self.config
@@ -125,8 +141,12 @@ class ColourCircleDetector:
             ok = (orow >= 0) & (orow < h) & (ocol >= 0) & (ocol < w)  # the image's edge hides the rest
             ir, ic, orow, ocol = ir[ok], ic[ok], orow[ok], ocol[ok]
             real = ~leaf[orow, ocol]
-            if depth is not None:
-                real &= depth[orow, ocol] >= depth[ir, ic] - cfg.occluder_depth_m
+            if depth is not None and cut is not None:
+                d_in, d_out = depth[ir, ic], depth[orow, ocol]
+                real &= d_out >= d_in - cfg.occluder_depth_m
+                # beyond is a pixel cut from this fruit for a nearer one next to it: hidden (unless the cut
+                # pixel is far behind: then this is the near fruit's own edge)
+                real &= ~(cut[orow, ocol] & (d_out < d_in + cfg.split_depth_m))
             xs.append(ic[real] + dc / 2.0)
             ys.append(ir[real] + dr / 2.0)
         x, y = np.concatenate(xs).astype(float), np.concatenate(ys).astype(float)

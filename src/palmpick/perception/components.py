@@ -81,8 +81,8 @@ def label_numpy(mask: np.ndarray) -> tuple[np.ndarray, int]:
                 k += 1
     roots = np.array([find(i) for i in range(n)])
     # roots are the lowest run index of each component, so their order is the raster order
-    uniq, comp = np.unique(roots, return_inverse=True)
-    comp = comp.astype(np.int32) + 1
+    uniq, inverse = np.unique(roots, return_inverse=True)
+    comp = inverse.astype(np.int32) + 1
     lengths = ends - starts
     flat_start = rows * mask.shape[1] + starts
     idx = np.repeat(flat_start - np.cumsum(np.r_[0, lengths[:-1]]), lengths) + np.arange(lengths.sum())

@@ -158,7 +158,7 @@ class DepthCameraProcess(CameraProcess):
         self._proc.start()
         self._ready = False
 
-    def __call__(self):  # type: ignore[override]
+    def __call__(self):
         """(rgb H x W x 3, depth H x W metres, cam_xpos, cam_xmat 3 x 3, fovy_deg), or None while starting."""
         if not self._ready:
             if not self._conn.poll(0):

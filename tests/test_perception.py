@@ -120,8 +120,8 @@ def test_an_occluded_fruit_keeps_its_true_circle(occluder, hidden):
     print(f"{occluder}: {seen:.0%} of the fruit's pixels visible")
     assert seen < 1 - hidden + 0.1  # the occlusion is real
     found = ColourCircleDetector().detect(u8(img))
-    assert found, "the occluded fruit was not found"
-    best = min(found, key=lambda d: math.hypot(d.centre_px[0] - cx, d.centre_px[1] - cy))
+    assert len(found) == 1, found  # one fruit, even when the leaf leaves two blobs of it
+    best = found[0]
     assert math.hypot(best.centre_px[0] - cx, best.centre_px[1] - cy) < 1.0
     assert abs(best.radius_px - r) < 1.0
     assert best.score < 0.9  # the score says part of it is hidden

@@ -98,7 +98,6 @@ def run(
     from palmpick.arm.selection import solve
     from palmpick.perception import CameraIntrinsics, CameraPose, FruitPerception
     from palmpick.perception.colour_detector import ColourCircleDetector
-    from palmpick.perception.components import _opencv
     from palmpick.perception.geometry import locate_with_depth, locate_with_diameter
     from palmpick.robots.sim.camera import SimCamera, camera_pose
     from palmpick.robots.sim.mjcf import build_mjcf
@@ -239,9 +238,7 @@ def run(
         "fruits_per_scene": fruits,
         "image": {"width": w, "height": h, "camera": "gripper_cam"},
         "detector": type(det).__name__,
-        "components_backend": "opencv"
-        if (det.config.backend != "numpy" and _opencv() is not None)
-        else "numpy",
+        "components_backend": det.config.backend,
         "eligible": eligible,
         "found": found,
         "recall": found / eligible if eligible else None,

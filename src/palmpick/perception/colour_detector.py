@@ -41,7 +41,7 @@ class DetectorConfig:
     # fruit pixels this much farther than a fruit neighbour are another fruit, behind (a sphere's own depth
     # steps by ~0.25 R between its last two pixels at the rim; robots/sim/scene.py keeps fruit 0.11 m apart)
     split_depth_m: float = 0.02
-    backend: str = "auto"  # connected components: auto (OpenCV when installed) | numpy | opencv
+    backend: str = "numpy"  # connected components: numpy | opencv (the same labels; components.py)
 
     def __post_init__(self) -> None:
         f = "perception.detector"
@@ -56,8 +56,13 @@ class DetectorConfig:
             raise ConfigError(f"{f}.occluder_depth_m", f"must be in (0, 0.5] m, got {self.occluder_depth_m}")
         if not 0.0 < self.split_depth_m <= 1.0:
             raise ConfigError(f"{f}.split_depth_m", f"must be in (0, 1] m, got {self.split_depth_m}")
-        if self.backend not in ("auto", "numpy", "opencv"):
-            raise ConfigError(f"{f}.backend", f"must be auto, numpy or opencv, got {self.backend!r}")
+        if self.backend not in ("numpy", "opencv"):
+            raise ConfigError(f"{f}.backend", f"must be numpy or opencv, got {self.backend!r}")
+        if self.backend == "opencv":
+            from palmpick.perception.components import _opencv
+
+            if _opencv() is None:
+                raise ConfigError(f"{f}.backend", "opencv needs OpenCV: pip install 'palmpick[camera]'")
 
     @classmethod
     def from_dict(cls, raw: Any, field_name: str = "perception.detector") -> DetectorConfig:
@@ -114,7 +119,28 @@ class ColourCircleDetector:
             if det is not None:
                 found.append(det)
         found.sort(key=lambda d: (-d.score, -d.radius_px))
-        return found
+        return self._one_per_fruit(found, depth)
+
+    def _one_per_fruit(self, found: list[Detection], depth: np.ndarray | None) -> list[Detection]:
+        """A leaf across a fruit leaves two blobs whose circles are the same fruit's: keep the better one.
+        Two circles are one fruit when each centre lies within half the other's radius (and, with depth,
+        their pixels lie at one depth: a fruit just behind another is a fruit of its own)."""
+        kept: list[Detection] = []
+        for d in found:
+            dup = False
+            for k in kept:
+                dist = math.hypot(d.centre_px[0] - k.centre_px[0], d.centre_px[1] - k.centre_px[1])
+                if dist >= 0.5 * min(d.radius_px, k.radius_px):
+                    continue
+                if depth is not None and d.support is not None and k.support is not None:
+                    dz = abs(float(np.median(depth[d.support])) - float(np.median(depth[k.support])))
+                    if dz > self.config.split_depth_m:
+                        continue
+                dup = True
+                break
+            if not dup:
+                kept.append(d)
+        return kept
 
     def _blob(
         self,

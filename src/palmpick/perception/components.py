@@ -1,4 +1,4 @@
-"""Connected components of a binary mask (8-connected), in numpy, or through OpenCV when it is installed.
+"""Connected components of a binary mask (8-connected), in numpy, or through OpenCV (the `camera` extra).
 
 The numpy labeller works on runs: each row's runs of set pixels are found at once with np.diff, runs of
 neighbouring rows that touch (8-connectivity: they overlap or meet at a corner) are joined in a union-find,
@@ -107,16 +107,19 @@ def label_opencv(mask: np.ndarray) -> tuple[np.ndarray, int]:
     return remap[raw], int(order.size)
 
 
-def label(mask: np.ndarray, backend: str = "auto") -> tuple[np.ndarray, int]:
-    """(labels H x W int32 with 0 for background, number of components); backend auto | numpy | opencv."""
-    if backend == "opencv" or (backend == "auto" and _opencv() is not None):
+def label(mask: np.ndarray, backend: str = "numpy") -> tuple[np.ndarray, int]:
+    """(labels H x W int32 with 0 for background, number of components); backend numpy | opencv.
+
+    numpy is the default: OpenCV's labeller, renumbered to the same labels, is no faster on a fruit mask
+    (1.8 against 1.4 ms of CPU for a 320 x 240 frame of the simulated tree, best of 5, docs/perception.md)."""
+    if backend == "opencv":
         return label_opencv(mask)
-    if backend not in ("auto", "numpy"):
-        raise ValueError(f"backend must be auto, numpy or opencv, got {backend!r}")
+    if backend != "numpy":
+        raise ValueError(f"backend must be numpy or opencv, got {backend!r}")
     return label_numpy(mask)
 
 
-def fill_holes(mask: np.ndarray, backend: str = "auto") -> np.ndarray:
+def fill_holes(mask: np.ndarray, backend: str = "numpy") -> np.ndarray:
     """The mask with every background region that does not reach the image border set (a highlight)."""
     bg, n = label(~mask, backend)
     if n == 0:

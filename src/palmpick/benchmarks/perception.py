@@ -1,20 +1,22 @@
 """`palmpick bench perception`: the fruit detector against the simulated scene's ground truth.
 
 Seeded scenes (robots/sim/scene.py, the demo's tree) are seen through the gripper camera from gripper poses
-drawn uniformly in the working region (the paper's sector ring, Fig. 10: waist 30..150 deg, r 0.24..0.44 m,
-z -0.09..0.27 m), the gripper level (eq. 22) and looking out at the tree; a pose the IK cannot take, or one
-with the camera inside or against a fruit, is drawn again. Per frame the truth is MuJoCo's segmentation
+drawn in the working region (the paper's sector ring, Fig. 10: waist 30..150 deg, r 0.24..0.44 m, z
+-0.09..0.27 m; r and z uniform, the waist within AIM_DEG of one of the tree's fruit), the gripper level
+(eq. 22) and looking out at the tree; a pose the IK cannot take inside the limits' margin, or one with the
+camera against a fruit, is drawn again. Per frame the truth is MuJoCo's segmentation
 image (which pixels each fruit's geom covers) and each fruit's centre; a fruit's full silhouette is the cone
 of rays within asin(R / D) of its centre, counted on the pixel grid extended past the image's edges.
 
 - recall: of the fruit in view (centre in front of the camera and inside the image) and hidden by no more
   than half (visible pixels >= half the full silhouette's), the share a detection matched;
-- precision: of all detections, the share that matched a fruit (any fruit with visible pixels), one
-  detection a fruit (a second one on the same fruit counts as false);
-- a detection matches the fruit whose projected centre is nearest, within half that fruit's radius in px;
+- a detection matches the fruit whose visible pixels hold most (over half) of the detection's own pixels,
+  one detection a fruit; precision: of all detections (after FruitPerception's size check), the share that
+  matched; precision_within_radius: the share that matched and was placed within the fruit's own radius of
+  its centre (a target an assist can use);
 - position error: |estimated - true centre| in frame {0}, over the matched fruit that count for recall, from
-  the depth image (the simulator's) and from the known diameter alone (a USB camera's way, with the config's
-  diameter, where the scene's fruit are 52-60 mm);
+  the depth image (the simulator's; the sphere fit, and the central ray alone for comparison) and from the
+  known diameter alone (a USB camera's way, with the config's diameter, where the scene's fruit are 52-60 mm);
 - latency: detection + 3D location per frame (wall and process CPU time), the render apart.
 """
 
@@ -42,7 +44,7 @@ def _percentile(values: list[float], q: float) -> float | None:
     return float(np.percentile(values, q)) if values else None
 
 
-def _gt(model, data, cam_pos, cam_rot_cv, k, seg, fruit_geoms, radii, centres) -> list[dict[str, Any]]:
+def _gt(cam_pos, cam_rot_cv, k, seg, fruit_geoms, radii, centres) -> list[dict[str, Any]]:
     """Per fruit: projected centre and radius (px), visible and full silhouette pixels, in front or not."""
     h, w = SIZE
     out = []
@@ -104,7 +106,7 @@ def run(
     from palmpick.robots.sim.scene import make_scene
 
     rng = np.random.default_rng(seed)
-    fp = FruitPerception()
+    fp = FruitPerception(cfg.perception)
     det: ColourCircleDetector = fp.detector  # type: ignore[assignment]
     diameter = fp.config.fruit_diameter_m
     h, w = SIZE
@@ -166,7 +168,7 @@ def run(
                 render_ms.append((time.perf_counter() - t0) * 1e3)
                 seg_r.update_scene(data, camera="gripper_cam")
                 seg = seg_r.render()
-                truth = _gt(model, data, pos, pose.rotation, k, seg, fruit_geoms, radii, centres)
+                truth = _gt(pos, pose.rotation, k, seg, fruit_geoms, radii, centres)
 
                 c0, t0 = time.process_time(), time.perf_counter()
                 # what FruitPerception.update does before the tracker: detect, place, drop implausible sizes

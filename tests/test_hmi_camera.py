@@ -38,16 +38,16 @@ def test_a_named_camera_feeds_the_page_and_says_its_state(tmp_path: Path) -> Non
         ui = live.interface
 
         def red_shown():
-            img = ui.camera_image.image
+            img = ui.camera.image.image
             low = img[img.shape[0] // 2 :]  # below the white bar
             return low[:, :, 0].mean() > 150 and low[:, :, 2].mean() < 60
 
         assert _until(red_shown), "the camera's red frames never reached the page (or came BGR)"
-        assert _until(lambda: "streaming" in ui.camera_md.content), ui.camera_md.content
+        assert _until(lambda: "streaming" in ui.camera.note.content), ui.camera.note.content
         # after a switch to another arm it is the same camera, still streaming: opened once per session
         cam = live.camera._cam  # noqa: SLF001
         assert live.connect("sim").startswith("connected")
-        assert _until(lambda: "streaming" in ui.camera_md.content), ui.camera_md.content
+        assert _until(lambda: "streaming" in ui.camera.note.content), ui.camera.note.content
         assert live.camera._cam is cam and cam.status().reconnects == 0  # noqa: SLF001
         frames = cam.status().frames
         assert _until(lambda: cam.status().frames > frames + 3)
@@ -68,7 +68,7 @@ def test_the_simulated_arm_shows_its_own_camera_and_auto_on_a_real_arm_says_why_
 
     live = start_live(load_config(), "sim", "dragged", ServeOptions(port=0), None, fruits=1)
     try:
-        assert live.interface.camera_md.content == "the simulator's gripper camera"
+        assert live.interface.camera.note.content == "the simulator's gripper camera"
     finally:
         live.close(park=False)
     # this machine has no capture device: auto says so, and no camera is opened
@@ -108,10 +108,53 @@ def test_camera_hz_zero_never_calls_the_camera(camera_hz: float) -> None:
         Extras(robot=RobotView(name="sim", camera=camera)),
     )
     try:
-        renders = _until(lambda: ui._thread.is_alive() and len(calls) >= 2, 1.5)  # noqa: SLF001
+        renders = _until(lambda: ui.camera.alive() and len(calls) >= 2, 1.5)
     finally:
         ui.close()
     if camera_hz > 0:
         assert renders, calls
     else:
         assert calls == []  # not even once at the start
+
+
+def test_the_panel_swaps_cameras_in_its_own_thread_and_sends_only_new_frames() -> None:
+    """A robot switch closes the old camera in the thread that called it (a GL context is bound to its
+    thread) before the new one is called; a camera that hands back the same frame sends nothing."""
+    import threading
+
+    from palmpick.hmi.camera_panel import CameraPanel
+    from palmpick.hmi.robot_view import RobotView
+    from palmpick.hmi.security import AccessPolicy
+    from palmpick.hmi.viser_gate import open_viser
+
+    log: list[tuple[str, str]] = []
+    still = np.full((240, 320, 3), 90, np.uint8)
+
+    def camera(name: str):
+        def render():
+            log.append((name, threading.current_thread().name))
+            return still  # the same array every call: nothing new to send
+
+        return render
+
+    def close(name: str):
+        return lambda: log.append((f"close {name}", threading.current_thread().name))
+
+    server = open_viser(AccessPolicy(host="127.0.0.1"), 0, label="test")
+    try:
+        a = RobotView(name="a", camera=camera("a"), camera_close=close("a"), camera_note="A")
+        panel = CameraPanel(server.gui, a, 30.0)
+        assert _until(lambda: sum(1 for n, _ in log if n == "a") >= 5, 5.0), log
+        assert panel.frames_sent == 1  # five calls, one frame
+        panel.show(RobotView(name="b", camera=camera("b"), camera_close=close("b"), camera_note="B"))
+        assert _until(lambda: sum(1 for n, _ in log if n == "b") >= 3, 5.0), log
+        assert panel.note.content == "B"
+        panel.close()
+    finally:
+        server.stop()
+    names = [n for n, _ in log]
+    assert names.index("close a") < names.index("b")  # the old camera closed before the new one is called
+    assert "a" not in names[names.index("close a") :]  # and never called again
+    assert names[-1] == "close b"  # close() closes the camera in use
+    assert {t for _, t in log} == {"hmi-camera"}  # every call and close in the panel's thread
+    assert panel.frames_sent == 2  # a's frame, then b's (another camera: shown even if the same pixels)

@@ -136,7 +136,7 @@ def test_serve_can_start_with_no_robot_and_connect_one_later(
         assert live.interface.extras.robot.name == "not connected" and not live.interface.fruit_nodes
         assert live.interface.comm.port_text.value == ""
         assert live.interface.comm.status_md.content == "not connected"
-        assert live.interface.camera_md.content == "no robot connected: no camera"
+        assert live.interface.camera.note.content == "no robot connected: no camera"
         with pytest.raises(PalmpickError, match="no robot is connected"):
             control.set_mode("ready")
         frames = _count(live, "hand/frame")

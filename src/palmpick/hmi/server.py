@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import sys
 import threading
 import time
@@ -37,6 +36,7 @@ from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus, LoopControl
 from palmpick.errors import ConfigError
 from palmpick.hmi import readouts, scene3d
+from palmpick.hmi.camera_panel import CameraPanel
 from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
 from palmpick.hmi.keepout_panel import KeepOutPanel
@@ -193,12 +193,10 @@ class OperatorInterface:
                 self.tap_button = gui.add_button("Double tap (pick)", color="orange", icon="hand-finger")
                 self.tap_button.on_click(lambda _: self._tap())
         # the folder is there whenever a camera may come (a robot connected later may bring one)
-        self.camera_image: Any = None  # viser handles (viser ships no types)
-        self.camera_md: Any = None
+        self.camera: CameraPanel | None = None
         if self.extras.robot.camera is not None or self.extras.connect is not None:
             with gui.add_folder("Robot camera", order=40):
-                self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
-                self.camera_md = gui.add_markdown(self.extras.robot.camera_note)
+                self.camera = CameraPanel(gui, self.extras.robot, self.options.camera_hz, flush=s.flush)
         with gui.add_folder("Data sent / received", order=50, expand_by_default=False):
             gui.add_markdown("**Sent**")
             self.tx_md = gui.add_markdown("(nothing yet)")
@@ -383,23 +381,20 @@ class OperatorInterface:
 
     # -- the robot changes (Communication: Connect / Disconnect) ---------------------------------------
     def robot_changed(self, view: RobotView) -> None:
-        """Show another robot; applied by the refresh thread, which owns the camera (its GL context)."""
+        """Show another robot; applied by the refresh thread (the camera panel's thread swaps the camera)."""
         self._pending_view = view
 
     _pending_view: RobotView | None = None
 
     def _apply_view(self, view: RobotView) -> None:
-        self._close_camera()
+        if self.camera is not None:
+            self.camera.show(view)
         self.extras = replace(self.extras, robot=view)
         for node in self.fruit_nodes.values():
             node.remove()
         if self.basket_node is not None:
             self.basket_node.remove()
         self._add_tree(view)
-        if self.camera_image is not None:
-            if view.camera is None:
-                self.camera_image.image = np.zeros((120, 160, 3), dtype=np.uint8)
-            self.camera_md.content = view.camera_note
         if view.spec:
             self.comm.port_text.value = view.spec
         self.state.forget_arm()  # the old arm's readouts are not the new one's
@@ -427,9 +422,7 @@ class OperatorInterface:
     # -- refresh ---------------------------------------------------------------------------------------
     def _refresh_loop(self) -> None:
         period = 1.0 / self.options.refresh_hz
-        cam_period = 1.0 / self.options.camera_hz if self.options.camera_hz > 0 else math.inf
         seen, next_fruit = -1, 0.0
-        next_cam = 0.0 if cam_period < math.inf else math.inf  # camera_hz 0: the camera is never called
         while not self._stop.wait(period):
             try:
                 pending, self._pending_view = self._pending_view, None
@@ -446,25 +439,8 @@ class OperatorInterface:
                 if robot.fruit_positions is not None and now >= next_fruit:
                     next_fruit = now + FRUIT_PERIOD_S
                     self._move_fruit(robot.fruit_positions())
-                if robot.camera is not None and self.camera_image is not None and now >= next_cam:
-                    next_cam = now + cam_period
-                    img = robot.camera()
-                    if img is not None:
-                        self.camera_image.image = img
-                    if robot.camera_status is not None:
-                        _show(self.camera_md, robot.camera_status())
             except Exception:  # noqa: BLE001 - the page must keep refreshing whatever one event holds
                 log.exception("page refresh failed")
-        self._close_camera()
-
-    def _close_camera(self) -> None:
-        """In the refresh thread, which called camera(): a GL context is bound to its thread."""
-        close = self.extras.robot.camera_close
-        if close is not None:
-            try:
-                close()
-            except Exception:  # noqa: BLE001 - an old camera that fails to close must not keep the new one out
-                log.exception("closing the camera failed")
 
     def _render(self, view) -> None:
         mode = view.payload("mode")
@@ -536,6 +512,8 @@ class OperatorInterface:
         self._stop.set()
         self._unsubscribe()
         self._thread.join(timeout=2.0)
+        if self.camera is not None:
+            self.camera.close()  # its thread closes the camera it called
         with contextlib.redirect_stdout(sys.stderr):
             self.server.stop()
 

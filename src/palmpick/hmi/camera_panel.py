@@ -1,0 +1,135 @@
+"""The robot's camera on the page: an image and a status line in a viser container, refreshed by a thread
+of its own.
+
+The thread is the only one that calls the camera (RobotView.camera) and closes it (RobotView.camera_close):
+a simulated camera's GL context, or its render process, belongs to the thread that renders. A robot switch
+(`show`) is handed to that thread, which closes the old camera before it calls the new one.
+
+A frame goes to the page only when it is new (the camera returns None, or the same array, when nothing
+changed): every image is a websocket message to every browser, and the newest frame is the only one sent
+(a frame that is late is dropped, never queued behind the next).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from palmpick.hmi.robot_view import RobotView
+
+log = logging.getLogger(__name__)
+
+BLANK = np.zeros((120, 160, 3), dtype=np.uint8)  # what the panel shows while no camera gives a frame
+JPEG_QUALITY = 80  # fixed: a 320x240 frame is ~10-15 kB, decoded by the page in about a millisecond
+
+# (image, frame number, time.time() just before the camera was asked for it) -> the image to send
+Stamp = Callable[[np.ndarray, int, float], np.ndarray]
+
+
+class CameraPanel:
+    """`CameraPanel(gui, view, hz)` adds the image and its note to gui's current container (or to
+    `container`, a viser folder / tab, when given) and starts refreshing it at `hz` (0: never calls the
+    camera). `close()` stops the thread, which closes the camera it was calling."""
+
+    def __init__(
+        self,
+        gui: Any,
+        view: RobotView,
+        hz: float,
+        *,
+        container: Any = None,
+        order: float | None = None,
+        flush: Callable[[], None] | None = None,
+    ) -> None:
+        self.hz = float(hz)
+        self._view = view
+        self._pending: RobotView | None = None
+        self._flush = flush  # the server's flush: a frame leaves now, not at viser's next message window
+        self.stamp: Stamp | None = None  # benchmarks/interface.py marks each frame it times
+        self.frames_sent = 0
+        self._last: np.ndarray | None = None
+        self._stop = threading.Event()
+        with container if container is not None else contextlib.nullcontext():
+            self.image = gui.add_image(
+                BLANK, label="camera", format="jpeg", jpeg_quality=JPEG_QUALITY, order=order
+            )
+            self.note = gui.add_markdown(view.camera_note)
+        self._thread = threading.Thread(target=self._run, name="hmi-camera", daemon=True)
+        self._thread.start()
+
+    def show(self, view: RobotView) -> None:
+        """Show another robot's camera; applied by the panel's thread (it closes the old camera)."""
+        self._pending = view
+
+    def _apply(self, view: RobotView) -> None:
+        self._close_camera()
+        self._view = view
+        self._last = None
+        if view.camera is None:
+            self.image.image = BLANK
+        _show(self.note, view.camera_note)
+
+    def _run(self) -> None:
+        period = 1.0 / self.hz if self.hz > 0 else math.inf
+        next_at = time.monotonic()
+        while not self._stop.wait(
+            0.1 if period == math.inf else min(max(0.0, next_at - time.monotonic()), 0.1)
+        ):
+            try:
+                pending, self._pending = self._pending, None
+                if pending is not None:
+                    self._apply(pending)
+                if period == math.inf or time.monotonic() < next_at:
+                    continue
+                # the next tick from this one's time, not from now: a slow render does not slow the rate,
+                # and a tick missed is skipped, never caught up (the newest frame only)
+                next_at = max(next_at + period, time.monotonic())
+                self._tick()
+            except Exception:  # noqa: BLE001 - the page must keep its camera whatever one frame holds
+                log.exception("camera refresh failed")
+        self._close_camera()
+
+    def _tick(self) -> None:
+        view = self._view
+        if view.camera is None:
+            return
+        asked = time.time()
+        img = view.camera()
+        if img is not None and img is not self._last:
+            self._last = img
+            self.frames_sent += 1
+            if self.stamp is not None:
+                img = self.stamp(img, self.frames_sent, asked)
+            self.image.image = img
+            if self._flush is not None:
+                self._flush()
+        if view.camera_status is not None:
+            _show(self.note, view.camera_status())
+
+    def _close_camera(self) -> None:
+        """In the panel's thread, which called camera(): a GL context is bound to its thread."""
+        close = self._view.camera_close
+        if close is not None:
+            try:
+                close()
+            except Exception:  # noqa: BLE001 - an old camera that fails to close must not keep the new one out
+                log.exception("closing the camera failed")
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+
+def _show(handle: Any, text: str) -> None:
+    if handle.content != text:
+        handle.content = text

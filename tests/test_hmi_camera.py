@@ -158,3 +158,33 @@ def test_the_panel_swaps_cameras_in_its_own_thread_and_sends_only_new_frames() -
     assert names[-1] == "close b"  # close() closes the camera in use
     assert {t for _, t in log} == {"hmi-camera"}  # every call and close in the panel's thread
     assert panel.frames_sent == 2  # a's frame, then b's (another camera: shown even if the same pixels)
+
+
+def test_a_still_simulated_arm_is_not_rendered_again() -> None:
+    """The same joint positions give the very frame returned last (the panel sends nothing for it); a turn
+    of the waist gives a new, different picture; a change below CameraProcess's STILL does not."""
+    import threading
+    import time
+
+    from palmpick.robots.sim.camera_process import STILL, CameraProcess
+    from palmpick.robots.sim.robot import SimRobot
+    from palmpick.robots.sim.scene import make_scene
+
+    cfg = load_config()
+    sim = SimRobot(cfg, make_scene(cfg, 3, 1))
+    cam = CameraProcess(sim, threading.RLock(), (240, 320), name="gripper_cam")
+    try:
+        end = time.monotonic() + 60
+        while (first := cam()) is None and time.monotonic() < end:
+            time.sleep(0.1)
+        assert first is not None and cam.renders == 1
+        assert cam() is first and cam() is first and cam.renders == 1
+        sim.data.qpos[0] += STILL / 10  # far below a pixel
+        assert cam() is first and cam.renders == 1
+        sim.data.qpos[0] += 0.2  # the waist turns 11 degrees
+        turned = cam()
+        assert turned is not first and cam.renders == 2
+        moved = (np.abs(turned.astype(int) - first.astype(int)).max(axis=2) > 10).mean()
+        assert moved > 0.02, moved  # the view changed (a share of its pixels)
+    finally:
+        cam.close()

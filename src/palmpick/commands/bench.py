@@ -14,6 +14,7 @@ KINDS = {
     "latency": "palmpick.commands.bench_latency:from_cli",
     "remote": "palmpick.benchmarks.remote:from_cli",
     "loop": "palmpick.commands.bench_loop:from_cli",
+    "interface": "palmpick.benchmarks.interface:from_cli",
 }
 
 

@@ -17,6 +17,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -27,6 +28,7 @@ from palmpick.hmi.robot_view import RobotView
 log = logging.getLogger(__name__)
 
 BLANK = np.zeros((120, 160, 3), dtype=np.uint8)  # what the panel shows while no camera gives a frame
+TIMED = 300  # frames whose cost is kept (10 s at 30 Hz)
 JPEG_QUALITY = 80  # fixed: a 320x240 frame is ~10-15 kB, decoded by the page in about a millisecond
 
 # (image, frame number, time.time() just before the camera was asked for it) -> the image to send
@@ -54,6 +56,10 @@ class CameraPanel:
         self._flush = flush  # the server's flush: a frame leaves now, not at viser's next message window
         self.stamp: Stamp | None = None  # benchmarks/interface.py marks each frame it times
         self.frames_sent = 0
+        # the last frames' cost here (ms): the camera's call (a render, or a USB frame), and the JPEG
+        # encoding with the hand-over to viser's message buffer
+        self.camera_ms: deque[float] = deque(maxlen=TIMED)
+        self.send_ms: deque[float] = deque(maxlen=TIMED)
         self._last: np.ndarray | None = None
         self._stop = threading.Event()
         with container if container is not None else contextlib.nullcontext():
@@ -100,9 +106,10 @@ class CameraPanel:
         view = self._view
         if view.camera is None:
             return
-        asked = time.time()
+        asked, t0 = time.time(), time.perf_counter()
         img = view.camera()
         if img is not None and img is not self._last:
+            t1 = time.perf_counter()
             self._last = img
             self.frames_sent += 1
             if self.stamp is not None:
@@ -110,6 +117,8 @@ class CameraPanel:
             self.image.image = img
             if self._flush is not None:
                 self._flush()
+            self.camera_ms.append((t1 - t0) * 1000)
+            self.send_ms.append((time.perf_counter() - t1) * 1000)
         if view.camera_status is not None:
             _show(self.note, view.camera_status())
 

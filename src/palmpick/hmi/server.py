@@ -59,6 +59,7 @@ TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal
 
 RESET_LABEL, CONFIRM_LABEL = "Reset stop", "Confirm reset"
 RESET_CONFIRM_S = 5.0  # the second click must come within this; later, the reset must be asked again
+URGENT_TOPICS = frozenset({"mode", "stop", "safety", "connection"})  # shown at once, not at refresh_hz
 FRUIT_PERIOD_S = 0.2  # a picked fruit's place in the 3D view, 5 times a second (it rides in the jaws)
 ORANGE, GREY, BLUE, RED, GREEN = (240, 140, 20), (120, 120, 120), (40, 110, 220), (220, 30, 30), (40, 170, 60)
 
@@ -70,7 +71,7 @@ class ServeOptions:
     token: str | None = None
     allowed_origins: tuple[str, ...] = ()
     refresh_hz: float = 10.0  # page updates per second (the loop may publish at 60+ Hz)
-    camera_hz: float = 5.0  # the robot camera's refresh; 0: never shown (its renderer is never started)
+    camera_hz: float = 30.0  # the robot camera's refresh; 0: never shown (its renderer is never started)
 
     def __post_init__(self) -> None:
         if isinstance(self.port, bool) or not isinstance(self.port, int) or not 0 <= self.port <= 65535:
@@ -126,6 +127,8 @@ class OperatorInterface:
         self.port = self.server.get_port()
         self._build()
         self._unsubscribe = bus.subscribe(self.state)
+        self._wake = threading.Event()  # a state the operator waits for (a mode, a stop) is shown at once
+        self._unsubscribe_wake = bus.subscribe(self._urgent)
         snap = {}
         try:
             snap = control.snapshot() or {}
@@ -423,7 +426,11 @@ class OperatorInterface:
     def _refresh_loop(self) -> None:
         period = 1.0 / self.options.refresh_hz
         seen, next_fruit = -1, 0.0
-        while not self._stop.wait(period):
+        while not self._stop.is_set():
+            self._wake.wait(period)
+            self._wake.clear()
+            if self._stop.is_set():
+                break
             try:
                 pending, self._pending_view = self._pending_view, None
                 if pending is not None:
@@ -434,6 +441,7 @@ class OperatorInterface:
                 if view.version != seen:
                     seen = view.version
                     self._render(view)
+                    self.server.flush()  # out now, not at viser's next message window (1/60 s)
                 now = time.monotonic()
                 robot = self.extras.robot
                 if robot.fruit_positions is not None and now >= next_fruit:
@@ -508,9 +516,15 @@ class OperatorInterface:
             if np.all(np.isfinite(p)) and np.max(np.abs(np.asarray(node.position) - p)) > 1e-3:
                 node.position = tuple(float(x) for x in p)
 
+    def _urgent(self, topic: str, _ts: int, _payload: dict) -> None:
+        if topic in URGENT_TOPICS:
+            self._wake.set()
+
     def close(self) -> None:
         self._stop.set()
+        self._wake.set()
         self._unsubscribe()
+        self._unsubscribe_wake()
         self._thread.join(timeout=2.0)
         if self.camera is not None:
             self.camera.close()  # its thread closes the camera it called

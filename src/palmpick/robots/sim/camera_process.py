@@ -21,6 +21,11 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
+# Joint positions (rad, m) within this of the last rendered ones give the same picture: 1e-5 rad turns the
+# gripper camera's view (fovy 70 degrees over 240 px, robots/sim/mjcf.py) by 0.002 px, and 1e-5 m moves a
+# fruit 0.1 m away by 0.02 px. A still arm is not rendered again.
+STILL = 1e-5
+
 
 def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -69,9 +74,12 @@ class CameraProcess:
         )
         self._proc.start()
         self._ready = False
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # (joint positions, the frame of them)
+        self.renders = 0
 
     def __call__(self) -> np.ndarray | None:
-        """A frame, or None while the renderer process is still starting (imports take seconds)."""
+        """A frame, or None while the renderer process is still starting (imports take seconds). While the
+        state has not changed it is the very array it returned last (the caller sends nothing new)."""
         if not self._ready:
             if not self._conn.poll(0):
                 if not self._proc.is_alive():
@@ -82,12 +90,18 @@ class CameraProcess:
             self._ready = True
         with self.lock:  # the physics steps in another thread
             q = self.robot.data.qpos.copy()
+        last = self._last
+        if last is not None and np.allclose(q, last[0], rtol=0.0, atol=STILL):
+            return last[1]  # the same state: the same picture (the page sends nothing for it)
         self._conn.send(q)
+        self.renders += 1
         if not self._conn.poll(self.timeout_s):
             raise RuntimeError(f"the camera renderer did not answer within {self.timeout_s} s")
         raw = self._conn.recv_bytes()
         h, w = self.size
-        return np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
+        img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
+        self._last = (q, img)
+        return img
 
     def close(self) -> None:
         if self._proc.is_alive():

@@ -1,0 +1,420 @@
+"""`palmpick bench interface`: the operator interface as a browser shows it, on loopback.
+
+The page of `palmpick serve` (the simulated arm, the dragged hand) is opened in Debian's chromium under
+Playwright at 1280x720 (the flags of a host without a GPU: software WebGL). The dragged hand goes round a
+circle in the operator's box in Picking ready, so the arm (and its gripper camera) keeps moving.
+
+- camera_fps: distinct camera frames the page showed per second, over `camera_s` seconds.
+- camera_age_ms_p50 / _p95: the frame's age when shown: from the moment the camera panel asked for it (the
+  arm state it renders is copied after that: an upper bound) to the page having decoded it, at the next
+  animation frame. Each frame carries its number in a strip of 8x8 blocks in its top-left corner (aligned
+  to JPEG's blocks, black or white: it survives the compression), which the page reads back with a
+  canvas; the server keeps each number's time.
+- click_to_state_ms_p95: a click on a mode button or the emergency stop -> the page's text showing the
+  new state (the status line's mode, the stop's banner); both ends timed in the page.
+
+Clocks: the page stamps with performance.timeOrigin + performance.now() (ms since the epoch), the server
+with time.time(); one host, but the two may still differ by a few ms (timeOrigin is taken once, when the
+page loads). The offset is measured by round trips (time.time() before and after the page reads its clock;
+the sample with the shortest round trip) and taken off every age; the output gives the offset and its
+bound (half that round trip).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import statistics
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from palmpick.config import RobotConfig
+
+log = logging.getLogger(__name__)
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+)
+VIEWPORT = {"width": 1280, "height": 720}
+
+BLOCK = 8  # px: one JPEG block per bit, so the compression keeps each block black or white
+MARK = (1, 0, 1, 1)  # the strip starts with these: an image without them is not a stamped frame
+SEQ_BITS = 24
+CHECK_BITS = 4  # the frame number's bit count mod 16: a misread block fails the check
+STRIP_BITS = len(MARK) + SEQ_BITS + CHECK_BITS  # 32 blocks: 256 px of a 320 px wide frame
+
+# what the page's text says once a click took effect (hmi/readouts.py's status line and stop banner)
+MODE_TEXT = {"zero": r"Mode\W*zero\b", "ready": r"Mode\W*ready\b", "idle": r"Mode\W*idle\b"}
+STOPPED_TEXT = r"STOPPED \(latched\)"
+
+
+def stamp_strip(image: np.ndarray, seq: int) -> np.ndarray:
+    """A copy of image with seq in the top-left strip (raises if the image is too small for it)."""
+    h, w = image.shape[:2]
+    if w < STRIP_BITS * BLOCK or h < BLOCK:
+        raise ValueError(f"a {w}x{h} frame cannot carry the {STRIP_BITS * BLOCK}x{BLOCK} px stamp")
+    out = np.array(image, dtype=np.uint8, copy=True)
+    for k, bit in enumerate(strip_bits(seq)):
+        out[:BLOCK, k * BLOCK : (k + 1) * BLOCK] = 255 if bit else 0
+    return out
+
+
+def strip_bits(seq: int) -> list[int]:
+    seq %= 1 << SEQ_BITS
+    bits = [(seq >> (SEQ_BITS - 1 - i)) & 1 for i in range(SEQ_BITS)]
+    check = sum(bits) % (1 << CHECK_BITS)
+    return [*MARK, *bits, *((check >> (CHECK_BITS - 1 - i)) & 1 for i in range(CHECK_BITS))]
+
+
+def read_strip(image: np.ndarray) -> int | None:
+    """The frame number a stamped image carries, or None (as the page's script reads it)."""
+    centre = image[BLOCK // 2, BLOCK // 2 :: BLOCK][:STRIP_BITS]
+    if len(centre) < STRIP_BITS:
+        return None
+    bits = [int(px[0] > 127) for px in centre]
+    if tuple(bits[: len(MARK)]) != MARK:
+        return None
+    seq_bits = bits[len(MARK) : len(MARK) + SEQ_BITS]
+    check = int("".join(map(str, bits[len(MARK) + SEQ_BITS :])), 2)
+    if sum(seq_bits) % (1 << CHECK_BITS) != check:
+        return None
+    return int("".join(map(str, seq_bits)), 2)
+
+
+# The page's side: every <img> whose src changes to a blob (viser's image panel makes one per frame) is
+# decoded, and at the next animation frame its strip is read and the time kept. The strip decoder is
+# read_strip's, in JavaScript.
+PAGE_SCRIPT = f"""
+(() => {{
+  const B = {BLOCK}, MARK = {list(MARK)}, SEQ = {SEQ_BITS}, CHECK = {CHECK_BITS}, N = {STRIP_BITS};
+  const cam = (window.__palmpickCamera = {{ shown: [], misread: 0, failed: 0 }});
+  let canvas = null, ctx = null;
+  const now = () => performance.timeOrigin + performance.now();
+  function read(img) {{
+    if (img.naturalWidth < N * B || img.naturalHeight < B) return null;
+    if (canvas === null) {{
+      canvas = document.createElement("canvas");
+      canvas.width = N * B; canvas.height = B;
+      ctx = canvas.getContext("2d", {{ willReadFrequently: true }});
+    }}
+    ctx.drawImage(img, 0, 0, N * B, B, 0, 0, N * B, B);
+    const d = ctx.getImageData(0, 0, N * B, B).data;
+    const bits = [];
+    for (let k = 0; k < N; k++) bits.push(d[((B >> 1) * N * B + k * B + (B >> 1)) * 4] > 127 ? 1 : 0);
+    for (let i = 0; i < MARK.length; i++) if (bits[i] !== MARK[i]) return null;
+    let seq = 0, ones = 0, check = 0;
+    for (let i = 0; i < SEQ; i++) {{ seq = seq * 2 + bits[MARK.length + i]; ones += bits[MARK.length + i]; }}
+    for (let i = 0; i < CHECK; i++) check = check * 2 + bits[MARK.length + SEQ + i];
+    if (ones % (1 << CHECK) !== check) {{ cam.misread++; return null; }}
+    return seq;
+  }}
+  function changed(img) {{
+    const src = img.getAttribute("src") || "";
+    if (!src.startsWith("blob:")) return;
+    const arrived = now();
+    img.decode().then(() => {{
+      if (img.getAttribute("src") !== src) return;  // a newer frame came meanwhile: that one counts
+      requestAnimationFrame(() => {{
+        if (img.getAttribute("src") !== src) return;
+        const seq = read(img);
+        if (seq !== null) cam.shown.push([seq, now(), arrived]);
+      }});
+    }}, () => {{ cam.failed++; }});
+  }}
+  new MutationObserver((records) => {{
+    for (const r of records) {{
+      if (r.type === "attributes") {{ if (r.target.tagName === "IMG") changed(r.target); continue; }}
+      for (const n of r.addedNodes) {{
+        if (n.nodeType !== 1) continue;
+        if (n.tagName === "IMG") changed(n); else n.querySelectorAll("img").forEach(changed);
+      }}
+    }}
+  }}).observe(document, {{ subtree: true, childList: true, attributes: true, attributeFilter: ["src"] }});
+
+  // click the button labelled `label`, resolve with the ms until the page's text matches `pattern`
+  window.__palmpickClick = (label, pattern, timeoutMs) => new Promise((resolve) => {{
+    const button = [...document.querySelectorAll("button")].find((b) => b.textContent.trim() === label);
+    if (!button) {{ resolve({{ error: "no button " + label }}); return; }}
+    const re = new RegExp(pattern);
+    if (re.test(document.body.textContent)) {{ resolve({{ error: "already showing " + pattern }}); return; }}
+    let done = false, t0 = 0;
+    const finish = (out) => {{ if (!done) {{ done = true; observer.disconnect(); resolve(out); }} }};
+    const observer = new MutationObserver(() => {{
+      if (!done && re.test(document.body.textContent)) {{
+        const seen = performance.now();
+        requestAnimationFrame(() => finish({{ ms: seen - t0, painted_ms: performance.now() - t0 }}));
+      }}
+    }});
+    observer.observe(document.body, {{ subtree: true, childList: true, characterData: true }});
+    setTimeout(() => finish({{ error: "timeout: " + pattern }}), timeoutMs);
+    t0 = performance.now();
+    button.click();
+  }});
+}})();
+"""
+
+
+@dataclass(frozen=True)
+class BenchOptions:
+    camera_s: float = 10.0  # the camera's measuring window
+    clicks: int = 24  # mode and stop clicks timed (the resets between them are not counted)
+    camera_hz: float = 30.0  # the panel's rate (ServeOptions.camera_hz; the page cannot show more)
+    warmup_s: float = 1.0  # after the first frame reached the page
+    start_timeout_s: float = (
+        120.0  # the page, the camera's render process and the first frame (a loaded host)
+    )
+    circle_s: float = 4.0  # one turn of the dragged hand
+    fruits: int = 6
+
+
+class Stamper:
+    """CameraPanel.stamp: numbers each frame and keeps when the panel asked the camera for it."""
+
+    def __init__(self) -> None:
+        self.asked: dict[int, float] = {}
+        self._lock = threading.Lock()
+
+    def __call__(self, image: np.ndarray, seq: int, asked: float) -> np.ndarray:
+        with self._lock:
+            self.asked[seq % (1 << SEQ_BITS)] = asked
+        return stamp_strip(image, seq)
+
+
+def _hand_circle(hand: Any, stop: threading.Event, period_s: float) -> None:
+    """The dragged hand round a 60 mm circle in the box's middle plane (Leap mm), 60 times a second."""
+    t0 = time.monotonic()
+    while not stop.wait(1 / 60):
+        a = 2 * math.pi * (time.monotonic() - t0) / period_s
+        hand.set_palm((60.0 * math.cos(a), 200.0 + 40.0 * math.sin(a), 0.0))
+
+
+def percentile(values: list[float], q: float) -> float | None:
+    """The q-th percentile (0..100), linear between order statistics; None for no values."""
+    if not values:
+        return None
+    if len(values) == 1:
+        return float(values[0])
+    return float(statistics.quantiles(values, n=100, method="inclusive")[round(q) - 1])
+
+
+def clock_offset_ms(page: Any, samples: int = 15) -> tuple[float, float]:
+    """(page clock - server clock, its bound) in ms: the round trip with the shortest time."""
+    best: tuple[float, float] | None = None
+    for _ in range(samples):
+        t1 = time.time() * 1000
+        p = page.evaluate("performance.timeOrigin + performance.now()")
+        t2 = time.time() * 1000
+        half = (t2 - t1) / 2
+        if best is None or half < best[1]:
+            best = (p - (t1 + t2) / 2, half)
+    assert best is not None
+    return best
+
+
+def _wait(pred, timeout_s: float, what: str) -> Any:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        out = pred()
+        if out:
+            return out
+        time.sleep(0.05)
+    raise RuntimeError(f"bench interface: {what} (not within {timeout_s:.0f} s)")
+
+
+def _clicks(page: Any, n: int, live: Any) -> tuple[list[dict], list[str]]:
+    """n timed clicks: Zero and Picking ready in turn, every fourth an emergency stop (then Reset, Confirm
+    and Picking ready, untimed, to go on). Returns the timed ones and the errors."""
+    done: list[dict] = []
+    errors: list[str] = []
+
+    def click(label: str, pattern: str, kind: str | None) -> bool:
+        out = page.evaluate("([l, p]) => window.__palmpickClick(l, p, 5000)", [label, pattern])
+        if "error" in out:
+            errors.append(f"{label}: {out['error']}")
+            return False
+        if kind is not None:
+            done.append({"kind": kind, **out})
+        return True
+
+    mode = "ready"
+    i = 0
+    while len(done) < n and len(errors) < 5:
+        i += 1
+        time.sleep(0.3)  # let the arm start moving: the state, not only the page, changes
+        if i % 4 == 0:
+            click("EMERGENCY STOP", STOPPED_TEXT, "stop")
+            click("Reset stop", "Confirm reset", None)
+            click("Confirm reset", MODE_TEXT["idle"], None)
+            click("Picking ready", MODE_TEXT["ready"], None)
+            mode = "ready"
+        elif mode == "ready":
+            if click("Zero", MODE_TEXT["zero"], "mode"):
+                mode = "zero"
+        elif click("Picking ready", MODE_TEXT["ready"], "mode"):
+            mode = "ready"
+    return done, errors
+
+
+def run(cfg: RobotConfig, options: BenchOptions | None = None) -> dict[str, Any]:
+    from palmpick.hmi.live import start_live
+    from palmpick.hmi.server import ServeOptions
+
+    opt = options or BenchOptions()
+    if not CHROMIUM.exists():
+        raise RuntimeError(f"bench interface needs Debian's chromium at {CHROMIUM} (make setup installs it)")
+    live = start_live(
+        cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=opt.camera_hz), None, fruits=opt.fruits
+    )
+    stop_hand = threading.Event()
+    result: dict[str, Any] = {}
+    failure: list[BaseException] = []
+    try:
+        ui = live.interface
+        if ui.camera is None:
+            raise RuntimeError("bench interface: the page has no camera panel")
+        stamper = Stamper()
+        ui.camera.stamp = stamper
+        ui.control.set_mode("ready")
+        hand = threading.Thread(
+            target=_hand_circle, args=(ui.extras.dragged_hand, stop_hand, opt.circle_s), daemon=True
+        )
+        hand.start()
+
+        def browse() -> None:  # Playwright's sync API in a thread of its own (tests/_browser.py says why)
+            try:
+                result.update(_in_browser(ui.url, opt, stamper, live))
+            except BaseException as exc:  # noqa: BLE001 - re-raised in the caller's thread
+                failure.append(exc)
+
+        t = threading.Thread(target=browse, name="bench-browser")
+        t.start()
+        t.join(timeout=opt.start_timeout_s + opt.camera_s + 30 * opt.clicks)
+        if t.is_alive():
+            raise RuntimeError("bench interface: the browser hung")
+        if failure:
+            raise failure[0]
+        result["camera_frames_sent"] = ui.camera.frames_sent
+        # the server's part (ms): the render (the camera's call), the JPEG encoding and hand-over to viser
+        result["server_render_ms_p50"] = _r(percentile(list(ui.camera.camera_ms), 50))
+        result["server_encode_send_ms_p50"] = _r(percentile(list(ui.camera.send_ms), 50))
+    finally:
+        stop_hand.set()
+        live.close(park=False)
+    return result
+
+
+def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dict[str, Any]:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
+        try:
+            # the clocks compared on an idle page (its round trips are short), and on the busy one as a check
+            blank = browser.new_page()
+            blank.goto("about:blank")
+            page = browser.new_page(viewport=VIEWPORT)
+            page.add_init_script(PAGE_SCRIPT)
+            page.goto(url)
+            _wait(
+                lambda: page.evaluate("window.__palmpickCamera.shown.length") > 0,
+                opt.start_timeout_s,
+                "no stamped camera frame reached the page",
+            )
+            time.sleep(opt.warmup_s)
+            before = clock_offset_ms(blank)
+            busy = clock_offset_ms(page, samples=5)
+            n0 = page.evaluate("window.__palmpickCamera.shown.length")
+            t0 = page.evaluate("performance.timeOrigin + performance.now()")
+            time.sleep(opt.camera_s)
+            t1 = page.evaluate("performance.timeOrigin + performance.now()")
+            cam = page.evaluate("window.__palmpickCamera")
+            after = clock_offset_ms(blank)
+            clicks, errors = _clicks(page, opt.clicks, live)
+        finally:
+            browser.close()
+    return summarise(
+        cam["shown"][n0:],
+        stamper.asked,
+        (t1 - t0) / 1000,
+        Clock((before[0] + after[0]) / 2, max(before[1], after[1]), after[0] - before[0], busy),
+        clicks,
+        errors,
+        cam["misread"],
+    )
+
+
+@dataclass(frozen=True)
+class Clock:
+    offset_ms: float  # page clock - server clock
+    bound_ms: float  # half the shortest round trip
+    drift_ms: float  # the offset after the camera's window - before
+    busy: tuple[float, float]  # (offset, bound) as measured on the interface's own page
+
+
+def summarise(
+    shown: list[list[float]],
+    asked: dict[int, float],
+    window_s: float,
+    clock: Clock,
+    clicks: list[dict],
+    errors: list[str],
+    misread: int = 0,
+    server: dict[str, list[float]] | None = None,
+) -> dict[str, Any]:
+    """The bench's figures from the page's (frame number, shown at, src set at) list, the server's times
+    each frame was asked for (s), the page clock's offset, and the timed clicks."""
+    seqs = [int(s) for s, _, _ in shown]
+    timed = [(s, t, a) for s, t, a in shown if int(s) in asked]
+    ages = [t - clock.offset_ms - asked[int(s)] * 1000 for s, t, _ in timed]
+    arrival = [a - clock.offset_ms - asked[int(s)] * 1000 for s, _, a in timed]
+    in_page = [t - a for _, t, a in timed]
+    click_ms = [c["ms"] for c in clicks]
+    out: dict[str, Any] = {
+        "camera_fps": round(len(set(seqs)) / window_s, 2) if window_s > 0 else None,
+        "camera_age_ms_p50": _r(percentile(ages, 50)),
+        "camera_age_ms_p95": _r(percentile(ages, 95)),
+        "click_to_state_ms_p95": _r(percentile(click_ms, 95)),
+        "click_to_state_ms_p50": _r(percentile(click_ms, 50)),
+        "camera_frames_shown": len(seqs),
+        "camera_frames_timed": len(ages),
+        "camera_window_s": round(window_s, 2),
+        "camera_stamps_monotonic": all(b > a for a, b in zip(seqs, seqs[1:], strict=False)),
+        # frames the server sent in the window that the page never showed (a newer one overtook them)
+        "camera_frames_dropped": (seqs[-1] - seqs[0] + 1 - len(set(seqs))) if seqs else 0,
+        "camera_misread": misread,
+        # where a frame's age goes: asked -> its image element's src set (server, socket, the page's
+        # message handling), then src set -> decoded and at an animation frame (the page)
+        "camera_to_page_ms_p50": _r(percentile(arrival, 50)),
+        "camera_in_page_ms_p50": _r(percentile(in_page, 50)),
+        "clicks": len(click_ms),
+        "clicks_mode": sum(1 for c in clicks if c["kind"] == "mode"),
+        "clicks_stop": sum(1 for c in clicks if c["kind"] == "stop"),
+        "click_errors": errors,
+        "clock_offset_ms": round(clock.offset_ms, 2),
+        "clock_offset_bound_ms": round(clock.bound_ms, 2),
+        "clock_drift_ms": round(clock.drift_ms, 2),
+        "clock_offset_busy_page_ms": [round(x, 2) for x in clock.busy],
+    }
+    for key, values in (server or {}).items():
+        out[f"{key}_p50"] = _r(percentile(list(values), 50))
+    return out
+
+
+def _r(v: float | None) -> float | None:
+    return None if v is None else round(v, 1)
+
+
+def from_cli(cfg: RobotConfig, args) -> dict:
+    if getattr(args, "quick", False):
+        return run(cfg, BenchOptions(camera_s=3.0, clicks=6))
+    return run(cfg)

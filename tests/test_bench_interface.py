@@ -64,7 +64,11 @@ def test_a_short_run_keeps_its_books(config, record_property) -> None:
 
     def body() -> None:  # off the test runner's thread, as tests/_browser.py says why
         try:
-            out.update(bench.run(config, bench.BenchOptions(camera_s=1.5, clicks=4, warmup_s=0.2, fruits=2)))
+            out.update(
+                bench.run(
+                    config, bench.BenchOptions(camera_s=1.0, min_frames=5, clicks=4, warmup_s=0.2, fruits=2)
+                )
+            )
         except BaseException as exc:  # noqa: BLE001 - re-raised below
             failed.append(exc)
 
@@ -77,7 +81,7 @@ def test_a_short_run_keeps_its_books(config, record_property) -> None:
     for key, value in out.items():
         record_property(key, value)
     assert all(k in out for k in KEYS)
-    assert out["camera_frames_shown"] >= 1 and out["camera_frames_timed"] == out["camera_frames_shown"]
+    assert out["camera_frames_shown"] >= 5 and out["camera_frames_timed"] == out["camera_frames_shown"]
     assert out["camera_stamps_monotonic"] and out["camera_misread"] == 0
     assert out["camera_frames_sent"] >= out["camera_frames_shown"]
     # the four clicks: Zero, Picking ready, Zero, then the emergency stop

@@ -167,6 +167,7 @@ PAGE_SCRIPT = f"""
 @dataclass(frozen=True)
 class BenchOptions:
     camera_s: float = 10.0  # the camera's measuring window
+    min_frames: int = 0  # ... made longer, if need be, until the page has shown this many frames in it
     clicks: int = 24  # mode and stop clicks timed (the resets between them are not counted)
     camera_hz: float = 30.0  # the panel's rate (ServeOptions.camera_hz; the page cannot show more)
     warmup_s: float = 1.0  # after the first frame reached the page
@@ -333,16 +334,30 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
             time.sleep(opt.warmup_s)
             before = clock_offset_ms(blank)
             busy = clock_offset_ms(page, samples=5)
+            cdp = page.context.new_cdp_session(page)
+            cdp.send("Performance.enable")
+            m0 = _metrics(cdp)
             n0 = page.evaluate("window.__palmpickCamera.shown.length")
             t0 = page.evaluate("performance.timeOrigin + performance.now()")
             time.sleep(opt.camera_s)
+            if opt.min_frames:  # a loaded host: the window goes on until the page has shown that many
+                _wait(
+                    lambda: page.evaluate("window.__palmpickCamera.shown.length") >= n0 + opt.min_frames,
+                    opt.start_timeout_s,
+                    f"the page did not show {opt.min_frames} camera frames",
+                )
             t1 = page.evaluate("performance.timeOrigin + performance.now()")
+            m1 = _metrics(cdp)
             cam = page.evaluate("window.__palmpickCamera")
             after = clock_offset_ms(blank)
             clicks, errors = _clicks(page, opt.clicks, live)
         finally:
             browser.close()
-    return summarise(
+    dt = m1["Timestamp"] - m0["Timestamp"]
+    # the share of the page's main thread that was busy, and in its scripts (Chromium's own counters): a
+    # page at 1.0 shows a frame only when the 3D view's software WebGL frame is done
+    page = {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
+    return page | summarise(
         cam["shown"][n0:],
         stamper.asked,
         (t1 - t0) / 1000,
@@ -351,6 +366,13 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
         errors,
         cam["misread"],
     )
+
+
+PAGE_METRICS = {"page_main_thread_busy": "TaskDuration", "page_script_busy": "ScriptDuration"}
+
+
+def _metrics(cdp: Any) -> dict[str, float]:
+    return {m["name"]: m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]}
 
 
 @dataclass(frozen=True)

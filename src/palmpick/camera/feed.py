@@ -1,9 +1,9 @@
 """The camera as the operator interface wants it: Extras.camera (render) and Extras.camera_close (close).
 
-render() is polled by the page's refresh thread (ServeOptions.camera_hz): it hands over a frame only when a
-new one came (None otherwise: the page keeps what it shows and sends nothing over the websocket), and once,
-when the feed has gone quiet for stale_s, the last frame dimmed under a red "NO SIGNAL" banner, so a frozen
-picture is never taken for a live one.
+render() is polled by the camera panel's thread (hmi/camera_panel.py, at ServeOptions.camera_hz): it hands
+over a frame only when a new one came (None otherwise: the page keeps what it shows and sends nothing over
+the websocket), and once, when the feed has gone quiet for stale_s, the last frame dimmed under a red
+"NO SIGNAL" banner, so a frozen picture is never taken for a live one.
 """
 
 from __future__ import annotations

@@ -156,6 +156,9 @@ class OperatorInterface:
         s, gui, scene = self.server, self.server.gui, self.server.scene
         gui.configure_theme(control_width="large", dark_mode=False, show_share_button=False)
         scene.set_up_direction("+z")
+        # no shadow maps: without a GPU (swiftshader) they make each 3D frame ~4x dearer, and every camera
+        # frame and readout the page shows waits for the 3D view's frame (docs/interface.md, "Live to the eye")
+        scene.configure_default_lights(cast_shadow=False)
         s.initial_camera.position = (0.15, -1.05, 0.75)
         s.initial_camera.look_at = (0.0, 0.1, 0.1)
 

@@ -181,10 +181,10 @@ def test_a_still_simulated_arm_is_not_rendered_again() -> None:
         assert cam() is first and cam() is first and cam.renders == 1
         sim.data.qpos[0] += STILL / 10  # far below a pixel
         assert cam() is first and cam.renders == 1
-        sim.data.qpos[0] += 0.2  # the waist turns 11 degrees
+        sim.data.qpos[1] += 0.3  # the shoulder pitches 17 degrees: the floor moves in the view
         turned = cam()
         assert turned is not first and cam.renders == 2
         moved = (np.abs(turned.astype(int) - first.astype(int)).max(axis=2) > 10).mean()
-        assert moved > 0.02, moved  # the view changed (a share of its pixels)
+        assert moved > 0.05, moved  # the view changed (a share of its pixels)
     finally:
         cam.close()

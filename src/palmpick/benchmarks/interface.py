@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import statistics
 import threading
 import time
@@ -336,7 +337,7 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
             busy = clock_offset_ms(page, samples=5)
             cdp = page.context.new_cdp_session(page)
             cdp.send("Performance.enable")
-            m0 = _metrics(cdp)
+            m0, c0, s0 = _metrics(cdp), _cpu_seconds(), live.interface.camera.frames_sent
             n0 = page.evaluate("window.__palmpickCamera.shown.length")
             t0 = page.evaluate("performance.timeOrigin + performance.now()")
             time.sleep(opt.camera_s)
@@ -347,7 +348,7 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
                     f"the page did not show {opt.min_frames} camera frames",
                 )
             t1 = page.evaluate("performance.timeOrigin + performance.now()")
-            m1 = _metrics(cdp)
+            m1, c1, s1 = _metrics(cdp), _cpu_seconds(), live.interface.camera.frames_sent
             cam = page.evaluate("window.__palmpickCamera")
             after = clock_offset_ms(blank)
             clicks, errors = _clicks(page, opt.clicks, live)
@@ -357,6 +358,9 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
     # the share of the page's main thread that was busy, and in its scripts (Chromium's own counters): a
     # page at 1.0 shows a frame only when the 3D view's software WebGL frame is done
     page = {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
+    # CPU seconds per second of each part over the camera's window (2.0 is all of a 2-core host)
+    page["camera_sent_fps"] = round((s1 - s0) / dt, 2) if dt > 0 else None  # the server's side of the window
+    page["cpu_s_per_s"] = {k: round((c1[k] - c0.get(k, 0.0)) / dt, 3) for k in sorted(c1)} if dt > 0 else {}
     return page | summarise(
         cam["shown"][n0:],
         stamper.asked,
@@ -367,6 +371,43 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
         cam["misread"],
     )
 
+
+def _cpu_seconds() -> dict[str, float]:
+    """CPU time (user + system, s) of this process and its descendants, by part: what a frame costs
+    whatever else the host runs (a wall-clock figure on a shared host is mostly the others' load)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    procs: dict[int, tuple[int, str, float]] = {}  # pid -> (parent, command line, cpu s)
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()
+        procs[int(entry.name)] = (int(fields[1]), cmd, (int(fields[11]) + int(fields[12])) / tick)
+    me = os.getpid()
+    out: dict[str, float] = {}
+    for pid, (_, cmd, cpu) in procs.items():
+        up, seen = pid, 0
+        while up not in (me, 0, 1) and up in procs and seen < 64:
+            up, seen = procs[up][0], seen + 1
+        if up != me and pid != me:
+            continue
+        part = next((name for key, name in CPU_PARTS if key in cmd), "other") if pid != me else "server"
+        out[part] = out.get(part, 0.0) + cpu
+    return out
+
+
+# which process is which, by its command line (the first match)
+CPU_PARTS = (
+    ("multiprocessing", "camera_render"),
+    ("--type=gpu-process", "chromium_gpu"),
+    ("--type=renderer", "chromium_renderer"),
+    ("chromium", "chromium_browser"),
+    ("node", "playwright"),
+)
 
 PAGE_METRICS = {"page_main_thread_busy": "TaskDuration", "page_script_busy": "ScriptDuration"}
 

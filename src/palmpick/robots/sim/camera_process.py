@@ -36,6 +36,10 @@ def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
         pass
     import mujoco
 
+    # Software GL (no GPU) renders the shadow maps and the floor's reflection at 320x240 in 24 of the 33 ms
+    # CPU a frame costs (measured here: 32.7 ms with, 8.9 ms without); the gripper camera's picture is the
+    # same but for the soft shadows on the basket, and at 30 frames/s the difference is most of a core.
+    off = (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION)
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     renderer = mujoco.Renderer(model, size[0], size[1])
@@ -47,6 +51,8 @@ def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
         data.qpos[:] = q
         mujoco.mj_forward(model, data)
         renderer.update_scene(data, camera)
+        for flag in off:  # (update_scene resets the flags to the model's)
+            renderer.scene.flags[flag] = False
         conn.send_bytes(np.ascontiguousarray(renderer.render(), dtype=np.uint8).tobytes())
     renderer.close()
 

@@ -87,7 +87,7 @@ def test_a_short_run_keeps_its_books(config, record_property) -> None:
     # the four clicks: Zero, Picking ready, Zero, then the emergency stop
     assert out["clicks"] == 4 and (out["clicks_mode"], out["clicks_stop"]) == (3, 1), out["click_errors"]
     assert out["click_errors"] == []
-    assert 0 < out["clock_offset_bound_ms"] < 1000  # measured, whatever it is
+    assert out["clock_samples"] >= 30 and 0 < out["clock_offset_bound_ms"] < 1000  # measured, whatever it is
 
 
 def test_a_mode_or_a_stop_wakes_the_page_refresh_and_joints_do_not(config) -> None:

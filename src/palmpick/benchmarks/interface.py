@@ -13,11 +13,12 @@ circle in the operator's box in Picking ready, so the arm (and its gripper camer
 - click_to_state_ms_p95: a click on a mode button or the emergency stop -> the page's text showing the
   new state (the status line's mode, the stop's banner); both ends timed in the page.
 
-Clocks: the page stamps with performance.timeOrigin + performance.now() (ms since the epoch), the server
-with time.time(); one host, but the two may still differ by a few ms (timeOrigin is taken once, when the
-page loads). The offset is measured by round trips (time.time() before and after the page reads its clock;
-the sample with the shortest round trip) and taken off every age; the output gives the offset and its
-bound (half that round trip).
+Clocks: the page stamps with performance.now(), the server with time.monotonic(): on Linux both count
+CLOCK_MONOTONIC (Chromium's TimeTicks), which the wall clock's steps do not move (this host's wall clock
+was seen to step by 17 s during a run, so performance.timeOrigin, a wall-clock time, is not used). Their
+offset is constant; it is measured by round trips to the page (time.monotonic() before and after the page
+reads its clock; of all the samples taken through the run, the one with the shortest round trip), and the
+output gives it with its bound (half that round trip).
 """
 
 from __future__ import annotations
@@ -100,7 +101,7 @@ PAGE_SCRIPT = f"""
   const B = {BLOCK}, MARK = {list(MARK)}, SEQ = {SEQ_BITS}, CHECK = {CHECK_BITS}, N = {STRIP_BITS};
   const cam = (window.__palmpickCamera = {{ shown: [], misread: 0, failed: 0 }});
   let canvas = null, ctx = null;
-  const now = () => performance.timeOrigin + performance.now();
+  const now = () => performance.now();
   function read(img) {{
     if (img.naturalWidth < N * B || img.naturalHeight < B) return null;
     if (canvas === null) {{
@@ -209,18 +210,15 @@ def percentile(values: list[float], q: float) -> float | None:
     return float(statistics.quantiles(values, n=100, method="inclusive")[round(q) - 1])
 
 
-def clock_offset_ms(page: Any, samples: int = 15) -> tuple[float, float]:
-    """(page clock - server clock, its bound) in ms: the round trip with the shortest time."""
-    best: tuple[float, float] | None = None
+def clock_samples(page: Any, samples: int = 15) -> list[tuple[float, float]]:
+    """(page clock - server clock, half the round trip) in ms, one per round trip."""
+    out = []
     for _ in range(samples):
-        t1 = time.time() * 1000
-        p = page.evaluate("performance.timeOrigin + performance.now()")
-        t2 = time.time() * 1000
-        half = (t2 - t1) / 2
-        if best is None or half < best[1]:
-            best = (p - (t1 + t2) / 2, half)
-    assert best is not None
-    return best
+        t1 = time.monotonic() * 1000
+        p = page.evaluate("performance.now()")
+        t2 = time.monotonic() * 1000
+        out.append((p - (t1 + t2) / 2, (t2 - t1) / 2))
+    return out
 
 
 def _wait(pred, timeout_s: float, what: str) -> Any:
@@ -233,9 +231,10 @@ def _wait(pred, timeout_s: float, what: str) -> Any:
     raise RuntimeError(f"bench interface: {what} (not within {timeout_s:.0f} s)")
 
 
-def _clicks(page: Any, n: int, live: Any) -> tuple[list[dict], list[str]]:
+def _clicks(page: Any, n: int, clock: list[tuple[float, float]]) -> tuple[list[dict], list[str]]:
     """n timed clicks: Zero and Picking ready in turn, every fourth an emergency stop (then Reset, Confirm
-    and Picking ready, untimed, to go on). Returns the timed ones and the errors."""
+    and Picking ready, untimed, to go on). Returns the timed ones and the errors; clock samples taken
+    between the clicks are added to `clock`."""
     done: list[dict] = []
     errors: list[str] = []
 
@@ -252,7 +251,8 @@ def _clicks(page: Any, n: int, live: Any) -> tuple[list[dict], list[str]]:
     i = 0
     while len(done) < n and len(errors) < 5:
         i += 1
-        time.sleep(0.3)  # let the arm start moving: the state, not only the page, changes
+        clock += clock_samples(page, 3)
+        time.sleep(0.2)  # let the arm start moving: the state, not only the page, changes
         if i % 4 == 0:
             click("EMERGENCY STOP", STOPPED_TEXT, "stop")
             click("Reset stop", "Confirm reset", None)
@@ -321,9 +321,6 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_ARGS))
         try:
-            # the clocks compared on an idle page (its round trips are short), and on the busy one as a check
-            blank = browser.new_page()
-            blank.goto("about:blank")
             page = browser.new_page(viewport=VIEWPORT)
             page.add_init_script(PAGE_SCRIPT)
             page.goto(url)
@@ -333,13 +330,12 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
                 "no stamped camera frame reached the page",
             )
             time.sleep(opt.warmup_s)
-            before = clock_offset_ms(blank)
-            busy = clock_offset_ms(page, samples=5)
+            clock = clock_samples(page)
             cdp = page.context.new_cdp_session(page)
             cdp.send("Performance.enable")
             m0, c0, s0 = _metrics(cdp), _cpu_seconds(), live.interface.camera.frames_sent
             n0 = page.evaluate("window.__palmpickCamera.shown.length")
-            t0 = page.evaluate("performance.timeOrigin + performance.now()")
+            t0 = page.evaluate("performance.now()")
             time.sleep(opt.camera_s)
             if opt.min_frames:  # a loaded host: the window goes on until the page has shown that many
                 _wait(
@@ -347,25 +343,28 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
                     opt.start_timeout_s,
                     f"the page did not show {opt.min_frames} camera frames",
                 )
-            t1 = page.evaluate("performance.timeOrigin + performance.now()")
+            t1 = page.evaluate("performance.now()")
             m1, c1, s1 = _metrics(cdp), _cpu_seconds(), live.interface.camera.frames_sent
             cam = page.evaluate("window.__palmpickCamera")
-            after = clock_offset_ms(blank)
-            clicks, errors = _clicks(page, opt.clicks, live)
+            clock += clock_samples(page)
+            clicks, errors = _clicks(page, opt.clicks, clock)
+            clock += clock_samples(page)
         finally:
             browser.close()
     dt = m1["Timestamp"] - m0["Timestamp"]
     # the share of the page's main thread that was busy, and in its scripts (Chromium's own counters): a
     # page at 1.0 shows a frame only when the 3D view's software WebGL frame is done
-    page = {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
+    figures = {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
+    figures["camera_sent_fps"] = round((s1 - s0) / dt, 2) if dt > 0 else None  # the server's side
     # CPU seconds per second of each part over the camera's window (2.0 is all of a 2-core host)
-    page["camera_sent_fps"] = round((s1 - s0) / dt, 2) if dt > 0 else None  # the server's side of the window
-    page["cpu_s_per_s"] = {k: round((c1[k] - c0.get(k, 0.0)) / dt, 3) for k in sorted(c1)} if dt > 0 else {}
-    return page | summarise(
+    figures["cpu_s_per_s"] = (
+        {k: round((c1[k] - c0.get(k, 0.0)) / dt, 3) for k in sorted(c1)} if dt > 0 else {}
+    )
+    return figures | summarise(
         cam["shown"][n0:],
         stamper.asked,
         (t1 - t0) / 1000,
-        Clock((before[0] + after[0]) / 2, max(before[1], after[1]), after[0] - before[0], busy),
+        Clock.of(clock),
         clicks,
         errors,
         cam["misread"],
@@ -418,10 +417,16 @@ def _metrics(cdp: Any) -> dict[str, float]:
 
 @dataclass(frozen=True)
 class Clock:
-    offset_ms: float  # page clock - server clock
-    bound_ms: float  # half the shortest round trip
-    drift_ms: float  # the offset after the camera's window - before
-    busy: tuple[float, float]  # (offset, bound) as measured on the interface's own page
+    offset_ms: float  # page clock - server clock, from the round trip with the shortest time
+    bound_ms: float  # half that round trip
+    samples: int
+    spread_ms: float  # how far the offsets of the five shortest round trips lie apart (a check)
+
+    @classmethod
+    def of(cls, samples: list[tuple[float, float]]) -> Clock:
+        best = sorted(samples, key=lambda s: s[1])
+        near = [o for o, _ in best[:5]]
+        return cls(best[0][0], best[0][1], len(samples), max(near) - min(near))
 
 
 def summarise(
@@ -432,7 +437,6 @@ def summarise(
     clicks: list[dict],
     errors: list[str],
     misread: int = 0,
-    server: dict[str, list[float]] | None = None,
 ) -> dict[str, Any]:
     """The bench's figures from the page's (frame number, shown at, src set at) list, the server's times
     each frame was asked for (s), the page clock's offset, and the timed clicks."""
@@ -465,11 +469,9 @@ def summarise(
         "click_errors": errors,
         "clock_offset_ms": round(clock.offset_ms, 2),
         "clock_offset_bound_ms": round(clock.bound_ms, 2),
-        "clock_drift_ms": round(clock.drift_ms, 2),
-        "clock_offset_busy_page_ms": [round(x, 2) for x in clock.busy],
+        "clock_samples": clock.samples,
+        "clock_spread_ms": round(clock.spread_ms, 2),
     }
-    for key, values in (server or {}).items():
-        out[f"{key}_p50"] = _r(percentile(list(values), 50))
     return out
 
 

@@ -31,7 +31,7 @@ BLANK = np.zeros((120, 160, 3), dtype=np.uint8)  # what the panel shows while no
 TIMED = 300  # frames whose cost is kept (10 s at 30 Hz)
 JPEG_QUALITY = 80  # fixed: a 320x240 frame is ~10-15 kB, decoded by the page in about a millisecond
 
-# (image, frame number, time.time() just before the camera was asked for it) -> the image to send
+# (image, frame number, time.monotonic() just before the camera was asked for it) -> the image to send
 Stamp = Callable[[np.ndarray, int, float], np.ndarray]
 
 
@@ -106,7 +106,7 @@ class CameraPanel:
         view = self._view
         if view.camera is None:
             return
-        asked, t0 = time.time(), time.perf_counter()
+        asked, t0 = time.monotonic(), time.perf_counter()
         img = view.camera()
         if img is not None and img is not self._last:
             t1 = time.perf_counter()

@@ -17,6 +17,7 @@ KINDS = {
     "remote": "palmpick.benchmarks.remote:from_cli",
     "loop": "palmpick.commands.bench_loop:from_cli",
     "perception": "palmpick.benchmarks.perception:from_cli",
+    "interface": "palmpick.benchmarks.interface:from_cli",
 }
 
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import sys
 import threading
 import time
@@ -38,6 +37,7 @@ from palmpick.control.events import EventBus, LoopControl
 from palmpick.control.payloads import JointsCommand, JointsState, ModeChange, PickFinished, Target
 from palmpick.errors import ConfigError
 from palmpick.hmi import readouts, scene3d
+from palmpick.hmi.camera_panel import CameraPanel
 from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
 from palmpick.hmi.keepout_panel import KeepOutPanel
@@ -59,6 +59,7 @@ TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal
 
 RESET_LABEL, CONFIRM_LABEL = "Reset stop", "Confirm reset"
 RESET_CONFIRM_S = 5.0  # the second click must come within this; later, the reset must be asked again
+URGENT_TOPICS = frozenset({"mode", "stop", "safety", "connection"})  # shown at once, not at refresh_hz
 FRUIT_PERIOD_S = 0.2  # a picked fruit's place in the 3D view, 5 times a second (it rides in the jaws)
 ORANGE, GREY, BLUE, RED, GREEN = (240, 140, 20), (120, 120, 120), (40, 110, 220), (220, 30, 30), (40, 170, 60)
 
@@ -70,7 +71,7 @@ class ServeOptions:
     token: str | None = None
     allowed_origins: tuple[str, ...] = ()
     refresh_hz: float = 10.0  # page updates per second (the loop may publish at 60+ Hz)
-    camera_hz: float = 5.0  # the robot camera's refresh; 0: never shown (its renderer is never started)
+    camera_hz: float = 30.0  # the robot camera's refresh; 0: never shown (its renderer is never started)
 
     def __post_init__(self) -> None:
         if isinstance(self.port, bool) or not isinstance(self.port, int) or not 0 <= self.port <= 65535:
@@ -126,6 +127,8 @@ class OperatorInterface:
         self.port = self.server.get_port()
         self._build()
         self._unsubscribe = bus.subscribe(self.state)
+        self._wake = threading.Event()  # a state the operator waits for (a mode, a stop) is shown at once
+        self._unsubscribe_wake = bus.subscribe(self._urgent)
         snap = {}
         try:
             snap = control.snapshot() or {}
@@ -153,6 +156,9 @@ class OperatorInterface:
         s, gui, scene = self.server, self.server.gui, self.server.scene
         gui.configure_theme(control_width="large", dark_mode=False, show_share_button=False)
         scene.set_up_direction("+z")
+        # no shadow maps: without a GPU (swiftshader) they make each 3D frame ~4x dearer, and every camera
+        # frame and readout the page shows waits for the 3D view's frame (docs/interface.md, "Live to the eye")
+        scene.configure_default_lights(cast_shadow=False)
         s.initial_camera.position = (0.15, -1.05, 0.75)
         s.initial_camera.look_at = (0.0, 0.1, 0.1)
 
@@ -193,12 +199,10 @@ class OperatorInterface:
                 self.tap_button = gui.add_button("Double tap (pick)", color="orange", icon="hand-finger")
                 self.tap_button.on_click(lambda _: self._tap())
         # the folder is there whenever a camera may come (a robot connected later may bring one)
-        self.camera_image: Any = None  # viser handles (viser ships no types)
-        self.camera_md: Any = None
+        self.camera: CameraPanel | None = None
         if self.extras.robot.camera is not None or self.extras.connect is not None:
             with gui.add_folder("Robot camera", order=40):
-                self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
-                self.camera_md = gui.add_markdown(self.extras.robot.camera_note)
+                self.camera = CameraPanel(gui, self.extras.robot, self.options.camera_hz, flush=s.flush)
         with gui.add_folder("Data sent / received", order=50, expand_by_default=False):
             gui.add_markdown("**Sent**")
             self.tx_md = gui.add_markdown("(nothing yet)")
@@ -383,23 +387,20 @@ class OperatorInterface:
 
     # -- the robot changes (Communication: Connect / Disconnect) ---------------------------------------
     def robot_changed(self, view: RobotView) -> None:
-        """Show another robot; applied by the refresh thread, which owns the camera (its GL context)."""
+        """Show another robot; applied by the refresh thread (the camera panel's thread swaps the camera)."""
         self._pending_view = view
 
     _pending_view: RobotView | None = None
 
     def _apply_view(self, view: RobotView) -> None:
-        self._close_camera()
+        if self.camera is not None:
+            self.camera.show(view)
         self.extras = replace(self.extras, robot=view)
         for node in self.fruit_nodes.values():
             node.remove()
         if self.basket_node is not None:
             self.basket_node.remove()
         self._add_tree(view)
-        if self.camera_image is not None:
-            if view.camera is None:
-                self.camera_image.image = np.zeros((120, 160, 3), dtype=np.uint8)
-            self.camera_md.content = view.camera_note
         if view.spec:
             self.comm.port_text.value = view.spec
         self.state.forget_arm()  # the old arm's readouts are not the new one's
@@ -427,10 +428,12 @@ class OperatorInterface:
     # -- refresh ---------------------------------------------------------------------------------------
     def _refresh_loop(self) -> None:
         period = 1.0 / self.options.refresh_hz
-        cam_period = 1.0 / self.options.camera_hz if self.options.camera_hz > 0 else math.inf
         seen, next_fruit = -1, 0.0
-        next_cam = 0.0 if cam_period < math.inf else math.inf  # camera_hz 0: the camera is never called
-        while not self._stop.wait(period):
+        while not self._stop.is_set():
+            self._wake.wait(period)
+            self._wake.clear()
+            if self._stop.is_set():
+                break
             try:
                 pending, self._pending_view = self._pending_view, None
                 if pending is not None:
@@ -441,30 +444,14 @@ class OperatorInterface:
                 if view.version != seen:
                     seen = view.version
                     self._render(view)
+                    self.server.flush()  # out now, not at viser's next message window (1/60 s)
                 now = time.monotonic()
                 robot = self.extras.robot
                 if robot.fruit_positions is not None and now >= next_fruit:
                     next_fruit = now + FRUIT_PERIOD_S
                     self._move_fruit(robot.fruit_positions())
-                if robot.camera is not None and self.camera_image is not None and now >= next_cam:
-                    next_cam = now + cam_period
-                    img = robot.camera()
-                    if img is not None:
-                        self.camera_image.image = img
-                    if robot.camera_status is not None:
-                        _show(self.camera_md, robot.camera_status())
             except Exception:  # noqa: BLE001 - the page must keep refreshing whatever one event holds
                 log.exception("page refresh failed")
-        self._close_camera()
-
-    def _close_camera(self) -> None:
-        """In the refresh thread, which called camera(): a GL context is bound to its thread."""
-        close = self.extras.robot.camera_close
-        if close is not None:
-            try:
-                close()
-            except Exception:  # noqa: BLE001 - an old camera that fails to close must not keep the new one out
-                log.exception("closing the camera failed")
 
     def _render(self, view) -> None:
         mode = view.event("mode", ModeChange)
@@ -530,10 +517,18 @@ class OperatorInterface:
             if np.all(np.isfinite(p)) and np.max(np.abs(np.asarray(node.position) - p)) > 1e-3:
                 node.position = tuple(float(x) for x in p)
 
+    def _urgent(self, topic: str, _ts: int, _payload: dict) -> None:
+        if topic in URGENT_TOPICS:
+            self._wake.set()
+
     def close(self) -> None:
         self._stop.set()
+        self._wake.set()
         self._unsubscribe()
+        self._unsubscribe_wake()
         self._thread.join(timeout=2.0)
+        if self.camera is not None:
+            self.camera.close()  # its thread closes the camera it called
         with contextlib.redirect_stdout(sys.stderr):
             self.server.stop()
 

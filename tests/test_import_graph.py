@@ -168,6 +168,7 @@ MAY_IMPORT: dict[str, set[str]] = {
         "config",
         "control",
         "hand",
+        "hmi",  # bench interface: the operator page in a browser
         "link",
         "mapping",
         "perception",

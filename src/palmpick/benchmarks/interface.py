@@ -31,11 +31,14 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from palmpick.config import RobotConfig
+
+if TYPE_CHECKING:
+    from playwright.sync_api import ViewportSize
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +50,7 @@ CHROMIUM_ARGS = (
     "--enable-unsafe-swiftshader",
     "--disable-background-networking",
 )
-VIEWPORT = {"width": 1280, "height": 720}
+VIEWPORT: ViewportSize = {"width": 1280, "height": 720}
 
 BLOCK = 8  # px: one JPEG block per bit, so the compression keeps each block black or white
 MARK = (1, 0, 1, 1)  # the strip starts with these: an image without them is not a stamped frame
@@ -282,7 +285,7 @@ def run(cfg: RobotConfig, options: BenchOptions | None = None) -> dict[str, Any]
     failure: list[BaseException] = []
     try:
         ui = live.interface
-        if ui.camera is None:
+        if ui is None or ui.camera is None:
             raise RuntimeError("bench interface: the page has no camera panel")
         stamper = Stamper()
         ui.camera.stamp = stamper
@@ -354,7 +357,9 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
     dt = m1["Timestamp"] - m0["Timestamp"]
     # the share of the page's main thread that was busy, and in its scripts (Chromium's own counters): a
     # page at 1.0 shows a frame only when the 3D view's software WebGL frame is done
-    figures = {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
+    figures: dict[str, Any] = (
+        {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
+    )
     figures["camera_sent_fps"] = round((s1 - s0) / dt, 2) if dt > 0 else None  # the server's side
     # CPU seconds per second of each part over the camera's window (2.0 is all of a 2-core host)
     figures["cpu_s_per_s"] = (

@@ -34,7 +34,7 @@ import numpy as np
 from palmpick.arm.kinematics import frame_origins
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus, LoopControl
-from palmpick.control.payloads import JointsCommand, JointsState, ModeChange, PickFinished, Target
+from palmpick.control.payloads import JointsCommand, JointsState, ModeChange, Payload, PickFinished, Target
 from palmpick.errors import ConfigError
 from palmpick.hmi import readouts, scene3d
 from palmpick.hmi.camera_panel import CameraPanel
@@ -517,7 +517,7 @@ class OperatorInterface:
             if np.all(np.isfinite(p)) and np.max(np.abs(np.asarray(node.position) - p)) > 1e-3:
                 node.position = tuple(float(x) for x in p)
 
-    def _urgent(self, topic: str, _ts: int, _payload: dict) -> None:
+    def _urgent(self, topic: str, _ts: int, _payload: Payload) -> None:
         if topic in URGENT_TOPICS:
             self._wake.set()
 

@@ -131,6 +131,48 @@ def test_spike_rejector_accepts_a_lasting_jump():
     assert np.all(out[10:13, 0] < 1.0)
 
 
+def test_a_jump_that_passes_after_a_dropped_frame_does_not_carry_the_output_away():
+    """After a dropped frame the allowance grows with dt^2 and a 12 mm jump passes; the next good sample then
+    misses the prediction its velocity made, but meets the one made before it: that jump was the spike, and the
+    output is back on the palm at once (it used to hold the spoilt prediction for three frames, 15-25 mm off)."""
+    dt = 16_667  # 60 fps
+    t = T0 + dt * np.arange(40)
+    t = np.delete(t, 20)  # frame 20 dropped: a 33 ms interval
+    x = np.tile([0.0, 200.0, 0.0], (len(t), 1))
+    y = x.copy()
+    y[20] += (12.0, 0.0, 0.0)  # the first sample after the drop, 12 mm off for one frame
+    f = SpikeRejector()
+    out = np.stack([f.update(int(a), b) for a, b in zip(t, y, strict=True)])
+    assert f.rejected >= 1  # seen and counted, if only at the next sample
+    assert np.max(np.linalg.norm(out[21:] - x[21:], axis=1)) < 0.5
+
+
+@pytest.mark.parametrize("fps", [60.0, 90.0])
+def test_the_default_chain_meets_the_goals_with_the_tracker_artifacts(fps):
+    """The evaluation's own reaches (seeds 0-4) with single-frame jumps, timestamp jitter and dropped frames,
+    at the Leap's two slowest modes, where the allowance after a dropped frame is widest: at rest <= 2 mm/s,
+    lag <= 10 ms, settle p95 <= 1 mm (benchmarks/signal.GOALS), averaged over the five paths as the bench does."""
+    from palmpick.benchmarks.signal import EVAL_SEEDS, GOALS, with_artifacts
+
+    figs = []
+    rejected = 0
+    for seed in EVAL_SEEDS:
+        p = with_artifacts(reach_path(seed, fps=fps), seed)
+        chain = FilterChain()
+        figs.append(figures(p, chain.run(p.t_us, p.measured)))
+        rejected += chain.stages[0].rejected
+    rest = float(np.mean([f.rest_mm_per_s for f in figs]))
+    lag = float(np.mean([f.lag_ms for f in figs]))
+    p95 = float(np.mean([f.settle_p95_mm for f in figs]))
+    print(
+        f"{fps:g} fps: rest {rest:.2f} mm/s, lag {lag:.1f} ms, settle p95 {p95:.2f} mm, {rejected} held back"
+    )
+    assert rejected > 0  # the jumps were there
+    assert rest <= GOALS["filter_rest_mm_per_s_max"]
+    assert lag <= GOALS["filter_lag_ms_max"]
+    assert p95 <= GOALS["filter_settle_p95_mm_max"]
+
+
 # ---- bad input changes nothing -----------------------------------------------------------------------------------
 
 

@@ -30,9 +30,13 @@ STAGE_NAMES = ("spikes", "one_euro", "deadzone", "lwlr")
 
 @dataclass(frozen=True)
 class SpikesConfig:
+    # outliers.py: 8 mm is five times a sample's spread about its prediction at the paper's noise; 1 g bounds
+    # a hand's acceleration (a reach peaks at ~5.4 m/s^2), as the tap detector's own stage; a departure that
+    # lasts longer than two frames is a real displacement and passes two frames late. 3 g let a 10-15 mm jump
+    # through after a dropped frame at 60-90 fps (12 mm of allowance, 24 after a drop).
     max_jump_mm: float = 8.0
-    max_accel_mm_s2: float = 30_000.0
-    max_hold: int = 3
+    max_accel_mm_s2: float = 10_000.0
+    max_hold: int = 2
 
     def __post_init__(self) -> None:
         number(self.max_jump_mm, "filter.spikes.max_jump_mm", lo=0.0, lo_open=True)

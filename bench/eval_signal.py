@@ -72,9 +72,10 @@ def trigger_table(r: dict) -> str:
     ]
     for name, t in r["trigger_scenarios"].items():
         rows.append(_trow(f"tap operator, {name}", t))
+    gaps = "/".join(k.removesuffix("s") for k in r["trigger_real"].get("spliced_double_tap", {})) or "?"
     for name, t in r["trigger_real_double_tap"].items():
         if isinstance(t, dict) and "double_taps" in t:
-            rows.append(_trow(f"real double tap (finger-tap-54fps spliced 0.2/0.3/0.4 s), {name}", t))
+            rows.append(_trow(f"real double tap (finger-tap-54fps spliced {gaps} s), {name}", t))
     op = r.get("trigger_operator", {})
     rows.append(_trow("SyntheticOperator (its own taps), 54/110 fps", op))
     real = r["trigger_real"]

@@ -133,3 +133,26 @@ def test_fingertip_spikes_on_one_real_tap_make_no_double_tap():
         if picks:
             false.append(i)
     assert false == []
+
+
+def test_the_real_double_tap_with_timestamp_jitter_picks_once_at_every_human_gap():
+    """The real double tap spliced at each of the operator ranges' gaps (up to Table 4's longest, 367 ms),
+    with each timestamp off by up to +-15 % of an interval and 10 % of the frames dropped, five seeded
+    placements: every one picks exactly once, after its second lowest point. (A 0.4 s splice, slower than any
+    double tap of Table 4, sat on the detector's 0.40 s window, and jitter pushed one placement past it.)"""
+    from palmpick.benchmarks.operator_ranges import RANGES
+    from palmpick.benchmarks.tracker_artifacts import jitter
+
+    recording = list(read_recording(data_file(FINGER_TAP)))
+    lat = []
+    for gap in RANGES.splice_gaps_s:
+        frames, low1, low2 = splice_double_tap(recording, gap)
+        for k in range(5):
+            jittered = jitter(frames, [(low1, low2)], np.random.default_rng(70_000 + k))
+            assert len(jittered) < len(frames)  # frames were dropped
+            picks, _ = run(jittered)
+            assert len(picks) == 1, (gap, k)
+            lat.append((picks[0].timestamp_us - low2) / 1e3)
+    print("latencies (ms):", lat)
+    assert all(0 <= v <= 300 for v in lat)
+    assert np.median(lat) <= 60

@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import importlib.util
+import math
 
+import numpy as np
 import pytest
 
 from palmpick.benchmarks.signal import operator_trigger, synthetic_trigger
@@ -93,3 +95,23 @@ def test_single_frame_jumps_inside_every_double_tap_miss_none(config, artifact, 
     assert r["detected"] == 10 and r["false_picks"] == 0
     assert r["latency_ms_median"] <= 60
     assert r["rejected_per_min"] > 0  # the jumps were there and were counted
+
+
+@pytest.mark.parametrize("noise", ["paper", "recorded"])
+def test_the_operators_truth_holds_its_sway_not_its_tremor_or_noise(noise):
+    """The filter figures on the SyntheticOperator score against the palm the arm should follow: its planned
+    path plus its postural sway (a slow wander of several mm: the hand really moving). What is left between
+    measured and truth is the tremor (0.1 mm at 8-12 Hz) and the sensor's noise (0.08-0.1 mm): a tenth of a
+    millimetre or so, where the sway alone is 0.5-6.5 mm per axis."""
+    from palmpick.benchmarks.signal import operator_path
+    from palmpick.hand.sources.synthetic import NOISE_PROFILES
+    from palmpick.signal.metrics import rest_path_per_s
+
+    p = operator_path(0, noise)
+    residual = (p.measured - p.truth).std(axis=0)
+    resting = ~p.reaching & np.isfinite(p.rest_age_s)
+    sway_path = rest_path_per_s(p.t_us, p.truth, resting)
+    print(f"{noise}: residual std {np.round(residual, 3)} mm, the truth's path at rest {sway_path:.1f} mm/s")
+    prof = NOISE_PROFILES[noise]
+    assert np.all(residual <= 2.0 * math.hypot(prof.tremor_mm / math.sqrt(2.0), prof.sensor_mm))
+    assert sway_path > 3.0  # the truth at rest is not still: the sway is in it

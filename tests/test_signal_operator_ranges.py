@@ -55,3 +55,9 @@ def test_drawn_double_taps_last_as_long_as_table_4s():
     # the gaps follow from the durations: 0.14-0.21 s, not the detector's 0.08-0.40 s window
     print(f"gaps {gaps.min():.3f}-{gaps.max():.3f} s, down {min(d['down_s'] for d in draws):.3f} s")
     assert 0.13 <= gaps.min() and gaps.max() <= 0.22
+
+
+def test_the_real_double_tap_is_spliced_no_slower_than_table_4s_longest():
+    # its two lowest points lie inside the gesture, which took at most 367 ms (Table 4)
+    assert max(RANGES.splice_gaps_s) <= max(TABLE4_DOUBLE_TAP_MS) / 1e3
+    assert min(RANGES.splice_gaps_s) > 0

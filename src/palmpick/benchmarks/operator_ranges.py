@@ -15,6 +15,9 @@ inside the detector's own limits can only confirm them. Each range says where it
   the middle);
 - the pause between the first tap's return and the second's descent: the recording holds no double tap, so
   this one is a modelling choice, 0-40 ms, and is labelled so;
+- the gaps at which the real double tap is spliced (signal/splice.py): its two lowest points lie inside the
+  gesture, so no further apart than Table 4's longest double tap, 367 ms; 0.2, 0.3 and 0.367 s. (A 0.4 s
+  splice is a slower gesture than any of the paper's 20: not a double tap by the human data.)
 - Leap's own KeyTap defaults (../shared/reference/leap-and-filters.md: 50 mm/s min down speed, 3 mm min
   distance over 0.1 s) bound what the old service called a tap: every tap here is far above them.
 
@@ -56,6 +59,9 @@ class OperatorRanges:
     frame_rates: tuple[float, ...] = (60.0, 90.0, 115.0, 200.0)  # the Leap's tracking modes
     loss_ms: tuple[float, float] = (30.0, 100.0)
     roll_deg: float = 20.0  # wrist roll during a tap, +-
+    # the real double tap's splice gaps (s): up to Table 4's longest double tap, inside which both lowest
+    # points lie
+    splice_gaps_s: tuple[float, ...] = (0.2, 0.3, max(TABLE4_DOUBLE_TAP_MS) / 1e3)
 
 
 RANGES = OperatorRanges()

@@ -132,21 +132,32 @@ def filter_goals(figs: dict[str, float]) -> dict[str, bool]:
     }
 
 
-def operator_path(seed: int, noise: str = "paper", rate_hz: float = 110.0):
+def operator_path(seed: int, noise: str = "paper", rate_hz: float = 110.0) -> LabelledPath:
     """A LabelledPath from the hand engineer's SyntheticOperator: 10 reaches (with corrective sub-movements)
-    and dwells, its measured palm against its noise-free truth."""
+    and dwells, its measured palm against the palm the arm should follow.
+
+    That truth is the operator's planned path plus its postural sway (hand/sources/synthetic/noise.py: a slow
+    Ornstein-Uhlenbeck wander, 0.4-0.8 s time constant, smoothed by the hand's mass): the sway is the hand
+    really moving, a few mm over a second, and an arm steered by the hand follows it as it follows a reach.
+    The physiological tremor (8-12 Hz, 0.1 mm) and the sensor's noise are not the hand going anywhere; they
+    are what the filter must remove. The sway is read from the operator's noise state after each frame."""
     from palmpick.hand.sources.synthetic.operator import SyntheticOperator
-    from palmpick.signal.paths import LabelledPath
 
     op = SyntheticOperator(seed=seed, noise=noise, rate_hz=rate_hz)
     rng = np.random.default_rng(1000 + seed)
-    frames = list(op.dwell(1.5))
+    frames, sway = [], []
+
+    def take(gen) -> None:
+        for f in gen:
+            frames.append(f)
+            sway.append(np.array(op.noise.smooth, dtype=float))
+
+    take(op.dwell(1.5))
     for _ in range(10):
-        target = (rng.uniform(-90, 90), rng.uniform(130, 270), rng.uniform(-55, 55))
-        frames += list(op.reach(target))
-        frames += list(op.dwell(rng.uniform(1.0, 2.0)))
+        take(op.reach((rng.uniform(-90, 90), rng.uniform(130, 270), rng.uniform(-55, 55))))
+        take(op.dwell(rng.uniform(1.0, 2.0)))
     t = np.array([x.timestamp_us for x in op.truth], dtype=np.int64)
-    truth = np.array([x.palm_mm for x in op.truth], dtype=float)
+    truth = np.array([x.palm_mm for x in op.truth], dtype=float) + np.asarray(sway)
     reaching = np.array([x.phase == "reach" for x in op.truth])
     measured = np.array([f.hands[0].palm_position for f in frames], dtype=float)
     age = np.full(len(t), np.inf)
@@ -335,8 +346,9 @@ def trigger_scenarios(config: RobotConfig, sessions: int = 10) -> dict[str, Any]
 
 
 def real_double_tap(config: RobotConfig, placements: int = 10) -> dict[str, Any]:
-    """finger-tap-54fps's two real taps spliced 0.2, 0.3 and 0.4 s apart: clean, then with each artifact
-    injected at `placements` seeded places (the recording's own 54 fps: no frame-rate scenario here)."""
+    """finger-tap-54fps's two real taps spliced RANGES.splice_gaps_s apart (0.2, 0.3, 0.367 s: up to Table 4's
+    longest double tap): clean, then with each artifact injected at `placements` seeded places (the
+    recording's own 54 fps: no frame-rate scenario here)."""
     from palmpick.hand.sources.replay import read_recording
     from palmpick.signal.splice import splice_double_tap
 
@@ -344,7 +356,7 @@ def real_double_tap(config: RobotConfig, placements: int = 10) -> dict[str, Any]
     if not path.is_file():
         return {"error": f"missing {path}"}
     frames = list(read_recording(path))
-    spliced = [splice_double_tap(frames, gap) for gap in (0.2, 0.3, 0.4)]
+    spliced = [splice_double_tap(frames, gap) for gap in RANGES.splice_gaps_s]
     out: dict[str, Any] = {}
     clean = Tally()
     for sp, _low1, low2 in spliced:
@@ -388,10 +400,10 @@ def real_trigger(config: RobotConfig) -> dict[str, Any]:
         }
     frames = list(read_recording(root / "leapjs-plugins/decoded/finger-tap-54fps.json"))
     spliced = {}
-    for gap in (0.2, 0.3, 0.4):
+    for gap in RANGES.splice_gaps_s:
         sp, _, low2 = splice_double_tap(frames, gap)
         _, picks, _ = _run_trigger(sp, config.trigger)
-        spliced[f"{gap:.1f}s"] = {
+        spliced[f"{gap:g}s"] = {
             "picks": len(picks),
             "latency_ms": round((picks[0].timestamp_us - low2) / 1e3, 1) if picks else None,
         }

@@ -1,6 +1,10 @@
 """The filter figures (docs/results.md, Signal), measured on a filtered palm against its noise-free path (Leap mm).
 
-- rest path length per second: how far the output wanders while the true palm is still (after `settle_s`);
+- rest path length per second: how much further the output travels than the true palm while the palm rests
+  (after `settle_s`): the output's path per second less the truth's over the same samples, which for a palm
+  held still is the output's own path. A resting hand still sways (a slow wander of a few mm,
+  hand/sources/synthetic/noise.py) and the arm may follow that as it follows a reach; what it must not do is
+  travel where the hand did not (jitter). Following the sway closely enough is the settle error's part;
 - lag: the shift of the true path that best explains the output during reaches (least squares over shifts
   in 1 ms steps);
 - settle error: the mean distance output-truth at rest once `settle_s` has passed since the reach ended, and
@@ -63,7 +67,8 @@ def figures(path: LabelledPath, out: np.ndarray, settle_s: float = 0.5) -> Filte
     lag, rms = best_lag(path.t_us, path.truth, out, path.reaching)
     err = np.linalg.norm(out - path.truth, axis=1)
     return FilterFigures(
-        rest_mm_per_s=rest_path_per_s(path.t_us, out, settled),
+        rest_mm_per_s=rest_path_per_s(path.t_us, out, settled)
+        - rest_path_per_s(path.t_us, path.truth, settled),
         lag_ms=lag,
         settle_error_mm=float(err[settled].mean()),
         reach_rms_mm=rms,

@@ -138,8 +138,11 @@ def test_fingertip_spikes_on_one_real_tap_make_no_double_tap():
 def test_the_real_double_tap_with_timestamp_jitter_picks_once_at_every_human_gap():
     """The real double tap spliced at each of the operator ranges' gaps (up to Table 4's longest, 367 ms),
     with each timestamp off by up to +-15 % of an interval and 10 % of the frames dropped, five seeded
-    placements: every one picks exactly once, after its second lowest point. (A 0.4 s splice, slower than any
-    double tap of Table 4, sat on the detector's 0.40 s window, and jitter pushed one placement past it.)"""
+    placements: every one picks exactly once, on the tapping finger's pair, within 100 ms of its second lowest
+    point. (A 0.4 s splice, slower than any double tap of Table 4, sat on the detector's 0.40 s window, and
+    jitter pushed one placement past it. At 0.2 s the middle finger comes back only to ~25 mm of its 42 mm
+    between the strokes; measured from there the second stroke was over 3x shallower in two placements and
+    the pick waited 270 ms for the ring finger's pair.)"""
     from palmpick.benchmarks.operator_ranges import RANGES
     from palmpick.benchmarks.tracker_artifacts import jitter
 
@@ -152,7 +155,8 @@ def test_the_real_double_tap_with_timestamp_jitter_picks_once_at_every_human_gap
             assert len(jittered) < len(frames)  # frames were dropped
             picks, _ = run(jittered)
             assert len(picks) == 1, (gap, k)
+            assert "middle" in picks[0].fingers, (gap, k, picks[0].fingers)
             lat.append((picks[0].timestamp_us - low2) / 1e3)
     print("latencies (ms):", lat)
-    assert all(0 <= v <= 300 for v in lat)
+    assert all(0 <= v <= 100 for v in lat)
     assert np.median(lat) <= 60

@@ -44,9 +44,11 @@ false ones in ../shared/data/leap), so palmpick finds taps itself:
   index, middle, ring and pinky bottom out in turn over 0.36 s. A finger already in a tap that dips again
   starts a new tap.
 - A double tap is two taps of one hand that share a finger whose two lowest points lie `min_gap_s` ..
-  `window_s` apart, the deeper at most `max_depth_ratio` (3) times the shallower: a double tap repeats one
-  stroke (the real taps: 41.8 and 34.5 mm), while an 8 mm flicker of noise beside a real 35 mm tap of a
-  following finger made a false pick at 60 fps. A tap is used by at most one double tap.
+  `window_s` apart, the deeper at most `max_depth_ratio` (3) times the shallower, both measured below the
+  lower of the finger's two rests: a double tap repeats one stroke (the real taps: 41.8 and 34.5 mm), while
+  an 8 mm flicker of noise beside a real 35 mm tap of a following finger made a false pick at 60 fps; and in
+  a quick double tap the finger need not come all the way back between the strokes, so the second is not
+  measured from where it turned. A tap is used by at most one double tap.
 - A frame whose timestamp does not advance, or with a non-finite palm or fingertip, raises SignalError and
   changes nothing.
 
@@ -97,7 +99,8 @@ class TapConfig:
     tip_spike_gap_s: float = 0.04
     palm_gate_median: int = 5  # odd; 1 = the plain maximum
     level_span_s: float = 0.02  # a tap's depth between medians over this span (see _finger_tap)
-    max_depth_ratio: float = 3.0  # the deeper tap of a double tap at most this many times the shallower
+    # the deeper stroke of a double tap at most this many times the shallower, below the lower rest
+    max_depth_ratio: float = 3.0
 
     def __post_init__(self) -> None:
         f = "trigger.tap."
@@ -143,6 +146,9 @@ class Tap:
     t_detect_us: int  # the frame at which the tap was recognised
     depth_mm: float
     used: bool = False
+    # finger -> (its rest level, its lowest point's level) in dip mm: a double tap compares one finger's two
+    # strokes against a common rest (_alike)
+    levels: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def fingers(self) -> set[str]:
@@ -476,6 +482,7 @@ class TapDetector:
             t_onset_us=int(ts[onset]),
             t_detect_us=int(t),
             depth_mm=float(depth),
+            levels={key[1]: (float(base), float(peak))},
         )
 
     def _merge(self, hk: str, tap: Tap) -> Tap | None:
@@ -490,11 +497,24 @@ class TapDetector:
             if near and span <= 2 * g and not (tap.fingers & prev.fingers):
                 prev.lows_us.update(tap.lows_us)
                 prev.depth_mm = max(prev.depth_mm, tap.depth_mm)
+                prev.levels.update(tap.levels)
                 return prev
         taps.append(tap)
         keep = int((self.cfg.window_s + self.cfg.group_s) * 1e6)
         self._taps[hk] = [x for x in taps if tap.t_low_us - x.t_low_us <= keep]
         return None
+
+    def _alike(self, a: tuple[float, float] | None, b: tuple[float, float] | None) -> bool:
+        """A double tap repeats one stroke: its finger's two lowest points lie within `max_depth_ratio` of
+        each other in depth below the lower of the two rests. Not each below its own: in a quick double tap the
+        finger need not come all the way back between the strokes (the real taps spliced 0.2 s apart return
+        to ~25 mm of their 42 mm), and the second then measured 12-17 mm from where it turned, three times
+        shallower, while an 8 mm flicker of noise beside a real 35 mm tap still stands alone."""
+        if a is None or b is None:
+            return True
+        rest = min(a[0], b[0])
+        da, db = a[1] - rest, b[1] - rest
+        return max(da, db) <= self.cfg.max_depth_ratio * min(da, db)
 
     def _double(self, hk: str, second: Tap, t: int) -> DoubleTap | None:
         cfg = self.cfg
@@ -503,15 +523,13 @@ class TapDetector:
         for first in self._taps.get(hk, []):
             if first is second or first.used:
                 continue
-            if max(first.depth_mm, second.depth_mm) > cfg.max_depth_ratio * min(
-                first.depth_mm, second.depth_mm
-            ):
-                continue  # a double tap repeats one stroke: not a noise-deep flicker beside a real tap
             # the two lowest points of the same finger, one in each tap, must lie min_gap_s..window_s apart
+            # and be alike in depth
             common = {
                 f
                 for f in first.fingers & second.fingers
                 if cfg.min_gap_s <= (second.lows_us[f] - first.lows_us[f]) * 1e-6 <= cfg.window_s
+                and self._alike(first.levels.get(f), second.levels.get(f))
             }
             if common:
                 first.used = second.used = True

@@ -135,8 +135,21 @@ def main() -> int:
     out += [filter_table(r["filter"][key], f"reach_path(), paper noise, {key} (every row)"), ""]
     op = r.get("filter_operator", {})
     if "error" not in op:
+        met = r.get("filter_operator_goals_met", {})
         for noise, figs in op.items():
-            out += [filter_table(figs, f"SyntheticOperator, noise profile '{noise}', 110 fps"), ""]
+            ok = met.get(noise)
+            goals = (
+                " (palmpick's chain meets rest / lag / p95: "
+                + " / ".join("yes" if v else "no" for v in ok.values())
+                + ")"
+                if ok
+                else ""
+            )
+            title = (
+                f"SyntheticOperator, noise profile '{noise}', 110 fps; truth = planned path + postural sway, "
+                f"at rest = the output's path beyond the truth's{goals}"
+            )
+            out += [filter_table(figs, title), ""]
     still = r.get("filter_real_still", {})
     if still and "error" not in still:
         names = list(next(iter(still.values())))

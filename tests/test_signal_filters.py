@@ -279,5 +279,6 @@ def test_filter_config_errors_name_the_field(raw, field):
 def test_filter_config_from_the_paper_toml(config):
     assert config.filter.stages == ("spikes", "one_euro", "deadzone")
     assert config.filter.deadzone.widths_mm == (2.0, 1.9, 1.4)
-    assert config.filter.one_euro == OneEuroConfig(1.0, 0.05, 1.0)
+    assert config.filter.one_euro == OneEuroConfig(0.2, 0.08, 1.0)
+    assert config.filter.one_euro == OneEuroConfig()  # the dataclass defaults are the tuned values too
     assert config.filter.lwlr.window == 11 and config.filter.lwlr.centred

@@ -4,8 +4,8 @@ recordings.
 
 Filters are measured on reach_path() data (palmpick.signal.paths: minimum-jerk reaches and rests with the
 paper's noise level) against the noise-free path, at the Leap's frame rates, clean and with the tracker's
-artifacts (single-frame jumps of the palm, timestamp jitter and dropped frames); and at rest on the
-SyntheticOperator's noise profiles. The trigger is scored on tap_operator sessions whose human numbers come
+artifacts (single-frame jumps of the palm, timestamp jitter and dropped frames); and on the
+SyntheticOperator's two noise profiles, against its planned path plus its postural sway (operator_path). The trigger is scored on tap_operator sessions whose human numbers come
 from benchmarks/operator_ranges.py (never from the detector's config), at 60, 90, 115 and 200 fps, clean and
 with each artifact of benchmarks/tracker_artifacts.py; on every real recording in ../shared/data/leap (none
 holds a double tap: any pick is false); and on the real double tap spliced from finger-tap-54fps's two real
@@ -484,6 +484,7 @@ def run(config: RobotConfig, quick: bool = False) -> dict[str, Any]:
                 config.filter, seeds, fps=fps, artifacts=art
             )
     palmpick_row = next(iter(filter_variants(config.filter)))
+    op = operator_filter_figures(config.filter, seeds=1 if quick else 3)
     scenarios = trigger_scenarios(config, sessions=2 if quick else 5)
     real_dt = real_double_tap(config, placements=3 if quick else 5)
     real = real_trigger(config)
@@ -491,7 +492,10 @@ def run(config: RobotConfig, quick: bool = False) -> dict[str, Any]:
         "goals": GOALS,
         "filter": filt,
         "filter_goals_met": {k: filter_goals(v[palmpick_row]) for k, v in filt.items()},
-        "filter_operator": operator_filter_figures(config.filter, seeds=1 if quick else 3),
+        "filter_operator": op,
+        "filter_operator_goals_met": {
+            k: filter_goals(v[palmpick_row]) for k, v in op.items() if isinstance(v, dict)
+        },
         "filter_real_still": real_hover(config.filter),
         "trigger_scenarios": scenarios,
         "trigger_real_double_tap": real_dt,

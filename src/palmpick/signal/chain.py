@@ -46,11 +46,12 @@ class SpikesConfig:
 
 @dataclass(frozen=True)
 class OneEuroConfig:
-    # Casiez's defaults (1 Hz, d_cutoff 1 Hz) with beta tuned by bench/tune_signal.py (24 candidates of min
-    # cutoff x beta, reach_path() seeds 100-104 at 60 and 115 fps with the tracker's artifacts; bench signal
-    # scores seeds 0-4): beta = 0.05 s/mm brings the reach lag from ~135 ms (beta 0) to ~11-12 ms.
-    min_cutoff_hz: float = 1.0
-    beta: float = 0.05
+    # bench/tune_signal.py's choice of 48 candidates (min cutoff x beta x derivative cutoff), tuned on
+    # reach_path() seeds 100-104 with the tracker's artifacts at the worst of 60/90/115/200 fps (bench signal
+    # scores seeds 0-4). Casiez's defaults are 1 Hz, beta 0, d_cutoff 1 Hz: a still hand needs the low cutoff
+    # (0.2 Hz), a reach the cutoff opened by beta 0.08 s/mm (~10 ms of lag at 60 fps, ~135 ms at beta 0).
+    min_cutoff_hz: float = 0.2
+    beta: float = 0.08
     d_cutoff_hz: float = 1.0
 
     def __post_init__(self) -> None:

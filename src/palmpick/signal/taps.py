@@ -86,8 +86,8 @@ class TapConfig:
     window_s: float = 0.40
     min_gap_s: float = 0.08
     # the detector's own outlier stage: a palm within 8 mm of its constant-velocity prediction plus
-    # 0.5 a dt^2 at 1 g is a hand's palm. 1 g, not the filter's 3 g: a reach's peak is ~5.8 A / T^2, 5.4 m/s^2
-    # for 150 mm in 0.4 s, and at 3 g a frame the tracker dropped (36 ms) lets a 20 mm jump through (19 mm of
+    # 0.5 a dt^2 at 1 g is a hand's palm (as in the filter's spike stage). 1 g, not 3 g: a reach's peak is
+    # ~5.8 A / T^2, 5.4 m/s^2 for 150 mm in 0.4 s, and at 3 g a frame the tracker dropped (36 ms) lets a 20 mm jump through (19 mm of
     # allowance) and its velocity then rejects the good frames after it. In ../shared/data/leap 1 g rejects
     # no more than 3 frames of any recording beyond the glitches 3 g rejects (docs/hand-input.md).
     outlier_jump_mm: float = 8.0

@@ -50,9 +50,9 @@ TUNE_SEEDS = tuple(range(100, 105))
 # a pick belongs to a double tap when it comes at most 50 ms before its second lowest point (a pick on a
 # deep tap's way up may come a frame early of the labelled low) and at most 300 ms after
 MATCH_BEFORE_US, MATCH_AFTER_US = 50_000, 300_000
-# bench/tune_signal.py's choice for the paper's centred LWLR (24 candidates over window x tau, TUNE_SEEDS,
-# 60 and 115 fps with the artifacts), the same budget One Euro had
-TUNED_LWLR = LWLRConfig(window=11, tau_s=0.05, centred=True)
+# bench/tune_signal.py's choice for the paper's centred LWLR (48 candidates over window x tau, TUNE_SEEDS,
+# the worst of 60/90/115/200 fps with the artifacts), the same budget One Euro had
+TUNED_LWLR = LWLRConfig(window=15, tau_s=0.12, centred=True)
 
 DEFAULT_LEAP_DATA = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "leap"
 

@@ -72,9 +72,10 @@ def trigger_table(r: dict) -> str:
     ]
     for name, t in r["trigger_scenarios"].items():
         rows.append(_trow(f"tap operator, {name}", t))
+    gaps = "/".join(k.removesuffix("s") for k in r["trigger_real"].get("spliced_double_tap", {})) or "?"
     for name, t in r["trigger_real_double_tap"].items():
         if isinstance(t, dict) and "double_taps" in t:
-            rows.append(_trow(f"real double tap (finger-tap-54fps spliced 0.2/0.3/0.4 s), {name}", t))
+            rows.append(_trow(f"real double tap (finger-tap-54fps spliced {gaps} s), {name}", t))
     op = r.get("trigger_operator", {})
     rows.append(_trow("SyntheticOperator (its own taps), 54/110 fps", op))
     real = r["trigger_real"]
@@ -134,8 +135,21 @@ def main() -> int:
     out += [filter_table(r["filter"][key], f"reach_path(), paper noise, {key} (every row)"), ""]
     op = r.get("filter_operator", {})
     if "error" not in op:
+        met = r.get("filter_operator_goals_met", {})
         for noise, figs in op.items():
-            out += [filter_table(figs, f"SyntheticOperator, noise profile '{noise}', 110 fps"), ""]
+            ok = met.get(noise)
+            goals = (
+                " (palmpick's chain meets rest / lag / p95: "
+                + " / ".join("yes" if v else "no" for v in ok.values())
+                + ")"
+                if ok
+                else ""
+            )
+            title = (
+                f"SyntheticOperator, noise profile '{noise}', 110 fps; truth = planned path + postural sway, "
+                f"at rest = the output's path beyond the truth's{goals}"
+            )
+            out += [filter_table(figs, title), ""]
     still = r.get("filter_real_still", {})
     if still and "error" not in still:
         names = list(next(iter(still.values())))

@@ -4,8 +4,8 @@ recordings.
 
 Filters are measured on reach_path() data (palmpick.signal.paths: minimum-jerk reaches and rests with the
 paper's noise level) against the noise-free path, at the Leap's frame rates, clean and with the tracker's
-artifacts (single-frame jumps of the palm, timestamp jitter and dropped frames); and at rest on the
-SyntheticOperator's noise profiles. The trigger is scored on tap_operator sessions whose human numbers come
+artifacts (single-frame jumps of the palm, timestamp jitter and dropped frames); and on the
+SyntheticOperator's two noise profiles, against its planned path plus its postural sway (operator_path). The trigger is scored on tap_operator sessions whose human numbers come
 from benchmarks/operator_ranges.py (never from the detector's config), at 60, 90, 115 and 200 fps, clean and
 with each artifact of benchmarks/tracker_artifacts.py; on every real recording in ../shared/data/leap (none
 holds a double tap: any pick is false); and on the real double tap spliced from finger-tap-54fps's two real
@@ -50,9 +50,9 @@ TUNE_SEEDS = tuple(range(100, 105))
 # a pick belongs to a double tap when it comes at most 50 ms before its second lowest point (a pick on a
 # deep tap's way up may come a frame early of the labelled low) and at most 300 ms after
 MATCH_BEFORE_US, MATCH_AFTER_US = 50_000, 300_000
-# bench/tune_signal.py's choice for the paper's centred LWLR (24 candidates over window x tau, TUNE_SEEDS,
-# 60 and 115 fps with the artifacts), the same budget One Euro had
-TUNED_LWLR = LWLRConfig(window=11, tau_s=0.05, centred=True)
+# bench/tune_signal.py's choice for the paper's centred LWLR (48 candidates over window x tau, TUNE_SEEDS,
+# the worst of 60/90/115/200 fps with the artifacts), the same budget One Euro had
+TUNED_LWLR = LWLRConfig(window=15, tau_s=0.12, centred=True)
 
 DEFAULT_LEAP_DATA = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "leap"
 
@@ -132,21 +132,32 @@ def filter_goals(figs: dict[str, float]) -> dict[str, bool]:
     }
 
 
-def operator_path(seed: int, noise: str = "paper", rate_hz: float = 110.0):
+def operator_path(seed: int, noise: str = "paper", rate_hz: float = 110.0) -> LabelledPath:
     """A LabelledPath from the hand engineer's SyntheticOperator: 10 reaches (with corrective sub-movements)
-    and dwells, its measured palm against its noise-free truth."""
+    and dwells, its measured palm against the palm the arm should follow.
+
+    That truth is the operator's planned path plus its postural sway (hand/sources/synthetic/noise.py: a slow
+    Ornstein-Uhlenbeck wander, 0.4-0.8 s time constant, smoothed by the hand's mass): the sway is the hand
+    really moving, a few mm over a second, and an arm steered by the hand follows it as it follows a reach.
+    The physiological tremor (8-12 Hz, 0.1 mm) and the sensor's noise are not the hand going anywhere; they
+    are what the filter must remove. The sway is read from the operator's noise state after each frame."""
     from palmpick.hand.sources.synthetic.operator import SyntheticOperator
-    from palmpick.signal.paths import LabelledPath
 
     op = SyntheticOperator(seed=seed, noise=noise, rate_hz=rate_hz)
     rng = np.random.default_rng(1000 + seed)
-    frames = list(op.dwell(1.5))
+    frames, sway = [], []
+
+    def take(gen) -> None:
+        for f in gen:
+            frames.append(f)
+            sway.append(np.array(op.noise.smooth, dtype=float))
+
+    take(op.dwell(1.5))
     for _ in range(10):
-        target = (rng.uniform(-90, 90), rng.uniform(130, 270), rng.uniform(-55, 55))
-        frames += list(op.reach(target))
-        frames += list(op.dwell(rng.uniform(1.0, 2.0)))
+        take(op.reach((rng.uniform(-90, 90), rng.uniform(130, 270), rng.uniform(-55, 55))))
+        take(op.dwell(rng.uniform(1.0, 2.0)))
     t = np.array([x.timestamp_us for x in op.truth], dtype=np.int64)
-    truth = np.array([x.palm_mm for x in op.truth], dtype=float)
+    truth = np.array([x.palm_mm for x in op.truth], dtype=float) + np.asarray(sway)
     reaching = np.array([x.phase == "reach" for x in op.truth])
     measured = np.array([f.hands[0].palm_position for f in frames], dtype=float)
     age = np.full(len(t), np.inf)
@@ -335,8 +346,9 @@ def trigger_scenarios(config: RobotConfig, sessions: int = 10) -> dict[str, Any]
 
 
 def real_double_tap(config: RobotConfig, placements: int = 10) -> dict[str, Any]:
-    """finger-tap-54fps's two real taps spliced 0.2, 0.3 and 0.4 s apart: clean, then with each artifact
-    injected at `placements` seeded places (the recording's own 54 fps: no frame-rate scenario here)."""
+    """finger-tap-54fps's two real taps spliced RANGES.splice_gaps_s apart (0.2, 0.3, 0.367 s: up to Table 4's
+    longest double tap): clean, then with each artifact injected at `placements` seeded places (the
+    recording's own 54 fps: no frame-rate scenario here)."""
     from palmpick.hand.sources.replay import read_recording
     from palmpick.signal.splice import splice_double_tap
 
@@ -344,7 +356,7 @@ def real_double_tap(config: RobotConfig, placements: int = 10) -> dict[str, Any]
     if not path.is_file():
         return {"error": f"missing {path}"}
     frames = list(read_recording(path))
-    spliced = [splice_double_tap(frames, gap) for gap in (0.2, 0.3, 0.4)]
+    spliced = [splice_double_tap(frames, gap) for gap in RANGES.splice_gaps_s]
     out: dict[str, Any] = {}
     clean = Tally()
     for sp, _low1, low2 in spliced:
@@ -388,10 +400,10 @@ def real_trigger(config: RobotConfig) -> dict[str, Any]:
         }
     frames = list(read_recording(root / "leapjs-plugins/decoded/finger-tap-54fps.json"))
     spliced = {}
-    for gap in (0.2, 0.3, 0.4):
+    for gap in RANGES.splice_gaps_s:
         sp, _, low2 = splice_double_tap(frames, gap)
         _, picks, _ = _run_trigger(sp, config.trigger)
-        spliced[f"{gap:.1f}s"] = {
+        spliced[f"{gap:g}s"] = {
             "picks": len(picks),
             "latency_ms": round((picks[0].timestamp_us - low2) / 1e3, 1) if picks else None,
         }
@@ -472,6 +484,7 @@ def run(config: RobotConfig, quick: bool = False) -> dict[str, Any]:
                 config.filter, seeds, fps=fps, artifacts=art
             )
     palmpick_row = next(iter(filter_variants(config.filter)))
+    op = operator_filter_figures(config.filter, seeds=1 if quick else 3)
     scenarios = trigger_scenarios(config, sessions=2 if quick else 5)
     real_dt = real_double_tap(config, placements=3 if quick else 5)
     real = real_trigger(config)
@@ -479,7 +492,10 @@ def run(config: RobotConfig, quick: bool = False) -> dict[str, Any]:
         "goals": GOALS,
         "filter": filt,
         "filter_goals_met": {k: filter_goals(v[palmpick_row]) for k, v in filt.items()},
-        "filter_operator": operator_filter_figures(config.filter, seeds=1 if quick else 3),
+        "filter_operator": op,
+        "filter_operator_goals_met": {
+            k: filter_goals(v[palmpick_row]) for k, v in op.items() if isinstance(v, dict)
+        },
         "filter_real_still": real_hover(config.filter),
         "trigger_scenarios": scenarios,
         "trigger_real_double_tap": real_dt,

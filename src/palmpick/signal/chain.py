@@ -31,9 +31,13 @@ STAGE_NAMES = ("spikes", "one_euro", "deadzone", "lwlr")
 
 @dataclass(frozen=True)
 class SpikesConfig:
+    # outliers.py: 8 mm is five times a sample's spread about its prediction at the paper's noise; 1 g bounds
+    # a hand's acceleration (a reach peaks at ~5.4 m/s^2), as the tap detector's own stage; a departure that
+    # lasts longer than two frames is a real displacement and passes two frames late. 3 g let a 10-15 mm jump
+    # through after a dropped frame at 60-90 fps (12 mm of allowance, 24 after a drop).
     max_jump_mm: float = 8.0
-    max_accel_mm_s2: float = 30_000.0
-    max_hold: int = 3
+    max_accel_mm_s2: float = 10_000.0
+    max_hold: int = 2
 
     def __post_init__(self) -> None:
         number(self.max_jump_mm, "filter.spikes.max_jump_mm", lo=0.0, lo_open=True)
@@ -43,11 +47,12 @@ class SpikesConfig:
 
 @dataclass(frozen=True)
 class OneEuroConfig:
-    # Casiez's defaults (1 Hz, d_cutoff 1 Hz) with beta tuned by bench/tune_signal.py (24 candidates of min
-    # cutoff x beta, reach_path() seeds 100-104 at 60 and 115 fps with the tracker's artifacts; bench signal
-    # scores seeds 0-4): beta = 0.05 s/mm brings the reach lag from ~135 ms (beta 0) to ~11-12 ms.
-    min_cutoff_hz: float = 1.0
-    beta: float = 0.05
+    # bench/tune_signal.py's choice of 48 candidates (min cutoff x beta x derivative cutoff), tuned on
+    # reach_path() seeds 100-104 with the tracker's artifacts at the worst of 60/90/115/200 fps (bench signal
+    # scores seeds 0-4). Casiez's defaults are 1 Hz, beta 0, d_cutoff 1 Hz: a still hand needs the low cutoff
+    # (0.2 Hz), a reach the cutoff opened by beta 0.08 s/mm (~10 ms of lag at 60 fps, ~135 ms at beta 0).
+    min_cutoff_hz: float = 0.2
+    beta: float = 0.08
     d_cutoff_hz: float = 1.0
 
     def __post_init__(self) -> None:

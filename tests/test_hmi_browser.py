@@ -70,14 +70,14 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     press(page.get_by_text("Self-check", exact=True))
     press(page.get_by_role("button", name="Run self-check"))
     for unit in ("communication", "Leap data", "operating range", "manipulator motion"):
-        assert _until(lambda u=unit: f"✅ {u}:" in _text(page), 10), _text(page)
+        assert _until(lambda u=unit: f"PASS {u}:" in _text(page), 10), _text(page)
     # the settings window: the steering hand goes to the loop
     press(page.get_by_text("Settings", exact=True))
     page.get_by_label("Steering hand").first.click()
     page.get_by_role("option", name="left").click()
     assert _until(lambda: live.loop.hand_side == "left")
     # the confirmation is drawn on the page's next refresh after the loop took the setting
-    assert _until(lambda: "✔ steering hand = left" in _text(page)), _text(page)
+    assert _until(lambda: "done: steering hand = left" in _text(page)), _text(page)
     page.get_by_label("Steering hand").first.click()
     page.get_by_role("option", name="right").click()
     assert _until(lambda: live.loop.hand_side == "right")

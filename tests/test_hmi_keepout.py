@@ -29,7 +29,7 @@ def test_page_adds_moves_and_removes_a_box_of_its_own(live) -> None:
 
     panel.name.value, panel.min.value, panel.max.value = "post", "0.30 0.30 0.30", "0.35, 0.40, 0.45"
     assert panel.apply(), ui.action_md.content
-    assert ui.action_md.content == "✔ keep-out box post"
+    assert ui.action_md.content == "done: keep-out box post"
     assert _gate_boxes(live)["post"] == ((0.30, 0.30, 0.30), (0.35, 0.40, 0.45))
     assert panel.choice.value == "post" and "post" in panel.choice.options and "post" in panel.nodes
 
@@ -46,7 +46,7 @@ def test_page_adds_moves_and_removes_a_box_of_its_own(live) -> None:
     ):
         panel.name.value, panel.min.value, panel.max.value = "bad", lo, hi
         assert not panel.apply()
-        assert ui.action_md.content.startswith("⚠️ refused"), (lo, hi, ui.action_md.content)
+        assert ui.action_md.content.startswith("refused: "), (lo, hi, ui.action_md.content)
         assert "bad" not in _gate_boxes(live) and "bad" not in panel.boxes
 
     panel.choice.value = "post"

@@ -22,13 +22,22 @@ from tests.hand_fixtures import data_file
 
 def test_hand_monitor_from_a_real_v6_frame(config) -> None:
     frames = list(read_recording(data_file("leapjs-plugins/decoded/finger-tap-110fps.json")))
-    frame = next(f for f in frames if f.hands and f.hands[0].fingers)
+    # a frame whose palm moves (the recording's first ones stand still), so the velocity readout is seen
+    frame = next(
+        f
+        for f in frames
+        if f.hands and f.hands[0].fingers and max(abs(c) for c in f.hands[0].palm_velocity or (0,)) > 5
+    )
     hand = frame.hands[0]
     shown = readouts.hand_from_leap_frame(frame_to_leap_json(frame), "right")
     text = readouts.hand_monitor(shown, "tap (index)")
     x, y, z = hand.palm_position
     assert f"**Palm centre** (mm): ({x:.1f}, {y:.1f}, {z:.1f})" in text
     assert f"**Hand**: {hand.side}" in text
+    # the palm's velocity as the Leap measured it (palmVelocity, mm/s), and its magnitude
+    v = hand.palm_velocity
+    speed = (v[0] ** 2 + v[1] ** 2 + v[2] ** 2) ** 0.5
+    assert f"**Palm velocity**: {speed:.0f} mm/s ({v[0]:.0f}, {v[1]:.0f}, {v[2]:.0f})" in text
     ext = sum(1 for f in hand.fingers if f.extended in (True, None))
     assert f"**Fingers**: {ext} extended of {len(hand.fingers)}" in text
     assert "**Gesture**: tap (index)" in text

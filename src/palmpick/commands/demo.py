@@ -23,6 +23,7 @@ from palmpick.commands._common import (
     emit,
     input_file,
     output_file,
+    positive_float,
     tcp_port,
 )
 from palmpick.errors import InputError, PalmpickError
@@ -51,6 +52,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--port", type=tcp_port, default=8080, help="the interface's port (default 8080; 0: any free)"
+    )
+    p.add_argument(
+        "--seconds",
+        type=positive_float,
+        help="with the interface: serve the page this many seconds after the mission (default: until Ctrl-C)",
     )
     p.add_argument(
         "--record",
@@ -89,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
 def _synthetic(args: argparse.Namespace, cfg) -> int:
     from palmpick.robots.sim.mission import Mission
 
+    if not args.headless:
+        _port_free(args.port)  # before MuJoCo builds anything: a taken port is one line, exit 1
     lock = threading.RLock()
     mission = Mission(
         cfg, args.fruits, args.seed, loop_mode=args.loop_mode, realtime=not args.headless, lock=lock
@@ -129,9 +137,11 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
     mission.loop.bus.subscribe(on_pick)
     try:
         report = mission.run().as_json()
-    finally:
+    except BaseException:
         if ui is not None:
             ui.close()
+        raise
+    finally:
         if recorder is not None:
             recorder.close()
     if not args.json:
@@ -146,30 +156,57 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
             f"{report['wall_seconds']:.1f} s"
         )
     emit(report) if args.json else None
+    if ui is not None:
+        _serve_after_mission(args, ui, report)
     return 0
+
+
+def _serve_after_mission(args: argparse.Namespace, ui, report: dict) -> None:
+    """The page stays up after the mission, the report shown in it, until Ctrl-C, SIGTERM or --seconds:
+    an operator watching it does not see it die under the pointer."""
+    import signal
+
+    ui.show_report(report)
+    if not args.json:
+        print(
+            "palmpick demo: the mission is over; the page stays up"
+            + (f" for {args.seconds:g} s" if args.seconds else " (Ctrl-C ends it)"),
+            flush=True,
+        )
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    try:
+        done.wait(args.seconds)  # None: until a signal
+    except KeyboardInterrupt:
+        pass
+    finally:
+        ui.close()
+
+
+def _port_free(port: int) -> None:
+    try:
+        from palmpick.hmi.server import check_port
+    except ImportError:
+        return  # no interface in this build: _open_interface says so
+    check_port("127.0.0.1", port)
 
 
 def _open_interface(args: argparse.Namespace, cfg, mission, lock):
     """The browser interface on the mission's loop, or say plainly why there is none."""
     try:
         from palmpick.hmi.live import LockedControl
-        from palmpick.hmi.robot_view import RobotView, keepout_of, locked, sim_camera
+        from palmpick.hmi.robot_view import RobotView, keepout_of, locked, scene_fields, sim_camera
         from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
     except ImportError as exc:
         print(
             f"palmpick demo: no browser interface in this build ({exc}); console output only", file=sys.stderr
         )
         return None
-    b = mission.scene.basket
     render, close = sim_camera(mission.sim, lock)
     robot = RobotView(
         name=mission.sim.capabilities.name,
         spec="sim",  # the demo runs its own simulated mission: `palmpick serve` can switch robots
-        fruits=tuple((f.name, tuple(f.position_m), f.radius_m) for f in mission.scene.fruits),
-        basket=(
-            (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
-            (b.inner_m, b.inner_m, b.height_m),
-        ),
+        **scene_fields(mission.scene),  # the fruit, the basket and the tree
         camera=render,
         camera_close=close,
         fruit_positions=locked(mission.sim.fruit_positions, lock),  # picked fruit move in the 3D view

@@ -59,10 +59,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from palmpick.config import load_config
     from palmpick.hmi.live import start_live
-    from palmpick.hmi.server import ServeOptions
+    from palmpick.hmi.server import ServeOptions, check_port
 
     options = ServeOptions(host=args.host, port=args.port, token=args.token)
     options.policy()  # refuse a public host without a token before touching any device
+    check_port(options.host, options.port)  # and a taken port (unless --port 0): no quiet switch to another
     if args.hand.startswith("replay:"):
         input_file(args.hand.split(":", 1)[1], "recording")
     cfg = load_config(args.config)

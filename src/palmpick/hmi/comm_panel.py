@@ -64,7 +64,7 @@ class CommunicationPanel:
 
     def _start(self, job: Callable[[], str]) -> None:
         if not self._busy.acquire(blocking=False):
-            self.status_md.content = "⚠️ a connection change is already under way"
+            self.status_md.content = "refused: a connection change is already under way"
             return
         self.connect_button.disabled = self.disconnect_button.disabled = True
 
@@ -73,7 +73,7 @@ class CommunicationPanel:
                 self.status_md.content = job()
             except Exception as exc:  # noqa: BLE001 - shown on the page; the robot in use stays in use
                 log.warning("communication: %s", exc)
-                self.status_md.content = f"⚠️ not changed: {exc}"
+                self.status_md.content = f"refused, not changed: {exc}"
             finally:
                 self.connect_button.disabled = self._connect_fn is None
                 self.disconnect_button.disabled = self._disconnect_fn is None

@@ -71,7 +71,7 @@ class KeepOutPanel:
         try:
             lo, hi = parse_corner(self.min.value), parse_corner(self.max.value)
         except ValueError as exc:
-            self._say(f"⚠️ refused: keep-out box {name}: {exc}")
+            self._say(f"refused: keep-out box {name}: {exc}")
             return False
         box = {"name": name, "min_m": lo, "max_m": hi}
         if name in self.boxes:
@@ -88,7 +88,7 @@ class KeepOutPanel:
     def remove(self) -> bool:
         name = self.choice.value
         if name == NEW or name not in self.boxes:
-            self._say("⚠️ refused: choose the keep-out box to remove")
+            self._say("refused: choose the keep-out box to remove")
             return False
         ok = self._call(
             f"removed keep-out box {name}",

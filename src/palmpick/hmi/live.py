@@ -304,7 +304,8 @@ class LiveSession:
         close_src = getattr(self.source, "close", None)
         if close_src is not None:
             close_src()
-        self._thread.join(timeout=5.0)
+        if self._thread.ident is not None:  # (never started: the page could not be served)
+            self._thread.join(timeout=5.0)
         if self.interface is not None:
             self.interface.close()
         robot = self.robot
@@ -383,5 +384,9 @@ def start_live(
         connect=live.connect,
         disconnect=live.disconnect,
     )
-    ui = OperatorInterface(LockedControl(loop, live.lock, live.connected), loop.bus, cfg, options, extras)
+    try:
+        ui = OperatorInterface(LockedControl(loop, live.lock, live.connected), loop.bus, cfg, options, extras)
+    except BaseException:  # a taken port: let go of the robot, the hand and the recording before saying so
+        live.close(park=False)
+        raise
     return live.start(ui)

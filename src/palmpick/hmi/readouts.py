@@ -67,6 +67,7 @@ def hand_from_leap_frame(frame: dict[str, Any] | None, side: str = "right") -> d
         "normal": hand.get("palmNormal"),
         "side": hand.get("type"),
         "confidence": hand.get("confidence"),
+        "velocity": hand.get("palmVelocity"),
         "grab_strength": hand.get("grabStrength"),
         "fingers": fingers,
     }
@@ -96,8 +97,13 @@ def hand_monitor(
     extended = [f for f in fingers if isinstance(f, dict) and f.get("extended") in (True, None)]
     side = raw.get("side") or "unknown"
     conf = raw.get("confidence")
+    vel = _vec(_first(raw, "velocity", "palm_velocity", "palmVelocity"))
+    speed = math.sqrt(sum(v * v for v in vel)) if vel is not None else None
     lines = [
         f"**Palm centre** (mm): {_fmt3(palm)}",
+        f"**Palm velocity**: {speed:.0f} mm/s {_fmt3(vel, 0)}"
+        if speed is not None
+        else "**Palm velocity**: —",
         f"**Stance**: {stance(_vec(_first(raw, 'normal', 'palm_normal', 'palmNormal')), raw.get('grab_strength'))}",
         f"**Hand**: {side}" + (f", confidence {conf:.2f}" if isinstance(conf, int | float) else ""),
         f"**Fingers**: {len(extended)} extended of {len(fingers)}",
@@ -105,14 +111,14 @@ def hand_monitor(
     ]
     tl = tracker_line(tracker)
     if tl:
-        lines.insert(4, tl)
+        lines.insert(5, tl)
     for f in fingers:
         if not isinstance(f, dict):
             continue
         t = f.get("type", -1)
         name = FINGER_NAMES[t] if isinstance(t, int) and 0 <= t < 5 else f"id {f.get('id', '?')}"
         lines.append(f"- {name}: {_fmt3(_vec(_first(f, 'tip', 'tip_mm', 'tip_position', 'tipPosition')))}")
-    head = 6 if tl else 5
+    head = 7 if tl else 6
     return "  \n".join(lines[:head]) + (
         "\n\n**Fingertips** (mm)\n\n" + "\n".join(lines[head:]) if lines[head:] else ""
     )
@@ -188,3 +194,58 @@ def serial_line(payload: dict[str, Any]) -> str:
     if isinstance(v, str):
         return v.rstrip("\r\n")
     return str(payload)
+
+
+def _angles(q: Any) -> str:
+    if not isinstance(q, list | tuple):
+        return "?"
+    return " ".join(f"{float(x):7.2f}" if isinstance(x, int | float) else "      ?" for x in q)
+
+
+def command_line(payload: dict[str, Any]) -> str:
+    """A joints/command event as one line of the "data sent" area: the D-H angles (deg) and speed."""
+    speed = payload.get("speed_deg_s")
+    line = f"joints {_angles(payload.get('joints_deg'))}"
+    if isinstance(speed, int | float):
+        line += f" at {speed:.0f} deg/s"
+    if payload.get("held"):
+        line += f" (held: {payload.get('reason') or '?'})"
+    return line
+
+
+def ack_line(payload: dict[str, Any]) -> str:
+    """A joints/ack event as one line of the "data received" area: its sequence number, the measured
+    angles, the response time and any servo error bits."""
+    resp = payload.get("response_ms")
+    line = f"ack {payload.get('seq', '?')} joints {_angles(payload.get('joints_deg'))}"
+    if isinstance(resp, int | float):
+        line += f" in {resp:.1f} ms"
+    errors = [b for b in payload.get("error_bits") or [] if b]
+    if errors:
+        line += " errors " + ",".join(str(b) for b in errors)
+    return line
+
+
+def mission_report(report: dict[str, Any]) -> tuple[str, str]:
+    """The demo's report (robots/sim/mission.py MissionReport.as_json) as the page shows it once the
+    mission is over: a summary line, and the per-fruit table of the paper's operational test (Table 4)."""
+    summary = (
+        f"**Mission over**: picked {report.get('picked')}/{report.get('fruits')}, in the basket "
+        f"{report.get('in_basket')}, limit violations {report.get('limit_violations')}, "
+        f"{float(report.get('sim_seconds') or 0):.1f} s simulated in {float(report.get('wall_seconds') or 0):.1f} s. "
+        "Nothing runs any more (the arm is parked); the page stays until the demo is ended."
+    )
+    rows = [
+        "| fruit | targeting s | double tap ms | response ms | picked | in basket |",
+        "|---|---|---|---|---|---|",
+    ]
+    for f in report.get("per_fruit") or []:
+        cells = [f.get("targeting_s"), f.get("double_tap_ms"), f.get("response_ms")]
+        txt = ["-" if c is None else f"{c:.3f}" if i != 1 else f"{c:.0f}" for i, c in enumerate(cells)]
+        rows.append(
+            f"| {f.get('fruit', '?')} | {txt[0]} | {txt[1]} | {txt[2]} | {'yes' if f.get('picked') else 'no'} | "
+            f"{'yes' if f.get('in_basket') else 'no'} |"
+        )
+    if len(rows) == 2:
+        rows.append("| (no fruit) | | | | | |")
+    return summary, "\n".join(rows)

@@ -17,6 +17,7 @@ import numpy as np
 
 from palmpick.config import RobotConfig
 from palmpick.fields import vec3
+from palmpick.hmi.tree3d import TreeShape, tree_of
 
 if TYPE_CHECKING:
     from palmpick.robots.sim.robot import SimRobot
@@ -37,6 +38,24 @@ class RobotView:
     camera_note: str = ""  # why there is no camera, when there is none
     camera_status: Callable[[], str] | None = None  # a USB camera's state line ("streaming (...)")
     fruit_positions: Callable[[], np.ndarray] | None = None  # (N, 3) m, live: a picked fruit moves
+    tree: TreeShape | None = None  # the simulated tree's trunk, branches, stalks and leaves
+
+    @property
+    def connected(self) -> bool:
+        return not self.name.startswith("not connected")
+
+
+def scene_fields(scene: Any) -> dict[str, Any]:
+    """The RobotView fields of a simulated scene (robots/sim/scene.py): fruit, basket, tree."""
+    b = scene.basket
+    return {
+        "fruits": tuple((f.name, vec3(f.position_m), f.radius_m) for f in scene.fruits),
+        "basket": (
+            (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
+            (b.inner_m, b.inner_m, b.height_m),
+        ),
+        "tree": tree_of(scene),
+    }
 
 
 def locked(fn: Callable[[], Any], lock: threading.RLock) -> Callable[[], Any]:
@@ -126,7 +145,6 @@ def view_of(opened: OpenedRobot, lock: threading.RLock, camera: SharedCamera) ->
     name = robot.capabilities.name
     if scene is None:  # a real arm: its camera is a USB camera, if there is one
         return RobotView(name, str(opened.spec), **camera.fields())
-    b = scene.basket
     from palmpick.robots.sim.robot import SimRobot  # a scene is the simulator's: its robot is the sim
 
     assert isinstance(robot, SimRobot)
@@ -138,11 +156,7 @@ def view_of(opened: OpenedRobot, lock: threading.RLock, camera: SharedCamera) ->
     return RobotView(
         name,
         str(opened.spec),
-        fruits=tuple((f.name, vec3(f.position_m), f.radius_m) for f in scene.fruits),
-        basket=(
-            (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
-            (b.inner_m, b.inner_m, b.height_m),
-        ),
+        **scene_fields(scene),
         **cam,
         fruit_positions=locked(robot.fruit_positions, lock),
     )

@@ -64,3 +64,10 @@ def box_segments(centre: Sequence[float] | np.ndarray, size: Sequence[float] | n
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h + c
     edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
     return np.array([[corners[i], corners[j]] for i, j in edges])
+
+
+def sector_label_point() -> np.ndarray:
+    """Where the sector ring's label sits: its outer top corner at the small waist angle."""
+    t = math.radians(SECTOR["theta_deg"][0])
+    r, z = SECTOR["r_m"][1], SECTOR["z_m"][1]
+    return np.array([r * math.cos(t), r * math.sin(t), z + 0.02])

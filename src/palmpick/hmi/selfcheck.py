@@ -75,4 +75,5 @@ def self_check(view: View, arm: ArmModel, now: float) -> list[CheckItem]:
 
 
 def format_check(items: list[CheckItem]) -> str:
-    return "  \n".join(f"{'✅' if i.ok else '❌'} **{i.name}**: {i.detail}" for i in items)
+    # words, not emoji: a console without an emoji font draws those as empty boxes
+    return "  \n".join(f"{'PASS' if i.ok else 'FAIL'} **{i.name}**: {i.detail}" for i in items)

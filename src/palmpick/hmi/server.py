@@ -21,8 +21,10 @@ setting out of range) is shown on the page and changes nothing.
 from __future__ import annotations
 
 import contextlib
+import errno
 import logging
 import math
+import socket
 import sys
 import threading
 import time
@@ -32,11 +34,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from palmpick.arm.kinematics import frame_origins
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus, LoopControl
-from palmpick.errors import ConfigError
-from palmpick.hmi import readouts, scene3d
+from palmpick.errors import ConfigError, PalmpickError
+from palmpick.hmi import arm3d, readouts, scene3d, tree3d
 from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
 from palmpick.hmi.keepout_panel import KeepOutPanel
@@ -46,6 +47,7 @@ from palmpick.hmi.robot_view import RobotView
 from palmpick.hmi.security import AccessPolicy
 from palmpick.hmi.selfcheck import format_check, self_check
 from palmpick.hmi.state import InterfaceState
+from palmpick.hmi.status_bar import status_bar
 from palmpick.hmi.viser_gate import open_viser
 from palmpick.signal.trigger import GESTURES
 
@@ -58,9 +60,62 @@ MODE_BUTTONS = {"Zero": "zero", "Picking ready": "ready", "Fruit dropping": "dro
 TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal/trigger.py's gestures
 
 RESET_LABEL, CONFIRM_LABEL = "Reset stop", "Confirm reset"
+STOP_KEYS = ("space", "escape")  # viser hotkeys: either stops the arm from anywhere on the page
+SIDE_WIDTH_PX = 400  # the docked column (stop and status above, the tabs below); the 3D view has the rest
+CAMERA_WIDTH_PX = 300  # the camera's floating window in the 3D view's lower left corner
+SECTOR_GREEN = (90, 160, 90)
+LEGEND_HTML = (
+    '<div style="font-size:0.8em;line-height:1.6">3D view: '
+    '<span style="display:inline-block;width:0.9em;height:0.9em;background:#bebecd;border:1px solid #555"></span>'
+    " measured arm &nbsp;"
+    '<span style="display:inline-block;width:0.9em;height:0.9em;background:#78a0eb;opacity:0.5"></span>'
+    " commanded (ghost) &nbsp;"
+    '<span style="display:inline-block;width:0.9em;height:0.9em;background:#2a6edc;border-radius:50%"></span>'
+    " target &nbsp;"
+    '<span style="display:inline-block;width:0.9em;height:0.9em;border:2px solid #5aa05a"></span>'
+    " working sector &nbsp;"
+    '<span style="display:inline-block;width:0.9em;height:0.9em;border:2px solid #c878c8"></span>'
+    " operator's box &nbsp;"
+    '<span style="display:inline-block;width:0.9em;height:0.9em;border:2px solid #dc1e1e"></span>'
+    " keep-out</div>"
+)
+TRAFFIC_NOTE = {
+    "serial": "The lines on the link to the lower computer (docs/protocol.md).",
+    "calls": "This robot has no serial line (the simulator, or a bus driven from this computer): the "
+    "commands it was given and the acknowledgements it returned.",
+}
 RESET_CONFIRM_S = 5.0  # the second click must come within this; later, the reset must be asked again
 FRUIT_PERIOD_S = 0.2  # a picked fruit's place in the 3D view, 5 times a second (it rides in the jaws)
 ORANGE, GREY, BLUE, RED, GREEN = (240, 140, 20), (120, 120, 120), (40, 110, 220), (220, 30, 30), (40, 170, 60)
+
+
+class PortTaken(PalmpickError):
+    """The asked-for port is taken (another palmpick, another program): the page is not served elsewhere."""
+
+    def __init__(self, host: str, port: int) -> None:
+        super().__init__(
+            f"port {port} on {host} is taken (another palmpick serve or demo?): stop that one, or give "
+            "another --port (--port 0 picks a free one)"
+        )
+        self.port = port
+
+
+def check_port(host: str, port: int) -> None:
+    """PortTaken if something listens on host:port already (0: any free port will do). Asked before any
+    device opens, so a second `palmpick serve` on a taken port fails at once and touches nothing."""
+    if port == 0:
+        return
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        # as the server's own socket binds (asyncio sets SO_REUSEADDR): a port left in TIME_WAIT by a
+        # server that just stopped is free, one that a server listens on is not
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise PortTaken(host, port) from None
+            raise PalmpickError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
 
 
 @dataclass(frozen=True)
@@ -120,10 +175,17 @@ class OperatorInterface:
         self.clock: Callable[[], float] = time.monotonic  # times the reset's confirmation (tests set it)
         self._reset_armed_at: float | None = None
         policy = self.options.policy()
+        check_port(self.options.host, self.options.port)
         # viser's banner goes to stdout; palmpick's CLI keeps stdout for its own JSON lines.
         with contextlib.redirect_stdout(sys.stderr):
             self.server = open_viser(policy, self.options.port, label="palmpick")
         self.port = self.server.get_port()
+        if self.options.port != 0 and self.port != self.options.port:
+            # viser moved on to the next free port: an operator with a page open on the old one would
+            # steer nothing, or another session's robot. A taken port is an error, never a quiet switch.
+            with contextlib.redirect_stdout(sys.stderr):
+                self.server.stop()
+            raise PortTaken(self.options.host, self.options.port)
         self._build()
         self._unsubscribe = bus.subscribe(self.state)
         snap = {}
@@ -153,95 +215,35 @@ class OperatorInterface:
         s, gui, scene = self.server, self.server.gui, self.server.scene
         gui.configure_theme(control_width="large", dark_mode=False, show_share_button=False)
         scene.set_up_direction("+z")
-        s.initial_camera.position = (0.15, -1.05, 0.75)
-        s.initial_camera.look_at = (0.0, 0.1, 0.1)
+        s.initial_camera.position = (0.2, -1.0, 0.7)
+        s.initial_camera.look_at = (0.0, 0.25, 0.05)
 
-        self.stop_button = gui.add_button("EMERGENCY STOP", color="red", icon="hand-stop", order=0)
-        self.stop_button.on_click(lambda _: self._call("emergency stop", self.control.emergency_stop))
-        self.latch_md = gui.add_markdown("", order=0.5)
-        self.reset_button = gui.add_button(
-            RESET_LABEL,
-            color="yellow",
-            icon="refresh",
-            order=0.6,
-            hint="releases a latched stop (a second click confirms); moves nothing",
-        )
-        self.reset_button.on_click(lambda _: self._reset_clicked())
-        self.status_md = gui.add_markdown("**Mode**: …", order=1)
-        self.action_md = gui.add_markdown("", order=2)
+        # The console: the 3D view fills the window; on its right a column of two docked panels, the stop
+        # and status bar above (a panel of its own: scrolling or switching the tabs below never moves it)
+        # and the paper's panels in tabs below; the camera floats in the view's lower left corner.
+        main = gui.main_panel
+        main.dock_right()
+        main.set_width(SIDE_WIDTH_PX)
+        self.stop_panel = gui.add_panel()
+        with self.stop_panel.add_tab("Stop and status"):
+            self._build_stop(gui)
+        self.stop_panel.dock_above(main)
+        self.stop_panel.set_width(SIDE_WIDTH_PX)
+        # the stop's keys, anywhere on the page but in a text field (viser's command hotkeys)
+        self.stop_keys = [
+            gui.add_command(f"Emergency stop ({key})", hotkey=key, icon="hand-stop") for key in STOP_KEYS
+        ]
+        for command in self.stop_keys:
+            command.on_trigger(lambda _: self._emergency_stop("key"))
 
-        with gui.add_folder("Harvest mode", order=10):
-            self.mode_group = gui.add_button_group("Mode", tuple(MODE_BUTTONS))
-            self.mode_group.on_click(
-                lambda e: self._call(
-                    f"mode {e.target.value}", self.control.set_mode, MODE_BUTTONS[e.target.value]
-                )
-            )
-            self.collab = gui.add_checkbox("Collaborative control", False, hint="Switch On (Fig. 11)")
-            self.collab.on_update(lambda _: self._collab_changed())
-        with gui.add_folder("Arm", order=20):
-            self.arm_md = gui.add_markdown("—")
-        with gui.add_folder("Hand", order=30):
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Operate"):
+            self._build_operate(gui)
+        with tabs.add_tab("Hand"):
             self.hand_md = gui.add_markdown("—")
-        if self.extras.dragged_hand is not None:
-            with gui.add_folder("Hand without a Leap", order=35):
-                gui.add_markdown("Drag the gizmo in the operator's box (front); the target follows.")
-                self.present = gui.add_checkbox("Hand in view", True)
-                self.present.on_update(
-                    lambda _: self.extras.dragged_hand.set_present(bool(self.present.value))
-                )
-                self.tap_button = gui.add_button("Double tap (pick)", color="orange", icon="hand-finger")
-                self.tap_button.on_click(lambda _: self._tap())
-        # the folder is there whenever a camera may come (a robot connected later may bring one)
-        self.camera_image: Any = None  # viser handles (viser ships no types)
-        self.camera_md: Any = None
-        if self.extras.robot.camera is not None or self.extras.connect is not None:
-            with gui.add_folder("Robot camera", order=40):
-                self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
-                self.camera_md = gui.add_markdown(self.extras.robot.camera_note)
-        with gui.add_folder("Data sent / received", order=50, expand_by_default=False):
-            gui.add_markdown("**Sent**")
-            self.tx_md = gui.add_markdown("(nothing yet)")
-            gui.add_markdown("**Received**")
-            self.rx_md = gui.add_markdown("(nothing yet)")
-        with gui.add_folder("Self-check", order=60, expand_by_default=False):
-            self.check_button = gui.add_button("Run self-check")
-            self.check_md = gui.add_markdown("")
-            self.check_button.on_click(lambda _: self._self_check())
-        with gui.add_folder("Settings", order=70, expand_by_default=False):
-            speed_max = float(np.min(self.config.arm.max_speed_deg_s))
-            self.speed = gui.add_slider(
-                "Moving speed (°/s)", 5.0, round(speed_max), 5.0, min(60.0, speed_max)
-            )
-            self.speed.on_update(lambda _: self._setting("moving_speed_deg_s", float(self.speed.value)))
-            self.hand_choice = gui.add_dropdown("Steering hand", ("right", "left"), initial_value="right")
-            self.hand_choice.on_update(lambda _: self._steering(self.hand_choice.value))
-            self.sensitivity = gui.add_slider(
-                "Sensitivity",
-                0.25,
-                2.0,
-                0.05,
-                1.0,
-                hint="hand motion -> arm motion gain (1 = the paper's mapping)",
-            )
-            self.sensitivity.on_update(lambda _: self._setting("sensitivity", float(self.sensitivity.value)))
-            self.trigger = gui.add_dropdown("Harvest gesture", TRIGGERS, initial_value=TRIGGERS[0])
-            self.trigger.on_update(lambda _: self._setting("trigger_gesture", self.trigger.value))
-            # the paper's stop-and-wait timer (Fig. 11) or streaming at the sensor's rate; absolute mapping
-            # (eq. 28) or a clutch that re-anchors the hand
-            self.loop_mode = gui.add_dropdown("Loop", ("stream", "stop_and_wait"), initial_value="stream")
-            self.loop_mode.on_update(lambda _: self._setting("loop_mode", self.loop_mode.value))
-            self.mapping = gui.add_dropdown("Mapping", ("absolute", "clutch"), initial_value="absolute")
-            self.mapping.on_update(lambda _: self._setting("mapping", self.mapping.value))
-            self.keepout = KeepOutPanel(
-                gui,
-                scene,
-                self.extras.keepout,
-                self._call,
-                self.control.set_setting,
-                self._say,
-            )
-        with gui.add_folder("Communication", order=80, expand_by_default=False):
+        with tabs.add_tab("Settings"):
+            self._build_settings(gui, scene)
+        with tabs.add_tab("Communication"):
             self.comm = CommunicationPanel(
                 gui,
                 self.extras.robot.spec,  # empty when nothing is connected: the hint says what to type
@@ -253,19 +255,114 @@ class OperatorInterface:
                 hint=self.extras.port_hint,
                 **({"found": self.extras.ports_found} if self.extras.ports_found else {}),
             )
+        with tabs.add_tab("Data sent / received"):
+            self.traffic_md = gui.add_markdown("")
+            gui.add_markdown("**Sent**")
+            self.tx_md = gui.add_markdown("(nothing yet)")
+            gui.add_markdown("**Received**")
+            self.rx_md = gui.add_markdown("(nothing yet)")
+        with tabs.add_tab("Self-check"):
+            self.check_button = gui.add_button("Run self-check")
+            self.check_md = gui.add_markdown("")
+            self.check_button.on_click(lambda _: self._self_check())
+        self.tabs = tabs
 
-        # 3D: ground, sector ring, arm, target, fruit, basket, keep-outs, operator's box, hand.
+        # the folder is there whenever a camera may come (a robot connected later may bring one)
+        self.camera_image: Any = None  # viser handles (viser ships no types)
+        self.camera_md: Any = None
+        self.camera_panel: Any = None
+        if self.extras.robot.camera is not None or self.extras.connect is not None:
+            self.camera_panel = gui.add_panel()
+            with self.camera_panel.add_tab("Robot camera"):
+                self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
+                self.camera_md = gui.add_markdown(self.extras.robot.camera_note)
+            self.camera_panel.float(x=12, y=-12, width=CAMERA_WIDTH_PX)
+        self._build_scene(scene)
+
+    def _build_stop(self, gui: Any) -> None:
+        keys = " or ".join(k.capitalize() for k in STOP_KEYS)
+        self.stop_button = gui.add_button(
+            f"EMERGENCY STOP ({keys})", color="red", icon="hand-stop", hint=f"or press {keys}"
+        )
+        self.stop_button.on_click(lambda _: self._emergency_stop("button"))
+        self.latch_md = gui.add_markdown("")
+        self.reset_button = gui.add_button(
+            RESET_LABEL,
+            color="yellow",
+            icon="refresh",
+            hint="releases a latched stop (a second click confirms); moves nothing",
+        )
+        self.reset_button.on_click(lambda _: self._reset_clicked())
+        self.status_md = gui.add_markdown("**Mode**: …")
+        self.action_md = gui.add_markdown("")
+        self.report_md = gui.add_markdown("")
+
+    def _build_operate(self, gui: Any) -> None:
+        self.mode_group = gui.add_button_group("Mode", tuple(MODE_BUTTONS))
+        self.mode_group.on_click(
+            lambda e: self._call(
+                f"mode {e.target.value}", self.control.set_mode, MODE_BUTTONS[e.target.value]
+            )
+        )
+        self.collab = gui.add_checkbox("Collaborative control", False, hint="Switch On (Fig. 11)")
+        self.collab.on_update(lambda _: self._collab_changed())
+        self.arm_md = gui.add_markdown("—")
+        if self.extras.dragged_hand is not None:
+            gui.add_markdown(
+                "**Hand without a Leap**: drag the gizmo in the operator's box; the target follows."
+            )
+            self.present = gui.add_checkbox("Hand in view", True)
+            self.present.on_update(lambda _: self.extras.dragged_hand.set_present(bool(self.present.value)))
+            self.tap_button = gui.add_button("Double tap (pick)", color="orange", icon="hand-finger")
+            self.tap_button.on_click(lambda _: self._tap())
+        gui.add_html(LEGEND_HTML)
+
+    def _build_settings(self, gui: Any, scene: Any) -> None:
+        speed_max = float(np.min(self.config.arm.max_speed_deg_s))
+        self.speed = gui.add_slider("Moving speed (°/s)", 5.0, round(speed_max), 5.0, min(60.0, speed_max))
+        self.speed.on_update(lambda _: self._setting("moving_speed_deg_s", float(self.speed.value)))
+        self.hand_choice = gui.add_dropdown("Steering hand", ("right", "left"), initial_value="right")
+        self.hand_choice.on_update(lambda _: self._steering(self.hand_choice.value))
+        self.sensitivity = gui.add_slider(
+            "Sensitivity",
+            0.25,
+            2.0,
+            0.05,
+            1.0,
+            hint="hand motion -> arm motion gain (1 = the paper's mapping)",
+        )
+        self.sensitivity.on_update(lambda _: self._setting("sensitivity", float(self.sensitivity.value)))
+        self.trigger = gui.add_dropdown("Harvest gesture", TRIGGERS, initial_value=TRIGGERS[0])
+        self.trigger.on_update(lambda _: self._setting("trigger_gesture", self.trigger.value))
+        # the paper's stop-and-wait timer (Fig. 11) or streaming at the sensor's rate; absolute mapping
+        # (eq. 28) or a clutch that re-anchors the hand
+        self.loop_mode = gui.add_dropdown("Loop", ("stream", "stop_and_wait"), initial_value="stream")
+        self.loop_mode.on_update(lambda _: self._setting("loop_mode", self.loop_mode.value))
+        self.mapping = gui.add_dropdown("Mapping", ("absolute", "clutch"), initial_value="absolute")
+        self.mapping.on_update(lambda _: self._setting("mapping", self.mapping.value))
+        self.keepout = KeepOutPanel(
+            gui, scene, self.extras.keepout, self._call, self.control.set_setting, self._say
+        )
+
+    def _build_scene(self, scene: Any) -> None:
+        """Ground, sector ring, the arm (measured, and the commanded ghost), target, tree and fruit, basket,
+        keep-outs (KeepOutPanel), the operator's box and hand."""
         scene.add_grid("/ground", width=1.6, height=1.6, cell_size=0.1, position=(0.0, 0.2, -0.09))
-        scene.add_line_segments("/sector", scene3d.sector_segments(), (90, 160, 90), thickness=0.003)
-        self.arm_line = scene.add_line_segments(
-            "/arm/links", np.zeros((4, 2, 3)), (30, 30, 30), thickness=0.018
+        scene.add_line_segments("/sector", scene3d.sector_segments(), SECTOR_GREEN, thickness=0.003)
+        scene.add_label("/sector/label", "working sector", position=scene3d.sector_label_point())
+        look = arm3d.sim_look()
+        self.arm = arm3d.ArmDrawing(scene, "/arm/measured", self.config.arm, look)
+        self.ghost = arm3d.ArmDrawing(
+            scene,
+            "/arm/command",
+            self.config.arm,
+            replace(arm3d.GHOST, link_radius_m=look.link_radius_m, jaw_length_m=look.jaw_length_m),
         )
-        self.arm_ghost = scene.add_line_segments(
-            "/arm/command", np.zeros((4, 2, 3)), (150, 170, 220), thickness=0.006
-        )
-        self.tool = scene.add_icosphere("/arm/tool", radius=0.015, color=GREY)
+        self.ghost_label = scene.add_label("/arm/command/label", "commanded", visible=False)
+        self.arm_gone_label = scene.add_label("/arm/gone", "", position=(0.0, 0.0, 0.35), visible=False)
         self.target = scene.add_icosphere("/target", radius=0.012, color=BLUE, visible=False)
         self.fruit_nodes: dict[str, Any] = {}
+        self.tree_nodes: list[Any] = []
         self.basket_node = None
         self._add_tree(self.extras.robot)
         scene.add_line_segments(
@@ -305,11 +402,14 @@ class OperatorInterface:
         try:
             fn(*args)
         except Exception as exc:  # noqa: BLE001 - every refusal is shown, none changes anything
-            self.action_md.content = f"⚠️ refused: {what}: {exc}"
+            self.action_md.content = f"refused: {what}: {exc}"
             log.warning("interface request refused: %s: %s", what, exc)
             return False
-        self.action_md.content = f"✔ {what}"
+        self.action_md.content = f"done: {what}"
         return True
+
+    def _emergency_stop(self, by: str) -> None:
+        self._call("emergency stop" + (" (key)" if by == "key" else ""), self.control.emergency_stop)
 
     def _collab_changed(self) -> None:
         want = bool(self.collab.value)
@@ -358,7 +458,7 @@ class OperatorInterface:
         hand = self.extras.dragged_hand
         if hand is not None:
             self.action_md.content = (
-                "✔ double tap" if hand.double_tap() else "⚠️ a double tap is still under way"
+                "done: double tap" if hand.double_tap() else "refused: a double tap is still under way"
             )
 
     def _gizmo_event(self, event: Any) -> None:
@@ -379,7 +479,7 @@ class OperatorInterface:
         if hand is None:
             return
         palm = hand.set_palm(scene3d.scene_to_leap(self.gizmo.position))
-        self.action_md.content = f"✔ hand at {readouts._fmt3(palm)} mm"
+        self.action_md.content = f"done: hand at {readouts._fmt3(palm)} mm"
 
     # -- the robot changes (Communication: Connect / Disconnect) ---------------------------------------
     def robot_changed(self, view: RobotView) -> None:
@@ -391,7 +491,7 @@ class OperatorInterface:
     def _apply_view(self, view: RobotView) -> None:
         self._close_camera()
         self.extras = replace(self.extras, robot=view)
-        for node in self.fruit_nodes.values():
+        for node in (*self.fruit_nodes.values(), *self.tree_nodes):
             node.remove()
         if self.basket_node is not None:
             self.basket_node.remove()
@@ -403,23 +503,44 @@ class OperatorInterface:
         if view.spec:
             self.comm.port_text.value = view.spec
         self.state.forget_arm()  # the old arm's readouts are not the new one's
+        if not view.connected:  # nothing of the old arm stays drawn as if it were there
+            self._hide_arm(f"{view.name}: no arm drawn")
+
+    def _hide_arm(self, why: str) -> None:
+        self.arm.show(False)
+        self.ghost.show(False)
+        self.ghost_label.visible = False
+        self.target.visible = False
+        self.arm_gone_label.text = why
+        self.arm_gone_label.visible = True
 
     def _add_tree(self, robot: RobotView) -> None:
         scene = self.server.scene
+        self.tree_nodes = tree3d.add_tree(scene, robot.tree)
         self.fruit_nodes = {
-            name: scene.add_icosphere(f"/tree/{name}", radius=r, color=ORANGE, position=c)
+            name: scene.add_icosphere(f"/fruit/{name}", radius=r, color=ORANGE, position=c, subdivisions=2)
             for name, c, r in robot.fruits
         }
         self.basket_node = None
         if robot.basket is not None:
             c, size = robot.basket
-            self.basket_node = scene.add_line_segments(
-                "/basket", scene3d.box_segments(c, size), (120, 80, 40), thickness=0.004
+            self.basket_node = scene.add_box(
+                "/basket", color=(150, 100, 50), dimensions=size, position=c, opacity=0.45, cast_shadow=False
             )
 
     def _self_check(self) -> None:
         items = self_check(self.state.view(), self.config.arm, time.monotonic())
         self.check_md.content = format_check(items)
+
+    def show_report(self, report: dict[str, Any]) -> None:
+        """The mission is over (`palmpick demo`): its report in the page, the controls that would steer
+        a loop no one runs any more disabled; the stop stays in reach."""
+        summary, table = readouts.mission_report(report)
+        self.mode_group.visible = False  # (viser cannot disable a button group)
+        self.collab.disabled = True
+        self.report_md.content = summary
+        with self.tabs.add_tab("Report"):
+            self.server.gui.add_markdown(table)
 
     def _say(self, text: str) -> None:
         self.action_md.content = text
@@ -475,9 +596,10 @@ class OperatorInterface:
             self.reset_button.disabled = not latched  # nothing to reset unless the stop is latched
         if not latched:
             self._disarm_reset()
+        robot = self.extras.robot
         _show(
             self.status_md,
-            readouts.status_line(mode, view.payload("safety"), self.extras.robot.name, self.extras.hand_name),
+            status_bar(view, robot.name, robot.connected, self.extras.hand_name, time.monotonic()),
         )
         state, command, target = (
             view.payload("joints/state"),
@@ -493,23 +615,13 @@ class OperatorInterface:
             if not view.payload("hand/frame").get("hands"):
                 raw = None  # the newest frame has no hand: say so, not the last hand seen
         _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture, view.payload("hand/raw")))
+        _show(self.traffic_md, TRAFFIC_NOTE[view.traffic])
         _show(self.tx_md, readouts.serial_log(view.tx))
         _show(self.rx_md, readouts.serial_log(view.rx))
         collab = collaborative(mode)
         if collab is not None and collab != self.collab.value:
             self.collab.value = collab
-        for payload, node in ((state, self.arm_line), (command, self.arm_ghost)):
-            joints = Joints.read(payload)
-            if joints is not None:
-                pts = frame_origins(self.config.arm, joints.joints_deg)
-                node.points = scene3d.segments(pts)
-                if node is self.arm_line:
-                    self.tool.position = pts[-1]
-        aim = Target.read(target)
-        if aim is not None:
-            self.target.position = aim.target_m
-            self.target.color = BLUE if aim.reachable else RED
-            self.target.visible = True
+        self._render_arm(state, command, target, robot.connected)
         palm = readouts._vec(readouts._first(raw or {}, "palm", "palm_mm", "palm_position", "palmPosition"))
         self.palm_node.visible = palm is not None
         if palm is not None:
@@ -521,11 +633,36 @@ class OperatorInterface:
             ]
             tips_m = [scene3d.leap_to_scene(p) for p in tips if p is not None]
             if tips_m:
-                self.tips_node.points = np.asarray(tips)
+                self.tips_node.points = np.asarray(tips_m)
                 self.tips_node.visible = True
         done = PickDone.read(view.payload("pick"))
         if done is not None and done.fruit in self.fruit_nodes:
             self.fruit_nodes[done.fruit].color = GREEN
+
+    def _render_arm(self, state, command, target, connected: bool) -> None:
+        measured, commanded = Joints.read(state), Joints.read(command)
+        if not connected or measured is None:
+            if self.arm.shown or not self.arm_gone_label.visible:
+                self._hide_arm(
+                    "not connected: no arm drawn" if not connected else "waiting for the arm's state"
+                )
+            return
+        if self.arm_gone_label.visible:
+            self.arm_gone_label.visible = False
+        self.arm.pose(measured.joints_deg)
+        if commanded is not None:
+            tool = self.ghost.pose(commanded.joints_deg)
+            # the label only where the ghost stands apart from the measured arm (else it names the arm)
+            apart = np.max(np.abs(np.asarray(commanded.joints_deg) - np.asarray(measured.joints_deg))) > 2.0
+            if apart:
+                self.ghost_label.position = tuple(float(x) for x in tool + np.array([0.0, 0.0, 0.04]))
+            if self.ghost_label.visible != apart:
+                self.ghost_label.visible = bool(apart)
+        aim = Target.read(target)
+        if aim is not None:
+            self.target.position = aim.target_m
+            self.target.color = BLUE if aim.reachable else RED
+            self.target.visible = True
 
     def _move_fruit(self, positions: np.ndarray) -> None:
         for node, p in zip(self.fruit_nodes.values(), np.asarray(positions).reshape(-1, 3), strict=False):

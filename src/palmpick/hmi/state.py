@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from palmpick.hmi.readouts import serial_line
+from palmpick.hmi.readouts import ack_line, command_line, serial_line
 
 
 @dataclass
@@ -23,6 +23,9 @@ class View:
     received_at: dict[str, float] = field(default_factory=dict)  # topic -> host monotonic s of last event
     tx: list[tuple[int, str]] = field(default_factory=list)
     rx: list[tuple[int, str]] = field(default_factory=list)
+    # "serial": the lines on the lower computer's link; "calls": a robot without a line (the simulator,
+    # a Dynamixel bus driven from the host): the commands it was given and the acknowledgements it returned
+    traffic: str = "serial"
     last_gesture: str | None = None
     hand_rate_hz: float = 0.0  # hand frames per second over the last second (raw frames, else the palm)
     counts: dict[str, int] = field(default_factory=dict)
@@ -46,6 +49,8 @@ class InterfaceState:
         self._v = View()
         self._tx: deque[tuple[int, str]] = deque(maxlen=log_lines)
         self._rx: deque[tuple[int, str]] = deque(maxlen=log_lines)
+        self._calls_tx: deque[tuple[int, str]] = deque(maxlen=log_lines)
+        self._calls_rx: deque[tuple[int, str]] = deque(maxlen=log_lines)
         self._hand_times: deque[float] = deque(maxlen=240)  # the loop's steering palm (only while tracking)
         self._frame_times: deque[float] = deque(maxlen=240)  # the source's raw frames, when published
 
@@ -63,6 +68,10 @@ class InterfaceState:
                 self._tx.append((timestamp_us, serial_line(payload)))
             elif topic == "serial/rx":
                 self._rx.append((timestamp_us, serial_line(payload)))
+            elif topic == "joints/command":
+                self._calls_tx.append((timestamp_us, command_line(payload)))
+            elif topic == "joints/ack":
+                self._calls_rx.append((timestamp_us, ack_line(payload)))
             elif topic == "hand/frame":
                 self._frame_times.append(now)
             elif topic == "hand/raw":
@@ -79,7 +88,10 @@ class InterfaceState:
             v.latest = dict(self._v.latest)
             v.received_at = dict(self._v.received_at)
             v.counts = dict(self._v.counts)
-            v.tx, v.rx = list(self._tx), list(self._rx)
+            if self._tx or self._rx or not (self._calls_tx or self._calls_rx):
+                v.tx, v.rx, v.traffic = list(self._tx), list(self._rx), "serial"
+            else:
+                v.tx, v.rx, v.traffic = list(self._calls_tx), list(self._calls_rx), "calls"
             times = self._frame_times if self._frame_times else self._hand_times
             recent = [t for t in times if now - t <= 1.0]
         v.hand_rate_hz = float(len(recent)) if recent else 0.0

@@ -70,3 +70,15 @@ def text(page) -> str:
 def until(pred, timeout: float = 20.0):
     """pred()'s first truthy value within timeout seconds (polled every 0.1 s), else its last value."""
     return _until(pred, timeout, 0.1)
+
+
+def open_tab(page, name: str) -> None:
+    """Select one of the console's tabs (viser's dock tabs answer the pointer, which a synthetic DOM click
+    does not send): a real click, without Playwright's wait for a still 3D view; then wait until it is
+    the selected one."""
+    tab = page.get_by_role("tab", name=name, exact=True)
+    tab.wait_for(state="visible", timeout=30_000)
+    if tab.get_attribute("aria-selected") == "true":
+        return
+    tab.click(force=True, no_wait_after=True, timeout=60_000)
+    assert until(lambda: tab.get_attribute("aria-selected") == "true"), f"the tab {name} did not open"

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from tests._browser import ARTIFACTS, in_browser, press
+from tests._browser import ARTIFACTS, in_browser, open_tab, press
 from tests._browser import text as _text
 from tests._browser import until as _until
 
@@ -67,12 +67,12 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     page.screenshot(path=str(ARTIFACTS / "hmi-ready.png"))
 
     # the self-check window: every unit answers
-    press(page.get_by_text("Self-check", exact=True))
+    open_tab(page, "Self-check")
     press(page.get_by_role("button", name="Run self-check"))
     for unit in ("communication", "Leap data", "operating range", "manipulator motion"):
         assert _until(lambda u=unit: f"PASS {u}:" in _text(page), 10), _text(page)
     # the settings window: the steering hand goes to the loop
-    press(page.get_by_text("Settings", exact=True))
+    open_tab(page, "Settings")
     page.get_by_label("Steering hand").first.click()
     page.get_by_role("option", name="left").click()
     assert _until(lambda: live.loop.hand_side == "left")

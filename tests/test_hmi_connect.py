@@ -16,6 +16,7 @@ from palmpick.errors import PalmpickError
 from palmpick.hmi.live import start_live
 from palmpick.hmi.server import ServeOptions
 from palmpick.record.mcap_reader import read_session
+from tests._browser import open_tab
 from tests._wait import until as _until
 from tests.lower_fixtures import emulator, quick_cfg  # noqa: F401
 
@@ -260,7 +261,7 @@ def _connect_on_the_page(browser, live, port, artifacts, text, press) -> None:
     page.goto(live.interface.url)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=30_000)
     assert _until(lambda: "Mode:" in text(page), 30)  # the page is up and shows the mode
-    press(page.get_by_text("Communication", exact=True))
+    open_tab(page, "Communication")
     # viser's text inputs carry no accessible name: the input that follows the "Port" label
     field = (
         page.locator("label", has_text="Port")
@@ -289,16 +290,25 @@ def _connect_on_the_page(browser, live, port, artifacts, text, press) -> None:
     press(page.get_by_role("button", name="Reset stop"))  # the operator's Reset, confirmed
     press(page.get_by_role("button", name="Confirm reset"))
     assert _until(lambda: live.loop.modes.mode == "idle")
+    open_tab(page, "Operate")  # the tab with the modes and the joint angles
     press(page.get_by_role("button", name="Zero"))
     assert _until(lambda: _near(_measured(live), ZERO), 30)
     assert _until(lambda: "Measured: θ1 90.00°, θ2 90.00°" in text(page), 20), text(page)
-    press(page.get_by_text("Data sent / received", exact=True))
+    open_tab(page, "Data sent / received")
     assert _until(lambda: "c " in text(page) and "A " in text(page)), text(page)
     page.screenshot(path=str(artifacts / "hmi-connected-board.png"))
 
+    open_tab(page, "Communication")
+    assert live.interface.arm.shown  # the board's arm is drawn while it is connected
     press(page.get_by_role("button", name="Disconnect"))
     assert _until(lambda: f"disconnected: lower computer on {port}" in text(page), 20), text(page)
     assert live.robot is None
+    # the status bar says so at once, no mode of the old robot left over, and the arm is no longer drawn
+    assert _until(lambda: "Robot: NOT CONNECTED (disconnected)" in text(page), 20), text(page)
+    assert "Mode: stopped · collaborative off" in text(page)
+    assert _until(lambda: "no arm drawn" in text(page)), text(page)  # the 3D view's own label
+    assert not live.interface.arm.shown and not any(n.visible for n in live.interface.arm.nodes)
+    assert not live.interface.ghost.shown
     page.screenshot(path=str(artifacts / "hmi-disconnected.png"))
     page.close()
 

@@ -125,6 +125,8 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
 
         bus = mission.loop.bus
         mission.on_frame = lambda f: bus.publish(FRAME_TOPIC, f.timestamp_us, frame_to_leap_json(f))
+    if ui is not None:
+        mission.on_frame = _publishing_state(mission, mission.on_frame)  # the page draws the measured arm
 
     def on_pick(topic: str, ts: int, payload: dict) -> None:
         if topic == "pick" and "result" in payload:
@@ -157,15 +159,49 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
         )
     emit(report) if args.json else None
     if ui is not None:
-        _serve_after_mission(args, ui, report)
+        _serve_after_mission(args, ui, mission, report)
     return 0
 
 
-def _serve_after_mission(args: argparse.Namespace, ui, report: dict) -> None:
+STATE_PERIOD_US = 50_000  # the measured arm on the bus at 20 Hz of the mission's clock, as `serve` does
+
+
+def _publishing_state(mission, on_frame):
+    """on_frame, and the simulated arm's measured state ("joints/state") every STATE_PERIOD_US: the page's
+    3D arm, its pick phase and its joint readouts come from it (the mission itself publishes none)."""
+    last = [-STATE_PERIOD_US]
+
+    def call(frame) -> None:
+        if on_frame is not None:
+            on_frame(frame)
+        if frame.timestamp_us - last[0] >= STATE_PERIOD_US:
+            last[0] = frame.timestamp_us
+            _publish_state(mission, frame.timestamp_us)
+
+    return call
+
+
+def _publish_state(mission, t_us: int) -> None:
+    st = mission.sim.state()
+    mission.loop.bus.publish(
+        "joints/state",
+        t_us,
+        {
+            "joints_deg": list(st.joints_deg),
+            "pick_phase": st.pick_phase,
+            "picks_done": st.picks_done,
+            "fruit_held": st.fruit_held,
+            "knife_on": st.knife_on,
+        },
+    )
+
+
+def _serve_after_mission(args: argparse.Namespace, ui, mission, report: dict) -> None:
     """The page stays up after the mission, the report shown in it, until Ctrl-C, SIGTERM or --seconds:
     an operator watching it does not see it die under the pointer."""
     import signal
 
+    _publish_state(mission, int(mission.sim.clock.now_s() * 1e6))  # where the arm parked
     ui.show_report(report)
     if not args.json:
         print(

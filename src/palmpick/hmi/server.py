@@ -409,6 +409,9 @@ class OperatorInterface:
         return True
 
     def _emergency_stop(self, by: str) -> None:
+        # a stop disarms a reset waiting for its confirmation: Space on a focused "Confirm reset" button
+        # stops (keydown) and then clicks it (keyup); that click must only arm the reset again
+        self._disarm_reset()
         self._call("emergency stop" + (" (key)" if by == "key" else ""), self.control.emergency_stop)
 
     def _collab_changed(self) -> None:

@@ -1,0 +1,121 @@
+"""`palmpick demo` as an operator watches it, in Debian's chromium at 1280x720: the console while the
+synthetic operator picks, mid-pick, and after the mission (the report in the page, which keeps serving, its
+stop still answering) until Ctrl-C ends the demo.
+
+The screenshots (console-demo.png, console-picking.png, console-stopped.png) go to test-artifacts/, or to
+the folder PALMPICK_SCREENSHOTS names (PALMPICK_SCREENSHOTS=docs/img for the README's pictures). Every wait
+is for a state in the page or a line of the demo, never a sleep."""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import re
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+from tests._browser import ARTIFACTS, in_browser, open_tab, press
+from tests._browser import text as _text
+from tests._browser import until as _until
+
+pytestmark = pytest.mark.browser
+
+REPO = Path(__file__).resolve().parents[1]
+VIEWPORT = {"width": 1280, "height": 720}
+PICKING = re.compile(r"Pick phase: (closing|cutting|twisting|carrying|releasing|returning)")
+
+
+def _shots_dir() -> Path:
+    asked = os.environ.get("PALMPICK_SCREENSHOTS")
+    out = (REPO / asked) if asked and not Path(asked).is_absolute() else Path(asked or ARTIFACTS)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _screenshot(page, path: Path) -> None:
+    """A PNG of the window; with Pillow, reduced to a 256-colour palette (the README's pictures stay a
+    few tens of kB each)."""
+    page.screenshot(path=str(path))
+    try:
+        from PIL import Image
+    except ImportError:
+        return
+    with Image.open(path) as img:
+        small = img.convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    small.save(path, optimize=True)
+
+
+def _close_notices(page) -> None:
+    """Close viser's "software WebGL" notice as an operator would (its x), so it does not hide the view."""
+    for button in page.locator(".mantine-Notification-root button").all():
+        try:
+            button.click(force=True, no_wait_after=True, timeout=5_000)
+        except Exception:  # noqa: BLE001 - a notice that went by itself
+            pass
+
+
+def test_demo_console_serves_on_after_the_mission(tmp_path: Path) -> None:
+    exe = Path(sys.executable).with_name("palmpick")
+    proc = subprocess.Popen(
+        [str(exe), "demo", "--fruits", "1", "--seed", "7", "--port", "0", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(json.loads(raw)) for raw in proc.stdout], daemon=True).start()
+    seen: list[dict] = []
+
+    def next_line(pred, timeout: float = 300.0) -> dict:
+        while True:
+            line = lines.get(timeout=timeout)
+            seen.append(line)
+            if pred(line):
+                return line
+
+    try:
+        url = next_line(lambda line: line.get("type") == "interface", 120)["url"]
+        in_browser(_watch, url, next_line, _shots_dir())
+        assert proc.poll() is None, "the demo ended by itself after its mission"
+        proc.send_signal(signal.SIGINT)  # Ctrl-C
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, proc.stderr.read()
+    while not lines.empty():
+        seen.append(lines.get())
+    report = seen[-1]
+    assert report["fruits"] == 1 and report["limit_violations"] == 0, report
+
+
+def _watch(browser, url: str, next_line, shots: Path) -> None:
+    page = browser.new_page(viewport=VIEWPORT)
+    page.goto(url)
+    page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=60_000)
+    _close_notices(page)
+    assert _until(lambda: "Mode: ready · collaborative on" in _text(page), 120), _text(page)
+    assert _until(lambda: "Robot: connected: sim (MuJoCo)" in _text(page), 30), _text(page)
+    _screenshot(page, shots / "console-demo.png")
+    # mid-pick: the status bar shows the pick's phase as the simulated arm reports it
+    assert _until(lambda: PICKING.search(_text(page)), 240), _text(page)
+    _screenshot(page, shots / "console-picking.png")
+    report = next_line(lambda line: "per_fruit" in line)
+    assert report["fruits"] == 1
+    # the mission is over and the page is still there, with the report and its table
+    assert _until(lambda: "Mission over: picked" in _text(page), 60), _text(page)
+    open_tab(page, "Report")
+    assert _until(lambda: "fruit0" in _text(page), 30), _text(page)
+    # its stop still answers
+    press(page.get_by_role("button", name="EMERGENCY STOP"))
+    assert _until(lambda: "STOPPED (latched): e-stop button" in _text(page), 30), _text(page)
+    open_tab(page, "Operate")
+    _screenshot(page, shots / "console-stopped.png")
+    page.close()

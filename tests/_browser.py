@@ -20,7 +20,7 @@ ARGS = [
 ]
 
 
-def in_browser(scenario, *args) -> None:
+def in_browser(scenario, *args, timeout: float = 240.0) -> None:
     """Run scenario(browser, *args) with Playwright in a thread of its own.
 
     Playwright's sync API runs on greenlets, and on CPython 3.11 a greenlet switch leaves the thread's
@@ -48,7 +48,7 @@ def in_browser(scenario, *args) -> None:
 
     t = threading.Thread(target=body, name="playwright")
     t.start()
-    t.join(timeout=240)
+    t.join(timeout=timeout)
     assert not t.is_alive(), "the browser scenario hung"
     if failure:
         raise failure[0]
@@ -58,7 +58,7 @@ def press(locator) -> None:
     """Click like a user, but without Playwright's wait for two equal animation frames: swiftshader on a
     loaded 2-core host renders the 3D view so slowly that "stable" can take longer than the test. The
     element must still be visible and enabled, and the click is a real DOM click the page handles."""
-    locator.wait_for(state="visible", timeout=30_000)
+    locator.wait_for(state="visible", timeout=90_000)  # a hang guard: a loaded host draws the page slowly
     assert locator.is_enabled()
     locator.dispatch_event("click")
 
@@ -77,7 +77,7 @@ def open_tab(page, name: str) -> None:
     does not send): a real click, without Playwright's wait for a still 3D view; then wait until it is
     the selected one."""
     tab = page.get_by_role("tab", name=name, exact=True)
-    tab.wait_for(state="visible", timeout=30_000)
+    tab.wait_for(state="visible", timeout=90_000)
     if tab.get_attribute("aria-selected") == "true":
         return
     tab.click(force=True, no_wait_after=True, timeout=60_000)

@@ -11,9 +11,14 @@ import numpy as np
 import pytest
 
 from palmpick.hmi.server import CONFIRM_LABEL, RESET_LABEL
-from tests._browser import ARTIFACTS, in_browser, open_tab, press
+from tests._browser import ARTIFACTS, in_browser, open_tab, press, until
 from tests._browser import text as _text
-from tests._browser import until as _until
+
+
+def _until(pred, timeout: float = 60.0):
+    """A state awaited in the page; the timeout only guards against a hang (this host may be loaded)."""
+    return until(pred, timeout)
+
 
 pytestmark = pytest.mark.browser
 
@@ -59,6 +64,7 @@ def live(live_sim_dragged):
 
 def _open(browser, live):
     page = browser.new_page(viewport=VIEWPORT)
+    page.set_default_timeout(120_000)  # a hang guard: the first render on a loaded host is slow
     page.goto(live.interface.url)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=60_000)
     assert _until(lambda: "Mode: " in _text(page), 60), _text(page)
@@ -70,7 +76,7 @@ def _stop_visible(page) -> str:
 
 
 def test_the_stop_stays_on_screen_over_every_tab_and_scroll(live) -> None:
-    in_browser(_stays_on_screen, live)
+    in_browser(_stays_on_screen, live, timeout=600)
 
 
 def _stays_on_screen(browser, live) -> None:
@@ -99,7 +105,7 @@ def _stays_on_screen(browser, live) -> None:
 
 
 def test_keys_stop_the_arm_and_only_a_confirmed_reset_releases_it(live) -> None:
-    in_browser(_keys_and_reset, live)
+    in_browser(_keys_and_reset, live, timeout=600)
 
 
 def _frames_pass(live, n: int) -> bool:

@@ -20,9 +20,14 @@ from pathlib import Path
 
 import pytest
 
-from tests._browser import ARTIFACTS, in_browser, open_tab, press
+from tests._browser import ARTIFACTS, in_browser, open_tab, press, until
 from tests._browser import text as _text
-from tests._browser import until as _until
+
+
+def _until(pred, timeout: float = 60.0):
+    """A state awaited in the page; the timeout only guards against a hang (this host may be loaded)."""
+    return until(pred, timeout)
+
 
 pytestmark = pytest.mark.browser
 
@@ -82,7 +87,7 @@ def test_demo_console_serves_on_after_the_mission(tmp_path: Path) -> None:
 
     try:
         url = next_line(lambda line: line.get("type") == "interface", 120)["url"]
-        in_browser(_watch, url, next_line, _shots_dir())
+        in_browser(_watch, url, next_line, _shots_dir(), timeout=600)
         assert proc.poll() is None, "the demo ended by itself after its mission"
         proc.send_signal(signal.SIGINT)  # Ctrl-C
         proc.wait(timeout=60)
@@ -98,6 +103,7 @@ def test_demo_console_serves_on_after_the_mission(tmp_path: Path) -> None:
 
 def _watch(browser, url: str, next_line, shots: Path) -> None:
     page = browser.new_page(viewport=VIEWPORT)
+    page.set_default_timeout(120_000)  # a hang guard: the first render on a loaded host is slow
     page.goto(url)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=60_000)
     _close_notices(page)

@@ -56,19 +56,20 @@ def _screenshot(page, path: Path) -> None:
     small.save(path, optimize=True)
 
 
-def _close_notices(page) -> None:
-    """Close viser's "software WebGL" notice as an operator would (its x), so it does not hide the view."""
-    for button in page.locator(".mantine-Notification-root button").all():
-        try:
-            button.click(force=True, no_wait_after=True, timeout=5_000)
-        except Exception:  # noqa: BLE001 - a notice that went by itself
-            pass
+def _close_notice(page) -> None:
+    """Close viser's "Software WebGL rendering detected" notice (this host has no GPU) as an operator
+    would, by its close button, so the pictures show the 3D view and not the notice."""
+    notice = page.locator(".mantine-Notification-root").filter(has_text="Software WebGL")
+    if not _until(lambda: notice.count() > 0, 30):
+        return  # a GPU after all: no notice
+    notice.locator("button").last.click(force=True, no_wait_after=True)
+    assert _until(lambda: notice.count() == 0, 30), "the notice did not close"
 
 
 def test_demo_console_serves_on_after_the_mission(tmp_path: Path) -> None:
     exe = Path(sys.executable).with_name("palmpick")
     proc = subprocess.Popen(
-        [str(exe), "demo", "--fruits", "1", "--seed", "7", "--port", "0", "--json"],
+        [str(exe), "demo", "--fruits", "3", "--seed", "7", "--port", "0", "--json"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -98,7 +99,7 @@ def test_demo_console_serves_on_after_the_mission(tmp_path: Path) -> None:
     while not lines.empty():
         seen.append(lines.get())
     report = seen[-1]
-    assert report["fruits"] == 1 and report["limit_violations"] == 0, report
+    assert report["fruits"] == 3 and report["limit_violations"] == 0, report
 
 
 def _watch(browser, url: str, next_line, shots: Path) -> None:
@@ -106,7 +107,7 @@ def _watch(browser, url: str, next_line, shots: Path) -> None:
     page.set_default_timeout(120_000)  # a hang guard: the first render on a loaded host is slow
     page.goto(url)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=60_000)
-    _close_notices(page)
+    _close_notice(page)
     assert _until(lambda: "Mode: ready · collaborative on" in _text(page), 120), _text(page)
     assert _until(lambda: "Robot: connected: sim (MuJoCo)" in _text(page), 30), _text(page)
     _screenshot(page, shots / "console-demo.png")
@@ -114,7 +115,7 @@ def _watch(browser, url: str, next_line, shots: Path) -> None:
     assert _until(lambda: PICKING.search(_text(page)), 240), _text(page)
     _screenshot(page, shots / "console-picking.png")
     report = next_line(lambda line: "per_fruit" in line)
-    assert report["fruits"] == 1
+    assert report["fruits"] == 3
     # the mission is over and the page is still there, with the report and its table
     assert _until(lambda: "Mission over: picked" in _text(page), 60), _text(page)
     open_tab(page, "Report")

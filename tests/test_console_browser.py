@@ -7,6 +7,8 @@ Every wait is for a state (in the page or the loop), never a sleep."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -129,6 +131,13 @@ def _keys_and_reset(browser, live) -> None:
     loop, sim = live.loop, live.robot
     page = _open(browser, live)
     _scenario_moving(page, live, sim)
+    # the simulated arm has no serial line: its traffic is the commands it is given and its acknowledgements
+    open_tab(page, "Data sent / received")
+    assert _until(lambda: "commands it was given" in _text(page)), _text(page)
+    assert _until(lambda: re.search(r"joints +[-\d.]+ +[-\d.]+ +[-\d.]+ +[-\d.]+ at \d+ deg/s", _text(page)))
+    assert _until(lambda: re.search(r"ack \d+ joints .* in [\d.]+ ms", _text(page))), _text(page)
+    assert "(nothing yet)" not in _text(page)
+    open_tab(page, "Operate")
 
     # Space with a mode button focused: the key stops the arm (keydown) before the button's own click
     page.get_by_role("button", name="Picking ready").focus()

@@ -2,9 +2,11 @@
 synthetic operator picks, mid-pick, and after the mission (the report in the page, which keeps serving, its
 stop still answering) until Ctrl-C ends the demo.
 
-The screenshots (console-demo.png, console-picking.png, console-stopped.png) go to test-artifacts/, or to
-the folder PALMPICK_SCREENSHOTS names (PALMPICK_SCREENSHOTS=docs/img for the README's pictures). Every wait
-is for a state in the page or a line of the demo, never a sleep."""
+It runs when asked for the pictures, PALMPICK_SCREENSHOTS naming their folder (PALMPICK_SCREENSHOTS=docs/img
+for the README's: console-demo.png, console-picking.png, console-stopped.png): a six-fruit mission at the
+wall clock's pace takes two minutes, and a loaded two-core host may take a minute to draw the page first.
+test_demo_interface.py checks every run that the page outlives the mission. Every wait is for a state in
+the page or a line of the demo, never a sleep."""
 
 from __future__ import annotations
 
@@ -16,11 +18,12 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
 
-from tests._browser import ARTIFACTS, in_browser, open_tab, press, until
+from tests._browser import in_browser, open_tab, press, until
 from tests._browser import text as _text
 
 
@@ -36,9 +39,12 @@ VIEWPORT = {"width": 1280, "height": 720}
 PICKING = re.compile(r"Pick phase: (closing|cutting|twisting|carrying|releasing|returning)")
 
 
+ASKED = os.environ.get("PALMPICK_SCREENSHOTS")
+
+
 def _shots_dir() -> Path:
-    asked = os.environ.get("PALMPICK_SCREENSHOTS")
-    out = (REPO / asked) if asked and not Path(asked).is_absolute() else Path(asked or ARTIFACTS)
+    assert ASKED
+    out = REPO / ASKED if not Path(ASKED).is_absolute() else Path(ASKED)
     out.mkdir(parents=True, exist_ok=True)
     return out
 
@@ -66,10 +72,13 @@ def _close_notice(page) -> None:
     assert _until(lambda: notice.count() == 0, 30), "the notice did not close"
 
 
+@pytest.mark.skipif(
+    not ASKED, reason="pictures not asked for: set PALMPICK_SCREENSHOTS=docs/img (or a folder)"
+)
 def test_demo_console_serves_on_after_the_mission(tmp_path: Path) -> None:
     exe = Path(sys.executable).with_name("palmpick")
     proc = subprocess.Popen(
-        [str(exe), "demo", "--fruits", "3", "--seed", "7", "--port", "0", "--json"],
+        [str(exe), "demo", "--fruits", "6", "--seed", "7", "--port", "0", "--json"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -99,23 +108,26 @@ def test_demo_console_serves_on_after_the_mission(tmp_path: Path) -> None:
     while not lines.empty():
         seen.append(lines.get())
     report = seen[-1]
-    assert report["fruits"] == 3 and report["limit_violations"] == 0, report
+    assert report["fruits"] == 6 and report["limit_violations"] == 0, report
 
 
 def _watch(browser, url: str, next_line, shots: Path) -> None:
     page = browser.new_page(viewport=VIEWPORT)
     page.set_default_timeout(120_000)  # a hang guard: the first render on a loaded host is slow
+    t0 = time.monotonic()
     page.goto(url)
-    page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=60_000)
+    page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=120_000)
+    print(f"the page drew its stop {time.monotonic() - t0:.1f} s after it was opened")
     _close_notice(page)
     assert _until(lambda: "Mode: ready · collaborative on" in _text(page), 120), _text(page)
     assert _until(lambda: "Robot: connected: sim (MuJoCo)" in _text(page), 30), _text(page)
+    assert "Mission over" not in _text(page), "the page was drawn only after the mission: no pictures of it"
     _screenshot(page, shots / "console-demo.png")
     # mid-pick: the status bar shows the pick's phase as the simulated arm reports it
     assert _until(lambda: PICKING.search(_text(page)), 240), _text(page)
     _screenshot(page, shots / "console-picking.png")
     report = next_line(lambda line: "per_fruit" in line)
-    assert report["fruits"] == 3
+    assert report["fruits"] == 6
     # the mission is over and the page is still there, with the report and its table
     assert _until(lambda: "Mission over: picked" in _text(page), 60), _text(page)
     open_tab(page, "Report")

@@ -158,6 +158,10 @@ def _keys_and_reset(browser, live) -> None:
     press(page.get_by_role("button", name=RESET_LABEL))
     confirm = page.get_by_role("button", name=CONFIRM_LABEL)
     assert _until(lambda: confirm.count() == 1)
+    # the page at its fullest (latched banner, the confirmation asked, a refusal shown), every panel
+    # scrolled to its end: the stop is still in view
+    page.evaluate(SCROLL_ALL, False)
+    assert _stop_visible(page) == "visible", f"stopped, scrolled to the end: {_stop_visible(page)}"
     confirm.focus()
     page.keyboard.press("Space")
     assert _until(lambda: page.get_by_role("button", name=RESET_LABEL).count() == 1), _text(page)

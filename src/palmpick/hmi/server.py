@@ -62,7 +62,8 @@ TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal
 RESET_LABEL, CONFIRM_LABEL = "Reset stop", "Confirm reset"
 STOP_KEYS = ("space", "escape")  # viser hotkeys: either stops the arm from anywhere on the page
 SIDE_WIDTH_PX = 400  # the docked column (stop and status above, the tabs below); the 3D view has the rest
-CAMERA_WIDTH_PX = 300  # the camera's floating window in the 3D view's lower left corner
+CAMERA_WIDTH_PX = 300
+STOP_WIDTH_PX = 340  # the camera's floating window in the 3D view's lower left corner
 SECTOR_GREEN = (90, 160, 90)
 LEGEND_HTML = (
     '<div style="font-size:0.8em;line-height:1.6">3D view: '
@@ -218,17 +219,26 @@ class OperatorInterface:
         s.initial_camera.position = (0.2, -1.0, 0.7)
         s.initial_camera.look_at = (0.0, 0.25, 0.05)
 
-        # The console: the 3D view fills the window; on its right a column of two docked panels, the stop
-        # and status bar above (a panel of its own: scrolling or switching the tabs below never moves it)
-        # and the paper's panels in tabs below; the camera floats in the view's lower left corner.
+        # The console: the 3D view fills the window. The stop floats in its upper right corner, a window
+        # holding nothing but the button, so no content of its own nor any other panel's can push it out
+        # of view; on the right a docked column: the latched state, the reset and the status bar above,
+        # the paper's panels in tabs below; the camera floats in the view's lower left corner.
         main = gui.main_panel
         main.dock_right()
         main.set_width(SIDE_WIDTH_PX)
+        self.status_panel = gui.add_panel()
+        with self.status_panel.add_tab("Status"):
+            self._build_status(gui)
+        self.status_panel.dock_above(main)
+        self.status_panel.set_width(SIDE_WIDTH_PX)
         self.stop_panel = gui.add_panel()
-        with self.stop_panel.add_tab("Stop and status"):
-            self._build_stop(gui)
-        self.stop_panel.dock_above(main)
-        self.stop_panel.set_width(SIDE_WIDTH_PX)
+        with self.stop_panel.add_tab("Stop"):
+            keys = " or ".join(k.capitalize() for k in STOP_KEYS)
+            self.stop_button = gui.add_button(
+                f"EMERGENCY STOP ({keys})", color="red", icon="hand-stop", hint=f"or press {keys}"
+            )
+            self.stop_button.on_click(lambda _: self._emergency_stop("button"))
+        self.stop_panel.float(x=-12, y=12, width=STOP_WIDTH_PX)
         # the stop's keys, anywhere on the page but in a text field (viser's command hotkeys)
         self.stop_keys = [
             gui.add_command(f"Emergency stop ({key})", hotkey=key, icon="hand-stop") for key in STOP_KEYS
@@ -279,12 +289,7 @@ class OperatorInterface:
             self.camera_panel.float(x=12, y=-12, width=CAMERA_WIDTH_PX)
         self._build_scene(scene)
 
-    def _build_stop(self, gui: Any) -> None:
-        keys = " or ".join(k.capitalize() for k in STOP_KEYS)
-        self.stop_button = gui.add_button(
-            f"EMERGENCY STOP ({keys})", color="red", icon="hand-stop", hint=f"or press {keys}"
-        )
-        self.stop_button.on_click(lambda _: self._emergency_stop("button"))
+    def _build_status(self, gui: Any) -> None:
         self.latch_md = gui.add_markdown("")
         self.reset_button = gui.add_button(
             RESET_LABEL,

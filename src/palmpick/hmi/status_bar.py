@@ -1,9 +1,10 @@
-"""The status bar under the stop: the robot's state at a glance, from the latest loop events.
+"""The status bar: the robot's state at a glance, from the latest loop events.
 
 Connected or not, the mode, the pick phase (robots/base.py's phases), what holds the arm and why (the
-safety gate's reason on the last command, a refusal), the link's health (the last acknowledgement's age
-and response time, the servos' error bits: Protocol 1.0 status packet, e-manual "Status Packet"), and the
-hand's frame rate. Pure functions of the interface state, tested without a browser.
+safety gate's reason on the last command, a refusal), the link's health (the age of the robot's last
+answer, the last acknowledgement's response time, the servos' error bits: the Protocol 1.0 status
+packet's error byte, e-manual "Status Packet"), and the hand's frame rate. Pure functions of the
+interface state, tested without a browser.
 """
 
 from __future__ import annotations
@@ -39,10 +40,14 @@ def holds(view: View) -> str:
 
 
 def link_health(view: View, now: float) -> str:
-    ack = view.payload("joints/ack")
-    age = view.age_s("joints/ack", now)
-    if ack is None or age is None:
-        return "no acknowledgement yet"
+    """The robot's last answer, an acknowledgement or a state reading (during a pick the robot runs the
+    sequence itself and the host sends no commands, so only its states come back), and the last
+    acknowledgement's response time and servo error bits."""
+    ages = [a for a in (view.age_s("joints/ack", now), view.age_s("joints/state", now)) if a is not None]
+    if not ages:
+        return "no reply yet"
+    age = min(ages)
+    ack = view.payload("joints/ack") or {}
     resp = ack.get("response_ms")
     errors = [int(b) for b in ack.get("error_bits") or [] if isinstance(b, int | float) and b]
     out = "OK" if age <= LINK_STALE_S else f"SILENT for {age:.1f} s"

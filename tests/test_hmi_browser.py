@@ -83,8 +83,11 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     assert _until(lambda: live.loop.hand_side == "right")
 
     # the hand monitor shows the dragged hand
+    open_tab(page, "Hand")
     assert _until(lambda: "Palm centre (mm): (0.0, 200.0, 0.0)" in _text(page))
     assert "Hand: right, confidence 1.00" in _text(page) and "Fingers: 5 extended of 5" in _text(page)
+    assert "Palm velocity: 0 mm/s (0, 0, 0)" in _text(page)  # the dragged hand stands still
+    open_tab(page, "Operate")
 
     # the dragged hand's double tap is recognised by the loop's own detector and starts the pick: one press.
     # The dragged hand samples each frame at its own scheduled instant and hands a stalled consumer the

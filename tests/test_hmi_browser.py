@@ -94,7 +94,9 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     # frames it missed (hmi/drag_hand.py), so a busy host delays the tap but cannot cut it out; the pick is
     # awaited as an event. test_hmi_readouts.py checks the detection itself frame by frame.
     press(page.get_by_role("button", name="Double tap (pick)"))
-    assert _until(lambda: "Mode: drop" in _text(page), 30), "the double tap did not start a pick"
+    assert _until(lambda: "Mode: drop" in _text(page), 30), (
+        f"the double tap did not start a pick: {_text(page)}"
+    )
     assert len(live.loop.picks) == 1 and live.loop.picks[0].accepted
     page.screenshot(path=str(ARTIFACTS / "hmi-picking.png"))
 

@@ -306,7 +306,9 @@ def _connect_on_the_page(browser, live, port, artifacts, text, press) -> None:
     # the status bar says so at once, no mode of the old robot left over, and the arm is no longer drawn
     assert _until(lambda: "Robot: NOT CONNECTED (disconnected)" in text(page), 20), text(page)
     assert "Mode: stopped · collaborative off" in text(page)
-    assert _until(lambda: "no arm drawn" in text(page)), text(page)  # the 3D view's own label
+    assert "the arm is not drawn" in text(page)
+    gone = live.interface.arm_gone_label  # and the 3D view's own label (drawn in the canvas, not the DOM)
+    assert gone.visible and gone.text.endswith("no arm drawn"), (gone.visible, gone.text)
     assert not live.interface.arm.shown and not any(n.visible for n in live.interface.arm.nodes)
     assert not live.interface.ghost.shown
     page.screenshot(path=str(artifacts / "hmi-disconnected.png"))

@@ -134,18 +134,21 @@ def _settled_camera(live) -> tuple[object, Camera]:
     return last
 
 
-def _canvas(page, cam: Camera) -> dict:
-    """The bounding box (CSS pixels) of the 3D view's canvas: the one whose drawing buffer is the size the
-    camera reported. One round trip: swiftshader keeps the page's main thread busy, each call waits."""
+def _view_canvas(page, cam: Camera) -> tuple[Camera, dict]:
+    """The 3D view's canvas and the camera at that canvas's size. The console docks panels beside the
+    view after the page reported its camera, and a resize moves no camera, so the size reported may be the
+    window's; three.js keeps the vertical field of view on a resize (PerspectiveCamera.fov), so the same
+    pose and fov at the drawing buffer's size is the camera that draws the view."""
     rects = page.evaluate(
         """() => [...document.querySelectorAll("canvas")].map((c) => {
             const r = c.getBoundingClientRect();
             return {x: r.x, y: r.y, width: r.width, height: r.height, w: c.width, h: c.height};
         })"""
     )
-    match = [r for r in rects if (r["w"], r["h"]) == (cam.width, cam.height) and r["width"] > 0]
-    assert match, f"no canvas of the camera's size {cam.width}x{cam.height} on the page: {rects}"
-    return max(match, key=lambda r: r["width"] * r["height"])
+    drawn = [r for r in rects if r["w"] > 0 and r["width"] > 0]
+    assert drawn, f"no 3D view on the page: {rects}"
+    view = max(drawn, key=lambda r: r["width"] * r["height"])
+    return Camera(cam.position, cam.R, cam.fov, int(view["w"]), int(view["h"])), view
 
 
 def _pixels_like(page, px, rgb, radius: int = 10) -> int:
@@ -192,7 +195,7 @@ def _drag_arrow(page, live, axis_index: int, metres: float, shot: str) -> Drag:
     gizmo, hand = live.interface.gizmo, live.interface.extras.dragged_hand
     assert not gizmo.fixed, "the arrows' geometry below is in scene metres, not pixels"
     client, cam = _settled_camera(live)
-    canvas = _canvas(page, cam)
+    cam, canvas = _view_canvas(page, cam)
     axis = np.eye(3)[axis_index]
     origin = np.asarray(gizmo.position, dtype=float)
     palm_before = hand.palm

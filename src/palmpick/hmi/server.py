@@ -222,7 +222,8 @@ class OperatorInterface:
         # The console: the 3D view fills the window. The stop floats in its upper right corner, a window
         # holding nothing but the button, so no content of its own nor any other panel's can push it out
         # of view; on the right a docked column: the latched state, the reset and the status bar above,
-        # the paper's panels in tabs below; the camera floats in the view's lower left corner.
+        # the paper's panels in tabs below; the camera floats in the view's upper left corner, clear of the
+        # operator's box and its gizmo in the view's lower half.
         main = gui.main_panel
         main.dock_right()
         main.set_width(SIDE_WIDTH_PX)
@@ -286,7 +287,7 @@ class OperatorInterface:
             with self.camera_panel.add_tab("Robot camera"):
                 self.camera_image = gui.add_image(np.zeros((120, 160, 3), dtype=np.uint8), label="camera")
                 self.camera_md = gui.add_markdown(self.extras.robot.camera_note)
-            self.camera_panel.float(x=12, y=-12, width=CAMERA_WIDTH_PX)
+            self.camera_panel.float(x=12, y=12, width=CAMERA_WIDTH_PX)
         self._build_scene(scene)
 
     def _build_status(self, gui: Any) -> None:

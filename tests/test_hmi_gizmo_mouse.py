@@ -23,7 +23,7 @@ import pytest
 from PIL import Image
 
 from palmpick.hmi import scene3d
-from tests._browser import ARTIFACTS, in_browser, text, until
+from tests._browser import ARTIFACTS, in_browser, open_tab, text, until
 
 pytestmark = pytest.mark.browser
 
@@ -271,11 +271,13 @@ def _drag_x(browser, live) -> None:
     assert d.expected_mm[0] > 40  # scene +x0 is the operator's right, Leap +x
     d.assert_along_the_axis()
 
-    # the page's hand readout shows the new palm (1 decimal)
+    # the page's hand readout (its tab) shows the new palm (1 decimal)
+    open_tab(page, "Hand")
     assert until(lambda: (p := _palm_on_page(page)) and p == pytest.approx(d.palm_after, abs=0.06)), (
         _palm_on_page(page),
         d.palm_after,
     )
+    open_tab(page, "Operate")  # the target readout
     # the loop's target follows: eq. 28 of the new palm (hand right -> waist toward 30 deg -> +x0). Within
     # 7 mm: the loop's filter ends in the paper's dead zone (2 mm wide in x), which may hold the filtered
     # palm up to that much short of the hand, and 2 mm of palm is 6 mm of target at this radius.

@@ -87,6 +87,7 @@ def link_meshes(arm: ArmModel, look: ArmLook = MEASURED) -> list[trimesh.Trimesh
 
 def _coloured(parts: list[trimesh.Trimesh], look: ArmLook, dark: bool = False) -> trimesh.Trimesh:
     mesh = trimesh.util.concatenate(parts)
+    assert isinstance(mesh, trimesh.Trimesh)  # meshes in, one mesh out (its stubs say Geometry)
     mesh.metadata["color"] = look.servo_color if dark else look.link_color
     return mesh
 

@@ -65,15 +65,21 @@ def _leaf(centre, semi_axes, yaw_deg: float) -> trimesh.Trimesh:
     return leaf
 
 
+def _merge(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
+    mesh = trimesh.util.concatenate(parts)
+    assert isinstance(mesh, trimesh.Trimesh)  # meshes in, one mesh out (its stubs say Geometry)
+    return mesh
+
+
 def meshes(tree: TreeShape) -> dict[str, tuple[trimesh.Trimesh, tuple[int, int, int]]]:
     """name -> (one merged mesh, colour)."""
     out: dict[str, tuple[trimesh.Trimesh, tuple[int, int, int]]] = {}
     if tree.wood:
-        out["wood"] = (trimesh.util.concatenate([_capsule(s) for s in tree.wood]), WOOD)
+        out["wood"] = (_merge([_capsule(s) for s in tree.wood]), WOOD)
     if tree.stalks:
-        out["stalks"] = (trimesh.util.concatenate([_capsule(s, 4) for s in tree.stalks]), STALK)
+        out["stalks"] = (_merge([_capsule(s, 4) for s in tree.stalks]), STALK)
     if tree.leaves:
-        out["leaves"] = (trimesh.util.concatenate([_leaf(*lf) for lf in tree.leaves]), LEAF)
+        out["leaves"] = (_merge([_leaf(*lf) for lf in tree.leaves]), LEAF)
     return out
 
 

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from tests._browser import ARTIFACTS, in_browser, press
+from tests._browser import ARTIFACTS, in_browser, open_tab, press
 from tests._browser import text as _text
 from tests._browser import until as _until
 
@@ -67,31 +67,36 @@ def _modes_readouts_tap_and_stop(browser, live) -> None:
     page.screenshot(path=str(ARTIFACTS / "hmi-ready.png"))
 
     # the self-check window: every unit answers
-    press(page.get_by_text("Self-check", exact=True))
+    open_tab(page, "Self-check")
     press(page.get_by_role("button", name="Run self-check"))
     for unit in ("communication", "Leap data", "operating range", "manipulator motion"):
-        assert _until(lambda u=unit: f"✅ {u}:" in _text(page), 10), _text(page)
+        assert _until(lambda u=unit: f"PASS {u}:" in _text(page), 10), _text(page)
     # the settings window: the steering hand goes to the loop
-    press(page.get_by_text("Settings", exact=True))
+    open_tab(page, "Settings")
     page.get_by_label("Steering hand").first.click()
     page.get_by_role("option", name="left").click()
     assert _until(lambda: live.loop.hand_side == "left")
     # the confirmation is drawn on the page's next refresh after the loop took the setting
-    assert _until(lambda: "✔ steering hand = left" in _text(page)), _text(page)
+    assert _until(lambda: "done: steering hand = left" in _text(page)), _text(page)
     page.get_by_label("Steering hand").first.click()
     page.get_by_role("option", name="right").click()
     assert _until(lambda: live.loop.hand_side == "right")
 
     # the hand monitor shows the dragged hand
+    open_tab(page, "Hand")
     assert _until(lambda: "Palm centre (mm): (0.0, 200.0, 0.0)" in _text(page))
     assert "Hand: right, confidence 1.00" in _text(page) and "Fingers: 5 extended of 5" in _text(page)
+    assert "Palm velocity: 0 mm/s (0, 0, 0)" in _text(page)  # the dragged hand stands still
+    open_tab(page, "Operate")
 
     # the dragged hand's double tap is recognised by the loop's own detector and starts the pick: one press.
     # The dragged hand samples each frame at its own scheduled instant and hands a stalled consumer the
     # frames it missed (hmi/drag_hand.py), so a busy host delays the tap but cannot cut it out; the pick is
     # awaited as an event. test_hmi_readouts.py checks the detection itself frame by frame.
     press(page.get_by_role("button", name="Double tap (pick)"))
-    assert _until(lambda: "Mode: drop" in _text(page), 30), "the double tap did not start a pick"
+    assert _until(lambda: "Mode: drop" in _text(page), 30), (
+        f"the double tap did not start a pick: {_text(page)}"
+    )
     assert len(live.loop.picks) == 1 and live.loop.picks[0].accepted
     page.screenshot(path=str(ARTIFACTS / "hmi-picking.png"))
 

@@ -23,6 +23,7 @@ from palmpick.commands._common import (
     emit,
     input_file,
     output_file,
+    positive_float,
     tcp_port,
 )
 from palmpick.errors import InputError, PalmpickError
@@ -58,6 +59,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--port", type=tcp_port, default=8080, help="the interface's port (default 8080; 0: any free)"
+    )
+    p.add_argument(
+        "--seconds",
+        type=positive_float,
+        help="with the interface: serve the page this many seconds after the mission (default: until Ctrl-C)",
     )
     p.add_argument(
         "--record",
@@ -98,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
 def _synthetic(args: argparse.Namespace, cfg) -> int:
     from palmpick.mission.harvest import Mission
 
+    if not args.headless:
+        _port_free(args.port)  # before MuJoCo builds anything: a taken port is one line, exit 1
     lock = threading.RLock()
     mission = Mission(
         cfg,
@@ -137,6 +145,8 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
 
         bus = mission.loop.bus
         mission.on_frame = lambda f: bus.publish(FRAME_TOPIC, f.timestamp_us, frame_to_leap_json(f))
+    if ui is not None:
+        mission.on_frame = _publishing_state(mission, mission.on_frame)  # the page draws the measured arm
 
     from palmpick.control.payloads import Payload, PickFinished, to_json
 
@@ -151,9 +161,11 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
     mission.loop.bus.subscribe(on_pick)
     try:
         report = mission.run().as_json()
-    finally:
+    except BaseException:
         if ui is not None:
             ui.close()
+        raise
+    finally:
         session.close_recorder()
     if not args.json:
         print(f"{'fruit':8} {'targeting s':>12} {'double tap ms':>14} {'response ms':>12} picked basket")
@@ -167,30 +179,87 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
             f"{report['wall_seconds']:.1f} s"
         )
     emit(report) if args.json else None
+    if ui is not None:
+        _serve_after_mission(args, ui, mission, report)
     return 0
+
+
+STATE_PERIOD_US = 50_000  # the measured arm on the bus at 20 Hz of the mission's clock, as `serve` does
+
+
+def _publishing_state(mission, on_frame):
+    """on_frame, and the simulated arm's measured state ("joints/state") every STATE_PERIOD_US: the page's
+    3D arm, its pick phase and its joint readouts come from it (the mission itself publishes none)."""
+    last = [-STATE_PERIOD_US]
+
+    def call(frame) -> None:
+        if on_frame is not None:
+            on_frame(frame)
+        if frame.timestamp_us - last[0] >= STATE_PERIOD_US:
+            last[0] = frame.timestamp_us
+            _publish_state(mission, frame.timestamp_us)
+
+    return call
+
+
+def _publish_state(mission, t_us: int) -> None:
+    from palmpick.control.payloads import StateReport
+
+    st = mission.sim.state()
+    mission.loop.bus.publish(
+        "joints/state",
+        t_us,
+        StateReport(st.joints_deg, st.pick_phase, st.picks_done, st.fruit_held, st.knife_on),
+    )
+
+
+def _serve_after_mission(args: argparse.Namespace, ui, mission, report: dict) -> None:
+    """The page stays up after the mission, the report shown in it, until Ctrl-C, SIGTERM or --seconds:
+    an operator watching it does not see it die under the pointer."""
+    import signal
+
+    _publish_state(mission, int(mission.sim.clock.now_s() * 1e6))  # where the arm parked
+    ui.show_report(report)
+    if not args.json:
+        print(
+            "palmpick demo: the mission is over; the page stays up"
+            + (f" for {args.seconds:g} s" if args.seconds else " (Ctrl-C ends it)"),
+            flush=True,
+        )
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    try:
+        done.wait(args.seconds)  # None: until a signal
+    except KeyboardInterrupt:
+        pass
+    finally:
+        ui.close()
+
+
+def _port_free(port: int) -> None:
+    try:
+        from palmpick.hmi.server import check_port
+    except ImportError:
+        return  # no interface in this build: _open_interface says so
+    check_port("127.0.0.1", port)
 
 
 def _open_interface(args: argparse.Namespace, cfg, mission, lock):
     """The browser interface on the mission's loop, or say plainly why there is none."""
     try:
         from palmpick.hmi.live import LockedControl
-        from palmpick.hmi.robot_view import RobotView, keepout_of, locked, sim_camera
+        from palmpick.hmi.robot_view import RobotView, keepout_of, locked, scene_fields, sim_camera
         from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
     except ImportError as exc:
         print(
             f"palmpick demo: no browser interface in this build ({exc}); console output only", file=sys.stderr
         )
         return None
-    b = mission.scene.basket
     render, close = sim_camera(mission.sim, lock)
     robot = RobotView(
         name=mission.sim.capabilities.name,
         spec="sim",  # the demo runs its own simulated mission: `palmpick serve` can switch robots
-        fruits=tuple((f.name, tuple(f.position_m), f.radius_m) for f in mission.scene.fruits),
-        basket=(
-            (b.centre_m[0], b.centre_m[1], b.floor_z_m + b.height_m / 2),
-            (b.inner_m, b.inner_m, b.height_m),
-        ),
+        **scene_fields(mission.scene),  # the fruit, the basket and the tree
         camera=render,
         camera_close=close,
         fruit_positions=locked(mission.sim.fruit_positions, lock),  # picked fruit move in the 3D view

@@ -33,8 +33,8 @@ from palmpick.arm.model import ArmModel
 from palmpick.mission.operator_params import HumanParams, ViewNoise
 
 # hmi/server.py, OperatorInterface._build: the 3D view's initial camera (frame {0}, metres)
-VIEW3D_POSITION_M = (0.15, -1.05, 0.75)
-VIEW3D_LOOK_AT_M = (0.0, 0.1, 0.1)
+VIEW3D_POSITION_M = (0.2, -1.0, 0.7)
+VIEW3D_LOOK_AT_M = (0.0, 0.25, 0.05)
 # robots/sim/mjcf.py: <camera name="gripper_cam" pos="-0.06 0.05 0" xyaxes="0 0 1 0.3 0.95 0" fovy="70"/>
 # in the gripper body, which is frame {4} turned by the wrist twist (neutral, 0, while targeting)
 GRIPPER_CAM_POS = (-0.06, 0.05, 0.0)

@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 export UV_PYTHON_DOWNLOADS := never
 
-.PHONY: setup setup-demo demo test lint format fuzz bench firmware firmware-format firmware-arm firmware-image
+.PHONY: setup setup-demo demo test lint format fuzz bench screenshots firmware firmware-format firmware-arm firmware-image
 FW := firmware
 FW_SOURCES = $(shell find $(FW)/core $(FW)/emulator $(FW)/test $(FW)/fuzz $(FW)/shim $(FW)/platform $(FW)/image \
                -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.ino')
@@ -28,6 +28,10 @@ lint: setup
 format: setup
 	$(BIN)/ruff format src tests bench scripts
 	$(BIN)/ruff check --fix src tests bench scripts
+
+# The README's pictures of the console (docs/img/console-*.png): a 6-fruit demo in chromium, ~2 minutes.
+screenshots: setup
+	PALMPICK_SCREENSHOTS=docs/img $(BIN)/python -m pytest -q -s tests/test_console_demo.py
 
 test: lint firmware-format firmware firmware-arm firmware-image fuzz
 	@$(BIN)/python -m compileall -q src  # palmpick's own bytecode, for the commands the tests start

@@ -29,6 +29,10 @@ EXTRAS = {
     "mcap": "pip install 'palmpick[record]'",
 }
 
+# The console's pictures (docs/img/console-*.png) are made when asked (`make screenshots`): they are not a
+# check of the suite, so the file is not collected otherwise (rather than reported as skipped).
+collect_ignore = [] if os.environ.get("PALMPICK_SCREENSHOTS") else ["test_console_demo.py"]
+
 
 def unavailable(reason: str) -> NoReturn:
     """What this test needs is not here: skip saying so, or fail under CI=true."""
@@ -128,7 +132,9 @@ def live_sim_dragged(tmp_path_factory):
         load_config(),
         "sim",
         "dragged",
-        ServeOptions(port=0),
+        # no robot camera: at its 30 Hz it is a MuJoCo render process and a page decoding JPEGs, which these
+        # pages do not look at (test_hmi_camera, test_hmi_connect and bench interface keep one)
+        ServeOptions(port=0, camera_hz=0),
         tmp_path_factory.mktemp("hmi") / "s.mcap",
         fruits=3,
     )

@@ -72,9 +72,6 @@ def _close_notice(page) -> None:
     assert _until(lambda: notice.count() == 0, 30), "the notice did not close"
 
 
-@pytest.mark.skipif(
-    not ASKED, reason="pictures not asked for: set PALMPICK_SCREENSHOTS=docs/img (or a folder)"
-)
 def test_demo_console_serves_on_after_the_mission(tmp_path: Path) -> None:
     exe = Path(sys.executable).with_name("palmpick")
     proc = subprocess.Popen(

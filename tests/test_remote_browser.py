@@ -11,6 +11,7 @@ import signal
 
 import pytest
 
+from tests._browser import open_tab
 from tests._remote_helpers import PRIORITY, free_port, recording, wait_for
 from tests.conftest import need_extra
 from tests.test_hmi_browser import _measured, _text, _until, in_browser, press
@@ -68,7 +69,9 @@ def _scenario(browser, url, robot) -> None:
     moved = _until(lambda: (q := _measured(page)) and abs(q[0] - 90.0) > 5.0 and q, 40)
     assert moved, _text(page)
     assert "Mode: ready" in _text(page)
+    open_tab(page, "Hand")
     assert "Hand: right" in _text(page)  # the operator's own hand, in the hand monitor
+    open_tab(page, "Operate")  # the joint readouts again
     press(page.get_by_role("button", name="EMERGENCY STOP"))
     assert _until(lambda: "Mode: stopped" in _text(page), 20), _text(page)
     q1 = _measured(page)

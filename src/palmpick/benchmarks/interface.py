@@ -235,6 +235,8 @@ def _wait(pred, timeout_s: float, what: str) -> Any:
 
 
 def _clicks(page: Any, n: int, clock: list[tuple[float, float]]) -> tuple[list[dict], list[str]]:
+    from palmpick.hmi.server import STOP_LABEL
+
     """n timed clicks: Zero and Picking ready in turn, every fourth an emergency stop (then Reset, Confirm
     and Picking ready, untimed, to go on). Returns the timed ones and the errors; clock samples taken
     between the clicks are added to `clock`."""
@@ -257,7 +259,7 @@ def _clicks(page: Any, n: int, clock: list[tuple[float, float]]) -> tuple[list[d
         clock += clock_samples(page, 3)
         time.sleep(0.2)  # let the arm start moving: the state, not only the page, changes
         if i % 4 == 0:
-            click("EMERGENCY STOP", STOPPED_TEXT, "stop")
+            click(STOP_LABEL, STOPPED_TEXT, "stop")
             click("Reset stop", "Confirm reset", None)
             click("Confirm reset", MODE_TEXT["idle"], None)
             click("Picking ready", MODE_TEXT["ready"], None)

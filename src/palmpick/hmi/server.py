@@ -61,6 +61,7 @@ TRIGGERS = GESTURES  # the settings window's "harvest gesture" (Fig. 13): signal
 
 RESET_LABEL, CONFIRM_LABEL = "Reset stop", "Confirm reset"
 STOP_KEYS = ("space", "escape")  # viser hotkeys: either stops the arm from anywhere on the page
+STOP_LABEL = f"EMERGENCY STOP ({' or '.join(k.capitalize() for k in STOP_KEYS)})"
 SIDE_WIDTH_PX = 400  # the docked column (stop and status above, the tabs below); the 3D view has the rest
 CAMERA_WIDTH_PX = 300
 STOP_WIDTH_PX = 340  # the camera's floating window in the 3D view's lower left corner
@@ -242,7 +243,7 @@ class OperatorInterface:
         with self.stop_panel.add_tab("Stop"):
             keys = " or ".join(k.capitalize() for k in STOP_KEYS)
             self.stop_button = gui.add_button(
-                f"EMERGENCY STOP ({keys})", color="red", icon="hand-stop", hint=f"or press {keys}"
+                STOP_LABEL, color="red", icon="hand-stop", hint=f"or press {keys}"
             )
             self.stop_button.on_click(lambda _: self._emergency_stop("button"))
         self.stop_panel.float(x=-12, y=12, width=STOP_WIDTH_PX)

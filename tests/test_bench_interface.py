@@ -63,10 +63,15 @@ def test_a_short_run_keeps_its_books(config, record_property) -> None:
     failed: list[BaseException] = []
 
     def body() -> None:  # off the test runner's thread, as tests/_browser.py says why
+        # the 3D arm redrawn twice a second, not ten times: every 3D frame is a software WebGL frame the page's
+        # camera frames wait behind (docs/results.md), and this test counts frames, it does not time them
         try:
             out.update(
                 bench.run(
-                    config, bench.BenchOptions(camera_s=1.0, min_frames=5, clicks=4, warmup_s=0.2, fruits=2)
+                    config,
+                    bench.BenchOptions(
+                        camera_s=1.0, min_frames=5, clicks=4, warmup_s=0.2, fruits=2, refresh_hz=2.0
+                    ),
                 )
             )
         except BaseException as exc:  # noqa: BLE001 - re-raised below

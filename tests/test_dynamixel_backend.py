@@ -61,7 +61,10 @@ def test_stop_holds_where_the_arm_is(bus_emulator):
     held = first(lambda: emu.stats()["servos"][0], lambda w: abs(w[1] - w[2]) <= 1, period=0.01)
     assert held, emu.stats()["servos"][0]
     assert emu.stats()["servos"][0][2] == held[2]
-    assert not robot.state().servos[0].moving
+    # the Moving register (address 46) drops at the servo's next tick after it reached the goal: wait for it
+    stopped = first(robot.state, lambda s: not s.servos[0].moving, period=0.01)
+    assert stopped, "the waist never reported it stopped (Moving, address 46)"
+    assert emu.stats()["servos"][0][2] == held[2]  # and its goal stayed where the stop put it
     assert start + 5.0 < robot.state().joints_deg[0] < 149.0  # stopped part-way, short of the target
     robot.close()
 

@@ -180,6 +180,7 @@ class BenchOptions:
         120.0  # the page, the camera's render process and the first frame (a loaded host)
     )
     circle_s: float = 4.0  # one turn of the dragged hand
+    refresh_hz: float = 10.0  # the page's refresh (ServeOptions.refresh_hz): how often the 3D arm is redrawn
     fruits: int = 6
 
 
@@ -280,7 +281,12 @@ def run(cfg: RobotConfig, options: BenchOptions | None = None) -> dict[str, Any]
     if not CHROMIUM.exists():
         raise RuntimeError(f"bench interface needs Debian's chromium at {CHROMIUM} (make setup installs it)")
     live = start_live(
-        cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=opt.camera_hz), None, fruits=opt.fruits
+        cfg,
+        "sim",
+        "dragged",
+        ServeOptions(port=0, camera_hz=opt.camera_hz, refresh_hz=opt.refresh_hz),
+        None,
+        fruits=opt.fruits,
     )
     stop_hand = threading.Event()
     result: dict[str, Any] = {}

@@ -58,6 +58,9 @@ def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
 
 
 class CameraProcess:
+    _worker = staticmethod(_render_worker)  # what the process runs (DepthCameraProcess: depth and pose too)
+    _process_name = "palmpick-camera"
+
     def __init__(
         self,
         robot,
@@ -73,27 +76,33 @@ class CameraProcess:
         ctx = mp.get_context("spawn")  # never fork a process that runs Zenoh's threads
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(
-            target=_render_worker,
+            target=self._worker,
             args=(robot.xml, self.size, name, child),
             daemon=True,
-            name="palmpick-camera",
+            name=self._process_name,
         )
         self._proc.start()
         self._ready = False
         self._last: tuple[np.ndarray, np.ndarray] | None = None  # (joint positions, the frame of them)
         self.renders = 0
 
-    def __call__(self) -> np.ndarray | None:
-        """A frame, or None while the renderer process is still starting (imports take seconds). While the
-        state has not changed it is the very array it returned last (the caller sends nothing new)."""
+    def _started(self) -> bool:
+        """Whether the renderer process has said it is ready (it takes seconds to import); its death is an error."""
         if not self._ready:
             if not self._conn.poll(0):
                 if not self._proc.is_alive():
                     raise RuntimeError(f"the camera renderer exited (code {self._proc.exitcode})")
-                return None
+                return False
             if self._conn.recv_bytes() != b"ready":
                 raise RuntimeError("the camera renderer did not start")
             self._ready = True
+        return True
+
+    def __call__(self) -> np.ndarray | None:
+        """A frame, or None while the renderer process is still starting (imports take seconds). While the
+        state has not changed it is the very array it returned last (the caller sends nothing new)."""
+        if not self._started():
+            return None
         with self.lock:  # the physics steps in another thread
             q = self.robot.data.qpos.copy()
         last = self._last
@@ -155,6 +164,9 @@ class DepthCameraProcess(CameraProcess):
     """CameraProcess that answers with (rgb, depth_m, cam_xpos, cam_xmat, fovy_deg) of one pose: what
     perception needs (palmpick.perception: CameraPose.from_mujoco, CameraIntrinsics.from_fovy)."""
 
+    _worker = staticmethod(_render_depth_worker)
+    _process_name = "palmpick-camera-depth"
+
     def __init__(
         self,
         robot,
@@ -163,31 +175,12 @@ class DepthCameraProcess(CameraProcess):
         name: str = "gripper_cam",
         timeout_s: float = 5.0,
     ):
-        self.robot = robot
-        self.lock = lock
-        self.size = (int(size[0]), int(size[1]))
-        self.timeout_s = timeout_s
-        ctx = mp.get_context("spawn")
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(
-            target=_render_depth_worker,
-            args=(robot.xml, self.size, name, child),
-            daemon=True,
-            name="palmpick-camera-depth",
-        )
-        self._proc.start()
-        self._ready = False
+        super().__init__(robot, lock, size, name, timeout_s)
 
-    def __call__(self):
+    def __call__(self):  # a tuple of five (rgb, depth, pose), not one frame
         """(rgb H x W x 3, depth H x W metres, cam_xpos, cam_xmat 3 x 3, fovy_deg), or None while starting."""
-        if not self._ready:
-            if not self._conn.poll(0):
-                if not self._proc.is_alive():
-                    raise RuntimeError(f"the camera renderer exited (code {self._proc.exitcode})")
-                return None
-            if self._conn.recv_bytes() != b"ready":
-                raise RuntimeError("the camera renderer did not start")
-            self._ready = True
+        if not self._started():
+            return None
         with self.lock:
             q = self.robot.data.qpos.copy()
         self._conn.send(q)

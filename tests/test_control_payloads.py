@@ -15,6 +15,7 @@ import pytest
 
 from palmpick.control.payloads import (
     TYPED_TOPICS,
+    AssistState,
     Connection,
     Hold,
     JointsAck,
@@ -103,6 +104,29 @@ FORMAT = [
         Connection("lost", "serial:/dev/ttyACM0", "lower", "EOF"),
         {"event": "lost", "robot": "serial:/dev/ttyACM0", "name": "lower", "detail": "EOF"},
     ),
+    (
+        AssistState("snap", 0.6, "intent", 3, (0.05, 0.3, 0.12), 0.8),
+        {
+            "mode": "snap",
+            "level": 0.6,
+            "phase": "intent",
+            "fruit": 3,
+            "fruit_m": [0.05, 0.3, 0.12],
+            "confidence": 0.8,
+        },
+    ),
+    (
+        AssistState("auto", 1.0, "cancelled", None, None, 0.0, "moved away"),
+        {
+            "mode": "auto",
+            "level": 1.0,
+            "phase": "cancelled",
+            "fruit": None,
+            "fruit_m": None,
+            "confidence": 0.0,
+            "reason": "moved away",
+        },
+    ),
 ]
 
 
@@ -153,6 +177,11 @@ def test_a_dict_payload_is_its_own_json():
             "error_bits",
         ),
         ("mode", ["ready", True], "must be a JSON object"),
+        ("assist", {"mode": "magnet", "level": 0.5, "phase": "idle"}, "mode must be one of"),
+        ("assist", {"mode": "snap", "level": 1.5, "phase": "idle"}, "level must be a number in 0-1"),
+        ("assist", {"mode": "snap", "level": math.nan, "phase": "idle"}, "level"),
+        ("assist", {"mode": "snap", "level": 0.5, "phase": "cutting"}, "phase must be one of"),
+        ("assist", {"mode": "auto", "level": 1, "phase": "intent", "fruit_m": [0, 1]}, "fruit_m must be 3"),
     ],
 )
 def test_another_processes_json_is_checked(topic, bad, why):

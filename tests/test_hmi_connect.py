@@ -150,7 +150,9 @@ def test_serve_can_start_with_no_robot_and_connect_one_later(
             control.set_mode("zero")
         control.reset()  # the operator's Reset
         control.set_mode("zero")
-        assert _until(lambda: _near(_measured(live), ZERO), timeout=20.0)
+        # the board's arm may already stand at zero: wait for the board's acknowledgement of a command too,
+        # not only for the measured pose (which can be there before the loop's first command)
+        assert _until(lambda: _count(live, "joints/ack") > 0 and _near(_measured(live), ZERO), timeout=20.0)
         assert live.loop.stats.limit_violations == 0 and live.alive() and live.error is None
     finally:
         live.close(park=False)

@@ -209,6 +209,30 @@ class Connection(Event):
     detail: str | None = _omitted_when_none()
 
 
+AssistMode = Literal["off", "snap", "auto"]
+ASSIST_MODES: tuple[AssistMode, ...] = ("off", "snap", "auto")
+AssistPhase = Literal["idle", "intent", "confirmed", "cancelled"]
+ASSIST_PHASES: tuple[AssistPhase, ...] = ("idle", "intent", "confirmed", "cancelled")
+
+
+@dataclass(frozen=True)
+class AssistState(Event):
+    """`assist`: what the picking assist makes of the operator's motion, published when it changes.
+    `mode` off / snap / auto and `level` 0-1 (the operator's setting); `phase`: idle (no fruit meant),
+    intent (a fruit is highlighted: `fruit` the perception tracker's id, `fruit_m` its centre in frame {0},
+    m, `confidence` 0-1 of the intent), confirmed (auto: the double tap confirmed it, the arm finishes the
+    approach), cancelled (the hand moved away, or the operator's stop: `reason`)."""
+
+    topic: ClassVar[str] = "assist"
+    mode: AssistMode
+    level: float
+    phase: AssistPhase
+    fruit: int | None = None
+    fruit_m: Vec3 | None = None
+    confidence: float = 0.0
+    reason: str | None = _omitted_when_none()
+
+
 Payload: TypeAlias = Event | dict[str, Any]  # a typed event, or a topic that carries JSON as it is made
 
 
@@ -362,6 +386,29 @@ def _ack(d: dict[str, Any]) -> JointsAck:
     return JointsAck(_typed(d, "seq", int), float(ms), _joints(d), tuple(bits))
 
 
+def _assist(d: dict[str, Any]) -> AssistState:
+    mode, phase = d.get("mode"), d.get("phase")
+    if mode not in ASSIST_MODES:
+        raise PayloadError(f"mode must be one of {ASSIST_MODES}, got {mode!r}")
+    if phase not in ASSIST_PHASES:
+        raise PayloadError(f"phase must be one of {ASSIST_PHASES}, got {phase!r}")
+    level, conf = d.get("level"), d.get("confidence", 0.0)
+    if not _is_number(level) or not 0.0 <= level <= 1.0:
+        raise PayloadError(f"level must be a number in 0-1, got {level!r}")
+    if not _is_number(conf) or not 0.0 <= conf <= 1.0:
+        raise PayloadError(f"confidence must be a number in 0-1, got {conf!r}")
+    at = None if d.get("fruit_m") is None else _numbers(d, "fruit_m", 3)
+    return AssistState(
+        mode,
+        float(level),
+        phase,
+        _optional(d, "fruit", int),
+        None if at is None else (at[0], at[1], at[2]),
+        float(conf),
+        _optional(d, "reason", str),
+    )
+
+
 _READERS = {
     "joints/command": _command,
     "joints/state": _state,
@@ -372,6 +419,7 @@ _READERS = {
     "safety": _safety,
     "stop": _stop,
     "connection": _connection,
+    "assist": _assist,
 }
 TYPED_TOPICS = frozenset(_READERS)
 

@@ -150,7 +150,10 @@ MAY_IMPORT: dict[str, set[str]] = {
     "signal": FOUNDATION | {"hand"},
     "link": FOUNDATION | {"config"},  # the board's parameter table comes from the robot config
     "config": FOUNDATION
-    | {"arm", "board_config", "control", "hand", "mapping", "perception", "remote", "signal"},  # sections
+    | {"arm", "assist", "board_config", "control", "hand", "mapping", "perception", "remote", "signal"},
+    # the picking assist: the fruit the operator means, from perception; it shapes the target the loop
+    # gives the safety gate through a protocol of control's, so control never imports it
+    "assist": FOUNDATION | {"arm", "control", "hand", "mapping", "perception", "signal", "track"},
     "track": FOUNDATION | {"arm", "hand", "mapping", "signal"},  # the frame path, below replay and control
     "pipeline": FOUNDATION | {"arm", "config", "hand", "mapping", "signal", "track"},
     "control": FOUNDATION | {"arm", "config", "hand", "mapping", "robots", "signal", "track"},

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from palmpick.arm.model import ArmModel
+from palmpick.assist.config import AssistConfig
 from palmpick.board_config import BoardConfig
 from palmpick.control.pick_config import PickSequence
 from palmpick.control.safety_config import SafetyConfig
@@ -75,6 +76,7 @@ class RobotConfig:
     hand: HandConfig = field(default_factory=HandConfig)  # hand/config.py
     board: BoardConfig = field(default_factory=BoardConfig)  # board_config.py
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)  # perception/config.py
+    assist: AssistConfig = field(default_factory=AssistConfig)  # assist/config.py
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     source: str = ""
 
@@ -123,6 +125,7 @@ class RobotConfig:
             hand=HandConfig.from_dict(raw.get("hand"), "hand"),
             board=BoardConfig.from_dict(raw.get("board"), "board", source),
             perception=PerceptionConfig.from_dict(raw.get("perception"), "perception"),
+            assist=AssistConfig.from_dict(raw.get("assist"), "assist"),
             raw=raw,
             source=source,
         )

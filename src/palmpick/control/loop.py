@@ -36,6 +36,8 @@ from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
 from palmpick.control.modes import HOLDING, Mode, ModeMachine, StopLatched
 from palmpick.control.payloads import (
+    ASSIST_MODES,
+    AssistState,
     Hold,
     JointsAck,
     JointsCommand,
@@ -140,6 +142,9 @@ class ControlLoop:
         self.mapping = mapping
         self.hand_side = hand_side
         self.sensitivity = 1.0  # hand motion -> arm motion gain about the box centre (1 = eq. 28 as printed)
+        # the picking assist (palmpick.assist, config [assist]): the operator's mode and level
+        self.assist_mode = cfg.assist.mode
+        self.assist_level = cfg.assist.level
         self._wait = wait or time.sleep
         self.safety = SafetyGate(cfg.arm, cfg.safety)
         # the frame path (track.py): steering hand, filter, mapping, IK, trigger; the loop adds its own
@@ -699,6 +704,21 @@ def _mapping(loop: ControlLoop, value: object) -> None:
     loop._offset_m = np.zeros(3)  # noqa: SLF001 - a new mapping starts without the clutch's offset
 
 
+def _assist(loop: ControlLoop, value: object) -> None:
+    if value not in ASSIST_MODES:
+        raise ValueError(f"assist must be one of {ASSIST_MODES}, got {value!r}")
+    loop.assist_mode = next(m for m in ASSIST_MODES if m == value)
+    loop._publish("assist", 0, AssistState(loop.assist_mode, loop.assist_level, "idle"))  # noqa: SLF001
+
+
+def _assist_level(loop: ControlLoop, value: object) -> None:
+    level = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else math.nan
+    if not 0.0 <= level <= 1.0:  # NaN fails too
+        raise ValueError(f"assist_level must be a number in 0-1, got {value!r}")
+    loop.assist_level = level
+    loop._publish("assist", 0, AssistState(loop.assist_mode, level, "idle"))  # noqa: SLF001
+
+
 SETTINGS: dict[str, Callable[[ControlLoop, object], None]] = {
     "moving_speed_deg_s": _moving_speed,
     "clutch": _clutch,
@@ -710,4 +730,6 @@ SETTINGS: dict[str, Callable[[ControlLoop, object], None]] = {
     "keepout_replace": _keepout_replace,
     "keepout_remove": _keepout_remove,
     "mapping": _mapping,
+    "assist": _assist,
+    "assist_level": _assist_level,
 }

@@ -161,7 +161,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     "record": FOUNDATION | {"config", "control", "hand"},
     "session": FOUNDATION | {"config", "control", "link", "record", "robots", "signal", "track"},
     # the synthetic harvesting mission: a scene, an operator, and the session they run in
-    "mission": FOUNDATION | {"arm", "config", "control", "hand", "mapping", "robots", "session"},
+    "mission": FOUNDATION
+    | {"arm", "assist", "config", "control", "hand", "mapping", "perception", "robots", "session"},
     "hmi": FOUNDATION
     | {"arm", "camera", "config", "control", "hand", "link", "record", "robots", "session", "signal"},
     "remote": FOUNDATION | {"config", "control", "hand", "hmi", "robots", "session", "signal", "track"},
@@ -174,6 +175,7 @@ MAY_IMPORT: dict[str, set[str]] = {
         "hmi",  # bench interface: the operator page in a browser
         "link",
         "mapping",
+        "mission",  # bench harvest: the synthetic mission in each assist mode
         "perception",
         "pipeline",
         "record",

@@ -3,4 +3,34 @@
 Modes (config [assist], the interface's settings): `off` the paper's behaviour; `snap` the target is
 blended toward the fruit the palm is heading for; `auto` a confirmed fruit is approached and picked by the
 arm itself. The assist never overrides the safety gate or the stop: it changes the target the gate is given.
+
+    source = CameraFruit(cfg.assist, cfg.perception, scene_camera, gripper_camera)   # fruit.py
+    assist = attach(loop, source)                                                   # loop.assist = ...
+
+docs/assist.md has the maths, the config keys and the bench.
 """
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from palmpick.assist.controller import PickAssist
+from palmpick.assist.fruit import CameraFruit, FruitSource, SeenFruit
+
+if TYPE_CHECKING:
+    from palmpick.control.loop import ControlLoop
+
+__all__ = ["CameraFruit", "FruitSource", "PickAssist", "SeenFruit", "attach"]
+
+
+def attach(loop: ControlLoop, source: FruitSource) -> PickAssist:
+    """The assist on `loop` (its [assist] tuning, the loop's arm), publishing through the loop."""
+    assist = PickAssist(
+        loop.cfg.assist,
+        loop.arm,
+        source,
+        lambda state: loop.publish("assist", state),
+        lambda: (loop.assist_mode, loop.assist_level),
+    )
+    loop.assist = assist
+    return assist

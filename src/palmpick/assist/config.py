@@ -1,16 +1,18 @@
-"""The [assist] section of a robot config: the picking assist's mode and level.
+"""The [assist] section of a robot config: the picking assist's mode, level and tuning.
 
     [assist]
     mode = "off"      # off (the paper's behaviour), snap, auto
     level = 0.5       # snap: the largest share of the target taken by the fruit (policy blending), 0-1
 
-The operator changes both at run time in the interface's settings (control/loop.py SETTINGS "assist",
-"assist_level"); the file's values are where a session starts.
+The operator changes mode and level at run time in the interface's settings (control/loop.py SETTINGS
+"assist", "assist_level"); the file's values are where a session starts. The tuning keys below have
+defaults from the paper's arm and the simulated tree (docs/assist.md gives each one's reasoning); a value
+outside its range is a ConfigError naming the key.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from palmpick.control.payloads import ASSIST_MODES, AssistMode
@@ -30,18 +32,82 @@ def assist_level(value: object, field_name: str = "assist.level") -> float:
     return number(value, field_name, lo=0.0, hi=1.0)
 
 
+# key -> (lo, hi): the range each tuning key is checked against (docs/assist.md "The config keys")
+_RANGES: dict[str, tuple[float, float]] = {
+    "cone_half_angle_deg": (1.0, 90.0),
+    "range_m": (0.02, 1.0),
+    "capture_m": (0.0, 0.2),
+    "min_speed_m_s": (0.0, 1.0),
+    "velocity_tau_s": (0.0, 1.0),
+    "consistency_s": (0.0, 2.0),
+    "highlight_confidence": (0.0, 1.0),
+    "cancel_m": (0.005, 0.5),
+    "cancel_angle_deg": (90.0, 180.0),
+    "cancel_hold_s": (0.0, 5.0),
+    "standoff_m": (0.0, 0.15),
+    "servo_m": (0.0, 0.3),
+    "arrive_m": (0.001, 0.05),
+    "approach_timeout_s": (0.5, 30.0),
+    "scene_hz": (0.1, 60.0),
+    "servo_hz": (0.1, 60.0),
+    "seen_within_s": (0.0, 10.0),
+}
+
+
 @dataclass(frozen=True)
 class AssistConfig:
     mode: AssistMode = "off"
     level: float = 0.5
+    # -- intent (snap and auto) ---------------------------------------------------------------------------
+    # the fruit meant lies within this of the hand target's heading: under the angle a neighbour 0.11 m
+    # away subtends from 0.2 m (29 deg; robots/sim/scene.py keeps fruit 0.11 m apart), so two fruit at the
+    # same range are rarely both in the cone
+    cone_half_angle_deg: float = 25.0
+    range_m: float = 0.35  # farther fruit are not meant yet (the arm's reach, r 0.24-0.44 m, Fig. 10)
+    # within this of a fruit's centre the target is on it whatever its motion: a fruit's radius (26-30 mm)
+    # plus the operator's endpoint scatter; under half the fruit spacing, so one fruit at most captures
+    capture_m: float = 0.045
+    # slower than this the heading is the hand's tremor and sway (Table 3: ~2 mm, ~0.01 m/s through eq. 28),
+    # not a movement: the intent then keeps what it had
+    min_speed_m_s: float = 0.04
+    velocity_tau_s: float = 0.06  # the heading's low-pass (the filtered palm is already smooth; a few frames)
+    consistency_s: float = 0.2  # the same fruit meant this long counts fully (Dragan & Srinivasa's 'history')
+    highlight_confidence: float = 0.15  # the fruit is highlighted (phase intent) from this confidence on
+    # -- cancel -------------------------------------------------------------------------------------------
+    # the hand target this much farther from the highlighted fruit than its nearest since the highlight,
+    # or heading away from it (the angle to it over cancel_angle_deg, moving faster than min_speed_m_s):
+    # the operator means something else. 4 cm is over the operator's endpoint scatter at a reach's end
+    cancel_m: float = 0.04
+    cancel_angle_deg: float = 120.0
+    cancel_hold_s: float = 0.3  # after a cancel no new highlight for a reaction time (the operator sees it)
+    # -- auto: the approach -------------------------------------------------------------------------------
+    # the arm comes in along the gripper's own axis at the fruit (the jaws straddle it, the stalk above the
+    # knife): first to this far back on that axis, then in
+    standoff_m: float = 0.04
+    servo_m: float = 0.08  # within this of the fruit the gripper camera re-estimates it (PBVS)
+    arrive_m: float = 0.006  # the gripper's centre this near the fruit's: the pick starts
+    approach_timeout_s: float = 5.0  # no arrival by then: the approach is cancelled, the operator steers
+    # -- perception -------------------------------------------------------------------------------------
+    scene_hz: float = 2.0  # the tree camera's rate: hanging fruit stay put, ids need 3 looks (tracker)
+    servo_hz: float = 10.0  # the gripper camera's rate in the last centimetres
+    seen_within_s: float = 1.5  # a fruit unseen this long (occluded, picked) is not offered
+
+    def __post_init__(self) -> None:
+        assist_mode(self.mode)
+        assist_level(self.level)
+        for key, (lo, hi) in _RANGES.items():
+            number(getattr(self, key), f"assist.{key}", lo=lo, hi=hi)
 
     @classmethod
     def from_dict(cls, raw: Any, field_name: str = "assist") -> AssistConfig:
         sec = table(raw, field_name)
-        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
+        reject_unknown(sec, {f.name for f in fields(cls)}, field_name)
         kw: dict[str, Any] = {}
         if "mode" in sec:
             kw["mode"] = assist_mode(sec["mode"], f"{field_name}.mode")
         if "level" in sec:
             kw["level"] = assist_level(sec["level"], f"{field_name}.level")
+        for key, (lo, hi) in _RANGES.items():
+            if key in sec:
+                kw[key] = number(sec[key], f"{field_name}.{key}", lo=lo, hi=hi)
         return cls(**kw)

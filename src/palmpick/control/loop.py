@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike
 
 from palmpick.arm.selection import warm
 from palmpick.config import RobotConfig
+from palmpick.control.assist_hook import CONFIRM_APPROACH, CONFIRM_PICK, TargetAssist
 from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
 from palmpick.control.modes import HOLDING, Mode, ModeMachine, StopLatched
@@ -99,6 +100,7 @@ class PickRecord:
     done_s: float | None = None
     result: str | None = None  # "done" / "aborted"
     fruit_held: bool | None = None
+    segment_s: float | None = None  # when this targeting began (ready reached, or the last pick's return)
 
 
 @dataclass
@@ -145,6 +147,9 @@ class ControlLoop:
         # the picking assist (palmpick.assist, config [assist]): the operator's mode and level
         self.assist_mode = cfg.assist.mode
         self.assist_level = cfg.assist.level
+        self.assist: TargetAssist | None = None  # its implementation (palmpick.assist), wired by the caller
+        self._hand_prev: tuple[float, np.ndarray] | None = None  # the hand's last target: its velocity
+        self._approach: tuple[Pick | None, float] | None = None  # auto: the confirming tap and its time
         self._wait = wait or time.sleep
         self.safety = SafetyGate(cfg.arm, cfg.safety)
         # the frame path (track.py): steering hand, filter, mapping, IK, trigger; the loop adds its own
@@ -286,6 +291,7 @@ class ControlLoop:
             return
         if self.modes.change(mode, "operator"):
             self.tracking = False
+            self._assist_cancel("mode change")
             if mode == Mode.READY:
                 self.modes.collaborative = True
             self._publish("mode", 0, ModeChange(mode, self.modes.collaborative))
@@ -349,6 +355,7 @@ class ControlLoop:
     def _latch(self, cause: str) -> None:
         """Enter (or stay in) the latched stop with this cause; the "stop" topic says so."""
         self.tracking = False
+        self._assist_cancel(f"stop: {cause}")
         self.modes.change(Mode.STOPPED, cause)
         log.warning("stop latched: %s", cause)
         self._publish("stop", 0, StopSet(cause))
@@ -436,7 +443,28 @@ class ControlLoop:
                 self._publish("tap", t_us, tap.as_event())
             if found.pick is not None:
                 self._on_trigger(found.pick, state, t_us, now, hold=why)
+        if self._approach is not None and self.assist is not None and self.tracking:
+            if self.assist.arrived(self.robot.state().joints_deg, now):
+                trig, confirmed_s = self._approach
+                self._approach = None
+                self._on_trigger(trig, self.robot.state(), t_us, now, hold=why, confirmed_s=confirmed_s)
         return sent
+
+    def _assisted(self, target: np.ndarray) -> np.ndarray:
+        """The assist's target for the hand's (control/assist_hook.py), with the hand target's velocity."""
+        assert self.assist is not None
+        now = self.clock.now_s()
+        prev, self._hand_prev = self._hand_prev, (now, target.copy())
+        vel = np.zeros(3)
+        if prev is not None and now > prev[0]:
+            vel = (target - prev[1]) / (now - prev[0])
+        return np.asarray(self.assist.shape(target, vel, now), dtype=float)
+
+    def _assist_cancel(self, reason: str) -> None:
+        self._approach = None
+        self._hand_prev = None
+        if self.assist is not None:
+            self.assist.cancel(reason)
 
     def _track(self, frame: HandFrame, hand: Hand | None, t_us: int) -> tuple[np.ndarray | None, str | None]:
         """Hand -> joints, or None and why the arm must hold."""
@@ -449,6 +477,7 @@ class ControlLoop:
                 | self.path.tracker_stats(),
             )
         if why is not None:
+            self._assist_cancel(f"hand: {why}")
             return None, why
         if not self.modes.collaborative:
             return None, "collaborative_off"
@@ -473,6 +502,8 @@ class ControlLoop:
                 self._offset_m = self._last_target_m - target
                 self._reanchor = False
             target = target + self._offset_m
+        if self.assist is not None and self.assist_mode != "off":
+            target = self._assisted(target)
         q, reason = self.path.solve(target, self._last_good)
         x, y, z = (float(v) for v in target)
         c = m.clamped
@@ -554,8 +585,24 @@ class ControlLoop:
 
     # -- the pick ------------------------------------------------------------------------------------
     def _on_trigger(
-        self, trig: Pick | None, state: RobotState, t_us: int, now: float, hold: str | None = None
+        self,
+        trig: Pick | None,
+        state: RobotState,
+        t_us: int,
+        now: float,
+        hold: str | None = None,
+        confirmed_s: float | None = None,
     ) -> None:
+        """A pick asked for: the operator's tap (confirmed_s None) or the assist's arrival on the fruit the
+        tap confirmed (confirmed_s: the tap's time, where the targeting ended)."""
+        if confirmed_s is None and self.assist is not None and self.assist_mode != "off" and hold is None:
+            answer = self.assist.confirm(now)
+            if answer == CONFIRM_APPROACH:
+                self._approach = (trig, now)  # the arm finishes the approach; the pick starts on arrival
+                return
+            if answer != CONFIRM_PICK:
+                self._refuse(trig, t_us, now, f"assist:{answer}")
+                return
         running = state.pick_phase not in PICK_AT_REST
         target = self._last_good if self._last_good is not None else None
         refusal = self.safety.pick_refusal(
@@ -571,14 +618,17 @@ class ControlLoop:
             trigger_us=t_us,
             trigger_s=now,
             onset_us=trig.onset_us if trig is not None else t_us,
-            targeting_s=now - self._segment_start_s,
+            targeting_s=(now if confirmed_s is None else confirmed_s) - self._segment_start_s,
             double_tap_ms=(t_us - trig.onset_us) / 1000.0 if trig is not None else math.nan,
             response_ms=float(np.mean(resp) * 1000.0) if resp else None,
             accepted=refusal is None,
             refusal=refusal,
+            segment_s=self._segment_start_s,
         )
         self.picks.append(rec)
         if refusal is not None:
+            if confirmed_s is not None:
+                self._assist_cancel(f"pick refused: {refusal}")
             self._publish("safety", t_us, PickRefused(refusal))
             self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), False, refusal))
             return
@@ -597,6 +647,24 @@ class ControlLoop:
         self.tracking = False
         self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), True))
         self._publish("mode", t_us, ModeChange(Mode.DROP, self.modes.collaborative))
+
+    def _refuse(self, trig: Pick | None, t_us: int, now: float, refusal: str) -> None:
+        """A tap refused before the gate was asked (the assist's answer), recorded as any refusal."""
+        self.picks.append(
+            PickRecord(
+                trigger_us=t_us,
+                trigger_s=now,
+                onset_us=trig.onset_us if trig is not None else t_us,
+                targeting_s=now - self._segment_start_s,
+                double_tap_ms=(t_us - trig.onset_us) / 1000.0 if trig is not None else math.nan,
+                response_ms=None,
+                accepted=False,
+                refusal=refusal,
+                segment_s=self._segment_start_s,
+            )
+        )
+        self._publish("safety", t_us, PickRefused(refusal))
+        self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), False, refusal))
 
     def request_pick(self) -> None:
         """The operator asks for the pick sequence (fruit dropping mode) without the gesture; refused, with
@@ -625,6 +693,8 @@ class ControlLoop:
             self.modes.change(Mode.READY, f"pick {state.pick_phase}")
             self.tracking = False
             self._held_during_pick = False
+            if self.assist is not None:
+                self.assist.pick_done(state.pick_phase, bool(rec.fruit_held) if rec else False)
             self._publish("pick", t_us, PickFinished(state.pick_phase, rec.fruit_held if rec else None))
             self._publish("mode", t_us, ModeChange(Mode.READY, self.modes.collaborative))
         elif state.fruit_held:
@@ -634,6 +704,10 @@ class ControlLoop:
     @staticmethod
     def _trigger_event(trig: Pick | None) -> dict[str, Any]:
         return {"type": "pick", "source": "operator"} if trig is None else trig.as_event()
+
+    def publish(self, topic: str, payload: Payload) -> None:
+        """An event of a part the loop calls (the assist), stamped with the frame being run."""
+        self._publish(topic, self._frame_us, payload)
 
     def _publish(self, topic: str, t_us: int, payload: Payload) -> None:
         self.latest[topic] = payload
@@ -707,6 +781,8 @@ def _mapping(loop: ControlLoop, value: object) -> None:
 def _assist(loop: ControlLoop, value: object) -> None:
     if value not in ASSIST_MODES:
         raise ValueError(f"assist must be one of {ASSIST_MODES}, got {value!r}")
+    if loop.assist is not None and value != loop.assist_mode:
+        loop._assist_cancel("assist mode changed")  # noqa: SLF001
     loop.assist_mode = next(m for m in ASSIST_MODES if m == value)
     loop._publish("assist", 0, AssistState(loop.assist_mode, loop.assist_level, "idle"))  # noqa: SLF001
 

@@ -27,6 +27,7 @@ from palmpick.arm.kinematics import fk
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
 from palmpick.control.loop import LoopMode
+from palmpick.control.payloads import AssistState
 from palmpick.hand.frame import HandFrame
 from palmpick.mission.operators import Operator, make_operator
 from palmpick.mission.station import OperatorIO
@@ -40,6 +41,7 @@ log = logging.getLogger(__name__)
 T0_US = 1_000_000  # the synthetic operator's first timestamp
 SETTLE_S = 0.5  # the tree settles before the operator starts
 TAP_TRIES = 3
+CANCELLED = "cancelled"  # _confirm: the assist's approach was cancelled (the operator aims again)
 PICK_TIMEOUT_S = 30.0
 
 
@@ -94,6 +96,11 @@ class MissionReport:
     robot: str = ""
     hand: str = ""
     operator: str = ""
+    assist: str = "off"
+    perception_frames: int = 0  # the assist's perception runs (both cameras), its close-ups apart
+    servo_frames: int = 0
+    highlighted: list[tuple[float, int, tuple[float, float, float]]] = field(default_factory=list)
+    cut_at: dict[int, float] = field(default_factory=dict)  # fruit index -> the stalk cut's time
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -112,6 +119,9 @@ class MissionReport:
             "robot": self.robot,
             "hand": self.hand,
             "operator": self.operator,
+            "assist": self.assist,
+            "perception_frames": self.perception_frames,
+            "servo_frames": self.servo_frames,
         }
 
 
@@ -127,15 +137,35 @@ class Mission:
         realtime: bool = False,
         lock: threading.RLock | None = None,
         operator: str | Operator = "human",
+        assist: str | None = None,
     ) -> None:
         """`operator`: "human" (the human-like model, mission/human.py), "oracle" (the exact aim,
-        mission/oracle.py) or an Operator."""
+        mission/oracle.py) or an Operator. `assist`: off / snap / auto (None: the config's [assist] mode);
+        snap and auto see the fruit through the simulated cameras (fruit_cameras.py, assist/fruit.py)."""
         self.cfg = cfg
         self.scene = make_scene(cfg, n_fruits, seed)
         self.sim = SimRobot(cfg, self.scene)
         # the session on the simulator's clock, as every command builds it; waiting is the mission's own
         self.session = build_session(cfg, self.sim, bus=bus, loop_mode=loop_mode, wait=self._wait)
         self.loop = self.session.loop
+        mode = cfg.assist.mode if assist is None else assist
+        if mode != "off":  # the operator's choice, as the interface sets it (a bad mode is refused)
+            self.loop.set_setting("assist", mode)
+        self.cameras = None
+        self.assist = None
+        self.fruit_source = None
+        if mode != "off":
+            from palmpick.assist import CameraFruit, attach
+            from palmpick.mission.fruit_cameras import SimCameras
+
+            self.cameras = SimCameras(self.sim)
+            self.fruit_source = CameraFruit(
+                cfg.assist,
+                cfg.perception,
+                self.cameras.camera("operator"),
+                self.cameras.camera("gripper_cam"),
+            )
+            self.assist = attach(self.loop, self.fruit_source)
         self.operator = make_operator(operator, seed, cfg) if isinstance(operator, str) else operator
         self.op = self.operator.make_hand(seed, T0_US)
         self.stats = DriveStats()
@@ -144,6 +174,9 @@ class Mission:
         self.lock = lock if lock is not None else contextlib.nullcontext()
         self._t0 = T0_US - int(SETTLE_S * 1e6)  # device time of sim time 0
         self._wall0: float | None = None
+        self._cut_seen: set[int] = set()
+        self._looked = False  # the arm reached ready once (the assist's perception runs from then on)
+        self._cut_at: dict[int, float] = {}
 
     def _wait(self, dt: float) -> None:
         """The loop waits (parking): the physics runs on; a watched run also lets the wall clock pass."""
@@ -161,6 +194,14 @@ class Mission:
                     time.sleep(lag)
             with self.lock:
                 take_frame(self.loop, self.sim, f, self._t0, self.stats)
+                for i in self.sim.cut - self._cut_seen:  # when each stalk was cut (the truth: scoring)
+                    self._cut_at[i] = self.sim.clock.now_s()
+                self._cut_seen = set(self.sim.cut)
+                if self.fruit_source is not None and not self._looked:
+                    # the cameras run from the start: the tree's fruit are tracked (and numbered) by the
+                    # time the arm is ready; later the assist asks for them itself, each frame it runs
+                    self.fruit_source.fruit(self.sim.clock.now_s())
+                    self._looked = self.loop.tracking
             if self.on_frame is not None:
                 self.on_frame(f)
 
@@ -185,6 +226,7 @@ class Mission:
             robot=self.sim.capabilities.name,
             hand="synthetic",
             operator=self.operator.name,
+            assist=self.loop.assist_mode,
         )
         self._dwell_until(lambda: self.loop.tracking, 15.0)
         left = list(range(len(self.scene.fruits)))
@@ -208,6 +250,13 @@ class Mission:
         report.limit_violations = sum(report.violations.values())
         report.frames = self.stats.frames
         report.dropped_waiting = self.stats.dropped_waiting
+        report.cut_at = dict(self._cut_at)
+        if self.assist is not None and self.fruit_source is not None:
+            report.highlighted = [(t, i, tuple(float(x) for x in p)) for t, i, p in self.assist.highlighted]  # type: ignore[misc]
+            report.perception_frames = self.fruit_source.frames
+            report.servo_frames = self.fruit_source.servo_frames
+        if self.cameras is not None:
+            self.cameras.close()
         return report
 
     def _operator_io(self) -> OperatorIO:
@@ -219,7 +268,12 @@ class Mission:
             joints_deg=self.sim.joints_deg,
             joint_speeds_deg_s=lambda: np.degrees(self.sim.data.qvel[self.sim._jv]),
             cfg=self.cfg,
+            assist_state=self._assist_state,
         )
+
+    def _assist_state(self):
+        s = self.loop.latest.get("assist")
+        return s if isinstance(s, AssistState) else None
 
     def _pick_one(self, i: int, res: FruitResult) -> None:
         """The operator aims and confirms (mission/operators.py); a pick that leaves the fruit on its stalk
@@ -239,6 +293,8 @@ class Mission:
                 np.linalg.norm(self.sim.fruit_positions()[i] - self._gripper_m())
             )
             accepted = self._confirm(res)
+            if accepted == CANCELLED:
+                continue  # the assist's approach was cancelled: the operator aims again
             if accepted is None:
                 return
             cut_before = set(self.sim.cut)
@@ -266,12 +322,19 @@ class Mission:
                 res.empty_picks += 1
             if res.picked and detached_s is not None:
                 start = self.loop.picks[first_rec]
-                res.cycle_s = detached_s - (start.trigger_s - start.targeting_s)
+                began = (
+                    start.segment_s if start.segment_s is not None else start.trigger_s - start.targeting_s
+                )
+                res.cycle_s = detached_s - began
                 res.note = None
                 return
             res.note = f"pick {accepted.result or 'unfinished'}, fruit held: {accepted.fruit_held}"
             if not done or i in self.sim.cut:
                 return  # a stalled pick, or the fruit cut and dropped: nothing to try again
+
+    def _approaching(self) -> bool:
+        s = self._assist_state()
+        return s is not None and s.phase == "confirmed"
 
     def _confirm(self, res: FruitResult):
         """The double tap, tried again (after a pause) when the loop refuses or misses it."""
@@ -279,7 +342,16 @@ class Mission:
         for _ in range(TAP_TRIES):
             res.tries += 1
             self.operator.double_tap(self._operator_io())
-            self._dwell_until(lambda n=n_before: len(self.loop.picks) > n, 0.4)  # type: ignore[misc]
+            self._dwell_until(lambda n=n_before: len(self.loop.picks) > n or self._approaching(), 0.4)  # type: ignore[misc]
+            if self._approaching():  # auto: the arm finishes the approach, the pick starts on arrival
+                self._dwell_until(
+                    lambda n=n_before: len(self.loop.picks) > n or not self._approaching(),  # type: ignore[misc]
+                    self.cfg.assist.approach_timeout_s + 1.0,
+                    step_s=self.op.dt_s,
+                )
+                if len(self.loop.picks) == n_before:
+                    res.note = "the assist's approach was cancelled"
+                    return CANCELLED
             recs = self.loop.picks[n_before:]
             accepted = next((r for r in recs if r.accepted), None)
             if accepted is not None:
@@ -293,6 +365,11 @@ class Mission:
 
 
 def run_headless(
-    cfg: RobotConfig, fruits: int, seed: int, loop_mode: LoopMode = "stream", operator: str = "human"
+    cfg: RobotConfig,
+    fruits: int,
+    seed: int,
+    loop_mode: LoopMode = "stream",
+    operator: str = "human",
+    assist: str | None = None,
 ) -> MissionReport:
-    return Mission(cfg, fruits, seed, loop_mode=loop_mode, operator=operator).run()
+    return Mission(cfg, fruits, seed, loop_mode=loop_mode, operator=operator, assist=assist).run()

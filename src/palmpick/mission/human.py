@@ -45,6 +45,7 @@ class HumanOperator:
         self.eyes = Eyes(self.p, arm, np.random.default_rng([seed, 0x6579]))
         self.looks: list[Percept] = []  # every look, in order (for the tests and the report)
         self.submoves: list[tuple[np.ndarray, np.ndarray]] = []  # (intended, reached) palm, Leap mm
+        self._seen_at: float | None = None  # auto: when the highlight on the fruit meant was first seen
 
     def make_hand(self, seed: int, t0_us: int) -> SyntheticOperator:
         return SyntheticOperator(seed=seed, t0_us=t0_us, noise=self.p.noise_profile)
@@ -84,18 +85,57 @@ class HumanOperator:
         """Fitts' law for the palm movement."""
         return self.p.fitts_a_s + self.p.fitts_b_s * math.log2(dist_mm / self.p.fitts_width_mm + 1.0)
 
-    def submove(self, io: OperatorIO, goal: np.ndarray) -> None:
+    def submove(self, io: OperatorIO, goal: np.ndarray, watch: int | None = None) -> None:
+        """One submovement; `watch`: the fruit whose highlight the person looks out for meanwhile (auto)."""
         start = io.hand.position.copy()
         end = self.endpoint(start, goal)
         dist = float(np.linalg.norm(goal - start))
-        io.play(io.hand.reach(end, duration_s=self.submove_s(dist), corrective=False))
+        frames = io.hand.reach(end, duration_s=self.submove_s(dist), corrective=False)
+        io.play(frames if watch is None else self._watching(io, frames, watch))
         self.submoves.append((goal.copy(), io.hand.position.copy()))
+
+    # -- the assist as the person sees it on the page -----------------------------------------------------
+    def highlight_on(self, io: OperatorIO, fruit: int) -> bool:
+        """The page shows the auto assist's highlight on the fruit this person means."""
+        s = io.assist_state()
+        if s is None or s.mode != "auto" or s.phase != "intent" or s.fruit_m is None:
+            return False
+        return self.eyes.sees_highlight_on(io.fruit_m(fruit), s.fruit_m)
+
+    def _watching(self, io: OperatorIO, frames, fruit: int):
+        for f in frames:  # each frame is run before the next is asked for: the page shows its state
+            if self._seen_at is None and self.highlight_on(io, fruit):
+                self._seen_at = io.now_s()
+            yield f
+
+    def wait_highlight(self, io: OperatorIO, fruit: int) -> bool:
+        """auto, after a reach: the highlight on the fruit meant, seen during the reach or within
+        highlight_wait_s after it; True a reaction time after it was seen, if it is still there."""
+        t_end = io.now_s() + self.p.highlight_wait_s
+        while self._seen_at is None:
+            if self.highlight_on(io, fruit):
+                self._seen_at = io.now_s()
+                break
+            if io.now_s() >= t_end:
+                return False
+            io.dwell(io.hand.dt_s)
+        rest = self._seen_at + self.reaction_s() - io.now_s()
+        if rest > 0:
+            io.dwell(rest)
+        return self.highlight_on(io, fruit)
 
     # -- the Operator interface ------------------------------------------------------------------------
     def aim(self, io: OperatorIO, fruit: int, hanging: int) -> Aim:
+        """Aim at the fruit until it looks on it (then the caller's double tap). With the auto assist the
+        person reaches toward it and, seeing it highlighted, confirms at once: the arm finishes."""
         p = self.p
+        state = io.assist_state()
+        auto = state is not None and state.mode == "auto"
         io.dwell(self.decision_s(hanging))  # find the fruit and choose it (the arm is at its ready pose)
         for k in range(p.max_corrections + 1):
+            if k and auto and self.wait_highlight(io, fruit):
+                return Aim(True, k, None)
+            self._seen_at = None
             if k:  # watch the arm (and the fruit it may have knocked) come to rest
                 wait_still(io, p.still_mm_s, p.still_window_s, p.still_timeout_s, fruit)
             seen = self.look(io, fruit)
@@ -112,7 +152,7 @@ class HumanOperator:
             goal = self.palm_goal(io, seen)
             if float(np.linalg.norm(goal - io.hand.position)) < p.min_submove_mm:
                 continue  # too small to make: look again
-            self.submove(io, goal)
+            self.submove(io, goal, watch=fruit if auto else None)
         log.info("the operator gives up on fruit %d after %d corrections", fruit, p.max_corrections)
         return Aim(False, p.max_corrections, None)
 

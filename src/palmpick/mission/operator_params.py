@@ -104,6 +104,14 @@ class HumanParams:
     # (mean 332)
     tap_interval_s: tuple[float, float] = (0.229, 0.007)  # mean, sd
     tap_interval_range_s: tuple[float, float] = (0.223, 0.246)
+    # -- the picking assist (auto) ------------------------------------------------------------------------
+    # a highlight drawn on a fruit (the page's ring in the camera and 3D views) is seen to be on the fruit
+    # meant when its centre lies within this of the fruit's: the fruit's radius (26-30 mm); the tree's
+    # fruit hang 110 mm apart (robots/sim/scene.py), so a person never mistakes a neighbour's ring for it
+    highlight_on_mm: float = 30.0
+    # after the reach, how long a person waits for the highlight before steering on as without the assist
+    # (a few reaction times: Keele & Posner 1968's ~0.25 s visual reaction, waited out 3-4 times)
+    highlight_wait_s: float = 0.8
     attempts: int = 3  # a fruit still on the tree after a pick is tried again, up to this many picks
     noise_profile: str = "paper"  # Table 3's tremor and sway (hand/sources/synthetic/noise.py)
 
@@ -114,6 +122,8 @@ class HumanParams:
             "still_timeout_s",
             "accept_radius_mm",
             "fitts_width_mm",
+            "highlight_on_mm",
+            "highlight_wait_s",
         ):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):

@@ -129,3 +129,11 @@ class Eyes:
         cov = np.linalg.inv(info)
         fused = cov @ sum(np.linalg.inv(c) @ (offset + e) for (_, c), e in zip(covs, errs, strict=True))
         return Percept(fused, 1000.0 * grip + grip_err, cov, views)
+
+    def sees_highlight_on(self, fruit_m, highlight_m) -> bool:
+        """Whether the highlight the page draws (at highlight_m, frame {0}) is on the fruit meant: a ring
+        drawn on a fruit is seen on that fruit (not on its neighbour, 110 mm off) without depth error."""
+        d = 1000.0 * float(
+            np.linalg.norm(np.asarray(highlight_m, dtype=float) - np.asarray(fruit_m, dtype=float))
+        )
+        return d <= self.p.highlight_on_mm

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from palmpick.config import RobotConfig
+from palmpick.control.payloads import AssistState
 from palmpick.hand.frame import HandFrame
 from palmpick.hand.sources.synthetic.operator import SyntheticOperator
 
@@ -22,6 +23,8 @@ class OperatorIO:
     joints_deg: Callable[[], tuple[float, float, float, float]]
     joint_speeds_deg_s: Callable[[], np.ndarray]  # the truth as well: the oracle's "arm still"
     cfg: RobotConfig
+    # what the page shows of the picking assist (the newest "assist" state): the highlighted fruit
+    assist_state: Callable[[], AssistState | None] = lambda: None
 
     def dwell(self, seconds: float) -> None:
         self.play(self.hand.dwell(seconds))

@@ -1,0 +1,239 @@
+"""The picking assist the control loop calls (control/assist_hook.py's TargetAssist): snap and auto.
+
+- every frame (`shape`): the tracked fruit (assist/fruit.py, perception only) and the hand target's
+  heading give the meant fruit and a confidence (intent.py); from `highlight_confidence` on it is
+  highlighted (phase "intent", published on "assist"); moving clearly away cancels it at once ("cancelled",
+  with the reason). snap: the target is blended toward it, a = level * confidence (policy blending). auto:
+  the target is the hand's until the operator confirms;
+- the double tap (`confirm`): in auto, a highlighted fruit is approached by the arm itself (phase
+  "confirmed"): first to `standoff_m` back along the gripper's axis at the fruit, then in along it; within
+  `servo_m` the gripper camera re-estimates the fruit (position-based visual servoing) and the target
+  follows; the pick starts on arrival (`arrived`), through the loop's usual refusals. With no fruit
+  highlighted, or in snap, the tap starts the pick where the arm is, as without the assist;
+- the stop, a lost hand, a mode change, a refused pick (`cancel`) let go at once; the pick's end
+  (`pick_done`) returns to idle, and a fruit that went into the jaws is not offered again.
+
+The assist only moves the target: the IK and the safety gate still make and bound every command.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+
+import numpy as np
+
+from palmpick.arm.kinematics import fk, fk_matrix
+from palmpick.arm.model import ArmModel
+from palmpick.arm.selection import solve_fast
+from palmpick.assist.config import AssistConfig
+from palmpick.assist.fruit import FruitSource
+from palmpick.assist.intent import IntentEstimator, blend, moving_away
+from palmpick.control.assist_hook import CONFIRM_APPROACH, CONFIRM_PICK
+from palmpick.control.payloads import AssistMode, AssistPhase, AssistState
+
+log = logging.getLogger(__name__)
+
+CONFIDENCE_STEP = 0.05  # a confidence change smaller than this is not published (the page's readout)
+MOVED_M = 0.005  # nor a highlighted fruit's estimate moving less than this
+
+
+class PickAssist:
+    def __init__(
+        self,
+        cfg: AssistConfig,
+        arm: ArmModel,
+        source: FruitSource,
+        publish: Callable[[AssistState], None],
+        settings: Callable[[], tuple[AssistMode, float]],
+    ) -> None:
+        """`publish`: the loop's way to put an AssistState on "assist"; `settings`: the operator's current
+        (mode, level)."""
+        self.cfg = cfg
+        self.arm = arm
+        self.source = source
+        self._publish = publish
+        self._settings = settings
+        self.intent = IntentEstimator(cfg)
+        self.phase: AssistPhase = "idle"
+        self.fruit: int | None = None
+        self.fruit_m: np.ndarray | None = None
+        self.confidence = 0.0
+        self.reason: str | None = None
+        self._nearest_m = np.inf  # the hand target's nearest to the highlighted fruit since the highlight
+        self._hand_m: np.ndarray | None = None
+        self._t = 0.0
+        self._quiet_until = -np.inf  # after a cancel: no new highlight until then
+        self._reachable: dict[int, bool] = {}
+        self._taken: set[int] = set()  # fruit that went into the jaws
+        # the approach (auto, after the confirm)
+        self._axis: np.ndarray | None = None
+        self._stage = "standoff"
+        self._confirm_s = 0.0
+        self._confirmed_m: np.ndarray | None = None
+        self.published: list[AssistState] = []  # every state published (tests, the report)
+        self.highlighted: list[tuple[float, int, np.ndarray]] = []  # (time, id, centre) of each highlight
+
+    # -- state and its publication ----------------------------------------------------------------------
+    def _state(self) -> AssistState:
+        mode, level = self._settings()
+        at = None if self.fruit_m is None else tuple(float(x) for x in self.fruit_m)
+        return AssistState(
+            mode,
+            float(level),
+            self.phase,
+            self.fruit if self.phase != "idle" else None,
+            at if self.phase != "idle" else None,  # type: ignore[arg-type]
+            float(min(max(self.confidence, 0.0), 1.0)) if self.phase != "idle" else 0.0,
+            self.reason if self.phase == "cancelled" else None,
+        )
+
+    def _emit(self, force: bool = False) -> None:
+        s = self._state()
+        last = self.published[-1] if self.published else None
+        if not force and last is not None:
+            same = (last.mode, last.level, last.phase, last.fruit) == (s.mode, s.level, s.phase, s.fruit)
+            moved = (
+                last.fruit_m is not None
+                and s.fruit_m is not None
+                and float(np.linalg.norm(np.subtract(last.fruit_m, s.fruit_m))) >= MOVED_M
+            )
+            if same and abs(last.confidence - s.confidence) <= CONFIDENCE_STEP and not moved:
+                return
+        self.published.append(s)
+        self._publish(s)
+
+    def _go(self, phase: AssistPhase, reason: str | None = None) -> None:
+        self.phase, self.reason = phase, reason
+        if phase == "idle":
+            self.fruit, self.fruit_m, self.confidence = None, None, 0.0
+            self.intent.reset()
+        self._emit()
+
+    # -- the fruit on offer -------------------------------------------------------------------------------
+    def _offered(self, t_s: float) -> list[tuple[int, np.ndarray]]:
+        out = []
+        for f in self.source.fruit(t_s):
+            if f.id in self._taken:
+                continue
+            ok = self._reachable.get(f.id)
+            if ok is None:  # a fruit the arm cannot reach (in the basket, on the ground) is never meant
+                ok = self._reachable[f.id] = solve_fast(self.arm, f.position_m, None)[0] is not None
+            if ok:
+                out.append((f.id, f.position_m))
+        return out
+
+    # -- TargetAssist -------------------------------------------------------------------------------------
+    def shape(self, target_m: np.ndarray, velocity_m_s: np.ndarray, t_s: float) -> np.ndarray:
+        self._t = t_s
+        hand = np.asarray(target_m, dtype=float)
+        self._hand_m = hand
+        mode, level = self._settings()
+        fruit = self._offered(t_s)
+        if self.phase == "confirmed":
+            assert self._confirmed_m is not None
+            # the operator waits: the hand is judged against the fruit as it was confirmed (the servoed
+            # estimate moves the arm, not the hand's reference)
+            v = self.intent.smooth(velocity_m_s, t_s)
+            self._nearest_m = min(self._nearest_m, float(np.linalg.norm(self._confirmed_m - hand)))
+            why = moving_away(hand, v, self._confirmed_m, self._nearest_m, self.cfg)
+            if why is not None:
+                self._cancel(why)
+                return hand
+            return self._approach_target()
+        fid, conf = self.intent.update(hand, velocity_m_s, t_s, fruit)
+        pos = {i: p for i, p in fruit}
+        if self.phase == "intent" and self.fruit is not None:
+            at = pos.get(self.fruit, self.fruit_m)
+            assert at is not None
+            self._nearest_m = min(self._nearest_m, float(np.linalg.norm(at - hand)))
+            why = moving_away(hand, self.intent.velocity, at, self._nearest_m, self.cfg)
+            if why is not None:
+                self._cancel(why)
+                return hand
+            if fid != self.fruit or conf < self.cfg.highlight_confidence:
+                if fid is None or conf < self.cfg.highlight_confidence:
+                    self._go("idle")
+                else:
+                    self._highlight(fid, pos[fid], conf, hand, t_s)
+            else:
+                self.fruit_m, self.confidence = at, conf
+                self._emit()
+        elif fid is not None and conf >= self.cfg.highlight_confidence and t_s >= self._quiet_until:
+            self._highlight(fid, pos[fid], conf, hand, t_s)
+        if mode == "snap" and self.phase == "intent" and self.fruit_m is not None:
+            return blend(hand, self.fruit_m, level * self.confidence)
+        return hand
+
+    def _highlight(self, fid: int, at: np.ndarray, conf: float, hand: np.ndarray, t_s: float) -> None:
+        self.fruit, self.fruit_m, self.confidence = fid, np.asarray(at, dtype=float).copy(), conf
+        self._nearest_m = float(np.linalg.norm(self.fruit_m - hand))
+        self.highlighted.append((t_s, fid, self.fruit_m.copy()))
+        self._go("intent")
+
+    def _cancel(self, why: str) -> None:
+        log.info("assist cancelled (fruit %s): %s", self.fruit, why)
+        self._axis = None
+        self._quiet_until = self._t + self.cfg.cancel_hold_s
+        self.intent.reset()
+        self._go("cancelled", why)
+
+    def confirm(self, t_s: float) -> str:
+        mode, _ = self._settings()
+        if self.phase == "confirmed":
+            return "approaching"  # the arm is on its way: a second tap changes nothing
+        if mode != "auto" or self.phase != "intent" or self.fruit_m is None:
+            return CONFIRM_PICK  # snap, or nothing highlighted: the operator's own pick, where the arm is
+        q, why = solve_fast(self.arm, self.fruit_m, None)
+        if q is None:
+            return f"fruit unreachable ({why})"
+        R = fk_matrix(self.arm, q)[:3, :3]
+        self._axis = R[:, 0] / np.linalg.norm(R[:, 0])  # frame {4}'s x: the way the gripper points
+        self._stage = "standoff" if self.cfg.standoff_m > 0 else "in"
+        self._confirm_s = t_s
+        self._confirmed_m = self.fruit_m.copy()
+        if self._hand_m is not None:
+            self._nearest_m = float(np.linalg.norm(self._confirmed_m - self._hand_m))
+        self.confidence = max(self.confidence, self.cfg.highlight_confidence)
+        self._go("confirmed")
+        return CONFIRM_APPROACH
+
+    def _approach_target(self) -> np.ndarray:
+        assert self.fruit_m is not None and self._axis is not None
+        if self._stage == "standoff":
+            return self.fruit_m - self.cfg.standoff_m * self._axis
+        return self.fruit_m.copy()
+
+    def arrived(self, joints_deg: tuple[float, ...], t_s: float) -> bool:
+        if self.phase != "confirmed" or self.fruit_m is None or self._axis is None:
+            return False
+        grip = fk(self.arm, joints_deg)
+        if float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.servo_m:
+            seen = self.source.close_up(t_s, self.fruit_m)  # the gripper camera, in the last centimetres
+            if seen is not None:
+                self.fruit_m = seen
+                self._emit()
+        if self._stage == "standoff":
+            # on the axis within half the standoff, or already past the standoff point: go in
+            d = self.fruit_m - grip
+            along = float(d @ self._axis)
+            lateral = float(np.linalg.norm(d - along * self._axis))
+            near = float(np.linalg.norm(grip - self._approach_target()))
+            half = 0.5 * max(self.cfg.standoff_m, 1e-3)
+            if near <= half or (along <= self.cfg.standoff_m and lateral <= half):
+                self._stage = "in"
+        elif float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.arrive_m:
+            return True
+        if t_s - self._confirm_s > self.cfg.approach_timeout_s:
+            self._cancel(f"approach timed out after {self.cfg.approach_timeout_s:g} s")
+        return False
+
+    def cancel(self, reason: str) -> None:
+        if self.phase in ("intent", "confirmed"):
+            self._cancel(reason)
+
+    def pick_done(self, result: str, fruit_held: bool) -> None:
+        if fruit_held and self.fruit is not None and self.phase in ("intent", "confirmed"):
+            self._taken.add(self.fruit)
+        self._axis = None
+        self._go("idle")

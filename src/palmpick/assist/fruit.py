@@ -1,0 +1,109 @@
+"""Where the assist's fruit come from: perception on the robot's cameras, never the scene's truth.
+
+`FruitSource` is what the assist asks: the tracked fruit (id, centre in frame {0}) and, in the last
+centimetres of an approach, a fresh estimate of one fruit from the gripper camera (position-based visual
+servoing). `CameraFruit` is the one that runs palmpick.perception on RGB-D frames: a camera that sees the
+tree (the simulator's fixed "operator" camera, or any calibrated RGB-D camera on the platform) and the
+camera on the gripper, both placed in frame {0} by their poses. Their detections of one frame are merged
+(one fruit seen by both cameras is one detection) and tracked with one FruitTracker, so ids hold whichever
+camera sees the fruit. The caller's camera callables render or grab; this module only perceives, at the
+rates of [assist] scene_hz and servo_hz on the clock it is given (the simulator's, in the mission).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from palmpick.assist.config import AssistConfig
+from palmpick.perception import CameraIntrinsics, CameraPose, FruitPerception, PerceptionConfig
+from palmpick.perception.geometry import Fruit3D
+
+# (rgb H x W x 3, depth H x W metres or None, intrinsics, pose in frame {0}), or None: no frame yet
+RGBD = tuple[np.ndarray, np.ndarray | None, CameraIntrinsics, CameraPose]
+Camera = Callable[[], RGBD | None]
+
+
+@dataclass(frozen=True)
+class SeenFruit:
+    id: int
+    position_m: np.ndarray  # the tracked centre, frame {0}
+    seen_s: float  # when a camera last saw it
+
+
+class FruitSource(Protocol):
+    def fruit(self, t_s: float) -> list[SeenFruit]: ...
+
+    def close_up(self, t_s: float, near_m: np.ndarray) -> np.ndarray | None: ...
+
+
+class CameraFruit:
+    """FruitSource on cameras: `scene` (the tree) and `gripper` (on the gripper; either may be None)."""
+
+    def __init__(
+        self,
+        cfg: AssistConfig,
+        perception: PerceptionConfig | None,
+        scene: Camera | None,
+        gripper: Camera | None,
+    ) -> None:
+        if scene is None and gripper is None:
+            raise ValueError(
+                "the assist's fruit need a camera: give a scene camera, a gripper camera or both"
+            )
+        self.cfg = cfg
+        self.fp = FruitPerception(perception)
+        self.scene = scene
+        self.gripper = gripper
+        self._next_scene = -np.inf
+        self._next_servo = -np.inf
+        self._seen: dict[int, SeenFruit] = {}
+        self.frames = 0  # perception runs (for the report)
+        self.servo_frames = 0
+
+    def _locate(self, cam: Camera | None) -> list[Fruit3D]:
+        if cam is None:
+            return []
+        got = cam()
+        if got is None:
+            return []
+        rgb, depth, k, pose = got
+        h, w = rgb.shape[:2]
+        if (k.width, k.height) != (w, h):
+            k = k.scaled(w, h)
+        return self.fp.locate(self.fp.detector.detect(rgb, depth), depth, k, pose)
+
+    def fruit(self, t_s: float) -> list[SeenFruit]:
+        if t_s >= self._next_scene:
+            self._next_scene = t_s + 1.0 / self.cfg.scene_hz
+            found = self._locate(self.scene)
+            gate = self.fp.tracker.config.gate_m
+            for f in self._locate(self.gripper):  # one fruit seen by both cameras is one detection
+                if all(np.linalg.norm(f.position_m - g.position_m) > gate for g in found):
+                    found.append(f)
+            self.frames += 1
+            for t in self.fp.tracker.update([f.position_m for f in found], found):
+                assert t.id is not None
+                self._seen[t.id] = SeenFruit(t.id, t.position_m.copy(), t_s)
+            alive = {t.id for t in self.fp.tracker.confirmed()}
+            self._seen = {i: s for i, s in self._seen.items() if i in alive}
+        return [s for s in self._seen.values() if t_s - s.seen_s <= self.cfg.seen_within_s]
+
+    def close_up(self, t_s: float, near_m: np.ndarray) -> np.ndarray | None:
+        """The gripper camera's estimate of the fruit nearest `near_m` (within the tracker's gate), at
+        servo_hz; None between its frames, or when it sees no fruit there."""
+        if self.gripper is None or t_s < self._next_servo:
+            return None
+        self._next_servo = t_s + 1.0 / self.cfg.servo_hz
+        self.servo_frames += 1
+        found = self._locate(self.gripper)
+        if not found:
+            return None
+        near = np.asarray(near_m, dtype=float)
+        best = min(found, key=lambda f: float(np.linalg.norm(f.position_m - near)))
+        if float(np.linalg.norm(best.position_m - near)) > self.fp.tracker.config.gate_m:
+            return None
+        return best.position_m.copy()

@@ -1,0 +1,121 @@
+"""The maths of the assist: which fruit the hand target is heading for, how sure that is, and the blend.
+
+Intent (docs/assist.md "Intent"): for a fruit at d = fruit - target (distance r) and the target's recent
+velocity v (low-passed), the fruit is a candidate when r <= range and the angle theta between v and d is
+within the cone's half-angle; its score is
+
+    c = (1 - theta / cone) * (1 - (r - capture) / (range - capture)),
+
+1 within `capture` of the fruit whatever the motion (the target is on it). Under `min_speed` the motion
+says nothing (tremor and sway) and no fruit scores from it. The consistency over time multiplies the best
+score by 0.5 + 0.5 min(1, held / consistency_s), held being how long the same fruit has been the best.
+
+The blend is Dragan & Srinivasa's policy blending (2013, "A policy-blending formalism for shared control",
+IJRR 32(7): 790-805): the commanded target is (1 - a) * hand + a * fruit with the arbitration a = level *
+confidence, so the operator's own target is never left behind (a < 1 unless level and confidence are 1).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from palmpick.assist.config import AssistConfig
+
+
+def blend(hand_m: np.ndarray, fruit_m: np.ndarray, a: float) -> np.ndarray:
+    """(1 - a) * hand + a * fruit, a clipped to 0-1."""
+    a = min(max(float(a), 0.0), 1.0)
+    return (1.0 - a) * np.asarray(hand_m, dtype=float) + a * np.asarray(fruit_m, dtype=float)
+
+
+def heading_score(target_m, velocity_m_s, fruit_m, cfg: AssistConfig) -> float | None:
+    """The fruit's score 0-1 for this target and velocity; None when the target is too slow to tell
+    (and not within capture)."""
+    d = np.asarray(fruit_m, dtype=float) - np.asarray(target_m, dtype=float)
+    r = float(np.linalg.norm(d))
+    if r <= cfg.capture_m:
+        return 1.0
+    v = np.asarray(velocity_m_s, dtype=float)
+    speed = float(np.linalg.norm(v))
+    if speed < cfg.min_speed_m_s or speed == 0.0:
+        return None
+    if r > cfg.range_m:
+        return 0.0
+    cos = float(v @ d) / (speed * r)
+    theta = math.degrees(math.acos(min(1.0, max(-1.0, cos))))
+    if theta >= cfg.cone_half_angle_deg:
+        return 0.0
+    span = max(cfg.range_m - cfg.capture_m, 1e-9)
+    return (1.0 - theta / cfg.cone_half_angle_deg) * (1.0 - (r - cfg.capture_m) / span)
+
+
+def moving_away(target_m, velocity_m_s, fruit_m, nearest_m: float, cfg: AssistConfig) -> str | None:
+    """Why the hand is clearly leaving the fruit (or None): it is `cancel_m` farther than its nearest
+    since the highlight, or heading away at over cancel_angle_deg while moving (outside the capture)."""
+    d = np.asarray(fruit_m, dtype=float) - np.asarray(target_m, dtype=float)
+    r = float(np.linalg.norm(d))
+    if r > nearest_m + cfg.cancel_m:
+        return f"moved away: {1000 * (r - nearest_m):.0f} mm farther than its nearest"
+    v = np.asarray(velocity_m_s, dtype=float)
+    speed = float(np.linalg.norm(v))
+    if r > cfg.capture_m and speed >= max(cfg.min_speed_m_s, 1e-9):
+        theta = math.degrees(math.acos(min(1.0, max(-1.0, float(v @ d) / (speed * r)))))
+        if theta > cfg.cancel_angle_deg:
+            return f"heading away: {theta:.0f} deg off the fruit"
+    return None
+
+
+class IntentEstimator:
+    """The meant fruit over time: the low-passed heading, the best score, its consistency."""
+
+    def __init__(self, cfg: AssistConfig) -> None:
+        self.cfg = cfg
+        self.velocity = np.zeros(3)
+        self.fruit: int | None = None
+        self.confidence = 0.0
+        self._since = 0.0
+        self._raw = 0.0
+        self._t: float | None = None
+
+    def reset(self) -> None:
+        self.fruit, self.confidence, self._raw = None, 0.0, 0.0
+
+    def smooth(self, velocity_m_s: np.ndarray, t_s: float) -> np.ndarray:
+        first = self._t is None
+        dt = 0.0 if self._t is None else max(t_s - self._t, 0.0)
+        self._t = t_s
+        tau = self.cfg.velocity_tau_s
+        k = 1.0 if first or tau <= 0 else dt / (tau + dt)
+        self.velocity = self.velocity + k * (np.asarray(velocity_m_s, dtype=float) - self.velocity)
+        return self.velocity
+
+    def update(
+        self,
+        target_m: np.ndarray,
+        velocity_m_s: np.ndarray,
+        t_s: float,
+        fruit: Sequence[tuple[int, np.ndarray]],
+    ) -> tuple[int | None, float]:
+        """(the meant fruit's id or None, confidence 0-1) for this frame; `fruit` (id, position) pairs."""
+        v = self.smooth(velocity_m_s, t_s)
+        scores = [(heading_score(target_m, v, p, self.cfg), fid) for fid, p in fruit]
+        known = [(s, fid) for s, fid in scores if s is not None]
+        if not known:  # too slow to tell: keep what was meant (a person pauses between submovements)
+            if self.fruit is not None and all(fid != self.fruit for _, fid in scores):
+                self.reset()  # the fruit meant is gone from view
+            return self.fruit, self.confidence
+        best, fid = max(known, key=lambda sf: sf[0])
+        if best <= 0.0:
+            self.reset()
+            return None, 0.0
+        if fid != self.fruit:
+            self.fruit, self._since = fid, t_s
+        held = t_s - self._since
+        c = self.cfg.consistency_s
+        consistency = 1.0 if c <= 0 else 0.5 + 0.5 * min(1.0, held / c)
+        self._raw = best
+        self.confidence = best * consistency
+        return self.fruit, self.confidence

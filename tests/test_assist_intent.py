@@ -45,7 +45,7 @@ def test_the_estimator_finds_the_fruit_a_noisy_reach_heads_for_and_grows_sure(re
     the heading disturbed by 5 deg (sd) per frame names that fruit by three quarters of the reach (a neighbour nearer along the way may win before)."""
     rng = np.random.default_rng(7)
     hits = trials = 0
-    for trial in range(20):
+    for _ in range(20):
         fruit: list[np.ndarray] = []
         while len(fruit) < 12:
             p = rng.uniform([0.0, 0.2, -0.1], [0.4, 0.45, 0.25])
@@ -77,7 +77,9 @@ def test_the_estimator_finds_the_fruit_a_noisy_reach_heads_for_and_grows_sure(re
 def test_moving_away_by_distance_or_heading_and_not_for_sway():
     fruit = np.array([0.2, 0.0, 0.0])
     assert moving_away(np.array([0.1, 0, 0]), np.zeros(3), fruit, 0.1, CFG) is None
-    assert "farther" in moving_away(np.array([0.1 - CFG.cancel_m - 0.005, 0, 0]), np.zeros(3), fruit, 0.1, CFG)
+    assert "farther" in moving_away(
+        np.array([0.1 - CFG.cancel_m - 0.005, 0, 0]), np.zeros(3), fruit, 0.1, CFG
+    )
     back = np.array([-0.2, 0.0, 0.0])  # 180 deg off the fruit, fast
     assert "heading away" in moving_away(np.array([0.1, 0, 0]), back, fruit, 0.1, CFG)
     sway = np.array([-0.01, 0.0, 0.0])  # Table 3's sway, well under min_speed

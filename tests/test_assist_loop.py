@@ -153,7 +153,9 @@ def test_after_a_cancelled_approach_the_next_confirm_approaches_again(config):
     rig.hold_at(palm, 14.0)
     rec = rig.loop.picks
     assert [p.refusal for p in rec] == [None], [p.refusal for p in rec]
-    assert rec[0].accepted and rec[0].fruit_held and 0 < rec[0].targeting_s < rec[0].trigger_s - rec[0].segment_s
+    assert (
+        rec[0].accepted and rec[0].fruit_held and 0 < rec[0].targeting_s < rec[0].trigger_s - rec[0].segment_s
+    )
 
 
 def test_a_pick_assist_refuses_nothing_it_was_not_asked(config):

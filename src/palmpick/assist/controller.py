@@ -73,6 +73,8 @@ class PickAssist:
         self._confirmed_m: np.ndarray | None = None
         self.published: list[AssistState] = []  # every state published (tests, the report)
         self.highlighted: list[tuple[float, int, np.ndarray]] = []  # (time, id, centre) of each highlight
+        # every phase change: (time, phase, fruit id, centre) (tests, the report)
+        self.history: list[tuple[float, AssistPhase, int | None, np.ndarray | None]] = []
 
     # -- state and its publication ----------------------------------------------------------------------
     def _state(self) -> AssistState:
@@ -108,6 +110,8 @@ class PickAssist:
         if phase == "idle":
             self.fruit, self.fruit_m, self.confidence = None, None, 0.0
             self.intent.reset()
+        at = None if self.fruit_m is None else self.fruit_m.copy()
+        self.history.append((self._t, phase, self.fruit, at))
         self._emit()
 
     # -- the fruit on offer -------------------------------------------------------------------------------
@@ -151,13 +155,16 @@ class PickAssist:
             if why is not None:
                 self._cancel(why)
                 return hand
-            if fid != self.fruit or conf < self.cfg.highlight_confidence:
-                if fid is None or conf < self.cfg.highlight_confidence:
-                    self._go("idle")
-                else:
-                    self._highlight(fid, pos[fid], conf, hand, t_s)
+            if fid is not None and fid != self.fruit and conf >= self.cfg.highlight_confidence:
+                self._highlight(fid, pos[fid], conf, hand, t_s)  # another fruit is meant now
+            elif self.fruit not in pos:
+                self._go("idle")  # the fruit is gone from view
             else:
-                self.fruit_m, self.confidence = at, conf
+                # the highlight holds until the hand leaves the fruit (the cancel above) or means another:
+                # a heading that wanders for a moment (sway, the tap itself) does not drop it
+                self.fruit_m = at
+                if fid == self.fruit:
+                    self.confidence = conf
                 self._emit()
         elif fid is not None and conf >= self.cfg.highlight_confidence and t_s >= self._quiet_until:
             self._highlight(fid, pos[fid], conf, hand, t_s)

@@ -50,6 +50,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="the synthetic operator (--hand synthetic): human (default: a person's perception, movements "
         "and reaction times) or oracle (the exact inverse of eq. 28 on the true fruit)",
     )
+    p.add_argument(
+        "--assist",
+        choices=("off", "snap", "auto"),
+        help="the picking assist (--hand synthetic; default: the config's [assist] mode): off (the paper's), "
+        "snap (the target pulled toward the fruit the hand heads for) or auto (a confirmed fruit approached "
+        "and picked by the arm); docs/assist.md",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object per line; the last is the report")
     p.add_argument(
         "--loop-mode",
@@ -92,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
     parse_robot_spec(args.robot)  # an unknown robot is named before anything opens
     if args.operator is not None and args.hand != "synthetic":
         raise PalmpickError(f"--operator is the synthetic operator's: --hand {args.hand} has its own")
+    if getattr(args, "assist", None) is not None and args.hand != "synthetic":
+        raise PalmpickError("--assist is the synthetic mission's: a live session sets it in the interface")
     if args.hand == "synthetic":
         if args.robot != "sim":
             raise PalmpickError(
@@ -115,6 +124,7 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
         realtime=not args.headless,
         lock=lock,
         operator=args.operator or "human",
+        assist=args.assist,
     )
     _say(
         args,
@@ -123,11 +133,12 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
             "robot": mission.sim.capabilities.name,
             "hand": "synthetic",
             "operator": mission.operator.name,
+            "assist": mission.loop.assist_mode,
             "fruits": args.fruits,
             "seed": args.seed,
         },
         f"palmpick demo: robot {mission.sim.capabilities.name}, hand synthetic {mission.operator.name} operator "
-        f"(seed {args.seed}), "
+        f"(seed {args.seed}), assist {mission.loop.assist_mode}, "
         f"{args.fruits} fruit",
     )
     ui = None if args.headless else _open_interface(args, cfg, mission, lock)
@@ -174,8 +185,8 @@ def _synthetic(args: argparse.Namespace, cfg) -> int:
             txt = ["-" if c is None else f"{c:.3f}" if i != 1 else f"{c:.0f}" for i, c in enumerate(cells)]
             print(f"{f['fruit']:8} {txt[0]:>12} {txt[1]:>14} {txt[2]:>12} {f['picked']!s:6} {f['in_basket']}")
         print(
-            f"picked {report['picked']}/{report['fruits']}, in the basket {report['in_basket']}, "
-            f"limit violations {report['limit_violations']}, {report['sim_seconds']:.1f} s simulated in "
+            f"assist {report['assist']}: picked {report['picked']}/{report['fruits']}, in the basket "
+            f"{report['in_basket']}, limit violations {report['limit_violations']}, {report['sim_seconds']:.1f} s simulated in "
             f"{report['wall_seconds']:.1f} s"
         )
     emit(report) if args.json else None

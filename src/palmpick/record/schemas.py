@@ -34,6 +34,15 @@ _FIELDS: dict[str, dict[str, Any]] = {
     "pick": {},
     "mode": {"mode": {"type": "string"}, "collaborative": {"type": "boolean"}},
     "safety": {"reason": {"type": "string"}},
+    "assist": {
+        "mode": {"enum": ["off", "snap", "auto"]},
+        "level": {"type": "number"},
+        "phase": {"enum": ["idle", "intent", "confirmed", "cancelled"]},
+        "fruit": {"type": ["integer", "null"]},
+        "fruit_m": {"type": ["array", "null"], "items": {"type": "number"}},
+        "confidence": {"type": "number"},
+        "reason": {"type": "string"},
+    },
     "connection": {
         "event": {"enum": ["connected", "disconnected", "lost"]},
         "robot": {"type": ["string", "null"]},

@@ -1,0 +1,73 @@
+"""The highlight's life in PickAssist itself (no loop): it appears as the target heads for a fruit, holds
+while the heading wanders near it, and goes at once when the hand leaves. The fruit are a fixed list (a
+FruitSource standing in for perception); the published states are what the page gets."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from palmpick.assist import PickAssist, SeenFruit
+from palmpick.assist.config import AssistConfig
+from palmpick.config import load_config
+
+FRUIT = [np.array([0.05, 0.35, 0.1]), np.array([0.2, 0.3, 0.1])]  # 0.16 m apart, as on the tree
+
+
+class ListFruit:
+    def fruit(self, t_s):
+        return [SeenFruit(i + 1, p, t_s) for i, p in enumerate(FRUIT)]
+
+    def close_up(self, t_s, near_m):
+        return None
+
+
+def make(mode="snap"):
+    cfg = AssistConfig(mode=mode)
+    published = []
+    a = PickAssist(cfg, load_config().arm, ListFruit(), published.append, lambda: (mode, 0.5))
+    return a, published
+
+
+def reach(a, start, goal, seconds, t0=0.0, dt=1 / 110):
+    """A straight constant-speed target path; returns the time at its end."""
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    n = int(seconds / dt)
+    v = (goal - start) / seconds
+    for i in range(1, n + 1):
+        a.shape(start + (goal - start) * i / n, v, t0 + i * dt)
+    return t0 + n * dt
+
+
+def test_a_heading_that_wanders_near_the_fruit_keeps_the_highlight():
+    """Heading for fruit 1 from 0.2 m, stopping 60 mm short (outside the capture), then a quick sideways
+    wobble (a tap's or the sway's, faster than min_speed, its distance within cancel_m): the highlight
+    stays on fruit 1 (it was dropped to idle before, and the tap that followed became the operator's own
+    pick instead of the confirmed approach)."""
+    a, published = make()
+    f = FRUIT[0]
+    stop = f + np.array([0.0, -0.06, 0.0])
+    t = reach(a, f + np.array([0.0, -0.2, 0.0]), stop, 0.4)
+    assert a.phase == "intent" and a.fruit == 1
+    side = stop + np.array([0.01, 0.0, 0.0])
+    t = reach(a, stop, side, 0.1, t)  # 0.1 m/s sideways: 90 deg off the fruit
+    t = reach(a, side, stop, 0.1, t)
+    assert a.phase == "intent" and a.fruit == 1, [(s.phase, s.fruit) for s in published]
+
+
+def test_leaving_cancels_and_the_page_gets_the_reason():
+    a, published = make()
+    f = FRUIT[0]
+    t = reach(a, f + np.array([0.0, -0.2, 0.0]), f + np.array([0.0, -0.03, 0.0]), 0.4)
+    assert a.phase == "intent"
+    reach(a, f + np.array([0.0, -0.03, 0.0]), f + np.array([0.0, -0.15, 0.0]), 0.3, t)
+    assert a.phase == "cancelled" and published[-1].phase == "cancelled" and published[-1].reason
+    # published only on change: far fewer states than frames
+    assert len(published) < 40
+
+
+def test_a_change_of_mind_moves_the_highlight_to_the_other_fruit():
+    a, _ = make()
+    t = reach(a, FRUIT[0] + np.array([0.0, -0.2, 0.0]), FRUIT[0] + np.array([0.0, -0.1, 0.0]), 0.3)
+    assert a.fruit == 1
+    reach(a, FRUIT[0] + np.array([0.0, -0.1, 0.0]), FRUIT[1] + np.array([0.0, -0.02, 0.0]), 0.5, t)
+    assert a.fruit == 2 and a.phase in ("intent", "cancelled")

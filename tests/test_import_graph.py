@@ -159,7 +159,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     "control": FOUNDATION | {"arm", "config", "hand", "mapping", "robots", "signal", "track"},
     "robots": FOUNDATION | {"arm", "config", "control", "hand", "link", "mapping"},
     "record": FOUNDATION | {"config", "control", "hand"},
-    "session": FOUNDATION | {"config", "control", "link", "record", "robots", "signal", "track"},
+    # (the picking assist wired in when the caller gives it the fruit: palmpick.assist.attach)
+    "session": FOUNDATION | {"assist", "config", "control", "link", "record", "robots", "signal", "track"},
     # the synthetic harvesting mission: a scene, an operator, and the session they run in
     "mission": FOUNDATION
     | {"arm", "assist", "config", "control", "hand", "mapping", "perception", "robots", "session"},

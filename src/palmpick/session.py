@@ -23,6 +23,7 @@ from palmpick.link.transport import Direction, SerialLink
 from palmpick.robots.base import Robot, SimulatedRobot
 
 if TYPE_CHECKING:
+    from palmpick.assist import FruitSource
     from palmpick.control.loop import ControlLoop, LoopMode
     from palmpick.record.mcap_writer import SessionRecorder
     from palmpick.signal.chain import FilterChain
@@ -115,12 +116,15 @@ def build_session(
     trigger: Detector | None = None,
     bus: EventBus | None = None,
     wait: Wait | None = None,
+    fruit: FruitSource | None = None,
 ) -> Session:
     """The loop on `robot` with the robot's clock, the recorder (when `record` names a file) and the serial
     tap. `filter` / `trigger`: the frame path's stages when not the config's (the remote robot station's).
     `bus`: the loop's event bus when the caller made it first (else a new one). `wait`: how the loop waits
     when it is not the robot's own way (the synthetic mission's: the physics runs on, and a watched run also
-    lets the wall clock pass)."""
+    lets the wall clock pass). `fruit`: where the picking assist sees the fruit (palmpick.assist; the
+    synthetic mission's simulated cameras): the assist is wired into the loop (docs/assist.md); without it
+    the loop has none and its assist modes change nothing."""
     # the loop (numba's keep-out kernel, the compiled IK) loads when a session is built, not when a command
     # module is imported (`palmpick --help` stays fast)
     from palmpick.control.loop import ControlLoop
@@ -136,6 +140,10 @@ def build_session(
         filter=filter,
         trigger=trigger,
     )
+    if fruit is not None:
+        from palmpick.assist import attach
+
+        attach(loop, fruit)
     session = Session(cfg, loop, robot)
     session.recorder = open_recorder(record, cfg, loop.bus, metadata)
     if robot is not None:

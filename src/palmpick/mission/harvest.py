@@ -24,11 +24,13 @@ from typing import Any
 import numpy as np
 
 from palmpick.arm.kinematics import fk
+from palmpick.assist import CameraFruit, PickAssist
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus
 from palmpick.control.loop import LoopMode
-from palmpick.control.payloads import AssistState
+from palmpick.control.payloads import ASSIST_MODES, AssistState
 from palmpick.hand.frame import HandFrame
+from palmpick.mission.fruit_cameras import SimCameras
 from palmpick.mission.operators import Operator, make_operator
 from palmpick.mission.station import OperatorIO
 from palmpick.robots.sim.drive import DriveStats, take_frame
@@ -145,19 +147,12 @@ class Mission:
         self.cfg = cfg
         self.scene = make_scene(cfg, n_fruits, seed)
         self.sim = SimRobot(cfg, self.scene)
-        # the session on the simulator's clock, as every command builds it; waiting is the mission's own
-        self.session = build_session(cfg, self.sim, bus=bus, loop_mode=loop_mode, wait=self._wait)
-        self.loop = self.session.loop
         mode = cfg.assist.mode if assist is None else assist
-        if mode != "off":  # the operator's choice, as the interface sets it (a bad mode is refused)
-            self.loop.set_setting("assist", mode)
-        self.cameras = None
-        self.assist = None
-        self.fruit_source = None
-        if mode != "off":
-            from palmpick.assist import CameraFruit, attach
-            from palmpick.mission.fruit_cameras import SimCameras
-
+        if mode not in ASSIST_MODES:
+            raise ValueError(f"assist must be one of {ASSIST_MODES}, got {mode!r}")
+        self.cameras: SimCameras | None = None
+        self.fruit_source: CameraFruit | None = None
+        if mode != "off":  # the assist sees the fruit through the simulated robot's RGB-D cameras
             self.cameras = SimCameras(self.sim)
             self.fruit_source = CameraFruit(
                 cfg.assist,
@@ -165,7 +160,14 @@ class Mission:
                 self.cameras.camera("operator"),
                 self.cameras.camera("gripper_cam"),
             )
-            self.assist = attach(self.loop, self.fruit_source)
+        # the session on the simulator's clock, as every command builds it; waiting is the mission's own
+        self.session = build_session(
+            cfg, self.sim, bus=bus, loop_mode=loop_mode, wait=self._wait, fruit=self.fruit_source
+        )
+        self.loop = self.session.loop
+        self.assist = self.loop.assist if isinstance(self.loop.assist, PickAssist) else None
+        if mode != "off":  # the operator's choice, as the interface sets it
+            self.loop.set_setting("assist", mode)
         self.operator = make_operator(operator, seed, cfg) if isinstance(operator, str) else operator
         self.op = self.operator.make_hand(seed, T0_US)
         self.stats = DriveStats()

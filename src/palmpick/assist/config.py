@@ -46,6 +46,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "cancel_hold_s": (0.0, 5.0),
     "standoff_m": (0.0, 0.15),
     "servo_m": (0.0, 0.3),
+    "servo_gate_m": (0.0, 0.1),
     "arrive_m": (0.001, 0.05),
     "approach_timeout_s": (0.5, 30.0),
     "scene_hz": (0.1, 60.0),
@@ -85,6 +86,9 @@ class AssistConfig:
     # knife): first to this far back on that axis, then in
     standoff_m: float = 0.04
     servo_m: float = 0.08  # within this of the fruit the gripper camera re-estimates it (PBVS)
+    # a close-up is followed only within this of the fruit as confirmed: a hanging fruit knocked by the
+    # gripper swings by less (the bench's servo corrections were under 10 mm); farther it is not that fruit
+    servo_gate_m: float = 0.02
     arrive_m: float = 0.006  # the gripper's centre this near the fruit's: the pick starts
     approach_timeout_s: float = 5.0  # no arrival by then: the approach is cancelled, the operator steers
     # -- perception -------------------------------------------------------------------------------------

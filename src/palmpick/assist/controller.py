@@ -217,7 +217,11 @@ class PickAssist:
         grip = fk(self.arm, joints_deg)
         if float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.servo_m:
             seen = self.source.close_up(t_s, self.fruit_m)  # the gripper camera, in the last centimetres
-            if seen is not None:
+            # a fruit swings or is knocked by less than servo_gate_m; a close-up farther from the fruit as
+            # confirmed is another thing (a neighbour, a fit on a sliver between the jaws): not followed,
+            # so the estimate can never walk off the fruit one close-up at a time
+            assert self._confirmed_m is not None
+            if seen is not None and float(np.linalg.norm(seen - self._confirmed_m)) <= self.cfg.servo_gate_m:
                 self.fruit_m = seen
                 self._emit()
         if self._stage == "standoff":

@@ -3,10 +3,12 @@
 `FruitSource` is what the assist asks: the tracked fruit (id, centre in frame {0}) and, in the last
 centimetres of an approach, a fresh estimate of one fruit from the gripper camera (position-based visual
 servoing). `CameraFruit` is the one that runs palmpick.perception on RGB-D frames: a camera that sees the
-tree (the simulator's fixed "operator" camera, or any calibrated RGB-D camera on the platform) and the
-camera on the gripper, both placed in frame {0} by their poses. Their detections of one frame are merged
-(one fruit seen by both cameras is one detection) and tracked with one FruitTracker, so ids hold whichever
-camera sees the fruit. The caller's camera callables render or grab; this module only perceives, at the
+tree (the simulator's fixed "operator" camera, or any calibrated RGB-D camera on the platform) tracks the
+fruit with one FruitTracker (the ids the assist names); the camera on the gripper gives the close-ups (and
+tracks only when there is no tree camera). Both are placed in frame {0} by their poses. The gripper
+camera's detections are not tracked beside the tree camera's: close to the tree it sees fruit through and
+past leaves, and a fruit whose depth pixels are partly a leaf's is placed up to ~60 mm off, a "fruit" the
+assist would then approach (docs/assist.md). The caller's camera callables render or grab; this module only perceives, at the
 rates of [assist] scene_hz and servo_hz on the clock it is given (the simulator's, in the mission).
 """
 
@@ -80,10 +82,8 @@ class CameraFruit:
         if t_s >= self._next_scene:
             self._next_scene = t_s + 1.0 / self.cfg.scene_hz
             found = self._locate(self.scene)
-            gate = self.fp.tracker.config.gate_m
-            for f in self._locate(self.gripper):  # one fruit seen by both cameras is one detection
-                if all(np.linalg.norm(f.position_m - g.position_m) > gate for g in found):
-                    found.append(f)
+            if self.scene is None:  # the gripper camera alone tracks the fruit
+                found = self._locate(self.gripper)
             self.frames += 1
             for t in self.fp.tracker.update([f.position_m for f in found], found):
                 assert t.id is not None

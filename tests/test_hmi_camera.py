@@ -38,7 +38,7 @@ def test_a_named_camera_feeds_the_page_and_says_its_state(tmp_path: Path) -> Non
         ui = live.interface
 
         def red_shown():
-            img = ui.camera.image.image
+            img = ui.camera.shown
             low = img[img.shape[0] // 2 :]  # below the white bar
             return low[:, :, 0].mean() > 150 and low[:, :, 2].mean() < 60
 

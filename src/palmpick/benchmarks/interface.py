@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from palmpick.config import RobotConfig
+from palmpick.hmi.camera_stream import WORKER_PATH
 
 if TYPE_CHECKING:
     from playwright.sync_api import ViewportSize
@@ -96,23 +97,17 @@ def read_strip(image: np.ndarray) -> int | None:
     return int("".join(map(str, seq_bits)), 2)
 
 
-# The page's side: every <img> whose src changes to a blob (viser's image panel makes one per frame) is
-# decoded, and at the next animation frame its strip is read and the time kept. The strip decoder is
-# read_strip's, in JavaScript.
-PAGE_SCRIPT = f"""
+# The camera's side, in the page's camera worker (hmi/camera_stream.py), which calls __palmpickShown after
+# each frame it drew into the camera panel's canvas: the strip is read back from that canvas, and the time
+# kept at the worker's next animation frame (the frame handed to the compositor). read_strip's decoder, in
+# JavaScript.
+WORKER_SCRIPT = f"""
 (() => {{
   const B = {BLOCK}, MARK = {list(MARK)}, SEQ = {SEQ_BITS}, CHECK = {CHECK_BITS}, N = {STRIP_BITS};
-  const cam = (window.__palmpickCamera = {{ shown: [], misread: 0, failed: 0 }});
-  let canvas = null, ctx = null;
+  const cam = (self.__palmpickCamera = {{ shown: [], misread: 0, small: 0, overtaken: 0 }});
   const now = () => performance.now();
-  function read(img) {{
-    if (img.naturalWidth < N * B || img.naturalHeight < B) return null;
-    if (canvas === null) {{
-      canvas = document.createElement("canvas");
-      canvas.width = N * B; canvas.height = B;
-      ctx = canvas.getContext("2d", {{ willReadFrequently: true }});
-    }}
-    ctx.drawImage(img, 0, 0, N * B, B, 0, 0, N * B, B);
+  function read(ctx) {{
+    if (ctx.canvas.width < N * B || ctx.canvas.height < B) {{ cam.small++; return null; }}
     const d = ctx.getImageData(0, 0, N * B, B).data;
     const bits = [];
     for (let k = 0; k < N; k++) bits.push(d[((B >> 1) * N * B + k * B + (B >> 1)) * 4] > 127 ? 1 : 0);
@@ -123,49 +118,43 @@ PAGE_SCRIPT = f"""
     if (ones % (1 << CHECK) !== check) {{ cam.misread++; return null; }}
     return seq;
   }}
-  function changed(img) {{
-    const src = img.getAttribute("src") || "";
-    if (!src.startsWith("blob:")) return;
-    const arrived = now();
-    img.decode().then(() => {{
-      if (img.getAttribute("src") !== src) return;  // a newer frame came meanwhile: that one counts
-      requestAnimationFrame(() => {{
-        if (img.getAttribute("src") !== src) return;
-        const seq = read(img);
-        if (seq !== null) cam.shown.push([seq, now(), arrived]);
-      }});
-    }}, () => {{ cam.failed++; }});
-  }}
-  new MutationObserver((records) => {{
-    for (const r of records) {{
-      if (r.type === "attributes") {{ if (r.target.tagName === "IMG") changed(r.target); continue; }}
-      for (const n of r.addedNodes) {{
-        if (n.nodeType !== 1) continue;
-        if (n.tagName === "IMG") changed(n); else n.querySelectorAll("img").forEach(changed);
-      }}
-    }}
-  }}).observe(document, {{ subtree: true, childList: true, attributes: true, attributeFilter: ["src"] }});
+  // frames drawn between two animation frames: only the last was on the canvas when it was handed over
+  let pending = null;
+  const keep = () => {{ if (pending !== null) cam.shown.push([pending[0], now(), pending[1]]); pending = null; }};
+  self.__palmpickShown = (ctx, arrived) => {{
+    const seq = read(ctx);
+    if (seq === null) return;
+    const first = pending === null;
+    pending = [seq, arrived];
+    if (!first) {{ cam.overtaken++; return; }}
+    if (typeof self.requestAnimationFrame === "function") self.requestAnimationFrame(keep); else keep();
+  }};
+}})();
+"""
 
+# The page's side: a timed click.
+PAGE_SCRIPT = """
+(() => {
   // click the button labelled `label`, resolve with the ms until the page's text matches `pattern`
-  window.__palmpickClick = (label, pattern, timeoutMs) => new Promise((resolve) => {{
+  window.__palmpickClick = (label, pattern, timeoutMs) => new Promise((resolve) => {
     const button = [...document.querySelectorAll("button")].find((b) => b.textContent.trim() === label);
-    if (!button) {{ resolve({{ error: "no button " + label }}); return; }}
+    if (!button) { resolve({ error: "no button " + label }); return; }
     const re = new RegExp(pattern);
-    if (re.test(document.body.textContent)) {{ resolve({{ error: "already showing " + pattern }}); return; }}
+    if (re.test(document.body.textContent)) { resolve({ error: "already showing " + pattern }); return; }
     let done = false, t0 = 0;
-    const finish = (out) => {{ if (!done) {{ done = true; observer.disconnect(); resolve(out); }} }};
-    const observer = new MutationObserver(() => {{
-      if (!done && re.test(document.body.textContent)) {{
+    const finish = (out) => { if (!done) { done = true; observer.disconnect(); resolve(out); } };
+    const observer = new MutationObserver(() => {
+      if (!done && re.test(document.body.textContent)) {
         const seen = performance.now();
-        requestAnimationFrame(() => finish({{ ms: seen - t0, painted_ms: performance.now() - t0 }}));
-      }}
-    }});
-    observer.observe(document.body, {{ subtree: true, childList: true, characterData: true }});
-    setTimeout(() => finish({{ error: "timeout: " + pattern }}), timeoutMs);
+        requestAnimationFrame(() => finish({ ms: seen - t0, painted_ms: performance.now() - t0 }));
+      }
+    });
+    observer.observe(document.body, { subtree: true, childList: true, characterData: true });
+    setTimeout(() => finish({ error: "timeout: " + pattern }), timeoutMs);
     t0 = performance.now();
     button.click();
-  }});
-}})();
+  });
+})();
 """
 
 
@@ -235,12 +224,14 @@ def _wait(pred, timeout_s: float, what: str) -> Any:
     raise RuntimeError(f"bench interface: {what} (not within {timeout_s:.0f} s)")
 
 
-def _clicks(page: Any, n: int, clock: list[tuple[float, float]]) -> tuple[list[dict], list[str]]:
+def _clicks(
+    page: Any, n: int, clock: list[tuple[float, float]], clock_of: Any
+) -> tuple[list[dict], list[str]]:
     from palmpick.hmi.server import STOP_LABEL
 
     """n timed clicks: Zero and Picking ready in turn, every fourth an emergency stop (then Reset, Confirm
-    and Picking ready, untimed, to go on). Returns the timed ones and the errors; clock samples taken
-    between the clicks are added to `clock`."""
+    and Picking ready, untimed, to go on). Returns the timed ones and the errors; clock samples of
+    `clock_of` (the camera worker) taken between the clicks are added to `clock`."""
     done: list[dict] = []
     errors: list[str] = []
 
@@ -257,7 +248,7 @@ def _clicks(page: Any, n: int, clock: list[tuple[float, float]]) -> tuple[list[d
     i = 0
     while len(done) < n and len(errors) < 5:
         i += 1
-        clock += clock_samples(page, 3)
+        clock += clock_samples(clock_of, 3)
         time.sleep(0.2)  # let the arm start moving: the state, not only the page, changes
         if i % 4 == 0:
             click(STOP_LABEL, STOPPED_TEXT, "stop")
@@ -335,31 +326,39 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
             page = browser.new_page(viewport=VIEWPORT)
             page.add_init_script(PAGE_SCRIPT)
             page.goto(url)
+            worker = _wait(
+                lambda: _camera_worker(page),
+                opt.start_timeout_s,
+                "the page started no camera worker",
+            )
+            worker.evaluate(WORKER_SCRIPT)
             _wait(
-                lambda: page.evaluate("window.__palmpickCamera.shown.length") > 0,
+                lambda: worker.evaluate("self.__palmpickCamera.shown.length") > 0,
                 opt.start_timeout_s,
                 "no stamped camera frame reached the page",
             )
             time.sleep(opt.warmup_s)
-            clock = clock_samples(page)
+            clock = clock_samples(worker)
             cdp = page.context.new_cdp_session(page)
             cdp.send("Performance.enable")
             m0, c0, s0 = _metrics(cdp), _cpu_seconds(), live.interface.camera.frames_sent
-            n0 = page.evaluate("window.__palmpickCamera.shown.length")
-            t0 = page.evaluate("performance.now()")
+            n0, overtaken0, t0 = worker.evaluate(
+                "[self.__palmpickCamera.shown.length, self.__palmpickCamera.overtaken, performance.now()]"
+            )
             time.sleep(opt.camera_s)
             if opt.min_frames:  # a loaded host: the window goes on until the page has shown that many
                 _wait(
-                    lambda: page.evaluate("window.__palmpickCamera.shown.length") >= n0 + opt.min_frames,
+                    lambda: worker.evaluate("self.__palmpickCamera.shown.length") >= n0 + opt.min_frames,
                     opt.start_timeout_s,
                     f"the page did not show {opt.min_frames} camera frames",
                 )
-            t1 = page.evaluate("performance.now()")
+            t1 = worker.evaluate("performance.now()")
             m1, c1, s1 = _metrics(cdp), _cpu_seconds(), live.interface.camera.frames_sent
-            cam = page.evaluate("window.__palmpickCamera")
-            clock += clock_samples(page)
-            clicks, errors = _clicks(page, opt.clicks, clock)
-            clock += clock_samples(page)
+            cam = worker.evaluate("self.__palmpickCamera")
+            drawn = cam["overtaken"] - overtaken0 + len(cam["shown"]) - n0
+            clock += clock_samples(worker)
+            clicks, errors = _clicks(page, opt.clicks, clock, worker)
+            clock += clock_samples(worker)
         finally:
             browser.close()
     dt = m1["Timestamp"] - m0["Timestamp"]
@@ -369,6 +368,8 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
         {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
     )
     figures["camera_sent_fps"] = round((s1 - s0) / dt, 2) if dt > 0 else None  # the server's side
+    # frames the worker decoded and drew in the window, shown at an animation frame or not
+    figures["camera_drawn_fps"] = round(drawn / ((t1 - t0) / 1000), 2) if t1 > t0 else None
     # CPU seconds per second of each part over the camera's window (2.0 is all of a 2-core host)
     figures["cpu_s_per_s"] = (
         {k: round((c1[k] - c0.get(k, 0.0)) / dt, 3) for k in sorted(c1)} if dt > 0 else {}
@@ -382,6 +383,12 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
         errors,
         cam["misread"],
     )
+
+
+def _camera_worker(page: Any) -> Any:
+    """The page's camera worker (hmi/camera_stream.py), or None yet."""
+    page.evaluate("0")  # Playwright's sync API takes in the page's events (a new worker) during a call
+    return next((w for w in page.workers if w.url.endswith(WORKER_PATH)), None)
 
 
 def _cpu_seconds() -> dict[str, float]:

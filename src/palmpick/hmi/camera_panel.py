@@ -8,6 +8,11 @@ a simulated camera's GL context, or its render process, belongs to the thread th
 A frame goes to the page only when it is new (the camera returns None, or the same array, when nothing
 changed): every image is a websocket message to every browser, and the newest frame is the only one sent
 (a frame that is late is dropped, never queued behind the next).
+
+On a page served by palmpick (`mounts`: hmi/viser_gate.py) the image is a <canvas> fed by the camera
+stream (hmi/camera_stream.py: binary JPEG messages, decoded and drawn by a worker off the page's main
+thread, so the 3D view's software WebGL frames do not hold it back); without mounts, a viser image.
+Before a frame is encoded, `overlay` (image -> image) draws on it, then `stamp` (the benchmark's).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from palmpick.hmi import camera_stream
 from palmpick.hmi.robot_view import RobotView
 
 log = logging.getLogger(__name__)
@@ -33,12 +39,15 @@ JPEG_QUALITY = 80  # fixed: a 320x240 frame is ~10-15 kB, decoded by the page in
 
 # (image, frame number, time.monotonic() just before the camera was asked for it) -> the image to send
 Stamp = Callable[[np.ndarray, int, float], np.ndarray]
+Overlay = Callable[[np.ndarray], np.ndarray]  # what the operator is shown on the frame (drawn before sending)
+CANVAS_SIZE = (320, 240)  # the canvas before the first frame (it takes each frame's own size)
 
 
 class CameraPanel:
     """`CameraPanel(gui, view, hz)` adds the image and its note to gui's current container (or to
     `container`, a viser folder / tab, when given) and starts refreshing it at `hz` (0: never calls the
-    camera). `close()` stops the thread, which closes the camera it was calling."""
+    camera). With `mounts` (the server's, hmi/viser_gate.py) the frames go by the camera stream. `close()`
+    stops the thread, which closes the camera it was calling."""
 
     def __init__(
         self,
@@ -49,13 +58,24 @@ class CameraPanel:
         container: Any = None,
         order: float | None = None,
         flush: Callable[[], None] | None = None,
+        mounts: Any = None,
     ) -> None:
         self.hz = float(hz)
         self._view = view
         self._pending: RobotView | None = None
         self._flush = flush  # the server's flush: a frame leaves now, not at viser's next message window
+        self.overlay: Overlay | None = None
         self.stamp: Stamp | None = None  # benchmarks/interface.py marks each frame it times
         self.frames_sent = 0
+        self.shown: np.ndarray = BLANK  # the newest frame sent (after the overlay and the stamp)
+        self.stream: camera_stream.CameraStream | None = None
+        if mounts is not None:
+            self.stream = camera_stream.CameraStream()
+            mounts.sockets[camera_stream.SOCKET_PATH] = self.stream.handle
+            mounts.files[camera_stream.PAGE_SCRIPT_PATH] = ("text/javascript", camera_stream.PAGE_JS.encode())
+            mounts.files[camera_stream.WORKER_PATH] = ("text/javascript", camera_stream.WORKER_JS.encode())
+            if camera_stream.PAGE_SCRIPT_PATH not in mounts.head_scripts:
+                mounts.head_scripts.append(camera_stream.PAGE_SCRIPT_PATH)
         # the last frames' cost here (ms): the camera's call (a render, or a USB frame), and the JPEG
         # encoding with the hand-over to viser's message buffer
         self.camera_ms: deque[float] = deque(maxlen=TIMED)
@@ -63,9 +83,14 @@ class CameraPanel:
         self._last: np.ndarray | None = None
         self._stop = threading.Event()
         with container if container is not None else contextlib.nullcontext():
-            self.image = gui.add_image(
-                BLANK, label="camera", format="jpeg", jpeg_quality=JPEG_QUALITY, order=order
-            )
+            if self.stream is not None:
+                self.image = None
+                self.canvas = gui.add_html(camera_stream.canvas_html(*CANVAS_SIZE), order=order)
+                self.stream.publish(camera_stream.encode_jpeg(BLANK, JPEG_QUALITY))
+            else:
+                self.image = gui.add_image(
+                    BLANK, label="camera", format="jpeg", jpeg_quality=JPEG_QUALITY, order=order
+                )
             self.note = gui.add_markdown(view.camera_note)
         self._thread = threading.Thread(target=self._run, name="hmi-camera", daemon=True)
         self._thread.start()
@@ -79,7 +104,7 @@ class CameraPanel:
         self._view = view
         self._last = None
         if view.camera is None:
-            self.image.image = BLANK
+            self._send(BLANK)
         _show(self.note, view.camera_note)
 
     def _run(self) -> None:
@@ -112,15 +137,24 @@ class CameraPanel:
             t1 = time.perf_counter()
             self._last = img
             self.frames_sent += 1
+            if self.overlay is not None:
+                img = self.overlay(img)
             if self.stamp is not None:
                 img = self.stamp(img, self.frames_sent, asked)
-            self.image.image = img
-            if self._flush is not None:
-                self._flush()
+            self._send(img)
             self.camera_ms.append((t1 - t0) * 1000)
             self.send_ms.append((time.perf_counter() - t1) * 1000)
         if view.camera_status is not None:
             _show(self.note, view.camera_status())
+
+    def _send(self, img: np.ndarray) -> None:
+        self.shown = img
+        if self.stream is not None:
+            self.stream.publish(camera_stream.encode_jpeg(img, JPEG_QUALITY))
+            return
+        self.image.image = img
+        if self._flush is not None:
+            self._flush()  # out now, not at viser's next message window
 
     def _close_camera(self) -> None:
         """In the panel's thread, which called camera(): a GL context is bound to its thread."""

@@ -71,3 +71,65 @@ def sector_label_point() -> np.ndarray:
     t = math.radians(SECTOR["theta_deg"][0])
     r, z = SECTOR["r_m"][1], SECTOR["z_m"][1]
     return np.array([r * math.cos(t), r * math.sin(t), z + 0.02])
+
+
+# How often the 3D view may be sent a change (the arm, the ghost, the target, the hand, the fruit). Each
+# change makes viser's client render the 3D view for 250 ms (its settle window), and without a GPU every
+# main frame of the page then waits for a software WebGL frame to be read back: the readouts and the clicks
+# wait behind it. At 2 Hz the 3D view is idle half the time; the camera (its own worker) and the readouts
+# show the arm live (docs/interface.md, "Live to the eye").
+SCENE_HZ = 2.0
+
+
+class SceneRate:
+    """`due(now)`: may the 3D view be sent its next change now (at most SCENE_HZ times a second)?"""
+
+    def __init__(self, hz: float = SCENE_HZ) -> None:
+        if not hz > 0:
+            raise ValueError(f"the 3D view's rate must be > 0, got {hz!r}")
+        self.period_s = 1.0 / hz
+        self._next = -math.inf
+
+    def due(self, now: float) -> bool:
+        if now < self._next:
+            return False
+        # from this change's time, not from the last slot: a change after a quiet spell goes at once
+        self._next = now + self.period_s
+        return True
+
+
+# The 3D view's pixels when the browser draws WebGL in software (SwiftShader, llvmpipe): a 3D frame's cost
+# there grows with its pixels (measured at 1280x720 on the shared 2-core host, arm moving: ~230 ms a frame
+# at the full size, ~130 ms at half the pixel ratio, ~60 ms at a quarter; docs/interface.md). viser's page
+# takes a fixed pixel ratio from its address (`?fixedDpr=`), read when the page starts: the page's first
+# script sets it there, unless the address already names one (the operator's own choice). With a GPU the
+# page keeps its full resolution.
+SOFTWARE_DPR = 0.5
+BUDGET_SCRIPT_PATH = "/palmpick/view-budget.js"
+BUDGET_JS = f"""// palmpick: the 3D view's resolution for software WebGL (hmi/scene3d.py)
+(() => {{
+  const q = new URLSearchParams(location.search);
+  if (q.has("fixedDpr")) return;
+  let renderer = "";
+  try {{
+    const gl = document.createElement("canvas").getContext("webgl");
+    const info = gl && gl.getExtension("WEBGL_debug_renderer_info");
+    renderer = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
+    const lose = gl && gl.getExtension("WEBGL_lose_context");
+    if (lose) lose.loseContext();
+  }} catch (err) {{
+    return;
+  }}
+  if (!/swiftshader|llvmpipe|softpipe|software/i.test(renderer)) return;
+  q.set("fixedDpr", String({SOFTWARE_DPR} * (window.devicePixelRatio || 1)));
+  history.replaceState(history.state, "", location.pathname + "?" + q.toString() + location.hash);
+  window.__palmpickViewBudget = {{ renderer, fixedDpr: Number(q.get("fixedDpr")) }};
+}})();
+"""
+
+
+def mount_budget(mounts) -> None:  # hmi/viser_gate.Mounts
+    """Serve BUDGET_JS and name it first in the page's head."""
+    mounts.files[BUDGET_SCRIPT_PATH] = ("text/javascript", BUDGET_JS.encode())
+    if BUDGET_SCRIPT_PATH not in mounts.head_scripts:
+        mounts.head_scripts.insert(0, BUDGET_SCRIPT_PATH)

@@ -189,9 +189,11 @@ class OperatorInterface:
             with contextlib.redirect_stdout(sys.stderr):
                 self.server.stop()
             raise PortTaken(self.options.host, self.options.port)
+        scene3d.mount_budget(self.server.mounts)  # the 3D view's pixels without a GPU
         self._build()
         self._unsubscribe = bus.subscribe(self.state)
         self._wake = threading.Event()  # a state the operator waits for (a mode, a stop) is shown at once
+        self.scene_rate = scene3d.SceneRate()
         self._unsubscribe_wake = bus.subscribe(self._urgent)
         snap = {}
         try:
@@ -292,7 +294,11 @@ class OperatorInterface:
             self.camera_panel = gui.add_panel()
             with self.camera_panel.add_tab("Robot camera"):
                 self.camera = CameraPanel(
-                    gui, self.extras.robot, self.options.camera_hz, flush=self.server.flush
+                    gui,
+                    self.extras.robot,
+                    self.options.camera_hz,
+                    flush=self.server.flush,
+                    mounts=self.server.mounts,
                 )
             self.camera_panel.float(x=12, y=12, width=CAMERA_WIDTH_PX)
         self._build_scene(scene)
@@ -561,7 +567,7 @@ class OperatorInterface:
     # -- refresh ---------------------------------------------------------------------------------------
     def _refresh_loop(self) -> None:
         period = 1.0 / self.options.refresh_hz
-        seen, next_fruit = -1, 0.0
+        seen, scene_seen, next_fruit = -1, -1, 0.0
         while not self._stop.is_set():
             self._wake.wait(period)
             self._wake.clear()
@@ -571,18 +577,23 @@ class OperatorInterface:
                 pending, self._pending_view = self._pending_view, None
                 if pending is not None:
                     self._apply_view(pending)
-                    seen = -1
+                    seen = scene_seen = -1
                 self._expire_reset()
                 view = self.state.view()
                 if view.version != seen:
                     seen = view.version
                     self._render(view)
                     self.server.flush()  # out now, not at viser's next message window (1/60 s)
+                # the 3D view apart, at its own rate (scene3d.SCENE_HZ): the text above never waits for it
                 now = time.monotonic()
-                robot = self.extras.robot
-                if robot.fruit_positions is not None and now >= next_fruit:
-                    next_fruit = now + FRUIT_PERIOD_S
-                    self._move_fruit(robot.fruit_positions())
+                if view.version != scene_seen and self.scene_rate.due(now):
+                    scene_seen = view.version
+                    self._render_scene(view)
+                    robot = self.extras.robot
+                    if robot.fruit_positions is not None and now >= next_fruit:
+                        next_fruit = now + FRUIT_PERIOD_S
+                        self._move_fruit(robot.fruit_positions())
+                    self.server.flush()
             except Exception:  # noqa: BLE001 - the page must keep refreshing whatever one event holds
                 log.exception("page refresh failed")
 
@@ -606,6 +617,15 @@ class OperatorInterface:
             view.event("target", Target),
         )
         _show(self.arm_md, readouts.arm_monitor(command, state, target))
+        raw = self._hand_raw(view)
+        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture, view.json("hand/raw")))
+        _show(self.traffic_md, TRAFFIC_NOTE[view.traffic])
+        _show(self.tx_md, readouts.serial_log(view.tx))
+        _show(self.rx_md, readouts.serial_log(view.rx))
+        if mode is not None and mode.collaborative != self.collab.value:
+            self.collab.value = mode.collaborative
+
+    def _hand_raw(self, view) -> dict | None:
         # the raw frame (fingers, stance) when the source publishes it; else the loop's steering palm
         raw = readouts.hand_from_leap_frame(view.json("hand/frame"), self.steering_side) or view.json(
             "hand/raw"
@@ -614,13 +634,18 @@ class OperatorInterface:
         if view.age_s("hand/frame", time.monotonic()) is not None and frame is not None:
             if not frame.get("hands"):
                 raw = None  # the newest frame has no hand: say so, not the last hand seen
-        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture, view.json("hand/raw")))
-        _show(self.traffic_md, TRAFFIC_NOTE[view.traffic])
-        _show(self.tx_md, readouts.serial_log(view.tx))
-        _show(self.rx_md, readouts.serial_log(view.rx))
-        if mode is not None and mode.collaborative != self.collab.value:
-            self.collab.value = mode.collaborative
+        return raw
+
+    def _render_scene(self, view) -> None:
+        """The 3D view's part of a state: the arm, the ghost, the target, the hand, a fruit picked."""
+        robot = self.extras.robot
+        state, command, target = (
+            view.event("joints/state", JointsState),
+            view.event("joints/command", JointsCommand),
+            view.event("target", Target),
+        )
         self._render_arm(state, command, target, robot.connected)
+        raw = self._hand_raw(view)
         palm = readouts._vec(readouts._first(raw or {}, "palm", "palm_mm", "palm_position", "palmPosition"))
         self.palm_node.visible = palm is not None
         if palm is not None:

@@ -1,5 +1,5 @@
-"""`palmpick bench interface`: its frame stamp survives the page's JPEG, and a short run in Debian's chromium
-keeps its books (every frame the page read is one the server stamped, in order, the clicks counted, the
+"""`palmpick bench interface`: its frame stamp survives the camera stream's JPEG, and a short run in Debian's
+chromium keeps its books (every frame the page read is one the server stamped, in order, the clicks counted, the
 JSON keys there). No timing is asserted: the figures are the bench's to report, not the test's."""
 
 from __future__ import annotations
@@ -12,15 +12,16 @@ import pytest
 
 from palmpick.benchmarks import interface as bench
 from palmpick.hmi.camera_panel import JPEG_QUALITY
+from palmpick.hmi.camera_stream import encode_jpeg
 from tests.conftest import need_extra
 
 KEYS = ("camera_fps", "camera_age_ms_p50", "camera_age_ms_p95", "click_to_state_ms_p95")
 
 
 def _jpeg_round_trip(img: np.ndarray) -> np.ndarray:
-    ok, buf = cv2.imencode(".jpg", img, [int(cv2.IMWRITE_JPEG_QUALITY), JPEG_QUALITY])
-    assert ok
-    return cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    """As the page gets it: the camera stream's JPEG (RGB in), decoded (back to RGB)."""
+    buf = encode_jpeg(img, JPEG_QUALITY)
+    return cv2.imdecode(np.frombuffer(buf, np.uint8), cv2.IMREAD_UNCHANGED)[:, :, ::-1]
 
 
 @pytest.mark.parametrize("background", ["noise", "white", "black"])
@@ -63,15 +64,12 @@ def test_a_short_run_keeps_its_books(config, record_property) -> None:
     failed: list[BaseException] = []
 
     def body() -> None:  # off the test runner's thread, as tests/_browser.py says why
-        # the 3D arm redrawn twice a second, not ten times: every 3D frame is a software WebGL frame the page's
-        # camera frames wait behind (docs/results.md), and this test counts frames, it does not time them
+        # at the page's default refresh: the camera's worker draws its frames whatever the 3D view does
         try:
             out.update(
                 bench.run(
                     config,
-                    bench.BenchOptions(
-                        camera_s=1.0, min_frames=5, clicks=4, warmup_s=0.2, fruits=2, refresh_hz=2.0
-                    ),
+                    bench.BenchOptions(camera_s=1.0, min_frames=5, clicks=4, warmup_s=0.2, fruits=2),
                 )
             )
         except BaseException as exc:  # noqa: BLE001 - re-raised below
@@ -89,6 +87,9 @@ def test_a_short_run_keeps_its_books(config, record_property) -> None:
     assert out["camera_frames_shown"] >= 5 and out["camera_frames_timed"] == out["camera_frames_shown"]
     assert out["camera_stamps_monotonic"] and out["camera_misread"] == 0
     assert out["camera_frames_sent"] >= out["camera_frames_shown"]
+    # every frame shown was drawn by the worker; frames drawn between two animation frames were not shown
+    window = out["camera_window_s"]
+    assert out["camera_drawn_fps"] * window >= out["camera_frames_shown"] - 1e-6
     # the four clicks: Zero, Picking ready, Zero, then the emergency stop
     assert out["clicks"] == 4 and (out["clicks_mode"], out["clicks_stop"]) == (3, 1), out["click_errors"]
     assert out["click_errors"] == []

@@ -6,19 +6,22 @@ circle in the operator's box in Picking ready, so the arm (and its gripper camer
 
 - camera_fps: distinct camera frames the page showed per second, over `camera_s` seconds.
 - camera_age_ms_p50 / _p95: the frame's age when shown: from the moment the camera panel asked for it (the
-  arm state it renders is copied after that: an upper bound) to the page having decoded it, at the next
-  animation frame. Each frame carries its number in a strip of 8x8 blocks in its top-left corner (aligned
-  to JPEG's blocks, black or white: it survives the compression), which the page reads back with a
-  canvas; the server keeps each number's time.
+  arm state it renders is copied after that: an upper bound) to the page's camera worker having decoded it
+  and drawn it into the camera panel's canvas, at the worker's next animation frame (the frame handed to
+  the compositor; a frame drawn over before that was never shown and is not counted). Each frame carries
+  its number in a strip of 8x8 blocks in its top-left corner (aligned to JPEG's blocks, black or white: it
+  survives the compression), which the worker reads back from the canvas (hmi/camera_stream.py's hook);
+  the server keeps each number's time.
 - click_to_state_ms_p95: a click on a mode button or the emergency stop -> the page's text showing the
   new state (the status line's mode, the stop's banner); both ends timed in the page.
 
-Clocks: the page stamps with performance.now(), the server with time.monotonic(): on Linux both count
-CLOCK_MONOTONIC (Chromium's TimeTicks), which the wall clock's steps do not move (this host's wall clock
-was seen to step by 17 s during a run, so performance.timeOrigin, a wall-clock time, is not used). Their
-offset is constant; it is measured by round trips to the page (time.monotonic() before and after the page
-reads its clock; of all the samples taken through the run, the one with the shortest round trip), and the
-output gives it with its bound (half that round trip).
+Clocks: the camera worker stamps with its performance.now(), the server with time.monotonic(): on Linux
+both count CLOCK_MONOTONIC (Chromium's TimeTicks), which the wall clock's steps do not move (this host's
+wall clock was seen to step by 17 s during a run, so performance.timeOrigin, a wall-clock time, is not
+used). Their offset is constant; it is measured by round trips to the worker (time.monotonic() before and
+after the worker reads its clock; of all the samples taken through the run, the one with the shortest
+round trip), and the output gives it with its bound (half that round trip). The clicks are timed with the
+page's own clock at both ends.
 """
 
 from __future__ import annotations
@@ -374,8 +377,10 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
     figures["cpu_s_per_s"] = (
         {k: round((c1[k] - c0.get(k, 0.0)) / dt, 3) for k in sorted(c1)} if dt > 0 else {}
     )
+    # (a frame the worker kept after the window's end is not the window's)
+    shown = [s for s in cam["shown"][n0:] if s[1] <= t1]
     return figures | summarise(
-        cam["shown"][n0:],
+        shown,
         stamper.asked,
         (t1 - t0) / 1000,
         Clock.of(clock),

@@ -167,7 +167,12 @@ class BenchOptions:
     min_frames: int = 0  # ... made longer, if need be, until the page has shown this many frames in it
     clicks: int = 24  # mode and stop clicks timed (the resets between them are not counted)
     camera_hz: float = 30.0  # the panel's rate (ServeOptions.camera_hz; the page cannot show more)
-    warmup_s: float = 1.0  # after the first frame reached the page
+    warmup_s: float = 3.0  # after the first frame reached the page ...
+    # ... and until the page has shown this many frames in each of the last three seconds (or
+    # start_timeout_s passed: the window then starts all the same, and the output says how long it waited). A page that starts builds the 3D view's pipelines in software
+    # (SwiftShader compiles each at its first draw), which holds every frame of the page, the camera
+    # worker's too, for seconds at a time (docs/interface.md): the window measures the page after that.
+    warmup_frames: int = 5
     start_timeout_s: float = (
         120.0  # the page, the camera's render process and the first frame (a loaded host)
     )
@@ -340,7 +345,20 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
                 opt.start_timeout_s,
                 "no stamped camera frame reached the page",
             )
+            first = time.monotonic()
             time.sleep(opt.warmup_s)
+            steady = (
+                "(() => { const now = performance.now(), n = [0, 0, 0];"
+                " for (const s of self.__palmpickCamera.shown) { const k = Math.floor((now - s[1]) / 1000);"
+                " if (k >= 0 && k < 3) n[k]++; } return Math.min(...n); })()"
+            )
+            try:
+                _wait(lambda: worker.evaluate(steady) >= opt.warmup_frames, opt.start_timeout_s, "")
+            except RuntimeError:
+                log.warning(
+                    "the page's camera did not reach %d frames/s: measuring all the same", opt.warmup_frames
+                )
+            warmup = time.monotonic() - first
             clock = clock_samples(worker)
             cdp = page.context.new_cdp_session(page)
             cdp.send("Performance.enable")
@@ -370,6 +388,7 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
     figures: dict[str, Any] = (
         {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
     )
+    figures["warmup_s"] = round(warmup, 1)  # the page's first camera frame -> the window's start
     figures["camera_sent_fps"] = round((s1 - s0) / dt, 2) if dt > 0 else None  # the server's side
     # frames the worker decoded and drew in the window, shown at an animation frame or not
     figures["camera_drawn_fps"] = round(drawn / ((t1 - t0) / 1000), 2) if t1 > t0 else None

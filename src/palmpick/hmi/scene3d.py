@@ -76,9 +76,11 @@ def sector_label_point() -> np.ndarray:
 # How often the 3D view may be sent a change (the arm, the ghost, the target, the hand, the fruit). Each
 # change makes viser's client render the 3D view for 250 ms (its settle window), and without a GPU every
 # main frame of the page then waits for a software WebGL frame to be read back: the readouts and the clicks
-# wait behind it. At 2 Hz the 3D view is idle half the time; the camera (its own worker) and the readouts
-# show the arm live (docs/interface.md, "Live to the eye").
-SCENE_HZ = 2.0
+# wait behind it, and the GPU process's CPU is taken from the camera's render on a 2-core host. Once a
+# second the 3D view renders about a quarter of the time (measured: page main thread 70 % busy, the GPU
+# process 0.52 CPU-s/s, against 94 % and 0.74 at 2 Hz); the camera (its own worker) and the readouts show
+# the arm live (docs/interface.md, "Live to the eye").
+SCENE_HZ = 1.0
 
 
 class SceneRate:

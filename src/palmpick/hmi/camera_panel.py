@@ -70,14 +70,9 @@ class CameraPanel:
         self.shown: np.ndarray = BLANK  # the newest frame sent (after the overlay and the stamp)
         self.stream: camera_stream.CameraStream | None = None
         if mounts is not None:
-            self.stream = camera_stream.CameraStream()
-            mounts.sockets[camera_stream.SOCKET_PATH] = self.stream.handle
-            mounts.files[camera_stream.PAGE_SCRIPT_PATH] = ("text/javascript", camera_stream.PAGE_JS.encode())
-            mounts.files[camera_stream.WORKER_PATH] = ("text/javascript", camera_stream.WORKER_JS.encode())
-            if camera_stream.PAGE_SCRIPT_PATH not in mounts.head_scripts:
-                mounts.head_scripts.append(camera_stream.PAGE_SCRIPT_PATH)
+            self.stream = camera_stream.CameraStream().mount(mounts)
         # the last frames' cost here (ms): the camera's call (a render, or a USB frame), and the JPEG
-        # encoding with the hand-over to viser's message buffer
+        # encoding with the hand-over to the camera stream (or to viser's message buffer)
         self.camera_ms: deque[float] = deque(maxlen=TIMED)
         self.send_ms: deque[float] = deque(maxlen=TIMED)
         self._last: np.ndarray | None = None

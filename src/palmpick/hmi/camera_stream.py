@@ -130,6 +130,15 @@ class CameraStream:
         self._waiters: set[tuple[asyncio.AbstractEventLoop, asyncio.Event]] = set()
         self.frames_published = 0
 
+    def mount(self, mounts: Any) -> CameraStream:  # hmi/viser_gate.Mounts
+        """Serve the socket, the page script (named in the page's head) and the worker on mounts' port."""
+        mounts.sockets[SOCKET_PATH] = self.handle
+        mounts.files[PAGE_SCRIPT_PATH] = ("text/javascript", PAGE_JS.encode())
+        mounts.files[WORKER_PATH] = ("text/javascript", WORKER_JS.encode())
+        if PAGE_SCRIPT_PATH not in mounts.head_scripts:
+            mounts.head_scripts.append(PAGE_SCRIPT_PATH)
+        return self
+
     @property
     def connections(self) -> int:
         with self._lock:

@@ -50,11 +50,13 @@ class Mounts:
     sockets: dict[str, Callable[[Any], Awaitable[None]]] = field(default_factory=dict)  # path -> handler
     files: dict[str, tuple[str, bytes]] = field(default_factory=dict)  # path -> (content type, body)
     head_scripts: list[str] = field(default_factory=list)  # paths of scripts the page loads in its head
-    _page: dict[tuple[bytes, bool], bytes] = field(default_factory=dict)
+    _page: dict[tuple[bytes, bool, tuple[str, ...]], bytes] = field(
+        default_factory=dict, init=False, repr=False
+    )
 
     def page(self, body: bytes, gzipped: bool) -> bytes:
-        """viser's index.html with the head scripts named in it (cached per page body)."""
-        key = (body, gzipped)
+        """viser's index.html with the head scripts named in it (cached per page body and scripts)."""
+        key = (body, gzipped, tuple(self.head_scripts))
         if key not in self._page:
             html = gzip.decompress(body) if gzipped else body
             tags = "".join(f'<script src="{p}"></script>' for p in self.head_scripts).encode()

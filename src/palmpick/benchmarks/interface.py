@@ -507,6 +507,9 @@ def summarise(
         # message handling), then src set -> decoded and at an animation frame (the page)
         "camera_to_page_ms_p50": _r(percentile(arrival, 50)),
         "camera_in_page_ms_p50": _r(percentile(in_page, 50)),
+        # by kind: a mode click's text and the stop's banner (the stop also wakes the 3D view: the arm holds)
+        "click_mode_ms_p95": _r(percentile([c["ms"] for c in clicks if c["kind"] == "mode"], 95)),
+        "click_stop_ms_p95": _r(percentile([c["ms"] for c in clicks if c["kind"] == "stop"], 95)),
         "clicks": len(click_ms),
         "clicks_mode": sum(1 for c in clicks if c["kind"] == "mode"),
         "clicks_stop": sum(1 for c in clicks if c["kind"] == "stop"),

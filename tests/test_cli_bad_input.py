@@ -472,6 +472,8 @@ sys.exit(code)
                 "palmpick.robots",
                 "palmpick.commands.demo",
                 "palmpick.commands.serve",
+                "palmpick.control.payloads",  # the [assist] section reads its modes, not the payloads
+                "palmpick.perception.perceive",  # the [perception] section, not the detector's pipeline
             ),
         ),
         (["--help"], ("numpy", "palmpick.config", *(m for m, _ in COMMANDS.values()))),

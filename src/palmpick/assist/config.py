@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from palmpick.control.payloads import ASSIST_MODES, AssistMode
+from palmpick.control.assist_modes import ASSIST_MODES, AssistMode
 from palmpick.errors import ConfigError
 from palmpick.fields import number, reject_unknown, table
 

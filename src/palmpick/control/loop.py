@@ -32,11 +32,11 @@ from numpy.typing import ArrayLike
 
 from palmpick.arm.selection import warm
 from palmpick.config import RobotConfig
+from palmpick.control.assist_modes import ASSIST_MODES
 from palmpick.control.clock import Clock
 from palmpick.control.events import EventBus
 from palmpick.control.modes import HOLDING, Mode, ModeMachine, StopLatched
 from palmpick.control.payloads import (
-    ASSIST_MODES,
     AssistState,
     Hold,
     JointsAck,

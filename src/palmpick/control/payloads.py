@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, ClassVar, Literal, TypeAlias, TypeGuard, TypeVar
 
+from palmpick.control.assist_modes import ASSIST_MODES, ASSIST_PHASES, AssistMode, AssistPhase
+
 Joints4: TypeAlias = tuple[float, float, float, float]  # theta1..theta4, D-H deg (eq. 1)
 Vec3: TypeAlias = tuple[float, float, float]
 # a JSON value (what json.dumps takes and json.loads gives): any of its shapes
@@ -207,12 +209,6 @@ class Connection(Event):
     robot: str
     name: str
     detail: str | None = _omitted_when_none()
-
-
-AssistMode = Literal["off", "snap", "auto"]
-ASSIST_MODES: tuple[AssistMode, ...] = ("off", "snap", "auto")
-AssistPhase = Literal["idle", "intent", "confirmed", "cancelled"]
-ASSIST_PHASES: tuple[AssistPhase, ...] = ("idle", "intent", "confirmed", "cancelled")
 
 
 @dataclass(frozen=True)

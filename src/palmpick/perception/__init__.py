@@ -9,20 +9,45 @@ The default detector needs no weights (colour in HSV + a circle fit: colour_dete
 and the measured recall, precision, position error and latency (`palmpick bench perception`).
 """
 
-from palmpick.perception.colour import ColourConfig
-from palmpick.perception.colour_detector import ColourCircleDetector, DetectorConfig
-from palmpick.perception.config import PerceptionConfig
-from palmpick.perception.detection import Detection, FruitDetector
-from palmpick.perception.geometry import (
-    CameraIntrinsics,
-    CameraPose,
-    Fruit3D,
-    locate_with_depth,
-    locate_with_diameter,
-)
-from palmpick.perception.perceive import FruitPerception
-from palmpick.perception.tracker import FruitTracker, Track, TrackerConfig
+from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the names for a type checker; at run time __getattr__ imports them on first use
+    from palmpick.perception.colour import ColourConfig
+    from palmpick.perception.colour_detector import ColourCircleDetector, DetectorConfig
+    from palmpick.perception.config import PerceptionConfig
+    from palmpick.perception.detection import Detection, FruitDetector
+    from palmpick.perception.geometry import (
+        CameraIntrinsics,
+        CameraPose,
+        Fruit3D,
+        locate_with_depth,
+        locate_with_diameter,
+    )
+    from palmpick.perception.perceive import FruitPerception
+    from palmpick.perception.tracker import FruitTracker, Track, TrackerConfig
+
+# name -> the module that defines it; imported on first use (PEP 562), so a command that only reads the
+# robot config's [perception] section (`palmpick ik`) does not load the detector, the geometry and the tracker
+_WHERE = {
+    "CameraIntrinsics": "geometry",
+    "CameraPose": "geometry",
+    "ColourCircleDetector": "colour_detector",
+    "ColourConfig": "colour",
+    "Detection": "detection",
+    "DetectorConfig": "colour_detector",
+    "Fruit3D": "geometry",
+    "FruitDetector": "detection",
+    "FruitPerception": "perceive",
+    "FruitTracker": "tracker",
+    "PerceptionConfig": "config",
+    "Track": "tracker",
+    "TrackerConfig": "tracker",
+    "locate_with_depth": "geometry",
+    "locate_with_diameter": "geometry",
+}
 __all__ = [
     "CameraIntrinsics",
     "CameraPose",
@@ -40,3 +65,16 @@ __all__ = [
     "locate_with_depth",
     "locate_with_diameter",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value  # once: the next look-up is a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))

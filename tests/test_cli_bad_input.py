@@ -474,6 +474,8 @@ sys.exit(code)
                 "palmpick.commands.serve",
                 "palmpick.control.payloads",  # the [assist] section reads its modes, not the payloads
                 "palmpick.perception.perceive",  # the [perception] section, not the detector's pipeline
+                "hashlib",  # the config hash: asked only by the commands that talk to a board
+                "tempfile",  # only a command that writes a file probes its folder
             ),
         ),
         (["--help"], ("numpy", "palmpick.config", *(m for m, _ in COMMANDS.values()))),

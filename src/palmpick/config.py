@@ -6,7 +6,6 @@ composes them, computes the config hash the firmware echoes, and names the field
 
 from __future__ import annotations
 
-import hashlib
 import json
 import tomllib
 from collections.abc import Mapping
@@ -133,6 +132,8 @@ class RobotConfig:
     @property
     def hash(self) -> str:
         """sha256 of the canonical JSON of the file's contents: the firmware echoes its first 8 hex digits."""
+        import hashlib  # here: a command that never asks the hash does not load OpenSSL (startup)
+
         canon = json.dumps(self.raw, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(canon.encode()).hexdigest()
 

@@ -16,7 +16,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -220,6 +219,8 @@ def _can_write(existing: Path | None, folder: Path) -> bool:
         if existing is not None:
             os.close(os.open(existing, os.O_WRONLY | os.O_APPEND))
         else:
+            import tempfile  # here: only a command that writes a file pays for its import (startup)
+
             fd, probe = tempfile.mkstemp(prefix=".palmpick-probe-", dir=folder)
             os.close(fd)
             os.unlink(probe)

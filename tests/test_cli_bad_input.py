@@ -472,8 +472,18 @@ sys.exit(code)
                 "palmpick.robots",
                 "palmpick.commands.demo",
                 "palmpick.commands.serve",
-                "palmpick.control.payloads",  # the [assist] section reads its modes, not the payloads
-                "palmpick.perception.perceive",  # the [perception] section, not the detector's pipeline
+                # the robot config's sections are read (and checked, every one) from modules that hold only
+                # their dataclasses: not the payloads, the hand frame, the mapping, the tap detector, the
+                # fruit detector and tracker
+                "palmpick.control.payloads",
+                "palmpick.hand.frame",
+                "palmpick.mapping",
+                "palmpick.signal.taps",
+                "palmpick.signal.trigger",
+                "palmpick.perception.detection",
+                "palmpick.perception.geometry",
+                "palmpick.perception.tracker",
+                "palmpick.perception.perceive",
                 "hashlib",  # the config hash: asked only by the commands that talk to a board
                 "tempfile",  # only a command that writes a file probes its folder
             ),

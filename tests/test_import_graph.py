@@ -146,11 +146,22 @@ MAY_IMPORT: dict[str, set[str]] = {
     "camera": FOUNDATION,
     "perception": FOUNDATION | {"arm", "camera"},  # the fruit detector, 3D location, tracker (numpy)
     "hand": FOUNDATION | {"record"},  # the recording readers (record/leap_json.py, mcap_reader.py)
-    "mapping": FOUNDATION | {"hand"},
+    "mapping_config": FOUNDATION,  # the [mapping] section, read by every command with the robot config
+    "mapping": FOUNDATION | {"hand", "mapping_config"},
     "signal": FOUNDATION | {"hand"},
     "link": FOUNDATION | {"config"},  # the board's parameter table comes from the robot config
     "config": FOUNDATION
-    | {"arm", "assist", "board_config", "control", "hand", "mapping", "perception", "remote", "signal"},
+    | {
+        "arm",
+        "assist",
+        "board_config",
+        "control",
+        "hand",
+        "mapping_config",
+        "perception",
+        "remote",
+        "signal",
+    },
     # the picking assist: the fruit the operator means, from perception; it shapes the target the loop
     # gives the safety gate through a protocol of control's, so control never imports it
     "assist": FOUNDATION | {"arm", "control", "hand", "mapping", "perception", "signal", "track"},

@@ -10,7 +10,6 @@ import json
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -22,11 +21,11 @@ from palmpick.control.safety_config import SafetyConfig
 from palmpick.errors import ConfigError
 from palmpick.fields import is_integer, reject_unknown, table
 from palmpick.hand.config import HandConfig
-from palmpick.mapping import MappingConfig
+from palmpick.mapping_config import MappingConfig
 from palmpick.perception.config import PerceptionConfig
 from palmpick.remote.config import RemoteConfig
 from palmpick.signal.chain import FilterConfig
-from palmpick.signal.trigger import TriggerConfig
+from palmpick.signal.trigger_config import TriggerConfig
 
 DEFAULT_CONFIG = "paper"
 
@@ -141,7 +140,7 @@ class RobotConfig:
 def load_config(path: str | Path | None = None) -> RobotConfig:
     """Load a robot TOML file; None loads the paper's arm shipped with palmpick."""
     if path is None:
-        text = resources.files("palmpick.configs").joinpath(f"{DEFAULT_CONFIG}.toml").read_text()
+        text = (Path(__file__).parent / "configs" / f"{DEFAULT_CONFIG}.toml").read_text(encoding="utf-8")
         source = f"palmpick/configs/{DEFAULT_CONFIG}.toml"
     else:
         p = Path(path)

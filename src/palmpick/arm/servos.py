@@ -10,7 +10,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
+from pathlib import Path
 
 from palmpick.errors import ConfigError
 
@@ -73,7 +73,7 @@ class ServoModel:
 
 @cache
 def servo_models() -> dict[str, ServoModel]:
-    text = resources.files("palmpick.arm").joinpath("servo_models.toml").read_text()
+    text = (Path(__file__).parent / "servo_models.toml").read_text(encoding="utf-8")
     raw = tomllib.loads(text)
     return {name: ServoModel(name=name, **fields) for name, fields in raw.items()}
 

@@ -62,7 +62,8 @@ from palmpick.mapping import Mapper
 from palmpick.robots.base import PICK_AT_REST, Ack, Robot, RobotState, RobotStopped
 from palmpick.signal.base import SignalError
 from palmpick.signal.chain import FilterChain
-from palmpick.signal.trigger import GESTURES, Pick
+from palmpick.signal.trigger import Pick
+from palmpick.signal.trigger_config import GESTURES
 from palmpick.track import Detector, FramePath
 
 log = logging.getLogger(__name__)
@@ -440,7 +441,7 @@ class ControlLoop:
 
     def _track(self, frame: HandFrame, hand: Hand | None, t_us: int) -> tuple[np.ndarray | None, str | None]:
         """Hand -> joints, or None and why the arm must hold."""
-        why = self.safety.hand_hold_reason(hand, frame.interaction_box or self.mapper.cfg.box)
+        why = self.safety.hand_hold_reason(hand, frame.interaction_box or self.mapper.config_box)
         if hand is not None and why != "bad_frame":
             self._publish(
                 "hand/raw",

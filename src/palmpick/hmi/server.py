@@ -49,7 +49,7 @@ from palmpick.hmi.selfcheck import format_check, self_check
 from palmpick.hmi.state import InterfaceState
 from palmpick.hmi.status_bar import status_bar
 from palmpick.hmi.viser_gate import open_viser
-from palmpick.signal.trigger import GESTURES
+from palmpick.signal.trigger_config import GESTURES
 
 if TYPE_CHECKING:
     from palmpick.control.loop import ControlLoop

@@ -15,36 +15,40 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the names for a type checker; at run time __getattr__ imports them on first use
-    from palmpick.perception.colour import ColourConfig
-    from palmpick.perception.colour_detector import ColourCircleDetector, DetectorConfig
-    from palmpick.perception.config import PerceptionConfig
+    from palmpick.perception.colour_detector import ColourCircleDetector
+    from palmpick.perception.config import (
+        ColourConfig,
+        DetectorConfig,
+        PerceptionConfig,
+        TrackerConfig,
+    )
     from palmpick.perception.detection import Detection, FruitDetector
     from palmpick.perception.geometry import (
-        CameraIntrinsics,
         CameraPose,
         Fruit3D,
         locate_with_depth,
         locate_with_diameter,
     )
+    from palmpick.perception.intrinsics import CameraIntrinsics
     from palmpick.perception.perceive import FruitPerception
-    from palmpick.perception.tracker import FruitTracker, Track, TrackerConfig
+    from palmpick.perception.tracker import FruitTracker, Track
 
 # name -> the module that defines it; imported on first use (PEP 562), so a command that only reads the
 # robot config's [perception] section (`palmpick ik`) does not load the detector, the geometry and the tracker
 _WHERE = {
-    "CameraIntrinsics": "geometry",
+    "CameraIntrinsics": "intrinsics",
     "CameraPose": "geometry",
     "ColourCircleDetector": "colour_detector",
-    "ColourConfig": "colour",
+    "ColourConfig": "config",
     "Detection": "detection",
-    "DetectorConfig": "colour_detector",
+    "DetectorConfig": "config",
     "Fruit3D": "geometry",
     "FruitDetector": "detection",
     "FruitPerception": "perceive",
     "FruitTracker": "tracker",
     "PerceptionConfig": "config",
     "Track": "tracker",
-    "TrackerConfig": "tracker",
+    "TrackerConfig": "config",
     "locate_with_depth": "geometry",
     "locate_with_diameter": "geometry",
 }

@@ -9,48 +9,9 @@ saturation out, and the detector fills such holes inside a blob.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
 
-from palmpick.errors import ConfigError
-from palmpick.fields import number, reject_unknown, table, vector
-
-
-@dataclass(frozen=True)
-class ColourConfig:
-    hue_deg: tuple[float, float] = (8.0, 45.0)  # ripe citrus: orange to yellow-orange
-    saturation_min: float = 0.8
-    value_min: float = 0.08  # 0..1; darker pixels carry no reliable hue (a lit fruit's shaded rim is ~0.1)
-    foliage_hue_deg: tuple[float, float] = (60.0, 170.0)  # green leaves and stalks
-    foliage_saturation_min: float = 0.3
-
-    def __post_init__(self) -> None:
-        for name in ("hue_deg", "foliage_hue_deg"):
-            lo, hi = getattr(self, name)
-            if not 0.0 <= lo < hi <= 360.0:
-                raise ConfigError(
-                    f"perception.colour.{name}", f"must be [lo, hi] in 0..360, lo < hi, got {lo, hi}"
-                )
-        for name in ("saturation_min", "value_min", "foliage_saturation_min"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(
-                    f"perception.colour.{name}", f"must be in [0, 1], got {getattr(self, name)}"
-                )
-
-    @classmethod
-    def from_dict(cls, raw: Any, field_name: str = "perception.colour") -> ColourConfig:
-        sec = table(raw, field_name)
-        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
-        kw: dict[str, Any] = {}
-        for key in ("hue_deg", "foliage_hue_deg"):
-            if key in sec:
-                kw[key] = vector(sec[key], f"{field_name}.{key}", 2)
-        for key in ("saturation_min", "value_min", "foliage_saturation_min"):
-            if key in sec:
-                kw[key] = number(sec[key], f"{field_name}.{key}", lo=0.0, hi=1.0)
-        return cls(**kw)
+from palmpick.perception.config import ColourConfig
 
 
 def _hue_deg(r: np.ndarray, g: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -14,69 +14,18 @@ under a pixel).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from palmpick.errors import ConfigError
-from palmpick.fields import integer, number, reject_unknown, table
 from palmpick.perception.circle import arc_coverage, fit_robust
-from palmpick.perception.colour import ColourConfig, masks
+from palmpick.perception.colour import masks
 from palmpick.perception.components import fill_holes, label
+from palmpick.perception.config import ColourConfig, DetectorConfig
 from palmpick.perception.detection import Detection, check_depth, check_image
 
 # the four neighbours (drow, dcol)
 _NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
 _DIAGONALS = ((-1, -1), (-1, 1), (1, -1), (1, 1))
-
-
-@dataclass(frozen=True)
-class DetectorConfig:
-    min_area_px: int = 20  # smaller blobs are noise, or fruit too far to fit
-    min_radius_px: float = 3.0
-    min_score: float = 0.25  # at least a quarter of the outline seen
-    min_explained: float = 0.85  # share of a blob's pixels inside its circle: a blob must be round
-    occluder_depth_m: float = 0.005  # a neighbour this much nearer than the fruit's edge hides it
-    # fruit pixels this much farther than a fruit neighbour are another fruit, behind (a sphere's own depth
-    # steps by ~0.25 R between its last two pixels at the rim; robots/sim/scene.py keeps fruit 0.11 m apart)
-    split_depth_m: float = 0.02
-    backend: str = "numpy"  # connected components: numpy | opencv (the same labels; components.py)
-
-    def __post_init__(self) -> None:
-        f = "perception.detector"
-        if not 1 <= self.min_area_px <= 100_000:
-            raise ConfigError(f"{f}.min_area_px", f"must be 1..100000, got {self.min_area_px}")
-        for name in ("min_score", "min_explained"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"{f}.{name}", f"must be in [0, 1], got {getattr(self, name)}")
-        if not 1.0 <= self.min_radius_px <= 1000.0:
-            raise ConfigError(f"{f}.min_radius_px", f"must be 1..1000 px, got {self.min_radius_px}")
-        if not 0.0 < self.occluder_depth_m <= 0.5:
-            raise ConfigError(f"{f}.occluder_depth_m", f"must be in (0, 0.5] m, got {self.occluder_depth_m}")
-        if not 0.0 < self.split_depth_m <= 1.0:
-            raise ConfigError(f"{f}.split_depth_m", f"must be in (0, 1] m, got {self.split_depth_m}")
-        if self.backend not in ("numpy", "opencv"):
-            raise ConfigError(f"{f}.backend", f"must be numpy or opencv, got {self.backend!r}")
-        if self.backend == "opencv":
-            from palmpick.perception.components import _opencv
-
-            if _opencv() is None:
-                raise ConfigError(f"{f}.backend", "opencv needs OpenCV: pip install 'palmpick[camera]'")
-
-    @classmethod
-    def from_dict(cls, raw: Any, field_name: str = "perception.detector") -> DetectorConfig:
-        sec = dict(table(raw, field_name))
-        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
-        kw: dict[str, Any] = {}
-        if "min_area_px" in sec:
-            kw["min_area_px"] = integer(sec["min_area_px"], f"{field_name}.min_area_px", lo=1)
-        for key in ("min_radius_px", "min_score", "min_explained", "occluder_depth_m", "split_depth_m"):
-            if key in sec:
-                kw[key] = number(sec[key], f"{field_name}.{key}")
-        if "backend" in sec:
-            kw["backend"] = sec["backend"]
-        return cls(**kw)
 
 
 class ColourCircleDetector:

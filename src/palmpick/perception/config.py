@@ -20,13 +20,127 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from palmpick.fields import integer, number, reject_unknown, required, table
-from palmpick.perception.colour import ColourConfig
-from palmpick.perception.colour_detector import DetectorConfig
-from palmpick.perception.geometry import CameraIntrinsics
-from palmpick.perception.tracker import TrackerConfig
+from palmpick.errors import ConfigError
+from palmpick.fields import integer, number, reject_unknown, required, table, vector
+from palmpick.perception.intrinsics import CameraIntrinsics
 
 FRUIT_DIAMETER_M = 0.056  # mid of the simulated mandarins' 52-60 mm (robots/sim/scene.py FRUIT_RADIUS_M)
+
+
+@dataclass(frozen=True)
+class ColourConfig:
+    hue_deg: tuple[float, float] = (8.0, 45.0)  # ripe citrus: orange to yellow-orange
+    saturation_min: float = 0.8
+    value_min: float = 0.08  # 0..1; darker pixels carry no reliable hue (a lit fruit's shaded rim is ~0.1)
+    foliage_hue_deg: tuple[float, float] = (60.0, 170.0)  # green leaves and stalks
+    foliage_saturation_min: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name in ("hue_deg", "foliage_hue_deg"):
+            lo, hi = getattr(self, name)
+            if not 0.0 <= lo < hi <= 360.0:
+                raise ConfigError(
+                    f"perception.colour.{name}", f"must be [lo, hi] in 0..360, lo < hi, got {lo, hi}"
+                )
+        for name in ("saturation_min", "value_min", "foliage_saturation_min"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(
+                    f"perception.colour.{name}", f"must be in [0, 1], got {getattr(self, name)}"
+                )
+
+    @classmethod
+    def from_dict(cls, raw: Any, field_name: str = "perception.colour") -> ColourConfig:
+        sec = table(raw, field_name)
+        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
+        kw: dict[str, Any] = {}
+        for key in ("hue_deg", "foliage_hue_deg"):
+            if key in sec:
+                kw[key] = vector(sec[key], f"{field_name}.{key}", 2)
+        for key in ("saturation_min", "value_min", "foliage_saturation_min"):
+            if key in sec:
+                kw[key] = number(sec[key], f"{field_name}.{key}", lo=0.0, hi=1.0)
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    min_area_px: int = 20  # smaller blobs are noise, or fruit too far to fit
+    min_radius_px: float = 3.0
+    min_score: float = 0.25  # at least a quarter of the outline seen
+    min_explained: float = 0.85  # share of a blob's pixels inside its circle: a blob must be round
+    occluder_depth_m: float = 0.005  # a neighbour this much nearer than the fruit's edge hides it
+    # fruit pixels this much farther than a fruit neighbour are another fruit, behind (a sphere's own depth
+    # steps by ~0.25 R between its last two pixels at the rim; robots/sim/scene.py keeps fruit 0.11 m apart)
+    split_depth_m: float = 0.02
+    backend: str = "numpy"  # connected components: numpy | opencv (the same labels; components.py)
+
+    def __post_init__(self) -> None:
+        f = "perception.detector"
+        if not 1 <= self.min_area_px <= 100_000:
+            raise ConfigError(f"{f}.min_area_px", f"must be 1..100000, got {self.min_area_px}")
+        for name in ("min_score", "min_explained"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"{f}.{name}", f"must be in [0, 1], got {getattr(self, name)}")
+        if not 1.0 <= self.min_radius_px <= 1000.0:
+            raise ConfigError(f"{f}.min_radius_px", f"must be 1..1000 px, got {self.min_radius_px}")
+        if not 0.0 < self.occluder_depth_m <= 0.5:
+            raise ConfigError(f"{f}.occluder_depth_m", f"must be in (0, 0.5] m, got {self.occluder_depth_m}")
+        if not 0.0 < self.split_depth_m <= 1.0:
+            raise ConfigError(f"{f}.split_depth_m", f"must be in (0, 1] m, got {self.split_depth_m}")
+        if self.backend not in ("numpy", "opencv"):
+            raise ConfigError(f"{f}.backend", f"must be numpy or opencv, got {self.backend!r}")
+        if self.backend == "opencv":
+            from palmpick.perception.components import _opencv
+
+            if _opencv() is None:
+                raise ConfigError(f"{f}.backend", "opencv needs OpenCV: pip install 'palmpick[camera]'")
+
+    @classmethod
+    def from_dict(cls, raw: Any, field_name: str = "perception.detector") -> DetectorConfig:
+        sec = dict(table(raw, field_name))
+        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
+        kw: dict[str, Any] = {}
+        if "min_area_px" in sec:
+            kw["min_area_px"] = integer(sec["min_area_px"], f"{field_name}.min_area_px", lo=1)
+        for key in ("min_radius_px", "min_score", "min_explained", "occluder_depth_m", "split_depth_m"):
+            if key in sec:
+                kw[key] = number(sec[key], f"{field_name}.{key}")
+        if "backend" in sec:
+            kw["backend"] = sec["backend"]
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    gate_m: float = 0.04  # a detection farther than this from a track starts a new one
+    confirm_frames: int = 3  # hits before a track is confirmed and gets its id
+    max_misses: int = 5  # frames in a row without a hit before a track is dropped
+    smoothing: float = 0.5  # weight of a new position against the track's (1 = take the newest)
+
+    def __post_init__(self) -> None:
+        f = "perception.tracker"
+        if not 0.001 <= self.gate_m <= 1.0:
+            raise ConfigError(f"{f}.gate_m", f"must be 0.001..1 m, got {self.gate_m}")
+        if not 1 <= self.confirm_frames <= 1000:
+            raise ConfigError(f"{f}.confirm_frames", f"must be 1..1000, got {self.confirm_frames}")
+        if not 0 <= self.max_misses <= 1000:
+            raise ConfigError(f"{f}.max_misses", f"must be 0..1000, got {self.max_misses}")
+        if not 0.0 < self.smoothing <= 1.0:
+            raise ConfigError(f"{f}.smoothing", f"must be in (0, 1], got {self.smoothing}")
+
+    @classmethod
+    def from_dict(cls, raw: Any, field_name: str = "perception.tracker") -> TrackerConfig:
+        sec = table(raw, field_name)
+        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
+        kw: dict[str, Any] = {}
+        if "gate_m" in sec:
+            kw["gate_m"] = number(sec["gate_m"], f"{field_name}.gate_m")
+        if "smoothing" in sec:
+            kw["smoothing"] = number(sec["smoothing"], f"{field_name}.smoothing")
+        for key in ("confirm_frames", "max_misses"):
+            if key in sec:
+                kw[key] = integer(sec[key], f"{field_name}.{key}")
+        return cls(**kw)
 
 
 @dataclass(frozen=True)

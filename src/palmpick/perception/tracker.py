@@ -17,41 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from palmpick.errors import ConfigError
-from palmpick.fields import integer, number, reject_unknown, table
-
-
-@dataclass(frozen=True)
-class TrackerConfig:
-    gate_m: float = 0.04  # a detection farther than this from a track starts a new one
-    confirm_frames: int = 3  # hits before a track is confirmed and gets its id
-    max_misses: int = 5  # frames in a row without a hit before a track is dropped
-    smoothing: float = 0.5  # weight of a new position against the track's (1 = take the newest)
-
-    def __post_init__(self) -> None:
-        f = "perception.tracker"
-        if not 0.001 <= self.gate_m <= 1.0:
-            raise ConfigError(f"{f}.gate_m", f"must be 0.001..1 m, got {self.gate_m}")
-        if not 1 <= self.confirm_frames <= 1000:
-            raise ConfigError(f"{f}.confirm_frames", f"must be 1..1000, got {self.confirm_frames}")
-        if not 0 <= self.max_misses <= 1000:
-            raise ConfigError(f"{f}.max_misses", f"must be 0..1000, got {self.max_misses}")
-        if not 0.0 < self.smoothing <= 1.0:
-            raise ConfigError(f"{f}.smoothing", f"must be in (0, 1], got {self.smoothing}")
-
-    @classmethod
-    def from_dict(cls, raw: Any, field_name: str = "perception.tracker") -> TrackerConfig:
-        sec = table(raw, field_name)
-        reject_unknown(sec, set(cls.__dataclass_fields__), field_name)
-        kw: dict[str, Any] = {}
-        if "gate_m" in sec:
-            kw["gate_m"] = number(sec["gate_m"], f"{field_name}.gate_m")
-        if "smoothing" in sec:
-            kw["smoothing"] = number(sec["smoothing"], f"{field_name}.smoothing")
-        for key in ("confirm_frames", "max_misses"):
-            if key in sec:
-                kw[key] = integer(sec[key], f"{field_name}.{key}")
-        return cls(**kw)
+from palmpick.perception.config import TrackerConfig
 
 
 @dataclass

@@ -102,6 +102,15 @@ def test_every_peer_runs_on_the_whole_peer_target_set(spied_run):
     assert result["palmpick"]["targets"] == N_BATCH and result["palmpick"]["batch_spread_us"]["n"] == REPEAT
 
 
+def test_startup_is_timed_as_a_process_beside_its_floors(spied_run):
+    """The startup row: the command a script runs, started anew REPEAT times after a warm-up, and the bare
+    interpreter and the interpreter with numpy as its floors."""
+    st = spied_run[0]["startup"]
+    assert st["command"].endswith("ik 0 0.3 0.1 --json")
+    for key in ("ik_s", "python_s", "python_numpy_s"):
+        assert st[key]["n"] == REPEAT and 0 < st[key]["min"] <= st[key]["median"] <= st[key]["max"]
+
+
 def test_every_peer_starts_from_the_ready_pose(spied_run):
     result, calls, ready, targets, arm = spied_run
     # the ready pose is no singular posture (the straight-up zero pose is: its theta3 = 0)

@@ -64,3 +64,20 @@ def test_each_goal_is_called_met_only_when_it_is(table, saved):
         run["ratios"]["batch_vs_reference"] = ref_us / run["palmpick"]["batch_us"]
         line = next(ln for ln in table.render_goals(run).splitlines() if ln.startswith("- Batch"))
         assert ("**not met**" in line) == (not met), line
+
+
+def test_the_startup_goal_is_called_met_only_when_it_is(table, saved):
+    from palmpick.benchmarks.ik import GOAL_STARTUP_S
+
+    run = copy.deepcopy(saved)
+    floor = {"min": 0.01, "median": 0.012, "max": 0.02, "n": 7}
+    for median, met in [(GOAL_STARTUP_S * 0.9, True), (GOAL_STARTUP_S * 1.1, False)]:
+        run["startup"] = {
+            "command": "palmpick ik 0 0.3 0.1 --json",
+            "ik_s": {"min": median * 0.9, "median": median, "max": median * 1.2, "n": 7},
+            "python_s": floor,
+            "python_numpy_s": {**floor, "median": 0.08},
+        }
+        line = next(ln for ln in table.render_goals(run).splitlines() if ln.startswith("- Startup"))
+        assert ("**not met**" in line) == (not met), line
+        assert f"{median:.3f} s" in line and "0.068 s more" in line

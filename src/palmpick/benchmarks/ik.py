@@ -23,6 +23,8 @@ import math
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -389,6 +391,41 @@ def run_peer(arm: ArmModel, peer: PeerRun, poses: np.ndarray, repeat: int) -> di
     return row
 
 
+def _process_s(argv: list[str], repeat: int) -> dict[str, Any]:
+    """Wall time of a whole process, started `repeat` times after one warm-up (which fills the OS's file
+    cache); min / median / max in seconds."""
+    times = []
+    for i in range(repeat + 1):
+        t0 = time.perf_counter()
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=60, check=False)
+        dt = time.perf_counter() - t0
+        if done.returncode != 0:
+            raise RuntimeError(f"{argv} exited {done.returncode}: {done.stderr.strip()[-300:]}")
+        if i:
+            times.append(dt)
+    times.sort()
+    return {"min": times[0], "median": statistics.median(times), "max": times[-1], "n": len(times)}
+
+
+def bench_startup(repeat: int) -> dict[str, Any]:
+    """`palmpick ik X Y Z --json` as a process, the way a script calls it, beside its floors: the bare
+    interpreter and the interpreter importing numpy (which the IK needs). The package's bytecode is compiled
+    first, as pip does when it installs it."""
+    import compileall
+
+    import palmpick
+
+    compileall.compile_dir(os.path.dirname(palmpick.__file__), quiet=1)
+    exe = os.path.join(os.path.dirname(sys.executable), "palmpick")
+    ik = [exe] if os.access(exe, os.X_OK) else [sys.executable, "-m", "palmpick.cli"]
+    return {
+        "command": " ".join([os.path.basename(ik[0]), *ik[1:], "ik", "0", "0.3", "0.1", "--json"]),
+        "ik_s": _process_s([*ik, "ik", "0", "0.3", "0.1", "--json"], repeat),
+        "python_s": _process_s([sys.executable, "-c", "pass"], repeat),
+        "python_numpy_s": _process_s([sys.executable, "-c", "import numpy"], repeat),
+    }
+
+
 def machine() -> dict[str, Any]:
     cpu = "unknown"
     try:
@@ -436,6 +473,7 @@ def run(
         "peer_targets": n_peer,
         "slow_peer_targets": n_slow,
         "palmpick": bench_palmpick(arm, targets, n_single, repeat, start),
+        "startup": bench_startup(repeat),
         "peers": {},
     }
     try:
@@ -535,6 +573,16 @@ def render_markdown(result: dict) -> str:
             f"{spread(row['spread_us'])} | {_num(row['cpu_us'])} | {row['success'] * 100:.1f} % | "
             f"{row['max_err_mm']:.2g} | |"
         )
+    st = result.get("startup")
+    if st:
+        rows += [
+            "",
+            "| process (started anew each time, best / median / max of N) | seconds |",
+            "|---|---|",
+            f"| `{st['command']}` | {spread(st['ik_s'])} |",
+            f"| floor: `python -c pass` | {spread(st['python_s'])} |",
+            f"| floor: `python -c 'import numpy'` | {spread(st['python_numpy_s'])} |",
+        ]
     la, lb = m["load_average"], m.get("load_average_end", m["load_average"])
     rows.append("")
     rows.append(
@@ -549,6 +597,7 @@ def render_markdown(result: dict) -> str:
 
 # The goals the results document measures palmpick against (docs/results.md): ratios to the reference peer
 GOALS = {"batch_vs_reference": 1000.0, "single_vs_reference": 30.0}
+GOAL_STARTUP_S = 0.2  # `palmpick ik X Y Z --json` as a process, median
 GOAL_MAX_ERR_MM = 1e-6  # printed as 1e-06
 
 
@@ -583,6 +632,14 @@ def render_goals(result: dict) -> str:
         f"- The floor is {pp['floor_us'] * 1000:.2f} ns a target: palmpick's batch is "
         f"{1 / pp['floor_fraction']:.0f}x its floor.",
     ]
+    st = result.get("startup")
+    if st:
+        ik_s = st["ik_s"]["median"]
+        lines.append(
+            f"- Startup: `{st['command']}` answers in {ik_s:.3f} s (median of {st['ik_s']['n']}; goal under "
+            f"{GOAL_STARTUP_S} s): {verdict(ik_s < GOAL_STARTUP_S)}. Of that, the interpreter takes "
+            f"{st['python_s']['median']:.3f} s and importing numpy {st['python_numpy_s']['median'] - st['python_s']['median']:.3f} s more."
+        )
     before = result.get("palmpick_numba_before", {})
     if "batch_us" in before:
         lines.append(

@@ -163,7 +163,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     # the synthetic harvesting mission: a scene, an operator, and the session they run in
     "mission": FOUNDATION | {"arm", "config", "control", "hand", "mapping", "robots", "session"},
     "hmi": FOUNDATION
-    | {"arm", "camera", "config", "control", "hand", "link", "record", "robots", "session", "signal"},
+    | {"arm", "camera", "config", "control", "hand", "link", "perception", "record", "robots", "session"}
+    | {"signal"},  # perception: the camera's pinhole model, to circle the meant fruit in its picture
     "remote": FOUNDATION | {"config", "control", "hand", "hmi", "robots", "session", "signal", "track"},
     "benchmarks": FOUNDATION
     | {

@@ -40,6 +40,9 @@ class RobotView:
     camera_status: Callable[[], str] | None = None  # a USB camera's state line ("streaming (...)")
     fruit_positions: Callable[[], np.ndarray] | None = None  # (N, 3) m, live: a picked fruit moves
     tree: TreeShape | None = None  # the simulated tree's trunk, branches, stalks and leaves
+    # (width, height) -> the camera's intrinsics and pose now (hmi/camera_overlay.py circles the meant
+    # fruit with them); None: not known (a USB camera without a calibration of its mounting)
+    camera_geometry: Callable[[int, int], Any] | None = None
 
     @property
     def connected(self) -> bool:
@@ -100,6 +103,20 @@ def sim_camera(robot: SimRobot, lock: threading.RLock, size: tuple[int, int] = (
     return render, close
 
 
+def sim_camera_geometry(robot: SimRobot, lock: threading.RLock) -> Callable[[int, int], Any]:
+    """The gripper camera's intrinsics and pose in the simulator's state now (robots/sim/camera.py
+    camera_pose: MuJoCo's camera axes and fovy; square pixels, the principal point in the middle)."""
+    from palmpick.perception.geometry import CameraIntrinsics, CameraPose
+    from palmpick.robots.sim.camera import camera_pose
+
+    def geometry(width: int, height: int) -> tuple[CameraIntrinsics, CameraPose]:
+        with lock:  # the physics steps in another thread
+            pos, mat, fovy = camera_pose(robot.model, robot.data, "gripper_cam")
+        return CameraIntrinsics.from_fovy(fovy, width, height), CameraPose.from_mujoco(pos, mat)
+
+    return geometry
+
+
 class SharedCamera:
     """The robot's USB / IP camera (palmpick.camera), opened once for the session and shown by every robot
     view: a V4L2 device opens once, and switching robots must neither lose it nor open it twice.
@@ -151,7 +168,12 @@ def view_of(opened: OpenedRobot, lock: threading.RLock, camera: SharedCamera) ->
     assert isinstance(robot, SimRobot)
     if camera.spec in ("auto", "sim"):
         render, close = sim_camera(robot, lock)
-        cam = {"camera": render, "camera_close": close, "camera_note": "the simulator's gripper camera"}
+        cam = {
+            "camera": render,
+            "camera_close": close,
+            "camera_note": "the simulator's gripper camera",
+            "camera_geometry": sim_camera_geometry(robot, lock),
+        }
     else:
         cam = camera.fields()
     return RobotView(

@@ -8,7 +8,10 @@ What the paper's MFC window has (2.8.3, Figs. 12-13) and where it is here:
 - real-time hand monitoring (palm centre, stance, left/right, finger count, gesture, fingertips): "Hand";
 - the sent and received data: "Data sent / received".
 Beyond it: the 3D view (arm, tree and fruit, sector ring, the operator's box and hand), the robot's camera,
-an emergency stop at the top of the panel, and a hand dragged in 3D with a double-tap button.
+an emergency stop at the top of the panel, and a hand dragged in 3D with a double-tap button; the picking
+assist's mode and level (Settings, "Assist"), the fruit it takes as meant highlighted in the 3D view
+(hmi/highlight3d.py) and circled in the camera's picture (hmi/camera_overlay.py), its phase in the status
+bar.
 
 The stop latches (control/loop.py): the page shows the latched state with its cause, and only "Reset stop"
 confirmed by a second click on "Confirm reset" within RESET_CONFIRM_S leaves it (the confirmation expires);
@@ -35,12 +38,23 @@ import numpy as np
 
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus, LoopControl
-from palmpick.control.payloads import JointsCommand, JointsState, ModeChange, Payload, PickFinished, Target
+from palmpick.control.payloads import (
+    AssistState,
+    JointsCommand,
+    JointsState,
+    ModeChange,
+    Payload,
+    PickFinished,
+    Target,
+)
 from palmpick.errors import ConfigError, PalmpickError
 from palmpick.hmi import arm3d, readouts, scene3d, tree3d
+from palmpick.hmi.assist_panel import AssistPanel
+from palmpick.hmi.camera_overlay import AssistOverlay
 from palmpick.hmi.camera_panel import CameraPanel
 from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
+from palmpick.hmi.highlight3d import FruitHighlight
 from palmpick.hmi.keepout_panel import KeepOutPanel
 from palmpick.hmi.locked_control import LockedControl
 from palmpick.hmi.robot_view import RobotView
@@ -189,7 +203,10 @@ class OperatorInterface:
             with contextlib.redirect_stdout(sys.stderr):
                 self.server.stop()
             raise PortTaken(self.options.host, self.options.port)
+        self.assist_overlay = AssistOverlay()  # the meant fruit's ring in the camera's frames
         self._build()
+        # the assist's mode and level where the session starts (the loop publishes only their changes)
+        self.state("assist", 0, self._assist_start())
         self._unsubscribe = bus.subscribe(self.state)
         self._wake = threading.Event()  # a state the operator waits for (a mode, a stop) is shown at once
         self._unsubscribe_wake = bus.subscribe(self._urgent)
@@ -292,7 +309,10 @@ class OperatorInterface:
             self.camera_panel = gui.add_panel()
             with self.camera_panel.add_tab("Robot camera"):
                 self.camera = CameraPanel(
-                    gui, self.extras.robot, self.options.camera_hz, flush=self.server.flush
+                    gui,
+                    self.assist_overlay.wrap(self.extras.robot),
+                    self.options.camera_hz,
+                    flush=self.server.flush,
                 )
             self.camera_panel.float(x=12, y=12, width=CAMERA_WIDTH_PX)
         self._build_scene(scene)
@@ -330,7 +350,14 @@ class OperatorInterface:
             self.tap_button.on_click(lambda _: self._tap())
         gui.add_html(LEGEND_HTML)
 
+    def _assist_start(self) -> AssistState:
+        start = getattr(self.config, "assist", None)
+        if start is None:
+            return AssistState("off", 0.5, "idle")
+        return AssistState(start.mode, start.level, "idle")
+
     def _build_settings(self, gui: Any, scene: Any) -> None:
+        self.assist = AssistPanel(gui, self._assist_start(), self._call, self.control.set_setting)
         speed_max = float(np.min(self.config.arm.max_speed_deg_s))
         self.speed = gui.add_slider("Moving speed (°/s)", 5.0, round(speed_max), 5.0, min(60.0, speed_max))
         self.speed.on_update(lambda _: self._setting("moving_speed_deg_s", float(self.speed.value)))
@@ -374,6 +401,7 @@ class OperatorInterface:
         self.ghost_label = scene.add_label("/arm/command/label", "commanded", visible=False)
         self.arm_gone_label = scene.add_label("/arm/gone", "", position=(0.0, 0.0, 0.35), visible=False)
         self.target = scene.add_icosphere("/target", radius=0.012, color=BLUE, visible=False)
+        self.assist_highlight = FruitHighlight(scene)
         self.fruit_nodes: dict[str, Any] = {}
         self.tree_nodes: list[Any] = []
         self.basket_node = None
@@ -506,7 +534,7 @@ class OperatorInterface:
 
     def _apply_view(self, view: RobotView) -> None:
         if self.camera is not None:
-            self.camera.show(view)
+            self.camera.show(self.assist_overlay.wrap(view))
         self.extras = replace(self.extras, robot=view)
         for node in (*self.fruit_nodes.values(), *self.tree_nodes):
             node.remove()
@@ -634,6 +662,11 @@ class OperatorInterface:
             if tips_m:
                 self.tips_node.points = np.asarray(tips_m)
                 self.tips_node.visible = True
+        assist = view.event("assist", AssistState)
+        self.assist.follow(assist)
+        meant = assist if robot.connected else None  # a robot that is gone has no fruit to mean
+        self.assist_highlight.show(meant)
+        self.assist_overlay.update(meant)
         done = view.event("pick", PickFinished)
         if done is not None and done.result == "done" and done.fruit in self.fruit_nodes:
             self.fruit_nodes[done.fruit].color = GREEN

@@ -3,13 +3,22 @@
 Connected or not, the mode, the pick phase (robots/base.py's phases), what holds the arm and why (the
 safety gate's reason on the last command, a refusal), the link's health (the age of the robot's last
 answer, the last acknowledgement's response time, the servos' error bits: the Protocol 1.0 status
-packet's error byte, e-manual "Status Packet"), and the hand's frame rate. Pure functions of the
-interface state, tested without a browser.
+packet's error byte, e-manual "Status Packet"), the picking assist's mode and what it makes of the hand
+(the fruit it takes as meant, the approach it finishes, a cancel and why), and the hand's frame rate. Pure
+functions of the interface state, tested without a browser.
 """
 
 from __future__ import annotations
 
-from palmpick.control.payloads import Hold, JointsAck, JointsCommand, JointsState, ModeChange, PickRefused
+from palmpick.control.payloads import (
+    AssistState,
+    Hold,
+    JointsAck,
+    JointsCommand,
+    JointsState,
+    ModeChange,
+    PickRefused,
+)
 from palmpick.hmi.state import View
 
 LINK_STALE_S = 1.0  # no acknowledgement for this long while connected: the link is shown as silent
@@ -60,6 +69,24 @@ def link_health(view: View, now: float) -> str:
     return out
 
 
+def assist_line(state: AssistState | None) -> str:
+    """The assist in words: its mode, the fruit it takes as meant with the intent's confidence, the
+    approach it finishes once confirmed, or a cancel with its reason."""
+    if state is None:
+        return "**Assist**: —"
+    fruit = f"fruit {state.fruit}" if state.fruit is not None else "a fruit"
+    if state.phase == "intent":
+        return f"**Assist**: {fruit} meant ({100.0 * state.confidence:.0f} %)"
+    if state.phase == "confirmed":
+        return f"**Assist**: approaching {fruit}"
+    if state.phase == "cancelled":
+        return f"**Assist cancelled**: {(state.reason or 'no reason given').replace('_', ' ')}"
+    if state.mode == "off":
+        return "**Assist**: off"
+    level = f", level {state.level:.2f}" if state.mode == "snap" else ""
+    return f"**Assist**: {state.mode}{level}: no fruit meant"
+
+
 def status_bar(view: View, robot_name: str, connected: bool, hand_name: str, now: float) -> str:
     state = view.event("joints/state", JointsState)
     phase = state.pick_phase if state is not None else None
@@ -76,5 +103,7 @@ def status_bar(view: View, robot_name: str, connected: bool, hand_name: str, now
             " the arm is not drawn; Communication connects one",
             _mode(mode),
         ]
+    if connected:
+        lines.append(assist_line(view.event("assist", AssistState)))
     lines.append(f"**Hand**: {hand_name}, {view.hand_rate_hz:.0f} frames/s")
     return "  \n".join(lines)

@@ -1,0 +1,79 @@
+"""The picking assist's controls: its mode (off / snap / auto) and its level 0-1, and what it makes of the
+hand in words.
+
+Both are the loop's settings (control/loop.py SETTINGS "assist", "assist_level"), changed through
+LoopControl.set_setting like every other setting: a refusal is shown with its reason (the page's `call`)
+and the control goes back to the loop's value. The loop publishes each change on "assist" (AssistState):
+the controls follow that topic, so a change made elsewhere (another page, the config a session starts
+from) shows here, and a change the page itself asked for comes back as the loop's own value.
+
+`off` is the paper's behaviour; `snap` blends the target toward the fruit the palm heads for, by at most
+the level; `auto` finishes the approach to a fruit the operator confirmed with the double tap. Neither
+overrides the safety gate nor the stop (palmpick.assist).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from palmpick.control.payloads import ASSIST_MODES, AssistState
+from palmpick.hmi.status_bar import assist_line
+
+LEVEL_STEP = 0.05
+MODE_LABEL, LEVEL_LABEL = "Assist mode", "Assist level"
+MODE_HINT = (
+    "off: the paper's steering; snap: the target leans toward the fruit you head for; "
+    "auto: after the double tap the arm finishes the approach"
+)
+LEVEL_HINT = "snap: the largest share of the target the fruit takes (0: none, 1: all of it)"
+
+
+class AssistPanel:
+    """Adds an "Assist" folder to gui's current container. `call(what, fn, *args)` is the page's request
+    (shows "done" or "refused: reason", returns whether it was done); `set_setting` the loop's."""
+
+    def __init__(
+        self,
+        gui: Any,
+        start: AssistState,
+        call: Callable[..., bool],
+        set_setting: Callable[[str, object], None],
+    ) -> None:
+        self._call = call
+        self._set_setting = set_setting
+        self._loop = start  # the loop's mode and level as last published
+        with gui.add_folder("Assist"):
+            self.mode = gui.add_dropdown(MODE_LABEL, ASSIST_MODES, initial_value=start.mode, hint=MODE_HINT)
+            self.level = gui.add_slider(LEVEL_LABEL, 0.0, 1.0, LEVEL_STEP, start.level, hint=LEVEL_HINT)
+            self.phase_md = gui.add_markdown(assist_line(start))
+        self.mode.on_update(lambda _: self._mode_changed())
+        self.level.on_update(lambda _: self._level_changed())
+
+    def _mode_changed(self) -> None:
+        want = self.mode.value
+        if want == self._loop.mode:
+            return  # the page caught up with the loop: nothing to ask
+        if not self._call(f"assist = {want}", self._set_setting, "assist", want):
+            self.mode.value = self._loop.mode  # refused: show the loop's mode, not the click
+
+    def _level_changed(self) -> None:
+        want = float(self.level.value)
+        if math.isclose(want, self._loop.level, abs_tol=1e-9):
+            return
+        if not self._call(f"assist level = {want:.2f}", self._set_setting, "assist_level", want):
+            self.level.value = self._loop.level
+
+    def follow(self, state: AssistState | None) -> None:
+        """Show the loop's assist (called by the page's refresh with the latest "assist" event)."""
+        if state is None:
+            return
+        self._loop = state
+        if self.mode.value != state.mode:
+            self.mode.value = state.mode
+        if not math.isclose(float(self.level.value), state.level, abs_tol=1e-9):
+            self.level.value = state.level
+        text = assist_line(state)
+        if self.phase_md.content != text:
+            self.phase_md.content = text

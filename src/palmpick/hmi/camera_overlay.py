@@ -36,7 +36,7 @@ RING_RADIUS_M = 0.040
 MIN_RING_PX = 6.0  # a far fruit still gets a ring one can see
 MEANT_RGB = (255, 215, 0)  # yellow: "this is the fruit the assist thinks you mean"
 CONFIRMED_RGB = (0, 200, 255)  # cyan: confirmed, the arm is finishing the approach
-RING_PX = {"intent": 2, "confirmed": 4}  # the ring's thickness: a confirmed fruit's ring is bolder
+RING_PX = {"intent": 3, "confirmed": 5}  # the ring's thickness: a confirmed fruit's ring is bolder
 NO_POSE_NOTE = "no camera calibration: the meant fruit is not circled in this picture (see the 3D view)"
 
 # (width, height) of the picture -> the camera's (intrinsics, pose) at this instant

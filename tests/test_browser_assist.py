@@ -60,6 +60,11 @@ def _still(live) -> bool:
     return max(abs(a - b) for a, b in zip(c.joints_deg, live.robot.joints_deg(), strict=True)) < 0.3
 
 
+def _aims_at(live, aim: np.ndarray) -> bool:
+    target = live.loop.latest.get("target")
+    return target is not None and np.allclose(target.target_m, aim, atol=0.03)
+
+
 def _aim_at_a_fruit(live, cfg):
     """Steer the simulated arm with the dragged hand (eq. 28 read backwards) until a fruit stands well inside
     the gripper camera's picture: (fruit position m, its (u, v, depth) in the 320 x 240 picture)."""
@@ -70,7 +75,7 @@ def _aim_at_a_fruit(live, cfg):
         r = math.hypot(p[0], p[1])
         aim = np.array([p[0] * (1 - STANDOFF_M / r), p[1] * (1 - STANDOFF_M / r), p[2]])
         live.interface.extras.dragged_hand.set_palm(tuple(palm_for_target(aim, cfg.mapping)))
-        assert until(lambda aim=aim: np.allclose(live.loop.latest["target"].target_m, aim, atol=0.03), 20)
+        assert until(lambda aim=aim: _aims_at(live, aim), 20)
         assert until(lambda: _still(live), 30)
         at = project(*geometry(320, 240), p)
         if at is not None and 60 < at[0] < 260 and 60 < at[1] < 180:
@@ -97,37 +102,42 @@ def _near(px, rgb, tol: float) -> float:
 
 def test_the_page_sets_the_assist_highlights_the_meant_fruit_and_clears_a_cancel(tmp_path: Path) -> None:
     cfg = load_config()
-    t0 = time.monotonic()
-    live = start_live(cfg, "sim", "dragged", ServeOptions(port=0), None, fruits=2)
+    # the camera at 10 frames/s: enough to see the ring come and go, and less for software WebGL to draw
+    live = start_live(cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=10.0), None, fruits=2)
     try:
-        fruit_m, (u, v, depth) = _aim_at_a_fruit(live, cfg)
-        k, _ = live.interface.extras.robot.camera_geometry(320, 240)
-        ring = _ring_points(u, v, k.fy * RING_RADIUS_M / depth)
-        print(f"fruit at {np.round(fruit_m, 3)} m: ({u:.0f}, {v:.0f}) px in the picture, {depth:.3f} m deep")
-        print(f"aimed {time.monotonic() - t0:.1f} s after the start")
-        in_browser(_scenario, live, fruit_m, ring)
-        print(f"done {time.monotonic() - t0:.1f} s after the start")
+        in_browser(_scenario, live, cfg)
     finally:
         live.close(park=False)
     assert live.error is None
 
 
-def _scenario(browser, live, fruit_m, ring) -> None:
+def _scenario(browser, live, cfg) -> None:
     ui = live.interface
+    t0 = time.monotonic()
     page = browser.new_page(viewport=VIEWPORT)
     page.set_default_timeout(90_000)  # a hang guard: a loaded host draws the first page slowly
-    page.goto(ui.url)
+    page.goto(ui.url, wait_until="commit")
+    # the arm is steered to look at a fruit while the page loads
+    fruit_m, (u, v, depth) = _aim_at_a_fruit(live, cfg)
+    k, _ = ui.extras.robot.camera_geometry(320, 240)
+    ring = _ring_points(u, v, k.fy * RING_RADIUS_M / depth)
+    print(
+        f"fruit at {np.round(fruit_m, 3)} m: ({u:.0f}, {v:.0f}) px, {depth:.3f} m deep; {time.monotonic() - t0:.1f} s"
+    )
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
-    t0 = time.monotonic()
+    print(f"the page is up {time.monotonic() - t0:.1f} s")
     assert until(lambda: "Assist: off" in _text(page), 60), _text(page)  # the config's start: off
 
     # the mode and the level from the page's own controls, and the loop takes them
     open_tab(page, "Settings")
     mode = page.locator("label", has_text="Assist mode").first
     select = page.locator(f'[id="{mode.get_attribute("for")}"]')
+    select.wait_for(state="visible")
     select.click(force=True, no_wait_after=True)
-    page.get_by_role("option", name="snap", exact=True).click(force=True, no_wait_after=True)
-    assert until(lambda: live.loop.assist_mode == "snap", 20), live.loop.assist_mode
+    option = page.get_by_role("option", name="snap", exact=True)
+    option.wait_for(state="visible")
+    option.click(force=True, no_wait_after=True)
+    assert until(lambda: live.loop.assist_mode == "snap", 20), (live.loop.assist_mode, ui.action_md.content)
     assert until(lambda: "Assist: snap, level 0.50: no fruit meant" in _text(page)), _text(page)
     level = page.locator("label", has_text="Assist level").first
     thumb = page.locator(f'[id="{level.get_attribute("for")}"] [role="slider"]')
@@ -136,7 +146,7 @@ def _scenario(browser, live, fruit_m, ring) -> None:
         thumb.press("ArrowLeft")
     assert until(lambda: math.isclose(live.loop.assist_level, 0.3, abs_tol=1e-9), 20), live.loop.assist_level
     assert until(lambda: "Assist: snap, level 0.30: no fruit meant" in _text(page)), _text(page)
-    print(f"settings {time.monotonic() - t0:.1f} s")
+    print(f"the assist's settings set from the page {time.monotonic() - t0:.1f} s")
     assert "refused" not in ui.action_md.content, ui.action_md.content
 
     # the picture as the page shows it, before anything is meant: the server's frame, decoded in the page
@@ -168,6 +178,7 @@ def _scenario(browser, live, fruit_m, ring) -> None:
     lit_share, before_share = _near(lit, MEANT_RGB, 70), _near(before, MEANT_RGB, 70)
     print(f"ring points yellow in the page: {lit_share:.0%} (before: {before_share:.0%})")
     assert lit_share - before_share >= 0.5
+    print(f"highlighted {time.monotonic() - t0:.1f} s")
     if os.environ.get("PALMPICK_SCREENSHOTS"):
         _picture(page)
 
@@ -179,6 +190,7 @@ def _scenario(browser, live, fruit_m, ring) -> None:
     after = np.asarray(shown(), float)
     assert np.abs(after - np.asarray(before, float)).max(axis=1).mean() < 25  # the plain picture again
     assert live.loop.modes.mode == "ready" and live.loop.stats.limit_violations == 0
+    print(f"cancelled {time.monotonic() - t0:.1f} s")
     page.close()
 
 

@@ -15,6 +15,7 @@ overrides the safety gate nor the stop (palmpick.assist).
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -44,6 +45,11 @@ class AssistPanel:
         self._call = call
         self._set_setting = set_setting
         self._loop = start  # the loop's mode and level as last published
+        self._seen: AssistState | None = None  # the last event followed
+        # what this page asked for and the loop took, oldest first: the loop's state that comes back with
+        # one of these is the echo of this page's own request, not a change made elsewhere (the page may
+        # already have moved the control on: a slider stepped twice must not be set back to its first step)
+        self._asked: deque[tuple[str, object]] = deque(maxlen=32)
         with gui.add_folder("Assist"):
             self.mode = gui.add_dropdown(MODE_LABEL, ASSIST_MODES, initial_value=start.mode, hint=MODE_HINT)
             self.level = gui.add_slider(LEVEL_LABEL, 0.0, 1.0, LEVEL_STEP, start.level, hint=LEVEL_HINT)
@@ -55,25 +61,43 @@ class AssistPanel:
         want = self.mode.value
         if want == self._loop.mode:
             return  # the page caught up with the loop: nothing to ask
-        if not self._call(f"assist = {want}", self._set_setting, "assist", want):
+        if self._call(f"assist = {want}", self._set_setting, "assist", want):
+            self._asked.append(("mode", want))
+        else:
             self.mode.value = self._loop.mode  # refused: show the loop's mode, not the click
 
     def _level_changed(self) -> None:
         want = float(self.level.value)
         if math.isclose(want, self._loop.level, abs_tol=1e-9):
             return
-        if not self._call(f"assist level = {want:.2f}", self._set_setting, "assist_level", want):
+        if self._call(f"assist level = {want:.2f}", self._set_setting, "assist_level", want):
+            self._asked.append(("level", want))
+        else:
             self.level.value = self._loop.level
+
+    def _echo(self, state: AssistState) -> bool:
+        """Whether `state` is the loop's answer to one of this page's requests (dropping that request and
+        the older ones: they are done). Each answer carries both values, the one asked and the other."""
+        asked = self._asked
+        for i in range(len(asked) - 1, -1, -1):
+            key, value = asked[i]
+            if value == (state.mode if key == "mode" else state.level):
+                for _ in range(i + 1):
+                    asked.popleft()
+                return True
+        return False
 
     def follow(self, state: AssistState | None) -> None:
         """Show the loop's assist (called by the page's refresh with the latest "assist" event)."""
-        if state is None:
-            return
+        if state is None or state is self._seen:
+            return  # nothing new from the loop (the page refreshes on every topic's event)
+        self._seen = state
         self._loop = state
-        if self.mode.value != state.mode:
-            self.mode.value = state.mode
-        if not math.isclose(float(self.level.value), state.level, abs_tol=1e-9):
-            self.level.value = state.level
+        if not self._echo(state):  # a change made elsewhere: show it
+            if self.mode.value != state.mode:
+                self.mode.value = state.mode
+            if not math.isclose(float(self.level.value), state.level, abs_tol=1e-9):
+                self.level.value = state.level
         text = assist_line(state)
         if self.phase_md.content != text:
             self.phase_md.content = text

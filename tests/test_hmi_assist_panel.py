@@ -97,3 +97,12 @@ def test_a_refused_change_is_shown_and_the_control_returns_to_the_loops_value(gu
     panel.level.value = 0.9
     assert math.isclose(panel.level.value, 0.5) and calls.said[-1].startswith("refused: assist level = 0.90")
     assert asked == [("assist", "auto"), ("assist_level", 0.9)]  # each asked once, no loop of retries
+
+
+def test_a_robot_switch_forgets_the_meant_fruit_but_keeps_the_mode_and_level() -> None:
+    from palmpick.hmi.state import InterfaceState
+
+    st = InterfaceState()
+    st("assist", 10, AssistState("auto", 0.7, "confirmed", 2, (0.0, 0.3, 0.1), 0.9))
+    st.forget_arm()  # Communication's Connect swapped the robot: its scene's fruit are not the new one's
+    assert st.view().event("assist", AssistState) == AssistState("auto", 0.7, "idle")

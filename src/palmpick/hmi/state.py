@@ -12,7 +12,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
-from palmpick.control.payloads import Event, JointsAck, JointsCommand, Payload, PickTriggered, SettingChanged
+from palmpick.control.payloads import (
+    AssistState,
+    Event,
+    JointsAck,
+    JointsCommand,
+    Payload,
+    PickTriggered,
+    SettingChanged,
+)
 from palmpick.hmi.readouts import ack_line, command_line, serial_line
 
 E = TypeVar("E", bound=Event)
@@ -117,9 +125,13 @@ class InterfaceState:
     ARM_TOPICS = ("joints/state", "joints/command", "joints/ack", "target")
 
     def forget_arm(self) -> None:
-        """Drop what the previous robot reported: after a switch the readouts wait for the new arm."""
+        """Drop what the previous robot reported: after a switch the readouts wait for the new arm, and the
+        assist means no fruit of the old scene (its mode and level are the operator's: they stay)."""
         with self._lock:
             for topic in self.ARM_TOPICS:
                 self._v.latest.pop(topic, None)
                 self._v.received_at.pop(topic, None)
+            ts, assist = self._v.latest.get("assist", (0, None))
+            if isinstance(assist, AssistState) and assist.phase != "idle":
+                self._v.latest["assist"] = (ts, AssistState(assist.mode, assist.level, "idle"))
             self._v.version += 1

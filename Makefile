@@ -29,9 +29,10 @@ format: setup
 	$(BIN)/ruff format src tests bench scripts
 	$(BIN)/ruff check --fix src tests bench scripts
 
-# The README's pictures of the console (docs/img/console-*.png): a 6-fruit demo in chromium, ~2 minutes.
+# The README's pictures of the console (docs/img/console-*.png): a 6-fruit demo in chromium, ~2 minutes,
+# and the assist's highlighted fruit (console-assist.png).
 screenshots: setup
-	PALMPICK_SCREENSHOTS=docs/img $(BIN)/python -m pytest -q -s tests/test_console_demo.py
+	PALMPICK_SCREENSHOTS=docs/img $(BIN)/python -m pytest -q -s tests/test_console_demo.py tests/test_browser_assist.py
 
 test: lint firmware-format firmware firmware-arm firmware-image fuzz
 	@$(BIN)/python -m compileall -q src  # palmpick's own bytecode, for the commands the tests start

@@ -1,5 +1,5 @@
-"""The meant fruit in the 3D view: a translucent halo around the assist's `fruit_m` (control/payloads.py
-AssistState) with a label naming the fruit and the intent's confidence.
+"""The meant fruit in the 3D view: a translucent, outlined halo around the assist's `fruit_m`
+(control/payloads.py AssistState) with a label naming the fruit and the intent's confidence.
 
 Yellow while the fruit is only meant (phase intent), cyan once confirmed (auto: the arm finishes the
 approach): the same colours as the ring in the camera's picture (hmi/camera_overlay.py). Nothing is drawn at
@@ -12,10 +12,13 @@ from __future__ import annotations
 from typing import Any
 
 from palmpick.control.payloads import AssistState
-from palmpick.hmi.camera_overlay import CONFIRMED_RGB, MEANT_RGB, RING_RADIUS_M
+from palmpick.hmi.camera_overlay import CONFIRMED_RGB, MEANT_RGB
 
-HALO_OPACITY = 0.35  # the fruit stays visible through it
-LABEL_LIFT_M = 0.05  # the label above the halo, clear of the fruit
+HALO_OPACITY = 0.45  # the fruit stays visible through it
+# larger than the camera's ring: the 3D view sees the tree from over a metre away, where 40 mm round a
+# 30 mm fruit is a thin rim; the outline (a wireframe sphere) reads at a glance against the leaves
+HALO_RADIUS_M = 0.05
+LABEL_LIFT_M = 0.01  # the label this far above the halo
 
 
 def label_text(state: AssistState) -> str:
@@ -32,13 +35,22 @@ class FruitHighlight:
     def __init__(self, scene: Any, root: str = "/assist") -> None:
         self.halo = scene.add_icosphere(
             f"{root}/halo",
-            radius=RING_RADIUS_M,
+            radius=HALO_RADIUS_M,
             color=MEANT_RGB,
             opacity=HALO_OPACITY,
             subdivisions=2,
             cast_shadow=False,
             receive_shadow=False,
             visible=False,
+        )
+        self.outline = scene.add_icosphere(
+            f"{root}/halo/outline",  # a child of the halo: moved and hidden with it
+            radius=HALO_RADIUS_M * 1.02,
+            color=MEANT_RGB,
+            subdivisions=1,
+            wireframe=True,
+            cast_shadow=False,
+            receive_shadow=False,
         )
         self.label = scene.add_label(f"{root}/label", "", anchor="bottom-center", visible=False)
         self.shown: tuple | None = None  # (phase, position, text) drawn now; None: hidden
@@ -57,10 +69,12 @@ class FruitHighlight:
             return
         old = self.shown
         if old is None or old[0] != state.phase:
-            self.halo.color = CONFIRMED_RGB if state.phase == "confirmed" else MEANT_RGB
+            rgb = CONFIRMED_RGB if state.phase == "confirmed" else MEANT_RGB
+            self.halo.color = rgb
+            self.outline.color = rgb
         if old is None or old[1] != at:
             self.halo.position = at
-            self.label.position = (at[0], at[1], at[2] + LABEL_LIFT_M)
+            self.label.position = (at[0], at[1], at[2] + HALO_RADIUS_M + LABEL_LIFT_M)
         if old is None or old[2] != text:
             self.label.text = text
         if old is None:

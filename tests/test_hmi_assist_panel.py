@@ -106,3 +106,49 @@ def test_a_robot_switch_forgets_the_meant_fruit_but_keeps_the_mode_and_level() -
     st("assist", 10, AssistState("auto", 0.7, "confirmed", 2, (0.0, 0.3, 0.1), 0.9))
     st.forget_arm()  # Communication's Connect swapped the robot: its scene's fruit are not the new one's
     assert st.view().event("assist", AssistState) == AssistState("auto", 0.7, "idle")
+
+
+def test_the_3d_halo_follows_the_phase() -> None:
+    from palmpick.hmi.camera_overlay import CONFIRMED_RGB, MEANT_RGB
+    from palmpick.hmi.highlight3d import FruitHighlight
+
+    server = open_viser(AccessPolicy(host="127.0.0.1"), 0, label="test")
+    try:
+        h = FruitHighlight(server.scene)
+        assert not h.halo.visible and not h.label.visible
+        at = (0.02, 0.36, 0.08)
+        h.show(AssistState("snap", 0.5, "intent", 3, at, 0.82))
+        assert h.halo.visible and h.label.visible and tuple(h.halo.color) == MEANT_RGB
+        assert tuple(h.halo.position) == pytest.approx(at) and h.label.text == "fruit 3 meant (82 %)"
+        assert h.label.position[2] > at[2]  # above the halo, clear of the fruit
+        h.show(AssistState("auto", 0.5, "confirmed", 3, at, 1.0))
+        assert tuple(h.halo.color) == CONFIRMED_RGB and tuple(h.outline.color) == CONFIRMED_RGB
+        assert h.label.text == "fruit 3: confirmed"
+        for gone in (AssistState("auto", 0.5, "cancelled", reason="hand moved away"), None):
+            h.show(AssistState("auto", 0.5, "confirmed", 3, at, 1.0))
+            h.show(gone)
+            assert not h.halo.visible and not h.label.visible and not h.visible
+    finally:
+        server.stop()
+
+
+def test_with_no_robot_connected_nothing_is_highlighted() -> None:
+    """`palmpick serve --robot none`: an intent on the bus (a remote assist, a stale one) draws no halo and
+    the status bar has no assist line: there is no arm and no scene for a fruit to be meant in."""
+    from palmpick.config import load_config
+    from palmpick.hmi.live import start_live
+    from palmpick.hmi.server import ServeOptions
+    from tests._wait import until
+
+    live = start_live(load_config(), "none", "dragged", ServeOptions(port=0, camera_hz=0), None)
+    try:
+        ui = live.interface
+        meant = AssistState("snap", 0.5, "intent", 1, (0.0, 0.35, 0.05), 0.9)
+        live.loop.bus.publish("assist", 0, meant)
+        assert until(lambda: ui.assist.loop_state is meant, 10)  # the page has drawn that state ...
+        # ... and neither the 3D view, the assist group nor the status bar shows a fruit
+        assert ui.assist.phase_md.content == "**Assist**: no robot connected"
+        assert not ui.assist_highlight.visible and not ui.assist_highlight.halo.visible
+        assert "NOT CONNECTED" in ui.status_md.content and "Assist" not in ui.status_md.content
+    finally:
+        live.close(park=False)

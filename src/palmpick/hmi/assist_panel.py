@@ -44,8 +44,9 @@ class AssistPanel:
     ) -> None:
         self._call = call
         self._set_setting = set_setting
-        self._loop = start  # the loop's mode and level as last published
+        self.loop_state = start  # the loop's mode and level as last published
         self._seen: AssistState | None = None  # the last event followed
+        self._connected = True
         # what this page asked for and the loop took, oldest first: the loop's state that comes back with
         # one of these is the echo of this page's own request, not a change made elsewhere (the page may
         # already have moved the control on: a slider stepped twice must not be set back to its first step)
@@ -59,21 +60,21 @@ class AssistPanel:
 
     def _mode_changed(self) -> None:
         want = self.mode.value
-        if want == self._loop.mode:
+        if want == self.loop_state.mode:
             return  # the page caught up with the loop: nothing to ask
         if self._call(f"assist = {want}", self._set_setting, "assist", want):
             self._asked.append(("mode", want))
         else:
-            self.mode.value = self._loop.mode  # refused: show the loop's mode, not the click
+            self.mode.value = self.loop_state.mode  # refused: show the loop's mode, not the click
 
     def _level_changed(self) -> None:
         want = float(self.level.value)
-        if math.isclose(want, self._loop.level, abs_tol=1e-9):
+        if math.isclose(want, self.loop_state.level, abs_tol=1e-9):
             return
         if self._call(f"assist level = {want:.2f}", self._set_setting, "assist_level", want):
             self._asked.append(("level", want))
         else:
-            self.level.value = self._loop.level
+            self.level.value = self.loop_state.level
 
     def _echo(self, state: AssistState) -> bool:
         """Whether `state` is the loop's answer to one of this page's requests (dropping that request and
@@ -87,17 +88,21 @@ class AssistPanel:
                 return True
         return False
 
-    def follow(self, state: AssistState | None) -> None:
-        """Show the loop's assist (called by the page's refresh with the latest "assist" event)."""
-        if state is None or state is self._seen:
+    def follow(self, state: AssistState | None, connected: bool = True) -> None:
+        """Show the loop's assist (called by the page's refresh with the latest "assist" event); with no
+        robot connected no fruit is meant, whatever the bus last said."""
+        if state is self._seen and connected == self._connected:
             return  # nothing new from the loop (the page refreshes on every topic's event)
+        self._connected = connected
+        text = assist_line(state) if connected else "**Assist**: no robot connected"
+        if self.phase_md.content != text:
+            self.phase_md.content = text
+        if state is None or state is self._seen:
+            return  # only the robot came or went
         self._seen = state
-        self._loop = state
+        self.loop_state = state
         if not self._echo(state):  # a change made elsewhere: show it
             if self.mode.value != state.mode:
                 self.mode.value = state.mode
             if not math.isclose(float(self.level.value), state.level, abs_tol=1e-9):
                 self.level.value = state.level
-        text = assist_line(state)
-        if self.phase_md.content != text:
-            self.phase_md.content = text

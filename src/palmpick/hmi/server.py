@@ -663,7 +663,7 @@ class OperatorInterface:
                 self.tips_node.points = np.asarray(tips_m)
                 self.tips_node.visible = True
         assist = view.event("assist", AssistState)
-        self.assist.follow(assist)
+        self.assist.follow(assist, robot.connected)
         meant = assist if robot.connected else None  # a robot that is gone has no fruit to mean
         self.assist_highlight.show(meant)
         self.assist_overlay.update(meant)

@@ -128,7 +128,7 @@ class AssistOverlay:
         inner = view.camera
         if inner is None:
             return view
-        geometry = view.camera_geometry
+        geometry: Geometry | None = view.camera_geometry
         if geometry is None:
             if view.camera_status is not None:
                 status = view.camera_status

@@ -147,6 +147,7 @@ class CameraPanel:
         if self.stream is not None:
             self.stream.publish(camera_stream.encode_jpeg(img, JPEG_QUALITY))
             return
+        assert self.image is not None  # made in __init__ whenever there is no stream
         self.image.image = img
         if self._flush is not None:
             self._flush()  # out now, not at viser's next message window

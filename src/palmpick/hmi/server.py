@@ -677,7 +677,7 @@ class OperatorInterface:
         raw = self._hand_raw(view)
         palm = readouts._vec(readouts._first(raw or {}, "palm", "palm_mm", "palm_position", "palmPosition"))
         self.palm_node.visible = palm is not None
-        if palm is not None:
+        if palm is not None and raw is not None:
             self.palm_node.position = scene3d.leap_to_scene(palm)
             tips = [
                 readouts._vec(readouts._first(f, "tip", "tip_mm", "tip_position", "tipPosition"))

@@ -82,7 +82,7 @@ class Mounts:
             and response.status_code == http.HTTPStatus.OK
         ):
             gzipped = response.headers.get("Content-Encoding") == "gzip"
-            body = self.page(response.body, gzipped)
+            body = self.page(bytes(response.body), gzipped)
             del response.headers["Content-Length"]  # (a multi-dict: a plain set would add a second one)
             response.headers["Content-Length"] = str(len(body))
             return Response(response.status_code, response.reason_phrase, response.headers, body)

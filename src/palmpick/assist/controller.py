@@ -30,7 +30,8 @@ from palmpick.assist.config import AssistConfig
 from palmpick.assist.fruit import FruitSource
 from palmpick.assist.intent import IntentEstimator, blend, moving_away
 from palmpick.control.assist_hook import CONFIRM_APPROACH, CONFIRM_PICK
-from palmpick.control.payloads import AssistMode, AssistPhase, AssistState
+from palmpick.control.assist_modes import AssistMode, AssistPhase
+from palmpick.control.payloads import AssistState
 
 log = logging.getLogger(__name__)
 

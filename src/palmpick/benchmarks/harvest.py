@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from palmpick.config import RobotConfig
-from palmpick.control.payloads import ASSIST_MODES
+from palmpick.control.assist_modes import ASSIST_MODES
 
 log = logging.getLogger(__name__)
 

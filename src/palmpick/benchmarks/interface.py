@@ -6,19 +6,22 @@ circle in the operator's box in Picking ready, so the arm (and its gripper camer
 
 - camera_fps: distinct camera frames the page showed per second, over `camera_s` seconds.
 - camera_age_ms_p50 / _p95: the frame's age when shown: from the moment the camera panel asked for it (the
-  arm state it renders is copied after that: an upper bound) to the page having decoded it, at the next
-  animation frame. Each frame carries its number in a strip of 8x8 blocks in its top-left corner (aligned
-  to JPEG's blocks, black or white: it survives the compression), which the page reads back with a
-  canvas; the server keeps each number's time.
+  arm state it renders is copied after that: an upper bound) to the page's camera worker having decoded it
+  and drawn it into the camera panel's canvas, at the worker's next animation frame (the frame handed to
+  the compositor; a frame drawn over before that was never shown and is not counted). Each frame carries
+  its number in a strip of 8x8 blocks in its top-left corner (aligned to JPEG's blocks, black or white: it
+  survives the compression), which the worker reads back from the canvas (hmi/camera_stream.py's hook);
+  the server keeps each number's time.
 - click_to_state_ms_p95: a click on a mode button or the emergency stop -> the page's text showing the
   new state (the status line's mode, the stop's banner); both ends timed in the page.
 
-Clocks: the page stamps with performance.now(), the server with time.monotonic(): on Linux both count
-CLOCK_MONOTONIC (Chromium's TimeTicks), which the wall clock's steps do not move (this host's wall clock
-was seen to step by 17 s during a run, so performance.timeOrigin, a wall-clock time, is not used). Their
-offset is constant; it is measured by round trips to the page (time.monotonic() before and after the page
-reads its clock; of all the samples taken through the run, the one with the shortest round trip), and the
-output gives it with its bound (half that round trip).
+Clocks: the camera worker stamps with its performance.now(), the server with time.monotonic(): on Linux
+both count CLOCK_MONOTONIC (Chromium's TimeTicks), which the wall clock's steps do not move (this host's
+wall clock was seen to step by 17 s during a run, so performance.timeOrigin, a wall-clock time, is not
+used). Their offset is constant; it is measured by round trips to the worker (time.monotonic() before and
+after the worker reads its clock; of all the samples taken through the run, the one with the shortest
+round trip), and the output gives it with its bound (half that round trip). The clicks are timed with the
+page's own clock at both ends.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from palmpick.config import RobotConfig
+from palmpick.hmi.camera_stream import WORKER_PATH
 
 if TYPE_CHECKING:
     from playwright.sync_api import ViewportSize
@@ -96,23 +100,17 @@ def read_strip(image: np.ndarray) -> int | None:
     return int("".join(map(str, seq_bits)), 2)
 
 
-# The page's side: every <img> whose src changes to a blob (viser's image panel makes one per frame) is
-# decoded, and at the next animation frame its strip is read and the time kept. The strip decoder is
-# read_strip's, in JavaScript.
-PAGE_SCRIPT = f"""
+# The camera's side, in the page's camera worker (hmi/camera_stream.py), which calls __palmpickShown after
+# each frame it drew into the camera panel's canvas: the strip is read back from that canvas, and the time
+# kept at the worker's next animation frame (the frame handed to the compositor). read_strip's decoder, in
+# JavaScript.
+WORKER_SCRIPT = f"""
 (() => {{
   const B = {BLOCK}, MARK = {list(MARK)}, SEQ = {SEQ_BITS}, CHECK = {CHECK_BITS}, N = {STRIP_BITS};
-  const cam = (window.__palmpickCamera = {{ shown: [], misread: 0, failed: 0 }});
-  let canvas = null, ctx = null;
+  const cam = (self.__palmpickCamera = {{ shown: [], misread: 0, small: 0, overtaken: 0 }});
   const now = () => performance.now();
-  function read(img) {{
-    if (img.naturalWidth < N * B || img.naturalHeight < B) return null;
-    if (canvas === null) {{
-      canvas = document.createElement("canvas");
-      canvas.width = N * B; canvas.height = B;
-      ctx = canvas.getContext("2d", {{ willReadFrequently: true }});
-    }}
-    ctx.drawImage(img, 0, 0, N * B, B, 0, 0, N * B, B);
+  function read(ctx) {{
+    if (ctx.canvas.width < N * B || ctx.canvas.height < B) {{ cam.small++; return null; }}
     const d = ctx.getImageData(0, 0, N * B, B).data;
     const bits = [];
     for (let k = 0; k < N; k++) bits.push(d[((B >> 1) * N * B + k * B + (B >> 1)) * 4] > 127 ? 1 : 0);
@@ -123,49 +121,43 @@ PAGE_SCRIPT = f"""
     if (ones % (1 << CHECK) !== check) {{ cam.misread++; return null; }}
     return seq;
   }}
-  function changed(img) {{
-    const src = img.getAttribute("src") || "";
-    if (!src.startsWith("blob:")) return;
-    const arrived = now();
-    img.decode().then(() => {{
-      if (img.getAttribute("src") !== src) return;  // a newer frame came meanwhile: that one counts
-      requestAnimationFrame(() => {{
-        if (img.getAttribute("src") !== src) return;
-        const seq = read(img);
-        if (seq !== null) cam.shown.push([seq, now(), arrived]);
-      }});
-    }}, () => {{ cam.failed++; }});
-  }}
-  new MutationObserver((records) => {{
-    for (const r of records) {{
-      if (r.type === "attributes") {{ if (r.target.tagName === "IMG") changed(r.target); continue; }}
-      for (const n of r.addedNodes) {{
-        if (n.nodeType !== 1) continue;
-        if (n.tagName === "IMG") changed(n); else n.querySelectorAll("img").forEach(changed);
-      }}
-    }}
-  }}).observe(document, {{ subtree: true, childList: true, attributes: true, attributeFilter: ["src"] }});
+  // frames drawn between two animation frames: only the last was on the canvas when it was handed over
+  let pending = null;
+  const keep = () => {{ if (pending !== null) cam.shown.push([pending[0], now(), pending[1]]); pending = null; }};
+  self.__palmpickShown = (ctx, arrived) => {{
+    const seq = read(ctx);
+    if (seq === null) return;
+    const first = pending === null;
+    pending = [seq, arrived];
+    if (!first) {{ cam.overtaken++; return; }}
+    if (typeof self.requestAnimationFrame === "function") self.requestAnimationFrame(keep); else keep();
+  }};
+}})();
+"""
 
+# The page's side: a timed click.
+PAGE_SCRIPT = """
+(() => {
   // click the button labelled `label`, resolve with the ms until the page's text matches `pattern`
-  window.__palmpickClick = (label, pattern, timeoutMs) => new Promise((resolve) => {{
+  window.__palmpickClick = (label, pattern, timeoutMs) => new Promise((resolve) => {
     const button = [...document.querySelectorAll("button")].find((b) => b.textContent.trim() === label);
-    if (!button) {{ resolve({{ error: "no button " + label }}); return; }}
+    if (!button) { resolve({ error: "no button " + label }); return; }
     const re = new RegExp(pattern);
-    if (re.test(document.body.textContent)) {{ resolve({{ error: "already showing " + pattern }}); return; }}
+    if (re.test(document.body.textContent)) { resolve({ error: "already showing " + pattern }); return; }
     let done = false, t0 = 0;
-    const finish = (out) => {{ if (!done) {{ done = true; observer.disconnect(); resolve(out); }} }};
-    const observer = new MutationObserver(() => {{
-      if (!done && re.test(document.body.textContent)) {{
+    const finish = (out) => { if (!done) { done = true; observer.disconnect(); resolve(out); } };
+    const observer = new MutationObserver(() => {
+      if (!done && re.test(document.body.textContent)) {
         const seen = performance.now();
-        requestAnimationFrame(() => finish({{ ms: seen - t0, painted_ms: performance.now() - t0 }}));
-      }}
-    }});
-    observer.observe(document.body, {{ subtree: true, childList: true, characterData: true }});
-    setTimeout(() => finish({{ error: "timeout: " + pattern }}), timeoutMs);
+        requestAnimationFrame(() => finish({ ms: seen - t0, painted_ms: performance.now() - t0 }));
+      }
+    });
+    observer.observe(document.body, { subtree: true, childList: true, characterData: true });
+    setTimeout(() => finish({ error: "timeout: " + pattern }), timeoutMs);
     t0 = performance.now();
     button.click();
-  }});
-}})();
+  });
+})();
 """
 
 
@@ -175,7 +167,12 @@ class BenchOptions:
     min_frames: int = 0  # ... made longer, if need be, until the page has shown this many frames in it
     clicks: int = 24  # mode and stop clicks timed (the resets between them are not counted)
     camera_hz: float = 30.0  # the panel's rate (ServeOptions.camera_hz; the page cannot show more)
-    warmup_s: float = 1.0  # after the first frame reached the page
+    warmup_s: float = 3.0  # after the first frame reached the page ...
+    # ... and until the page has shown this many frames in each of the last three seconds (or
+    # start_timeout_s passed: the window then starts all the same, and the output says how long it waited). A page that starts builds the 3D view's pipelines in software
+    # (SwiftShader compiles each at its first draw), which holds every frame of the page, the camera
+    # worker's too, for seconds at a time (docs/interface.md): the window measures the page after that.
+    warmup_frames: int = 5
     start_timeout_s: float = (
         120.0  # the page, the camera's render process and the first frame (a loaded host)
     )
@@ -235,12 +232,14 @@ def _wait(pred, timeout_s: float, what: str) -> Any:
     raise RuntimeError(f"bench interface: {what} (not within {timeout_s:.0f} s)")
 
 
-def _clicks(page: Any, n: int, clock: list[tuple[float, float]]) -> tuple[list[dict], list[str]]:
+def _clicks(
+    page: Any, n: int, clock: list[tuple[float, float]], clock_of: Any
+) -> tuple[list[dict], list[str]]:
     from palmpick.hmi.server import STOP_LABEL
 
     """n timed clicks: Zero and Picking ready in turn, every fourth an emergency stop (then Reset, Confirm
-    and Picking ready, untimed, to go on). Returns the timed ones and the errors; clock samples taken
-    between the clicks are added to `clock`."""
+    and Picking ready, untimed, to go on). Returns the timed ones and the errors; clock samples of
+    `clock_of` (the camera worker) taken between the clicks are added to `clock`."""
     done: list[dict] = []
     errors: list[str] = []
 
@@ -257,7 +256,7 @@ def _clicks(page: Any, n: int, clock: list[tuple[float, float]]) -> tuple[list[d
     i = 0
     while len(done) < n and len(errors) < 5:
         i += 1
-        clock += clock_samples(page, 3)
+        clock += clock_samples(clock_of, 3)
         time.sleep(0.2)  # let the arm start moving: the state, not only the page, changes
         if i % 4 == 0:
             click(STOP_LABEL, STOPPED_TEXT, "stop")
@@ -335,31 +334,52 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
             page = browser.new_page(viewport=VIEWPORT)
             page.add_init_script(PAGE_SCRIPT)
             page.goto(url)
+            worker = _wait(
+                lambda: _camera_worker(page),
+                opt.start_timeout_s,
+                "the page started no camera worker",
+            )
+            worker.evaluate(WORKER_SCRIPT)
             _wait(
-                lambda: page.evaluate("window.__palmpickCamera.shown.length") > 0,
+                lambda: worker.evaluate("self.__palmpickCamera.shown.length") > 0,
                 opt.start_timeout_s,
                 "no stamped camera frame reached the page",
             )
+            first = time.monotonic()
             time.sleep(opt.warmup_s)
-            clock = clock_samples(page)
+            steady = (
+                "(() => { const now = performance.now(), n = [0, 0, 0];"
+                " for (const s of self.__palmpickCamera.shown) { const k = Math.floor((now - s[1]) / 1000);"
+                " if (k >= 0 && k < 3) n[k]++; } return Math.min(...n); })()"
+            )
+            try:
+                _wait(lambda: worker.evaluate(steady) >= opt.warmup_frames, opt.start_timeout_s, "")
+            except RuntimeError:
+                log.warning(
+                    "the page's camera did not reach %d frames/s: measuring all the same", opt.warmup_frames
+                )
+            warmup = time.monotonic() - first
+            clock = clock_samples(worker)
             cdp = page.context.new_cdp_session(page)
             cdp.send("Performance.enable")
             m0, c0, s0 = _metrics(cdp), _cpu_seconds(), live.interface.camera.frames_sent
-            n0 = page.evaluate("window.__palmpickCamera.shown.length")
-            t0 = page.evaluate("performance.now()")
+            n0, overtaken0, t0 = worker.evaluate(
+                "[self.__palmpickCamera.shown.length, self.__palmpickCamera.overtaken, performance.now()]"
+            )
             time.sleep(opt.camera_s)
             if opt.min_frames:  # a loaded host: the window goes on until the page has shown that many
                 _wait(
-                    lambda: page.evaluate("window.__palmpickCamera.shown.length") >= n0 + opt.min_frames,
+                    lambda: worker.evaluate("self.__palmpickCamera.shown.length") >= n0 + opt.min_frames,
                     opt.start_timeout_s,
                     f"the page did not show {opt.min_frames} camera frames",
                 )
-            t1 = page.evaluate("performance.now()")
+            t1 = worker.evaluate("performance.now()")
             m1, c1, s1 = _metrics(cdp), _cpu_seconds(), live.interface.camera.frames_sent
-            cam = page.evaluate("window.__palmpickCamera")
-            clock += clock_samples(page)
-            clicks, errors = _clicks(page, opt.clicks, clock)
-            clock += clock_samples(page)
+            cam = worker.evaluate("self.__palmpickCamera")
+            drawn = cam["overtaken"] - overtaken0 + len(cam["shown"]) - n0
+            clock += clock_samples(worker)
+            clicks, errors = _clicks(page, opt.clicks, clock, worker)
+            clock += clock_samples(worker)
         finally:
             browser.close()
     dt = m1["Timestamp"] - m0["Timestamp"]
@@ -368,13 +388,18 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
     figures: dict[str, Any] = (
         {k: round((m1[v] - m0[v]) / dt, 3) for k, v in PAGE_METRICS.items()} if dt > 0 else {}
     )
+    figures["warmup_s"] = round(warmup, 1)  # the page's first camera frame -> the window's start
     figures["camera_sent_fps"] = round((s1 - s0) / dt, 2) if dt > 0 else None  # the server's side
+    # frames the worker decoded and drew in the window, shown at an animation frame or not
+    figures["camera_drawn_fps"] = round(drawn / ((t1 - t0) / 1000), 2) if t1 > t0 else None
     # CPU seconds per second of each part over the camera's window (2.0 is all of a 2-core host)
     figures["cpu_s_per_s"] = (
         {k: round((c1[k] - c0.get(k, 0.0)) / dt, 3) for k in sorted(c1)} if dt > 0 else {}
     )
+    # (a frame the worker kept after the window's end is not the window's)
+    shown = [s for s in cam["shown"][n0:] if s[1] <= t1]
     return figures | summarise(
-        cam["shown"][n0:],
+        shown,
         stamper.asked,
         (t1 - t0) / 1000,
         Clock.of(clock),
@@ -382,6 +407,12 @@ def _in_browser(url: str, opt: BenchOptions, stamper: Stamper, live: Any) -> dic
         errors,
         cam["misread"],
     )
+
+
+def _camera_worker(page: Any) -> Any:
+    """The page's camera worker (hmi/camera_stream.py), or None yet."""
+    page.evaluate("0")  # Playwright's sync API takes in the page's events (a new worker) during a call
+    return next((w for w in page.workers if w.url.endswith(WORKER_PATH)), None)
 
 
 def _cpu_seconds() -> dict[str, float]:
@@ -476,6 +507,9 @@ def summarise(
         # message handling), then src set -> decoded and at an animation frame (the page)
         "camera_to_page_ms_p50": _r(percentile(arrival, 50)),
         "camera_in_page_ms_p50": _r(percentile(in_page, 50)),
+        # by kind: a mode click's text and the stop's banner (the stop also wakes the 3D view: the arm holds)
+        "click_mode_ms_p95": _r(percentile([c["ms"] for c in clicks if c["kind"] == "mode"], 95)),
+        "click_stop_ms_p95": _r(percentile([c["ms"] for c in clicks if c["kind"] == "stop"], 95)),
         "clicks": len(click_ms),
         "clicks_mode": sum(1 for c in clicks if c["kind"] == "mode"),
         "clicks_stop": sum(1 for c in clicks if c["kind"] == "stop"),

@@ -8,7 +8,10 @@ What the paper's MFC window has (2.8.3, Figs. 12-13) and where it is here:
 - real-time hand monitoring (palm centre, stance, left/right, finger count, gesture, fingertips): "Hand";
 - the sent and received data: "Data sent / received".
 Beyond it: the 3D view (arm, tree and fruit, sector ring, the operator's box and hand), the robot's camera,
-an emergency stop at the top of the panel, and a hand dragged in 3D with a double-tap button.
+an emergency stop at the top of the panel, and a hand dragged in 3D with a double-tap button; the picking
+assist's mode and level (Settings, "Assist"), the fruit it takes as meant highlighted in the 3D view
+(hmi/highlight3d.py) and circled in the camera's picture (hmi/camera_overlay.py), its phase in the status
+bar.
 
 The stop latches (control/loop.py): the page shows the latched state with its cause, and only "Reset stop"
 confirmed by a second click on "Confirm reset" within RESET_CONFIRM_S leaves it (the confirmation expires);
@@ -35,12 +38,23 @@ import numpy as np
 
 from palmpick.config import RobotConfig
 from palmpick.control.events import EventBus, LoopControl
-from palmpick.control.payloads import JointsCommand, JointsState, ModeChange, Payload, PickFinished, Target
+from palmpick.control.payloads import (
+    AssistState,
+    JointsCommand,
+    JointsState,
+    ModeChange,
+    Payload,
+    PickFinished,
+    Target,
+)
 from palmpick.errors import ConfigError, PalmpickError
 from palmpick.hmi import arm3d, readouts, scene3d, tree3d
+from palmpick.hmi.assist_panel import AssistPanel
+from palmpick.hmi.camera_overlay import AssistOverlay
 from palmpick.hmi.camera_panel import CameraPanel
 from palmpick.hmi.comm_panel import CommunicationPanel
 from palmpick.hmi.drag_hand import BOX, DraggedHand
+from palmpick.hmi.highlight3d import FruitHighlight
 from palmpick.hmi.keepout_panel import KeepOutPanel
 from palmpick.hmi.locked_control import LockedControl
 from palmpick.hmi.robot_view import RobotView
@@ -49,7 +63,7 @@ from palmpick.hmi.selfcheck import format_check, self_check
 from palmpick.hmi.state import InterfaceState
 from palmpick.hmi.status_bar import status_bar
 from palmpick.hmi.viser_gate import open_viser
-from palmpick.signal.trigger import GESTURES
+from palmpick.signal.trigger_config import GESTURES
 
 if TYPE_CHECKING:
     from palmpick.control.loop import ControlLoop
@@ -189,9 +203,14 @@ class OperatorInterface:
             with contextlib.redirect_stdout(sys.stderr):
                 self.server.stop()
             raise PortTaken(self.options.host, self.options.port)
+        scene3d.mount_budget(self.server.mounts)  # the 3D view's pixels without a GPU
+        self.assist_overlay = AssistOverlay()  # the meant fruit's ring in the camera's frames
         self._build()
+        # the assist's mode and level where the session starts (the loop publishes only their changes)
+        self.state("assist", 0, self._assist_start())
         self._unsubscribe = bus.subscribe(self.state)
         self._wake = threading.Event()  # a state the operator waits for (a mode, a stop) is shown at once
+        self.scene_rate = scene3d.SceneRate()
         self._unsubscribe_wake = bus.subscribe(self._urgent)
         snap = {}
         try:
@@ -292,7 +311,11 @@ class OperatorInterface:
             self.camera_panel = gui.add_panel()
             with self.camera_panel.add_tab("Robot camera"):
                 self.camera = CameraPanel(
-                    gui, self.extras.robot, self.options.camera_hz, flush=self.server.flush
+                    gui,
+                    self.assist_overlay.wrap(self.extras.robot),
+                    self.options.camera_hz,
+                    flush=self.server.flush,
+                    mounts=self.server.mounts,
                 )
             self.camera_panel.float(x=12, y=12, width=CAMERA_WIDTH_PX)
         self._build_scene(scene)
@@ -330,7 +353,14 @@ class OperatorInterface:
             self.tap_button.on_click(lambda _: self._tap())
         gui.add_html(LEGEND_HTML)
 
+    def _assist_start(self) -> AssistState:
+        start = getattr(self.config, "assist", None)
+        if start is None:
+            return AssistState("off", 0.5, "idle")
+        return AssistState(start.mode, start.level, "idle")
+
     def _build_settings(self, gui: Any, scene: Any) -> None:
+        self.assist = AssistPanel(gui, self._assist_start(), self._call, self.control.set_setting)
         speed_max = float(np.min(self.config.arm.max_speed_deg_s))
         self.speed = gui.add_slider("Moving speed (°/s)", 5.0, round(speed_max), 5.0, min(60.0, speed_max))
         self.speed.on_update(lambda _: self._setting("moving_speed_deg_s", float(self.speed.value)))
@@ -374,6 +404,7 @@ class OperatorInterface:
         self.ghost_label = scene.add_label("/arm/command/label", "commanded", visible=False)
         self.arm_gone_label = scene.add_label("/arm/gone", "", position=(0.0, 0.0, 0.35), visible=False)
         self.target = scene.add_icosphere("/target", radius=0.012, color=BLUE, visible=False)
+        self.assist_highlight = FruitHighlight(scene)
         self.fruit_nodes: dict[str, Any] = {}
         self.tree_nodes: list[Any] = []
         self.basket_node = None
@@ -506,7 +537,7 @@ class OperatorInterface:
 
     def _apply_view(self, view: RobotView) -> None:
         if self.camera is not None:
-            self.camera.show(view)
+            self.camera.show(self.assist_overlay.wrap(view))
         self.extras = replace(self.extras, robot=view)
         for node in (*self.fruit_nodes.values(), *self.tree_nodes):
             node.remove()
@@ -561,7 +592,7 @@ class OperatorInterface:
     # -- refresh ---------------------------------------------------------------------------------------
     def _refresh_loop(self) -> None:
         period = 1.0 / self.options.refresh_hz
-        seen, next_fruit = -1, 0.0
+        seen, scene_seen, next_fruit = -1, -1, 0.0
         while not self._stop.is_set():
             self._wake.wait(period)
             self._wake.clear()
@@ -571,18 +602,23 @@ class OperatorInterface:
                 pending, self._pending_view = self._pending_view, None
                 if pending is not None:
                     self._apply_view(pending)
-                    seen = -1
+                    seen = scene_seen = -1
                 self._expire_reset()
                 view = self.state.view()
                 if view.version != seen:
                     seen = view.version
                     self._render(view)
                     self.server.flush()  # out now, not at viser's next message window (1/60 s)
+                # the 3D view apart, at its own rate (scene3d.SCENE_HZ): the text above never waits for it
                 now = time.monotonic()
-                robot = self.extras.robot
-                if robot.fruit_positions is not None and now >= next_fruit:
-                    next_fruit = now + FRUIT_PERIOD_S
-                    self._move_fruit(robot.fruit_positions())
+                if view.version != scene_seen and self.scene_rate.due(now):
+                    scene_seen = view.version
+                    self._render_scene(view)
+                    robot = self.extras.robot
+                    if robot.fruit_positions is not None and now >= next_fruit:
+                        next_fruit = now + FRUIT_PERIOD_S
+                        self._move_fruit(robot.fruit_positions())
+                    self.server.flush()
             except Exception:  # noqa: BLE001 - the page must keep refreshing whatever one event holds
                 log.exception("page refresh failed")
 
@@ -606,6 +642,19 @@ class OperatorInterface:
             view.event("target", Target),
         )
         _show(self.arm_md, readouts.arm_monitor(command, state, target))
+        raw = self._hand_raw(view)
+        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture, view.json("hand/raw")))
+        _show(self.traffic_md, TRAFFIC_NOTE[view.traffic])
+        _show(self.tx_md, readouts.serial_log(view.tx))
+        _show(self.rx_md, readouts.serial_log(view.rx))
+        if mode is not None and mode.collaborative != self.collab.value:
+            self.collab.value = mode.collaborative
+        assist = view.event("assist", AssistState)
+        self.assist.follow(assist, robot.connected)
+        meant = assist if robot.connected else None  # a robot that is gone has no fruit to mean
+        self.assist_overlay.update(meant)  # (the camera's frames; the 3D highlight goes with the 3D view)
+
+    def _hand_raw(self, view) -> dict | None:
         # the raw frame (fingers, stance) when the source publishes it; else the loop's steering palm
         raw = readouts.hand_from_leap_frame(view.json("hand/frame"), self.steering_side) or view.json(
             "hand/raw"
@@ -614,16 +663,21 @@ class OperatorInterface:
         if view.age_s("hand/frame", time.monotonic()) is not None and frame is not None:
             if not frame.get("hands"):
                 raw = None  # the newest frame has no hand: say so, not the last hand seen
-        _show(self.hand_md, readouts.hand_monitor(raw, view.last_gesture, view.json("hand/raw")))
-        _show(self.traffic_md, TRAFFIC_NOTE[view.traffic])
-        _show(self.tx_md, readouts.serial_log(view.tx))
-        _show(self.rx_md, readouts.serial_log(view.rx))
-        if mode is not None and mode.collaborative != self.collab.value:
-            self.collab.value = mode.collaborative
+        return raw
+
+    def _render_scene(self, view) -> None:
+        """The 3D view's part of a state: the arm, the ghost, the target, the hand, a fruit picked."""
+        robot = self.extras.robot
+        state, command, target = (
+            view.event("joints/state", JointsState),
+            view.event("joints/command", JointsCommand),
+            view.event("target", Target),
+        )
         self._render_arm(state, command, target, robot.connected)
+        raw = self._hand_raw(view)
         palm = readouts._vec(readouts._first(raw or {}, "palm", "palm_mm", "palm_position", "palmPosition"))
         self.palm_node.visible = palm is not None
-        if palm is not None:
+        if palm is not None and raw is not None:
             self.palm_node.position = scene3d.leap_to_scene(palm)
             tips = [
                 readouts._vec(readouts._first(f, "tip", "tip_mm", "tip_position", "tipPosition"))
@@ -634,6 +688,8 @@ class OperatorInterface:
             if tips_m:
                 self.tips_node.points = np.asarray(tips_m)
                 self.tips_node.visible = True
+        assist = view.event("assist", AssistState)
+        self.assist_highlight.show(assist if robot.connected else None)
         done = view.event("pick", PickFinished)
         if done is not None and done.result == "done" and done.fruit in self.fruit_nodes:
             self.fruit_nodes[done.fruit].color = GREEN

@@ -26,9 +26,10 @@ import numpy as np
 from palmpick.arm.kinematics import fk
 from palmpick.assist import CameraFruit, PickAssist
 from palmpick.config import RobotConfig
+from palmpick.control.assist_modes import ASSIST_MODES
 from palmpick.control.events import EventBus
 from palmpick.control.loop import LoopMode
-from palmpick.control.payloads import ASSIST_MODES, AssistState
+from palmpick.control.payloads import AssistState
 from palmpick.hand.frame import HandFrame
 from palmpick.mission.fruit_cameras import SimCameras
 from palmpick.mission.operators import Operator, make_operator

@@ -88,6 +88,12 @@ class HumanOperator:
     def submove(self, io: OperatorIO, goal: np.ndarray, watch: int | None = None) -> None:
         """One submovement; `watch`: the fruit whose highlight the person looks out for meanwhile (auto)."""
         start = io.hand.position.copy()
+        # a person keeps the palm over the sensor: the page's hand panel shows the interaction box, and a
+        # goal beyond it is aimed at its edge (the arm holds while the palm is out of the box)
+        m = io.cfg.mapping
+        half = np.asarray(m.box_size_mm, dtype=float) / 2 - self.p.box_margin_mm
+        c = np.asarray(m.box_center_mm, dtype=float)
+        goal = np.clip(goal, c - half, c + half)
         end = self.endpoint(start, goal)
         dist = float(np.linalg.norm(goal - start))
         frames = io.hand.reach(end, duration_s=self.submove_s(dist), corrective=False)

@@ -112,6 +112,9 @@ class HumanParams:
     # after the reach, how long a person waits for the highlight before steering on as without the assist
     # (a few reaction times: Keele & Posner 1968's ~0.25 s visual reaction, waited out 3-4 times)
     highlight_wait_s: float = 0.8
+    # the palm's goals stay this far inside the interaction box the page's hand panel draws (a person sees
+    # where the sensor's box ends; the endpoint scatter may still carry a reach a little past it)
+    box_margin_mm: float = 10.0
     attempts: int = 3  # a fruit still on the tree after a pick is tried again, up to this many picks
     noise_profile: str = "paper"  # Table 3's tremor and sway (hand/sources/synthetic/noise.py)
 

@@ -150,6 +150,7 @@ def test_submovement_endpoints_scatter_in_proportion_to_amplitude(config):
         def __init__(self):
             self.hand = hand
             self.frames = 0
+            self.cfg = config  # the mapping's interaction box: the goals here stay well inside it
 
         def play(self, frames):
             self.frames += sum(1 for _ in frames)

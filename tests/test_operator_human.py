@@ -156,8 +156,10 @@ def test_submovement_endpoints_scatter_in_proportion_to_amplitude(config):
             self.frames += sum(1 for _ in frames)
 
     io = IO()
-    for _ in range(5):
-        goal = hand.position + np.array([30.0, -10.0, 15.0])
+    for k in range(
+        5
+    ):  # back and forth: the goals stay inside the interaction box (goals beyond it are clipped)
+        goal = hand.position + (-1) ** k * np.array([30.0, -10.0, 15.0])
         op.submove(io, goal)  # type: ignore[arg-type]
         intended, reached = op.submoves[-1]
         assert np.allclose(intended, goal)
@@ -247,3 +249,27 @@ def test_a_look_again_keeps_the_error_and_shows_what_moved(config):
     assert np.allclose(again.offset_mm - first.offset_mm, [2.0, 0.0, 1.0], atol=0.2)
     fresh = eyes.look(fruit, READY_DEG)
     assert not np.allclose(fresh.offset_mm, first.offset_mm)
+
+
+def test_a_goal_beyond_the_interaction_box_is_aimed_at_its_edge(config):
+    """A person sees the sensor's box on the page: a palm goal past it is aimed inside it (else the arm
+    holds 'out_of_box' and the person's corrections would carry the palm ever farther)."""
+    from palmpick.hand.sources.synthetic.operator import SyntheticOperator
+
+    op = HumanOperator(5, config.arm)
+    hand = SyntheticOperator(3, noise="paper")
+
+    class IO:
+        def __init__(self):
+            self.hand = hand
+            self.cfg = config
+
+        def play(self, frames):
+            for _ in frames:
+                pass
+
+    m = config.mapping
+    c, half = np.asarray(m.box_center_mm), np.asarray(m.box_size_mm) / 2
+    op.submove(IO(), c + np.array([3.0, 0.0, 0.0]) * half)  # type: ignore[arg-type]
+    intended, _ = op.submoves[-1]
+    assert intended[0] == pytest.approx(c[0] + half[0] - op.p.box_margin_mm)

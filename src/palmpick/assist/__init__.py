@@ -12,19 +12,32 @@ docs/assist.md has the maths, the config keys and the bench.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import importlib
+from typing import TYPE_CHECKING, Any
 
-from palmpick.assist.controller import PickAssist
-from palmpick.assist.fruit import CameraFruit, FruitSource, SeenFruit
-
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # at run time __getattr__ imports them on first use (PEP 562): reading the robot
+    # config's [assist] section (assist/config.py, every command) does not load the assist itself
+    from palmpick.assist.controller import PickAssist
+    from palmpick.assist.fruit import CameraFruit, FruitSource, SeenFruit
     from palmpick.control.loop import ControlLoop
 
 __all__ = ["CameraFruit", "FruitSource", "PickAssist", "SeenFruit", "attach"]
+_WHERE = {"PickAssist": "controller", "CameraFruit": "fruit", "FruitSource": "fruit", "SeenFruit": "fruit"}
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
 
 
 def attach(loop: ControlLoop, source: FruitSource) -> PickAssist:
     """The assist on `loop` (its [assist] tuning, the loop's arm), publishing through the loop."""
+    from palmpick.assist.controller import PickAssist
+
     assist = PickAssist(
         loop.cfg.assist,
         loop.arm,

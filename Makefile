@@ -36,7 +36,7 @@ screenshots: setup
 
 test: lint firmware-format firmware firmware-arm firmware-image fuzz
 	@$(BIN)/python -m compileall -q src  # palmpick's own bytecode, for the commands the tests start
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=30  # the slowest thirty, so a CI log says where the time goes
 
 # The firmware core, its emulator and GoogleTest (incremental: cmake only rebuilds what changed).
 firmware:

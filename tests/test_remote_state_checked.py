@@ -29,6 +29,9 @@ def test_a_malformed_state_payload_never_reaches_the_operators_bus(config):
         op = operator()
         seen: list[tuple[str, object]] = []
         op.bus.subscribe(lambda topic, _t, p: seen.append((topic, p)) if topic == "target" else None)
+        # Zenoh routes a put only to subscribers the robot's session already knows of; the operator's
+        # declaration travels on its own, so wait for the publisher to match it (an event, not a retry)
+        assert wait_for(lambda: st._pub["target"].matching_status.matching, 10.0)
         st._put("target", FIRST, 1)  # a good one first: the path works
         assert wait_for(lambda: len(seen) == 1, 10.0), seen
         for bad in BAD:

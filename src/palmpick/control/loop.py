@@ -451,15 +451,14 @@ class ControlLoop:
                 self._on_trigger(trig, self.robot.state(), t_us, now, hold=why, confirmed_s=confirmed_s)
         return sent
 
-    def _assisted(self, target: np.ndarray) -> np.ndarray:
+    def _assisted(self, assist: TargetAssist, target: np.ndarray) -> np.ndarray:
         """The assist's target for the hand's (control/assist_hook.py), with the hand target's velocity."""
-        assert self.assist is not None
         now = self.clock.now_s()
         prev, self._hand_prev = self._hand_prev, (now, target.copy())
         vel = np.zeros(3)
         if prev is not None and now > prev[0]:
             vel = (target - prev[1]) / (now - prev[0])
-        return np.asarray(self.assist.shape(target, vel, now), dtype=float)
+        return np.asarray(assist.shape(target, vel, now), dtype=float)
 
     def _assist_cancel(self, reason: str) -> None:
         self._approach = None
@@ -504,7 +503,7 @@ class ControlLoop:
                 self._reanchor = False
             target = target + self._offset_m
         if self.assist is not None and self.assist_mode != "off":
-            target = self._assisted(target)
+            target = self._assisted(self.assist, target)
         q, reason = self.path.solve(target, self._last_good)
         x, y, z = (float(v) for v in target)
         c = m.clamped
@@ -615,23 +614,17 @@ class ControlLoop:
             path = self._pick_plan.planned_path(state.joints_deg, tuple(self.ready_deg))
             refusal = self.safety.path_refusal([np.asarray(p) for p in path], self.cfg.pick.carry_speed_deg_s)
         resp, self._acks_since_pick = self._acks_since_pick, []
-        rec = PickRecord(
-            trigger_us=t_us,
-            trigger_s=now,
-            onset_us=trig.onset_us if trig is not None else t_us,
-            targeting_s=(now if confirmed_s is None else confirmed_s) - self._segment_start_s,
-            double_tap_ms=(t_us - trig.onset_us) / 1000.0 if trig is not None else math.nan,
-            response_ms=float(np.mean(resp) * 1000.0) if resp else None,
-            accepted=refusal is None,
-            refusal=refusal,
-            segment_s=self._segment_start_s,
+        rec = self._record_pick(
+            trig,
+            t_us,
+            now,
+            refusal,
+            now if confirmed_s is None else confirmed_s,
+            float(np.mean(resp) * 1000.0) if resp else None,
         )
-        self.picks.append(rec)
         if refusal is not None:
             if confirmed_s is not None:
                 self._assist_cancel(f"pick refused: {refusal}")
-            self._publish("safety", t_us, PickRefused(refusal))
-            self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), False, refusal))
             return
         try:
             r = [float(x) for x in self.ready_deg]
@@ -651,21 +644,34 @@ class ControlLoop:
 
     def _refuse(self, trig: Pick | None, t_us: int, now: float, refusal: str) -> None:
         """A tap refused before the gate was asked (the assist's answer), recorded as any refusal."""
-        self.picks.append(
-            PickRecord(
-                trigger_us=t_us,
-                trigger_s=now,
-                onset_us=trig.onset_us if trig is not None else t_us,
-                targeting_s=now - self._segment_start_s,
-                double_tap_ms=(t_us - trig.onset_us) / 1000.0 if trig is not None else math.nan,
-                response_ms=None,
-                accepted=False,
-                refusal=refusal,
-                segment_s=self._segment_start_s,
-            )
+        self._record_pick(trig, t_us, now, refusal, now, None)
+
+    def _record_pick(
+        self,
+        trig: Pick | None,
+        t_us: int,
+        now: float,
+        refusal: str | None,
+        targeting_end_s: float,
+        response_ms: float | None,
+    ) -> PickRecord:
+        """Every asked-for pick is one Table 4 record; a refused one is also published with its reason."""
+        rec = PickRecord(
+            trigger_us=t_us,
+            trigger_s=now,
+            onset_us=trig.onset_us if trig is not None else t_us,
+            targeting_s=targeting_end_s - self._segment_start_s,
+            double_tap_ms=(t_us - trig.onset_us) / 1000.0 if trig is not None else math.nan,
+            response_ms=response_ms,
+            accepted=refusal is None,
+            refusal=refusal,
+            segment_s=self._segment_start_s,
         )
-        self._publish("safety", t_us, PickRefused(refusal))
-        self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), False, refusal))
+        self.picks.append(rec)
+        if refusal is not None:
+            self._publish("safety", t_us, PickRefused(refusal))
+            self._publish("pick", t_us, PickTriggered(self._trigger_event(trig), False, refusal))
+        return rec
 
     def request_pick(self) -> None:
         """The operator asks for the pick sequence (fruit dropping mode) without the gesture; refused, with

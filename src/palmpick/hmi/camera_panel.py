@@ -147,7 +147,8 @@ class CameraPanel:
         if self.stream is not None:
             self.stream.publish(camera_stream.encode_jpeg(img, JPEG_QUALITY))
             return
-        assert self.image is not None  # made in __init__ whenever there is no stream
+        if self.image is None:  # __init__ makes one whenever there is no stream
+            raise RuntimeError("the camera panel has neither a stream nor an image to show a frame in")
         self.image.image = img
         if self._flush is not None:
             self._flush()  # out now, not at viser's next message window

@@ -134,11 +134,12 @@ def test_no_import_loops():
 # ---- layering: what each package may import (docs/architecture.md, "Module map") ----------------------
 # A top-level module (config.py, mapping.py, pipeline.py) counts as a package of its own; "palmpick" is the
 # package's __init__ (the version). Edges inside a package are free.
-FOUNDATION = {"errors", "fields", "paper", "palmpick"}
+FOUNDATION = {"errors", "fields", "lazy", "paper", "palmpick"}
 MAY_IMPORT: dict[str, set[str]] = {
     "errors": set(),
     "paper": set(),
     "fields": {"errors"},
+    "lazy": set(),  # a package's names imported on first use (PEP 562)
     "palmpick": set(),
     "configs": set(),  # the paper's robot config (a TOML file and an empty __init__)
     "board_config": FOUNDATION,

@@ -12,8 +12,9 @@ docs/assist.md has the maths, the config keys and the bench.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from palmpick.lazy import lazy_names
 
 if TYPE_CHECKING:  # at run time __getattr__ imports them on first use (PEP 562): reading the robot
     # config's [assist] section (assist/config.py, every command) does not load the assist itself
@@ -24,14 +25,7 @@ if TYPE_CHECKING:  # at run time __getattr__ imports them on first use (PEP 562)
 __all__ = ["CameraFruit", "FruitSource", "PickAssist", "SeenFruit", "attach"]
 _WHERE = {"PickAssist": "controller", "CameraFruit": "fruit", "FruitSource": "fruit", "SeenFruit": "fruit"}
 
-
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__, __dir__ = lazy_names(__name__, globals(), _WHERE)
 
 
 def attach(loop: ControlLoop, source: FruitSource) -> PickAssist:

@@ -11,8 +11,9 @@ and the measured recall, precision, position error and latency (`palmpick bench 
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from palmpick.lazy import lazy_names
 
 if TYPE_CHECKING:  # the names for a type checker; at run time __getattr__ imports them on first use
     from palmpick.perception.colour_detector import ColourCircleDetector
@@ -70,15 +71,4 @@ __all__ = [
     "locate_with_diameter",
 ]
 
-
-def __getattr__(name: str) -> Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value  # once: the next look-up is a plain attribute
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_WHERE))
+__getattr__, __dir__ = lazy_names(__name__, globals(), _WHERE)

@@ -57,8 +57,10 @@ def near(rig, k=0, off_m=(0.0, -0.03, 0.0)):
 
 def test_off_never_asks_the_assist(config):
     rig, src, assist = rig_with(config, "off")
+    said = list(assist.published)  # the settings' own states (mode off, the level)
     rig.hold_at(near(rig), 1.5)
-    assert src.calls == 0 and assist.published == []
+    assert src.calls == 0 and assist.published == said
+    assert all(s.phase == "idle" for s in said)
     assert rig.loop.latest["assist"] == AssistState("off", 0.5, "idle")
 
 
@@ -166,3 +168,15 @@ def test_a_pick_assist_refuses_nothing_it_was_not_asked(config):
     assert assist.phase == "idle"
     assert assist.confirm(rig.t) == "pick"
     assert isinstance(assist, PickAssist)
+
+
+def test_a_level_change_mid_intent_publishes_the_meant_fruit_with_the_new_level(config):
+    """The page follows the loop's "assist" topic: a level set while a fruit is meant must not say idle."""
+    rig, _, assist = rig_with(config, "snap", level=0.5)
+    rig.hold_at(near(rig), 1.5)
+    assert assist.phase == "intent"
+    meant = rig.loop.latest["assist"]
+    rig.loop.set_setting("assist_level", 0.9)
+    s = rig.loop.latest["assist"]
+    assert (s.phase, s.fruit, s.level) == ("intent", meant.fruit, 0.9), s
+    assert s.fruit_m == meant.fruit_m

@@ -244,6 +244,9 @@ class PickAssist:
         if self.phase in ("intent", "confirmed"):
             self._cancel(reason)
 
+    def settings_changed(self) -> None:
+        self._emit()  # the mode and level are read from the loop's settings at each state
+
     def pick_done(self, result: str, fruit_held: bool) -> None:
         if fruit_held and self.fruit is not None and self.phase in ("intent", "confirmed"):
             self._taken.add(self.fruit)

@@ -12,7 +12,9 @@ target the IK and then the safety gate are given, never a joint command, so ever
 - `arrived(joints_deg, t_s)`: after "approach", True once the gripper is on the fruit: the loop then starts
   the pick under the gate's refusals, as for a tap;
 - `cancel(reason)`: the e-stop, a lost hand, a mode change, a pick refused: the assist lets go at once;
-- `pick_done(result, fruit_held)`: the pick sequence came back to rest: the next fruit's turn.
+- `pick_done(result, fruit_held)`: the pick sequence came back to rest: the next fruit's turn;
+- `settings_changed()`: the operator set the mode or the level: publish the present state with them (a
+  fruit meant stays meant in what the page shows).
 """
 
 from __future__ import annotations
@@ -35,3 +37,5 @@ class TargetAssist(Protocol):
     def cancel(self, reason: str) -> None: ...
 
     def pick_done(self, result: str, fruit_held: bool) -> None: ...
+
+    def settings_changed(self) -> None: ...

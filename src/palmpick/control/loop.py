@@ -791,7 +791,7 @@ def _assist(loop: ControlLoop, value: object) -> None:
     if loop.assist is not None and value != loop.assist_mode:
         loop._assist_cancel("assist mode changed")  # noqa: SLF001
     loop.assist_mode = next(m for m in ASSIST_MODES if m == value)
-    loop._publish("assist", 0, AssistState(loop.assist_mode, loop.assist_level, "idle"))  # noqa: SLF001
+    _assist_settings_changed(loop)
 
 
 def _assist_level(loop: ControlLoop, value: object) -> None:
@@ -799,7 +799,15 @@ def _assist_level(loop: ControlLoop, value: object) -> None:
     if not 0.0 <= level <= 1.0:  # NaN fails too
         raise ValueError(f"assist_level must be a number in 0-1, got {value!r}")
     loop.assist_level = level
-    loop._publish("assist", 0, AssistState(loop.assist_mode, level, "idle"))  # noqa: SLF001
+    _assist_settings_changed(loop)
+
+
+def _assist_settings_changed(loop: ControlLoop) -> None:
+    """The page shows the assist's present state with the new settings; with no assist, nothing is meant."""
+    if loop.assist is not None:
+        loop.assist.settings_changed()
+    else:
+        loop._publish("assist", 0, AssistState(loop.assist_mode, loop.assist_level, "idle"))  # noqa: SLF001
 
 
 SETTINGS: dict[str, Callable[[ControlLoop, object], None]] = {

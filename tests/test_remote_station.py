@@ -268,7 +268,11 @@ def test_lease_keeps_one_operator_and_passes_on_release(rig):
     with pytest.raises(ValueError, match="no lease"):
         b.control.set_mode("ready")  # no lease, no control
     _engage(a, st)
-    _stream(a, _frames()[:100])
+    holds_a = st.stats.holds_on_silence
+    held_a = _stream_through_holds(a, st, _frames()[:100])
+    # the silence after a's stream is the barrier: none of a's frames is still on its way when a lets go
+    # (a late one would be refused for a lease that is no longer a's, and counted as b's)
+    _settled(st, holds_a + len(held_a))
     a.release()
     assert b.acquire()["granted"]
     # b's device time starts over (its own recording): after its engage the robot follows it

@@ -37,6 +37,9 @@ def bus_time_s(baud: int, return_delay_us: int, n_servos: int = 4) -> float:
     return nbytes * 10 / baud + n_servos * return_delay_us * 1e-6
 
 
+_MINUS_PLUS_ONE = np.array([-1.0, 1.0])  # the lower and upper bound of an actuator's force range
+
+
 def _index(ids) -> slice | np.ndarray:
     """A slice when the ids run consecutively (as the generated model lays the arm out): indexing with it
     is a view, where an index array gathers a copy on each of the ~500 physics steps a second."""
@@ -90,9 +93,14 @@ class SimRobot:
         # likewise a speed above the top speed by less than one Present Speed unit (addr 38 in the e-manuals'
         # control tables: 0.114 rpm a unit on the MX-28, 0.111 on the AX-12A) is one the servo reads as its top speed
         self._top_unit = self._top + np.array([j.servo.speed_unit_rpm * 6.0 for j in cfg.arm.joints])
+        self._rad_s_to_top = (180.0 / math.pi) / self._top
+        self._monitor_bounds = tuple(
+            a.tolist() for a in (self._lo_tick, self._hi_tick, self._top, self._top_unit)
+        )
         self._stall = np.array(
             [sim_params()["servo"][j.servo.name]["stall_torque_nm"] for j in cfg.arm.joints]
         )
+        self._stall_col = self._stall[:, None]
         q0 = cfg.arm.zero_pose_deg if initial_deg is None else np.asarray(initial_deg, dtype=float)
         self.data.qpos[self._jq] = np.radians(q0)
         self.servos = ServoBank(cfg.arm, q0, sim_params()["servo"])
@@ -251,29 +259,36 @@ class SimRobot:
                 (1, 0.2, 0.2, 1) if self.knife_on else (0.8, 0.8, 0.85, 1)
             )
             self._knife_shown = self.knife_on
-        sp = self.servos.advance(
-            self.dt, np.degrees(d.qpos[self._jq]), np.degrees(d.qvel[self._jv]), d.M[self._dof_diag]
-        )
+        qvel = d.qvel[self._jv]
+        sp = self.servos.advance(self.dt, np.degrees(d.qpos[self._jq]), np.degrees(qvel), d.M[self._dof_diag])
         d.ctrl[self._act] = np.radians(sp)
         # a DC motor's torque falls linearly with speed to zero at its no-load speed (the servo's top
-        # speed): the torque available this step is stall * (+-1 - omega / omega_0)
-        w = np.degrees(d.qvel[self._jv]) / self._top
-        self.model.actuator_forcerange[self._act, 0] = self._stall * (-1.0 - w)
-        self.model.actuator_forcerange[self._act, 1] = self._stall * (1.0 - w)
+        # speed): the torque available this step is stall * (+-1 - omega / omega_0), both bounds at once
+        w = qvel * self._rad_s_to_top  # omega / omega_0
+        self.model.actuator_forcerange[self._act] = self._stall_col * (_MINUS_PLUS_ONE - w[:, None])
         self._apply_pwm()
         mujoco.mj_step(self.model, d)
         self._monitor()
 
     def _monitor(self) -> None:
-        """Count simulated positions beyond a limit (by more than a tick) and speeds above the top speed."""
-        q = self.data.qpos[self._jq] * (180.0 / math.pi)
-        if (q < self._lo_tick).any() or (q > self._hi_tick).any():
+        """Count simulated positions beyond a limit (by more than a tick) and speeds above the top speed.
+
+        On every physics step, four joints: plain floats cost a fraction of numpy's calls on 4-arrays."""
+        rad = 180.0 / math.pi
+        q = self.data.qpos[self._jq].tolist()
+        w = self.data.qvel[self._jv].tolist()
+        beyond = fast = False
+        ratio = self.max_speed_ratio
+        for qi, wi, lo, hi, top, top_unit in zip(q, w, *self._monitor_bounds, strict=True):
+            deg = qi * rad
+            beyond = beyond or deg < lo or deg > hi
+            speed = abs(wi) * rad
+            ratio = max(ratio, speed / top)
+            fast = fast or speed > top_unit
+        self.max_speed_ratio = ratio
+        if beyond:
             self.violations["position"] += 1
-        w = np.abs(self.data.qvel[self._jv]) * (180.0 / math.pi)
-        ratio = float((w / self._top).max())
-        if ratio > self.max_speed_ratio:
-            self.max_speed_ratio = ratio
-        if (w > self._top_unit).any():
+        if fast:
             self.violations["speed"] += 1
 
     def _jaw_contacts(self) -> dict[int, set[int]]:

@@ -47,6 +47,7 @@ class AssistPanel:
         self.loop_state = start  # the loop's mode and level as last published
         self._seen: AssistState | None = None  # the last event followed
         self._connected = True
+        self._source: str | None = None
         # what this page asked for and the loop took, oldest first: the loop's state that comes back with
         # one of these is the echo of this page's own request, not a change made elsewhere (the page may
         # already have moved the control on: a slider stepped twice must not be set back to its first step)
@@ -88,13 +89,14 @@ class AssistPanel:
                 return True
         return False
 
-    def follow(self, state: AssistState | None, connected: bool = True) -> None:
+    def follow(self, state: AssistState | None, connected: bool = True, source: str | None = None) -> None:
         """Show the loop's assist (called by the page's refresh with the latest "assist" event); with no
-        robot connected no fruit is meant, whatever the bus last said."""
-        if state is self._seen and connected == self._connected:
+        robot connected no fruit is meant, whatever the bus last said. `source`: why the assist has no
+        fruit to mean on this robot (robot_view.py RobotView.assist_note), said while a mode is set."""
+        if state is self._seen and connected == self._connected and source == self._source:
             return  # nothing new from the loop (the page refreshes on every topic's event)
-        self._connected = connected
-        text = assist_line(state) if connected else "**Assist**: no robot connected"
+        self._connected, self._source = connected, source
+        text = assist_line(state, source) if connected else "**Assist**: no robot connected"
         if self.phase_md.content != text:
             self.phase_md.content = text
         if state is None or state is self._seen:

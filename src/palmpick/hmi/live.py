@@ -34,14 +34,14 @@ from palmpick.errors import PalmpickError
 from palmpick.hand.frame import HandFrame
 from palmpick.hmi.drag_hand import DraggedHand
 from palmpick.hmi.locked_control import LockedControl
-from palmpick.hmi.robot_view import RobotView, SharedCamera, keepout_of, view_of
+from palmpick.hmi.robot_view import RobotView, SharedCamera, SimFeed, assist_cameras, keepout_of, view_of
 from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
 from palmpick.link.codec import LinkError
 from palmpick.record.leap_json import RecordedSource
 from palmpick.record.mcap_writer import SessionRecorder
 from palmpick.robots.base import Robot
 from palmpick.robots.spec import ROBOTS, OpenedRobot, RobotSpec, open_robot, parse_robot_spec
-from palmpick.session import Stamp, build_session, clock_for, simulated, watch_serial
+from palmpick.session import LiveFruit, Stamp, build_session, clock_for, simulated, watch_serial
 
 if TYPE_CHECKING:
     from palmpick.control.loop import ControlLoop
@@ -103,8 +103,12 @@ class LiveSession:
         camera_spec: str = "auto",
         state_hz: float = 20.0,
         stamp: Stamp | None = None,
+        fruit: LiveFruit | None = None,
     ) -> None:
         self.config, self.loop, self.source, self.recorder = config, loop, source, recorder
+        # the picking assist's fruit (session.py): the connected robot's cameras, or why there are none
+        self.fruit = fruit
+        self._feed: SimFeed | None = None
         self.fruits, self.seed, self.state_hz = fruits, seed, state_hz
         self.camera = SharedCamera(camera_spec)
         self.lock = threading.RLock()
@@ -132,11 +136,23 @@ class LiveSession:
     def connected(self) -> bool:
         return self._opened is not None
 
-    def _install(self, opened: OpenedRobot) -> None:
+    def _feed_for(self, opened: OpenedRobot) -> SimFeed | None:
+        """The simulator's cameras of `opened` (the page's and the assist's, one renderer), None for a
+        real arm."""
+        if opened.scene is None:
+            return None
+        return SimFeed(opened.robot, self.lock)  # type: ignore[arg-type]  # a scene's robot is the sim
+
+    def _install(self, opened: OpenedRobot, feed: SimFeed | None = None) -> None:
         """Make `opened` the session's robot (the caller holds the lock or the runner has not started)."""
         robot = opened.robot
         watch_serial(robot, self.loop.bus.publish, self.stamp)  # the lower computer's lines, if it talks so
         self._opened = opened
+        old_feed, self._feed = self._feed, feed if feed is not None else self._feed_for(opened)
+        if self.fruit is not None:
+            self.fruit.use(*assist_cameras(self._feed))
+        if old_feed is not None and old_feed is not self._feed:
+            old_feed.close()
         # the simulator runs on its own clock, kept level with the wall clock frame by frame
         sim = simulated(robot)
         self._sim_sync = None if sim is None else (time.monotonic(), sim.clock.now_s())
@@ -144,7 +160,7 @@ class LiveSession:
     def view(self) -> RobotView:
         if self._opened is None:
             return RobotView(camera_note=NO_CAMERA)
-        return view_of(self._opened, self.lock, self.camera)
+        return view_of(self._opened, self.lock, self.camera, self._feed)
 
     def connect(self, text: str, baud: int | None = None) -> str:
         """Drive the robot `text` names (`sim`, a port, `serial:PORT`, `dynamixel:PORT`) from now on.
@@ -167,10 +183,13 @@ class LiveSession:
                 if reopen:
                     raise _after_reopen(exc, spec) from exc
                 raise
+            feed = self._feed_for(new)
             try:
                 state = new.robot.connect()
-                view = view_of(new, self.lock, self.camera)
+                view = view_of(new, self.lock, self.camera, feed)
             except BaseException as exc:
+                if feed is not None:
+                    feed.close()
                 new.robot.close()
                 if reopen and isinstance(exc, PalmpickError):
                     raise _after_reopen(exc, spec) from exc
@@ -179,12 +198,14 @@ class LiveSession:
                 try:
                     self._refuse_during_pick("connect")
                 except PalmpickError:
+                    if feed is not None:
+                        feed.close()
                     new.robot.close()
                     raise
                 old = self._opened
                 if old is not None:
                     _stop_quietly(old.robot)
-                self._install(new)
+                self._install(new, feed)
                 self.loop.attach(new.robot, state, *clock_for(new.robot))
                 self._event("connected", new)
             if old is not None:
@@ -214,8 +235,13 @@ class LiveSession:
             if why != "lost":  # a board that is gone cannot hear a stop: its own watchdog holds its arm
                 _stop_quietly(old.robot)
             self._opened, self._sim_sync = None, None
+            if self.fruit is not None:
+                self.fruit.use(None, None, "no robot connected")
+            feed, self._feed = self._feed, None
             self.loop.detach(why)
             self._event(why, old, detail)
+        if feed is not None:
+            feed.close()
         _close_quietly(old.robot)
         self._show(
             RobotView(name=f"not connected ({why}{': ' + detail if detail else ''})", camera_note=NO_CAMERA)
@@ -301,6 +327,10 @@ class LiveSession:
         if park and self.error is None and simulated(robot) is not None:
             with self.lock:
                 self.loop.park(timeout_s=5.0)
+        if self.fruit is not None:
+            self.fruit.close()
+        if self._feed is not None:
+            self._feed.close()
         if self.recorder is not None:
             self.recorder.close()
         if robot is not None:
@@ -340,11 +370,14 @@ def start_live(
     options.policy()  # a public host without a token fails here, before any device is opened
     opened = None if robot_spec == NO_ROBOT else open_robot(robot_spec, cfg, fruits, seed)
     source = open_hand(hand_spec)
+    # the picking assist sees the fruit through the connected robot's cameras (LiveSession._install)
+    fruit = LiveFruit(cfg)
     session = build_session(
         cfg,
         None if opened is None else opened.robot,
         record=record,
         metadata={"robot": robot_spec, "hand": hand_spec},
+        fruit=fruit,
     )
     loop, recorder = session.loop, session.recorder
     # every raw frame goes on the bus as "hand/frame": the page's hand monitor and the recording use it
@@ -359,6 +392,7 @@ def start_live(
         seed=seed,
         camera_spec=camera_spec,
         stamp=session.stamp,
+        fruit=fruit,
     )
     if opened is None:
         loop.detach("not connected")  # stopped; mode requests are refused until a robot is connected

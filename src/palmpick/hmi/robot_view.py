@@ -43,6 +43,9 @@ class RobotView:
     # (width, height) -> the camera's intrinsics and pose now (hmi/camera_overlay.py circles the meant
     # fruit with them); None: not known (a USB camera without a calibration of its mounting)
     camera_geometry: Callable[[int, int], Any] | None = None
+    # why the picking assist has no fruit on this robot ("": it has, session.py LiveFruit on
+    # assist_cameras()); the Assist panel and the status bar say it while a mode other than off is set
+    no_fruit_source: str = ""
 
     @property
     def connected(self) -> bool:
@@ -75,32 +78,106 @@ def keepout_of(cfg: RobotConfig) -> tuple:
     return tuple((b.name, tuple(b.min_m), tuple(b.max_m)) for b in getattr(safety, "keepout", ()))
 
 
-def sim_camera(robot: SimRobot, lock: threading.RLock, size: tuple[int, int] = (240, 320)):
-    """(render, close) of the simulator's gripper camera, rendered in a process of its own
-    (robots/sim/camera_process.py): the runner and the page never wait for a software render, and this
-    process never makes a second MuJoCo GL context. render() is None while that process starts."""
-    holder: dict[str, Any] = {}
+class SimFeed:
+    """The simulator's cameras for one connected simulated arm, all rendered by one process of its own
+    (robots/sim/camera_process.py), started on the first frame anyone asks for: the page's gripper camera
+    (`page`) and the RGB-D frames of the picking assist's perception (`rgbd`, any camera of the model, in
+    frame {0}). The runner and the page never wait for a software render, and this process never makes
+    a MuJoCo GL context of its own. Both are None while that process starts, and after `close`."""
 
-    def render():
-        if "error" in holder:
-            return None
-        try:
-            if "cam" not in holder:
+    def __init__(self, robot: SimRobot, lock: threading.RLock, size: tuple[int, int] = (240, 320)) -> None:
+        self.robot, self.lock, self.size = robot, lock, size
+        self._cam: Any = None
+        self._error: RuntimeError | None = None
+        self._closed = False
+        self._guard = threading.Lock()  # the page's camera thread and the assist's thread may both start it
+
+    def _process(self) -> Any:
+        with self._guard:
+            if self._closed or self._error is not None:
+                return None
+            if self._cam is None:
                 from palmpick.robots.sim.camera_process import CameraProcess
 
-                holder["cam"] = CameraProcess(robot, lock, size, name="gripper_cam")
-            return holder["cam"]()
+                try:
+                    self._cam = CameraProcess(self.robot, self.lock, self.size, name="gripper_cam")
+                except (RuntimeError, OSError) as exc:  # (a process that cannot start: no camera, said once)
+                    self._failed(RuntimeError(f"the camera renderer did not start: {exc}"))
+                    return None
+            return self._cam
+
+    def _failed(self, exc: RuntimeError) -> None:
+        self._error = exc
+        log.warning("no camera view: %s", exc)
+
+    def page(self) -> np.ndarray | None:
+        cam = self._process()
+        if cam is None:
+            return None
+        try:
+            return cam()
         except RuntimeError as exc:
-            holder["error"] = exc
-            log.warning("no camera view: %s", exc)
+            self._failed(exc)
             return None
 
-    def close() -> None:
-        cam = holder.pop("cam", None)
+    def rgbd(self, camera: str) -> Any:
+        """(rgb, depth m, CameraIntrinsics, CameraPose in frame {0}) of `camera` now, as the assist's
+        perception takes it (assist/fruit.py RGBD), or None (starting, closed, failed)."""
+        cam = self._process()
+        if cam is None:
+            return None
+        try:
+            got = cam.rgbd(camera)
+        except RuntimeError as exc:
+            self._failed(exc)
+            return None
+        if got is None:
+            return None
+        from palmpick.perception.geometry import CameraIntrinsics, CameraPose
+
+        rgb, depth, pos, mat, fovy = got
+        h, w = rgb.shape[:2]
+        return rgb, depth, CameraIntrinsics.from_fovy(fovy, w, h), CameraPose.from_mujoco(pos, mat)
+
+    def camera(self, name: str) -> Callable[[], Any]:
+        return lambda: self.rgbd(name)
+
+    @property
+    def renders(self) -> int:
+        """Frames rendered so far, the page's and the assist's."""
+        cam = self._cam
+        return 0 if cam is None else cam.renders + cam.rgbd_renders
+
+    def close(self) -> None:
+        with self._guard:
+            self._closed = True
+            cam, self._cam = self._cam, None
         if cam is not None:
             cam.close()
 
-    return render, close
+
+def sim_camera(robot: SimRobot, lock: threading.RLock, size: tuple[int, int] = (240, 320), feed=None):
+    """(render, close) of the simulator's gripper camera for the page (SimFeed.page): rendered in a process
+    of its own, shared with the assist's perception when `feed` is the session's. render() is None while
+    that process starts."""
+    feed = feed if feed is not None else SimFeed(robot, lock, size)
+    return feed.page, feed.close
+
+
+# the assist's cameras on a simulated arm: the fixed "operator" camera sees the tree (it stands for an
+# RGB-D camera on the platform), the gripper's gives the close-ups (assist/fruit.py, mission/fruit_cameras.py)
+SIM_ASSIST_NOTE = "perception on the simulator's tree and gripper cameras"
+NO_FRUIT_SOURCE = (
+    "no fruit source: this robot gives the assist no RGB-D camera placed in frame {0} "
+    "(a real arm's USB camera has neither depth nor a calibrated pose); snap and auto change nothing"
+)
+
+
+def assist_cameras(feed: SimFeed | None) -> tuple[Any, Any, str]:
+    """(tree camera, gripper camera, note) for the picking assist: the simulator's two, or none and why."""
+    if feed is None:
+        return None, None, NO_FRUIT_SOURCE
+    return feed.camera("operator"), feed.camera("gripper_cam"), SIM_ASSIST_NOTE
 
 
 def sim_camera_geometry(robot: SimRobot, lock: threading.RLock) -> Callable[[int, int], Any]:
@@ -157,17 +234,20 @@ class SharedCamera:
             cam.close()
 
 
-def view_of(opened: OpenedRobot, lock: threading.RLock, camera: SharedCamera) -> RobotView:
-    """The page's view of an opened robot (palmpick.robots.spec.OpenedRobot)."""
+def view_of(
+    opened: OpenedRobot, lock: threading.RLock, camera: SharedCamera, feed: SimFeed | None = None
+) -> RobotView:
+    """The page's view of an opened robot (palmpick.robots.spec.OpenedRobot); `feed`: the simulator's
+    cameras when the session shares them with the assist (else the view makes its own)."""
     robot, scene = opened.robot, opened.scene
     name = robot.capabilities.name
     if scene is None:  # a real arm: its camera is a USB camera, if there is one
-        return RobotView(name, str(opened.spec), **camera.fields())
+        return RobotView(name, str(opened.spec), **camera.fields(), no_fruit_source=NO_FRUIT_SOURCE)
     from palmpick.robots.sim.robot import SimRobot  # a scene is the simulator's: its robot is the sim
 
     assert isinstance(robot, SimRobot)
     if camera.spec in ("auto", "sim"):
-        render, close = sim_camera(robot, lock)
+        render, close = sim_camera(robot, lock, feed=feed)
         cam = {
             "camera": render,
             "camera_close": close,

@@ -634,7 +634,14 @@ class OperatorInterface:
         robot = self.extras.robot
         _show(
             self.status_md,
-            status_bar(view, robot.name, robot.connected, self.extras.hand_name, time.monotonic()),
+            status_bar(
+                view,
+                robot.name,
+                robot.connected,
+                self.extras.hand_name,
+                time.monotonic(),
+                robot.no_fruit_source,
+            ),
         )
         state, command, target = (
             view.event("joints/state", JointsState),
@@ -650,7 +657,7 @@ class OperatorInterface:
         if mode is not None and mode.collaborative != self.collab.value:
             self.collab.value = mode.collaborative
         assist = view.event("assist", AssistState)
-        self.assist.follow(assist, robot.connected)
+        self.assist.follow(assist, robot.connected, robot.no_fruit_source or None)
         meant = assist if robot.connected else None  # a robot that is gone has no fruit to mean
         self.assist_overlay.update(meant)  # (the camera's frames; the 3D highlight goes with the 3D view)
 

@@ -69,9 +69,10 @@ def link_health(view: View, now: float) -> str:
     return out
 
 
-def assist_line(state: AssistState | None) -> str:
+def assist_line(state: AssistState | None, no_source: str | None = None) -> str:
     """The assist in words: its mode, the fruit it takes as meant with the intent's confidence, the
-    approach it finishes once confirmed, or a cancel with its reason."""
+    approach it finishes once confirmed, or a cancel with its reason. `no_source`: why the robot gives
+    the assist no fruit (a real arm without an RGB-D camera), said in place of "no fruit meant"."""
     if state is None:
         return "**Assist**: —"
     fruit = f"fruit {state.fruit}" if state.fruit is not None else "a fruit"
@@ -84,10 +85,14 @@ def assist_line(state: AssistState | None) -> str:
     if state.mode == "off":
         return "**Assist**: off"
     level = f", level {state.level:.2f}" if state.mode == "snap" else ""
+    if no_source:
+        return f"**Assist**: {state.mode}{level}: {no_source}"
     return f"**Assist**: {state.mode}{level}: no fruit meant"
 
 
-def status_bar(view: View, robot_name: str, connected: bool, hand_name: str, now: float) -> str:
+def status_bar(
+    view: View, robot_name: str, connected: bool, hand_name: str, now: float, no_fruit_source: str = ""
+) -> str:
     state = view.event("joints/state", JointsState)
     phase = state.pick_phase if state is not None else None
     mode = view.event("mode", ModeChange)
@@ -104,6 +109,6 @@ def status_bar(view: View, robot_name: str, connected: bool, hand_name: str, now
             _mode(mode),
         ]
     if connected:
-        lines.append(assist_line(view.event("assist", AssistState)))
+        lines.append(assist_line(view.event("assist", AssistState), no_fruit_source or None))
     lines.append(f"**Hand**: {hand_name}, {view.hand_rate_hz:.0f} frames/s")
     return "  \n".join(lines)

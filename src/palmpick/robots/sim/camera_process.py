@@ -1,5 +1,7 @@
-"""A simulated arm's camera rendered in a process of its own: the page's gripper camera (hmi/robot_view.py)
-and the remote operator's view (commands/robot_station.py).
+"""A simulated arm's camera rendered in a process of its own: the page's gripper camera (hmi/robot_view.py),
+the remote operator's view (commands/robot_station.py), and, between the page's frames, the RGB-D frames
+the live session's picking assist perceives the fruit in (`CameraProcess.rgbd`: any camera of the model,
+with its depth and pose; docs/assist.md "In the console").
 
 A real arm gives a USB camera instead (palmpick.camera). MuJoCo needs an OpenGL context: headless hosts use
 EGL (MUJOCO_GL=egl). Software rendering takes 60-100 ms a frame on a laptop without a GPU and holds the
@@ -20,6 +22,9 @@ import threading
 import numpy as np
 
 log = logging.getLogger(__name__)
+
+# (rgb H x W x 3 uint8, depth H x W float32 m, cam_xpos, cam_xmat 3 x 3, fovy degrees)
+RGBDFrame = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]
 
 # Joint positions (rad, m) within this of the last rendered ones give the same picture: 1e-5 rad turns the
 # gripper camera's view (fovy 70 degrees over 240 px, robots/sim/mjcf.py) by 0.002 px, and 1e-5 m moves a
@@ -43,17 +48,37 @@ def _render_worker(xml: str, size: tuple[int, int], camera: str, conn) -> None:
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     renderer = mujoco.Renderer(model, size[0], size[1])
+
+    def picture(name: str) -> np.ndarray:  # RGB uint8, or depth float32 m with depth rendering on
+        renderer.update_scene(data, name)
+        for flag in off:  # (update_scene resets the flags to the model's)
+            renderer.scene.flags[flag] = False
+        return renderer.render()
+
     conn.send_bytes(b"ready")
     while True:
         q = conn.recv()
         if q is None:
             break
+        if isinstance(q, tuple):  # (qpos, camera name): RGB-D and the camera's pose (CameraProcess.rgbd)
+            q, name = q
+            data.qpos[:] = q
+            mujoco.mj_forward(model, data)
+            rgb = np.ascontiguousarray(picture(name), dtype=np.uint8)
+            renderer.enable_depth_rendering()
+            try:
+                depth = np.ascontiguousarray(picture(name), dtype=np.float32)
+            finally:
+                renderer.disable_depth_rendering()
+            cid = model.camera(name).id
+            tail = np.concatenate(
+                [data.cam_xpos[cid], data.cam_xmat[cid], [float(model.cam_fovy[cid])]]
+            ).astype(np.float64)
+            conn.send_bytes(rgb.tobytes() + depth.tobytes() + tail.tobytes())
+            continue
         data.qpos[:] = q
         mujoco.mj_forward(model, data)
-        renderer.update_scene(data, camera)
-        for flag in off:  # (update_scene resets the flags to the model's)
-            renderer.scene.flags[flag] = False
-        conn.send_bytes(np.ascontiguousarray(renderer.render(), dtype=np.uint8).tobytes())
+        conn.send_bytes(np.ascontiguousarray(picture(camera), dtype=np.uint8).tobytes())
     renderer.close()
 
 
@@ -83,8 +108,14 @@ class CameraProcess:
         )
         self._proc.start()
         self._ready = False
+        self.name = name
         self._last: tuple[np.ndarray, np.ndarray] | None = None  # (joint positions, the frame of them)
+        # the page's camera thread and the assist's perception thread share the one renderer: a request
+        # and its answer go through the pipe together
+        self._pipe = threading.Lock()
+        self._last_rgbd: dict[str, tuple[np.ndarray, RGBDFrame]] = {}
         self.renders = 0
+        self.rgbd_renders = 0
 
     def _started(self) -> bool:
         """Whether the renderer process has said it is ready (it takes seconds to import); its death is an error."""
@@ -101,22 +132,54 @@ class CameraProcess:
     def __call__(self) -> np.ndarray | None:
         """A frame, or None while the renderer process is still starting (imports take seconds). While the
         state has not changed it is the very array it returned last (the caller sends nothing new)."""
-        if not self._started():
-            return None
-        with self.lock:  # the physics steps in another thread
-            q = self.robot.data.qpos.copy()
-        last = self._last
-        if last is not None and np.allclose(q, last[0], rtol=0.0, atol=STILL):
-            return last[1]  # the same state: the same picture (the page sends nothing for it)
-        self._conn.send(q)
-        self.renders += 1
+        with self._pipe:
+            if not self._started():
+                return None
+            with self.lock:  # the physics steps in another thread
+                q = self.robot.data.qpos.copy()
+            last = self._last
+            if last is not None and np.allclose(q, last[0], rtol=0.0, atol=STILL):
+                return last[1]  # the same state: the same picture (the page sends nothing for it)
+            self._conn.send(q)
+            self.renders += 1
+            raw = self._answer()
+            h, w = self.size
+            img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
+            self._last = (q, img)
+            return img
+
+    def _answer(self) -> bytes:
         if not self._conn.poll(self.timeout_s):
             raise RuntimeError(f"the camera renderer did not answer within {self.timeout_s} s")
-        raw = self._conn.recv_bytes()
+        return self._conn.recv_bytes()
+
+    def rgbd(self, camera: str) -> RGBDFrame | None:
+        """(rgb H x W x 3, depth H x W metres, cam_xpos, cam_xmat 3 x 3, fovy_deg) of `camera` in the
+        state now, rendered by this process's renderer between the page's frames (the assist's perception:
+        palmpick.perception); None while the process starts. A state within STILL of the last one `camera`
+        was rendered in gives the same frame again (a still arm and still fruit: the same picture); a frame
+        of the page's own camera is the page's next frame too, so that camera is not rendered twice."""
+        with self._pipe:
+            if not self._started():
+                return None
+            with self.lock:
+                q = self.robot.data.qpos.copy()
+            last = self._last_rgbd.get(camera)
+            if last is not None and np.allclose(q, last[0], rtol=0.0, atol=STILL):
+                return last[1]
+            self._conn.send((q, camera))
+            self.rgbd_renders += 1
+            raw = self._answer()
         h, w = self.size
-        img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 3)
-        self._last = (q, img)
-        return img
+        n_rgb, n_depth = h * w * 3, h * w * 4
+        rgb = np.frombuffer(raw, dtype=np.uint8, count=n_rgb).reshape(h, w, 3)
+        depth = np.frombuffer(raw, dtype=np.float32, count=h * w, offset=n_rgb).reshape(h, w)
+        tail = np.frombuffer(raw, dtype=np.float64, offset=n_rgb + n_depth)
+        frame = (rgb, depth, tail[:3].copy(), tail[3:12].reshape(3, 3).copy(), float(tail[12]))
+        self._last_rgbd[camera] = (q, frame)
+        if camera == self.name:
+            self._last = (q, rgb)  # the page's camera in this very state: its next frame is this one
+        return frame
 
     def close(self) -> None:
         if self._proc.is_alive():

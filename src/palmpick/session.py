@@ -208,6 +208,11 @@ class LiveFruit:
             self._seen, self._near, self._close = [], None, None
             self._cv.notify_all()
 
+    def tracked(self) -> list[SeenFruit]:
+        """What the last look found (the tracker's confirmed fruit), as the assist is offered it."""
+        with self._cv:
+            return list(self._seen)
+
     # -- FruitSource: called by the assist in the loop's frame -----------------------------------------
     def fruit(self, t_s: float) -> list[SeenFruit]:
         with self._cv:

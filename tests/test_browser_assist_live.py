@@ -83,6 +83,11 @@ def _tracked(live) -> list:
     return [] if fruit is None or live.loop.assist is None else fruit.tracked()
 
 
+def _looks(live) -> int:
+    fruit = getattr(live, "fruit", None)
+    return 0 if fruit is None else fruit.looks
+
+
 def test_the_real_assist_means_the_fruit_the_hand_heads_for_and_cancels_when_it_leaves() -> None:
     cfg = load_config()
     live = start_live(cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=10.0), None, fruits=3)
@@ -104,7 +109,7 @@ def _scenario(browser, live, cfg) -> None:
     assert until(lambda: live.loop.tracking, 60)
     page.get_by_role("button", name="EMERGENCY STOP").wait_for(timeout=90_000)
     assert until(lambda: "Assist: off" in _text(page), 60), _text(page)
-    assert live.fruit is not None and live.fruit.looks == 0  # mode off: the assist has looked at nothing
+    assert _looks(live) == 0  # mode off: the assist's perception has looked at nothing
     print(f"the page is up {time.monotonic() - t0:.1f} s")
 
     # assist = snap, from the page's own dropdown
@@ -191,7 +196,7 @@ def _scenario(browser, live, cfg) -> None:
         return share if share is not None and share >= 0.75 else None
 
     lit = until(ringed, 20)
-    assert lit is not None, (events.last(), ring_share(meant.fruit_m))
+    assert lit is not None, (events.since(n), ring_share(meant.fruit_m), live.fruit.tracked())
     print(f"ring points yellow in the page: {lit:.0%}; {time.monotonic() - t0:.1f} s")
 
     # the hand moves away: the assist's own cancel, its reason in the page, the highlight gone

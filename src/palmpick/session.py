@@ -42,6 +42,9 @@ if TYPE_CHECKING:
 
 Wait = Callable[[float], None]
 log = logging.getLogger(__name__)
+# LiveFruit: no look for this long (the renderer's own answer timeout, robots/sim/camera_process.py): what
+# the last one saw is no longer offered
+LOOK_STALE_S = 5.0
 
 
 class LineRobot(Protocol):
@@ -184,6 +187,7 @@ class LiveFruit:
         self._inner: CameraFruit | None = None
         self._generation = 0  # use() counts up: a look begun on the old robot's cameras is dropped
         self._seen: list[SeenFruit] = []
+        self._look_t = -np.inf  # the loop's time of the last look
         self._asked_wall = -np.inf  # when the loop last asked (monotonic)
         self._asked_t = 0.0  # the loop's clock then
         self._near: tuple[np.ndarray, float] | None = None  # a close-up asked for: (near, monotonic)
@@ -206,6 +210,7 @@ class LiveFruit:
             self._inner = None  # built in the thread on the next question: ids start again
             self._generation += 1
             self._seen, self._near, self._close = [], None, None
+            self._look_t = -np.inf
             self._cv.notify_all()
 
     def tracked(self) -> list[SeenFruit]:
@@ -229,8 +234,12 @@ class LiveFruit:
                     "the picking assist sees the fruit: %s, at %g Hz", self.note, self.cfg.assist.scene_hz
                 )
             self._cv.notify_all()
-            within = self.cfg.assist.seen_within_s
-            return [f for f in self._seen if t_s - f.seen_s <= within]
+            # "unseen for seen_within_s" is the looks' verdict (CameraFruit filters at each look's time): a
+            # look that comes late (the renderer runs niced, under the arm's control and the page) drops
+            # nothing it saw; looks stopped altogether (a renderer that hangs) offer nothing
+            if t_s - self._look_t > LOOK_STALE_S:
+                return []
+            return list(self._seen)
 
     def close_up(self, t_s: float, near_m: np.ndarray) -> np.ndarray | None:
         """The newest close-up the thread made for the fruit near `near_m` (each one given once), asking
@@ -294,7 +303,7 @@ class LiveFruit:
                     next_look = now + 1.0 / a.scene_hz
                     with self._cv:
                         if gen == self._generation:
-                            self._seen = seen
+                            self._seen, self._look_t = seen, t
                         self.looks += 1
             self.cpu_s += time.thread_time() - cpu0
             with self._cv:

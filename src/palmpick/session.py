@@ -193,6 +193,7 @@ class LiveFruit:
         self._near: tuple[np.ndarray, float] | None = None  # a close-up asked for: (near, monotonic)
         self._close: tuple[np.ndarray, float, bool] | None = None  # its answer: (position, monotonic, given)
         self._thread: threading.Thread | None = None
+        self._sleeping = False
         self._closed = False
         self._warned = ""
         self.looks = 0  # tree-camera perception runs (the live session's cost: docs/assist.md)
@@ -212,6 +213,23 @@ class LiveFruit:
             self._seen, self._near, self._close = [], None, None
             self._look_t = -np.inf
             self._cv.notify_all()
+        if scene is None and gripper is None:
+            log.info("the picking assist on this robot: %s", note)
+
+    @property
+    def idle(self) -> bool:
+        """Whether nothing runs: no thread yet, or it sleeps until the loop asks again."""
+        return self._thread is None or self._sleeping
+
+    def on_event(self, topic: str, _t_us: int, payload: object) -> None:
+        """A bus listener: an assist mode set while this robot gives no fruit is said in the log at once
+        (the page says it in its Assist line)."""
+        mode = getattr(payload, "mode", "off")
+        if topic == "assist" and mode != "off" and not self.has_cameras:
+            with self._cv:
+                said, self._warned = self._warned, self.note
+            if said != self.note:
+                log.warning("the picking assist (%s) has no fruit: %s", mode, self.note)
 
     def tracked(self) -> list[SeenFruit]:
         """What the last look found (the tracker's confirmed fruit), as the assist is offered it."""
@@ -226,6 +244,7 @@ class LiveFruit:
                     self._warned = self.note
                     log.warning("the picking assist has no fruit: %s", self.note)
                 return []
+            self._warned = ""  # (a robot without cameras later is said again)
             self._asked_wall, self._asked_t = time.monotonic(), t_s
             if self._thread is None and not self._closed:
                 self._thread = threading.Thread(target=self._run, name="palmpick-assist-fruit", daemon=True)
@@ -277,7 +296,9 @@ class LiveFruit:
                 while not self._closed and (
                     not self.has_cameras or time.monotonic() - self._asked_wall > self.idle_s
                 ):
+                    self._sleeping = True
                     self._cv.wait()  # the mode is off, or no robot: nothing runs
+                self._sleeping = False
                 if self._closed:
                     return
                 if self._inner is None:

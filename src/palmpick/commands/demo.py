@@ -259,14 +259,25 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
     """The browser interface on the mission's loop, or say plainly why there is none."""
     try:
         from palmpick.hmi.live import LockedControl
-        from palmpick.hmi.robot_view import RobotView, keepout_of, locked, scene_fields, sim_camera
+        from palmpick.hmi.robot_view import (
+            RobotView,
+            SimFeed,
+            assist_cameras,
+            keepout_of,
+            locked,
+            scene_fields,
+            sim_camera,
+            sim_camera_geometry,
+        )
         from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
     except ImportError as exc:
         print(
             f"palmpick demo: no browser interface in this build ({exc}); console output only", file=sys.stderr
         )
         return None
-    render, close = sim_camera(mission.sim, lock)
+    # one renderer process for the page's camera and the assist's perception (hmi/robot_view.py SimFeed)
+    feed = SimFeed(mission.sim, lock)
+    render, close = sim_camera(mission.sim, lock, feed=feed)
     robot = RobotView(
         name=mission.sim.capabilities.name,
         spec="sim",  # the demo runs its own simulated mission: `palmpick serve` can switch robots
@@ -274,7 +285,14 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
         camera=render,
         camera_close=close,
         fruit_positions=locked(mission.sim.fruit_positions, lock),  # picked fruit move in the 3D view
+        camera_geometry=sim_camera_geometry(mission.sim, lock),  # the meant fruit's ring in the picture
     )
+    if mission.loop.assist is None:
+        # started with the assist off: the page's Settings -> Assist still turns it on, the fruit seen by
+        # perception on the simulator's cameras in the interface's renderer, only while a mode is set
+        from palmpick.session import live_assist
+
+        live_assist(mission.loop).use(*assist_cameras(feed))
     extras = Extras(robot=robot, hand_name="synthetic", keepout=keepout_of(cfg))
     ui = OperatorInterface(
         LockedControl(mission.loop, lock), mission.loop.bus, cfg, ServeOptions(port=args.port), extras

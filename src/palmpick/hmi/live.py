@@ -380,6 +380,9 @@ def start_live(
         fruit=fruit,
     )
     loop, recorder = session.loop, session.recorder
+    loop.bus.subscribe(
+        fruit.on_event
+    )  # an assist mode set on a robot without a fruit source: the log says so
     # every raw frame goes on the bus as "hand/frame": the page's hand monitor and the recording use it
     source_for_loop: Iterable[HandFrame] = RecordedSource(source, loop.bus.publish)
     live = LiveSession(

@@ -1,0 +1,110 @@
+"""The picking assist in `palmpick serve`'s live session (session.py LiveFruit, hmi/live.py) without a page:
+with the assist off its perception never runs, whatever the hand does; set to snap it tracks the simulated
+tree's fruit through the simulator's rendered tree camera (the tracks lie on the scene's fruit, which only
+checks them) and stops again once set back to off; a robot with no RGB-D camera (the lower computer on
+the firmware emulator's pty) says in the page and the log why the assist has no fruit. Every wait is for a
+state of the loop or the assist, never a sleep; the frames counted are the loop's own "target" events."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import numpy as np
+
+from palmpick.hmi.live import start_live
+from palmpick.hmi.robot_view import NO_FRUIT_SOURCE
+from palmpick.hmi.server import ServeOptions
+from palmpick.mission.inverse_mapping import palm_for_target
+from tests._wait import until
+from tests.lower_fixtures import emulator, quick_cfg  # noqa: F401
+
+FRAMES = 60  # the loop's frames watched for a look that must not come (~1 s of the dragged hand's 60 Hz)
+ON_FRUIT_M = 0.03  # a track lies this near a fruit of the scene
+
+
+class Frames:
+    """The loop's frames that reached the IK ("target" events), counted on its bus."""
+
+    def __init__(self, bus) -> None:
+        self.n = 0
+        self._lock = threading.Lock()
+        bus.subscribe(self._on)
+
+    def _on(self, topic: str, _ts: int, _payload: object) -> None:
+        if topic == "target":
+            with self._lock:
+                self.n += 1
+
+    def more(self, k: int) -> bool:
+        start = self.n
+        return bool(until(lambda: self.n >= start + k, 30))
+
+
+def _sway(live, cfg, frames: Frames) -> None:
+    """The dragged hand moves about (the assist would have something to mean) for FRAMES frames."""
+    hand = live.interface.extras.dragged_hand
+    for i, target in enumerate(np.linspace([-0.05, 0.28, 0.05], [0.08, 0.33, 0.1], 6)):
+        hand.set_palm(tuple(palm_for_target(target, cfg.mapping)))
+        assert frames.more(FRAMES // 6), f"the loop ran no frames ({i})"
+
+
+def test_off_runs_nothing_snap_tracks_the_tree_and_off_again_stops(quick_cfg) -> None:  # noqa: F811
+    cfg = quick_cfg
+    # no page camera (camera_hz 0): every render counted is the assist's
+    live = start_live(cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=0.0), None, fruits=3)
+    frames = Frames(live.loop.bus)
+    fruit, feed = live.fruit, live._feed  # noqa: SLF001
+    try:
+        assert fruit is not None and feed is not None and fruit.has_cameras
+        live.interface.control.set_mode("ready")
+        assert until(lambda: live.loop.tracking, 60)
+        assert live.loop.assist_mode == "off"
+        _sway(live, cfg, frames)
+        assert fruit.idle and fruit.looks == 0 and feed.renders == 0, (fruit.looks, feed.renders)
+
+        live.interface.control.set_setting("assist", "snap")
+        tracks = until(lambda: fruit.tracked(), 60)
+        assert tracks, f"snap: no fruit tracked after {fruit.looks} looks"
+        truth = live.robot.fruit_positions()
+        for t in tracks:
+            off = min(float(np.linalg.norm(t.position_m - p)) for p in truth)
+            assert off < ON_FRUIT_M, (t, truth)
+        looked, rendered = fruit.looks, feed.renders
+        print(f"snap: {len(tracks)} of {len(truth)} fruit tracked, {looked} looks, {rendered} renders")
+        assert looked >= 3 and rendered >= 1  # three looks confirm a track (perception/tracker.py)
+
+        live.interface.control.set_setting("assist", "off")
+        assert until(lambda: fruit.idle, 20), "the assist's perception still runs with the mode off"
+        looked, rendered = fruit.looks, feed.renders
+        _sway(live, cfg, frames)
+        assert (fruit.looks, feed.renders) == (looked, rendered)
+        assert fruit.idle
+    finally:
+        live.close(park=False)
+    assert live.error is None
+
+
+def test_a_robot_without_a_camera_says_why_the_assist_has_no_fruit(emulator, quick_cfg, caplog) -> None:  # noqa: F811
+    live = start_live(quick_cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=0.0), None, fruits=2)
+    ui = live.interface
+    try:
+        assert live.fruit is not None and live.fruit.has_cameras
+        assert live.connect(emulator.port, 1_000_000).startswith("connected: lower computer")
+        assert not live.fruit.has_cameras and live.fruit.note == NO_FRUIT_SOURCE
+        assert until(lambda: ui.extras.robot.name.startswith("lower computer"), 20)
+        assert ui.extras.robot.no_fruit_source == NO_FRUIT_SOURCE
+        with caplog.at_level(logging.WARNING, logger="palmpick.session"):
+            ui.control.set_setting("assist", "snap")
+            assert until(lambda: NO_FRUIT_SOURCE in caplog.text, 10), caplog.text
+        line = f"**Assist**: snap, level 0.50: {NO_FRUIT_SOURCE}"
+        assert until(lambda: ui.assist.phase_md.content == line, 20), ui.assist.phase_md.content
+        assert until(lambda: line in ui.status_md.content, 20), ui.status_md.content
+        # back on the simulator the assist has its cameras again, and the page no note
+        assert live.connect("sim").startswith("connected: sim")
+        assert live.fruit.has_cameras and live.fruit.note != NO_FRUIT_SOURCE
+        plain = "**Assist**: snap, level 0.50: no fruit meant"
+        assert until(lambda: ui.assist.phase_md.content == plain, 20), ui.assist.phase_md.content
+    finally:
+        live.close(park=False)
+    assert live.error is None

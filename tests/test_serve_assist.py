@@ -2,16 +2,19 @@
 with the assist off its perception never runs, whatever the hand does; set to snap it tracks the simulated
 tree's fruit through the simulator's rendered tree camera (the tracks lie on the scene's fruit, which only
 checks them) and stops again once set back to off; a robot with no RGB-D camera (the lower computer on
-the firmware emulator's pty) says in the page and the log why the assist has no fruit. Every wait is for a
+the firmware emulator's pty) says in the page and the log why the assist has no fruit. The interactive
+`palmpick demo`, its mission started with the assist off, gets the same live assist from its page. Every wait is for a
 state of the loop or the assist, never a sleep; the frames counted are the loop's own "target" events."""
 
 from __future__ import annotations
 
+import argparse
 import logging
 import threading
 
 import numpy as np
 
+from palmpick.config import load_config
 from palmpick.hmi.live import start_live
 from palmpick.hmi.robot_view import NO_FRUIT_SOURCE
 from palmpick.hmi.server import ServeOptions
@@ -108,3 +111,36 @@ def test_a_robot_without_a_camera_says_why_the_assist_has_no_fruit(emulator, qui
     finally:
         live.close(park=False)
     assert live.error is None
+
+
+def test_the_demo_page_turns_the_real_assist_on_for_a_mission_started_off() -> None:
+    from palmpick.assist import PickAssist
+    from palmpick.commands import demo
+    from palmpick.mission.harvest import Mission
+    from palmpick.session import LiveFruit
+
+    cfg = load_config()
+    lock = threading.RLock()
+    # the interactive demo: the wall clock's pace, the human-like operator, the assist off at the start
+    mission = Mission(cfg, 1, 4, realtime=True, lock=lock, operator="human", assist="off")
+    ui = demo._open_interface(argparse.Namespace(port=0, json=True), cfg, mission, lock)  # noqa: SLF001
+    assert ui is not None
+    try:
+        assist = mission.loop.assist
+        assert isinstance(assist, PickAssist) and isinstance(assist.source, LiveFruit)
+        fruit = assist.source
+        assert fruit.has_cameras and fruit.idle and fruit.looks == 0
+        ui.control.set_setting("assist", "snap")  # the page's Settings -> Assist
+        report = mission.run()
+    finally:
+        ui.close()
+    fruit.close()
+    truth = np.asarray(mission.scene.fruits[0].position_m)
+    on = [fid for _, fid, p in assist.highlighted if np.linalg.norm(p - truth) < ON_FRUIT_M]
+    print(
+        f"demo: {fruit.looks} looks, highlighted {[(i, np.round(p, 3).tolist()) for _, i, p in assist.highlighted]}"
+        f", fruit at {np.round(truth, 3).tolist()}"
+    )
+    assert fruit.looks >= 3 and on, (fruit.looks, assist.highlighted)
+    assert report.assist == "snap"  # the loop's mode as the mission started: the page's
+    assert report.per_fruit[0].in_basket and report.violations["commands"] == 0

@@ -83,6 +83,16 @@ def _tracked(live) -> list:
     return [] if fruit is None or live.loop.assist is None else fruit.tracked()
 
 
+def farthest_tracked(live, tracks: list) -> tuple:
+    """(track, the scene's fruit it lies on) of the tracked fruit farthest from the base (the longest reach
+    along its ray); each track must lie on a fruit of the tree (perception, not the truth, made it)."""
+    truth = live.robot.fruit_positions()
+    on = [(t, min(truth, key=lambda p, t=t: float(np.linalg.norm(t.position_m - p)))) for t in tracks]
+    for t, p in on:
+        assert np.linalg.norm(t.position_m - p) < SAME_FRUIT_M, (t, truth)
+    return max(on, key=lambda tp: math.hypot(tp[1][0], tp[1][1]))
+
+
 def _looks(live) -> int:
     fruit = getattr(live, "fruit", None)
     return 0 if fruit is None else fruit.looks
@@ -128,12 +138,7 @@ def _scenario(browser, live, cfg) -> None:
     # the assist's perception on the tree camera tracks the fruit it sees (three looks at scene_hz)
     tracks = until(lambda: _tracked(live), 60)
     assert tracks, "the live session's assist sees no fruit: it has no fruit source"
-    truth = live.robot.fruit_positions()
-    # each track is a fruit of the tree (perception, not the truth, made it): the one each lies on
-    on = [(t, min(truth, key=lambda p, t=t: float(np.linalg.norm(t.position_m - p)))) for t in tracks]
-    for t, p in on:
-        assert np.linalg.norm(t.position_m - p) < SAME_FRUIT_M, (t, truth)
-    track, fruit_m = max(on, key=lambda tp: math.hypot(tp[1][0], tp[1][1]))
+    track, fruit_m = farthest_tracked(live, tracks)
     print(
         f"tracked {[(t.id, np.round(t.position_m, 3).tolist()) for t in tracks]} after "
         f"{live.fruit.looks} looks, {time.monotonic() - t0:.1f} s; the hand goes for {np.round(fruit_m, 3)}"

@@ -2,7 +2,9 @@
 with the assist off its perception never runs, whatever the hand does; set to snap it tracks the simulated
 tree's fruit through the simulator's rendered tree camera (the tracks lie on the scene's fruit, which only
 checks them) and stops again once set back to off; a robot with no RGB-D camera (the lower computer on
-the firmware emulator's pty) says in the page and the log why the assist has no fruit. The interactive
+the firmware emulator's pty) says in the page and the log why the assist has no fruit; in auto, the fruit
+the hand heads for, confirmed with the double tap, is approached (the gripper camera's close-ups) and picked
+into the basket. The interactive
 `palmpick demo`, its mission started with the assist off, gets the same live assist from its page. Every wait is for a
 state of the loop or the assist, never a sleep; the frames counted are the loop's own "target" events."""
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import threading
 
 import numpy as np
@@ -21,6 +24,7 @@ from palmpick.hmi.server import ServeOptions
 from palmpick.mission.inverse_mapping import palm_for_target
 from tests._wait import until
 from tests.lower_fixtures import emulator, quick_cfg  # noqa: F401
+from tests.test_browser_assist_live import END_M, START_M, AssistEvents, _reach, farthest_tracked
 
 FRAMES = 60  # the loop's frames watched for a look that must not come (~1 s of the dragged hand's 60 Hz)
 ON_FRUIT_M = 0.03  # a track lies this near a fruit of the scene
@@ -125,6 +129,8 @@ def test_the_demo_page_turns_the_real_assist_on_for_a_mission_started_off() -> N
     mission = Mission(cfg, 1, 4, realtime=True, lock=lock, operator="human", assist="off")
     ui = demo._open_interface(argparse.Namespace(port=0, json=True), cfg, mission, lock)  # noqa: SLF001
     assert ui is not None
+    # the page's camera as an open page shows it: its renderer (the assist's too) up before the mission
+    assert until(lambda: ui.extras.robot.camera() is not None, 60), "the interface's camera never started"
     try:
         assist = mission.loop.assist
         assert isinstance(assist, PickAssist) and isinstance(assist.source, LiveFruit)
@@ -144,3 +150,44 @@ def test_the_demo_page_turns_the_real_assist_on_for_a_mission_started_off() -> N
     assert fruit.looks >= 3 and on, (fruit.looks, assist.highlighted)
     assert report.assist == "snap"  # the loop's mode as the mission started: the page's
     assert report.per_fruit[0].in_basket and report.violations["commands"] == 0
+
+
+def test_auto_picks_the_fruit_the_hand_heads_for_once_the_double_tap_confirms_it() -> None:
+    from palmpick.control.payloads import PickFinished
+
+    cfg = load_config()
+    live = start_live(cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=0.0), None, fruits=3)
+    events = AssistEvents(live.loop.bus)
+    picks: list[PickFinished] = []
+    live.loop.bus.subscribe(lambda topic, _ts, p: picks.append(p) if isinstance(p, PickFinished) else None)
+    hand = live.interface.extras.dragged_hand
+    try:
+        live.interface.control.set_mode("ready")
+        assert until(lambda: live.loop.tracking, 60)
+        live.interface.control.set_setting("assist", "auto")
+        tracks = until(lambda: live.fruit.tracked(), 60)
+        assert tracks, "auto: no fruit tracked"
+        _, fruit_m = farthest_tracked(live, tracks)  # as the browser test goes for it
+        k = int(np.argmin(np.linalg.norm(live.robot.fruit_positions() - fruit_m, axis=1)))
+        r = math.hypot(fruit_m[0], fruit_m[1])
+        u = np.array([fruit_m[0], fruit_m[1], 0.0]) / r
+        start = fruit_m - min(START_M, r - cfg.mapping.r_near_m - 0.01) * u
+        hand.set_palm(tuple(palm_for_target(start, cfg.mapping)))
+        assert until(lambda: np.linalg.norm(live.loop.latest["target"].target_m - start) < 0.03, 20)
+        n = len(events.states)
+        _reach(live, cfg, start, fruit_m - END_M * u)
+        meant = until(lambda: events.first(n, "intent"), 20)
+        assert meant is not None and meant.fruit_m is not None, events.since(n)
+        assert np.linalg.norm(np.subtract(meant.fruit_m, fruit_m)) < ON_FRUIT_M, (meant, fruit_m)
+        assert hand.double_tap()
+        confirmed = until(lambda: events.first(n, "confirmed"), 20)
+        assert confirmed is not None and confirmed.fruit == meant.fruit, events.since(n)
+        done = until(lambda: next((p for p in picks if p.result == "done"), None), 60)
+        assert done is not None and done.fruit_held, picks
+        assert until(lambda: live.robot.in_basket()[k], 30), live.robot.fruit_positions()[k]
+        print(f"auto: fruit {meant.fruit} picked, {live.fruit.close_ups} close-ups, {live.fruit.looks} looks")
+        assert live.fruit.close_ups >= 1  # the gripper camera's servo in the last centimetres
+        assert live.loop.stats.limit_violations == 0
+    finally:
+        live.close(park=False)
+    assert live.error is None

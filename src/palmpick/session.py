@@ -194,6 +194,8 @@ class LiveFruit:
         self._close: tuple[np.ndarray, float, bool] | None = None  # its answer: (position, monotonic, given)
         self._thread: threading.Thread | None = None
         self._sleeping = False
+        # a close-up asked for (or made) within two of the gripper camera's periods is current
+        self._close_window_s = 2.0 / cfg.assist.servo_hz
         self._closed = False
         self._warned = ""
         self.looks = 0  # tree-camera perception runs (the live session's cost: docs/assist.md)
@@ -246,13 +248,14 @@ class LiveFruit:
                 return []
             self._warned = ""  # (a robot without cameras later is said again)
             self._asked_wall, self._asked_t = time.monotonic(), t_s
+            if self._sleeping:
+                self._cv.notify_all()  # (awake, the thread keeps its own pace: no wake-up every frame)
             if self._thread is None and not self._closed:
                 self._thread = threading.Thread(target=self._run, name="palmpick-assist-fruit", daemon=True)
                 self._thread.start()
                 log.info(
                     "the picking assist sees the fruit: %s, at %g Hz", self.note, self.cfg.assist.scene_hz
                 )
-            self._cv.notify_all()
             # "unseen for seen_within_s" is the looks' verdict (CameraFruit filters at each look's time): a
             # look that comes late (the renderer runs niced, under the arm's control and the page) drops
             # nothing it saw; looks stopped altogether (a renderer that hangs) offer nothing
@@ -268,10 +271,12 @@ class LiveFruit:
                 return None
             now = time.monotonic()
             self._asked_wall, self._asked_t = now, t_s
+            new = self._near is None or now - self._near[1] > self._close_window_s
             self._near = (np.asarray(near_m, dtype=float).copy(), now)
-            self._cv.notify_all()
+            if new or self._sleeping:
+                self._cv.notify_all()  # the first close-up asked for: the thread's wait ends now
             got = self._close
-            if got is None or got[2] or now - got[1] > 2.0 / self.cfg.assist.servo_hz:
+            if got is None or got[2] or now - got[1] > self._close_window_s:
                 return None
             self._close = (got[0], got[1], True)
             return got[0].copy()
@@ -308,7 +313,7 @@ class LiveFruit:
                 near = self._near
             now = time.monotonic()
             cpu0 = time.thread_time()
-            if near is not None and now - near[1] <= 2.0 / a.servo_hz and now >= next_close:
+            if near is not None and now - near[1] <= self._close_window_s and now >= next_close:
                 n = inner.servo_frames
                 pos = inner.close_up(t, near[0])
                 if inner.servo_frames > n:  # (CameraFruit paces itself on the loop's clock too)
@@ -330,6 +335,8 @@ class LiveFruit:
             with self._cv:
                 if self._closed:
                     return
+                if self._near is not None and time.monotonic() - self._near[1] > self._close_window_s:
+                    self._near = None  # the approach is over (or cancelled): no close-ups until asked again
                 wake = next_look if self._near is None else min(next_look, next_close)
                 # (a look the loop's clock was not yet due for is tried again a little later)
                 self._cv.wait(max(min(wake - time.monotonic(), 1.0 / a.scene_hz), 0.01))

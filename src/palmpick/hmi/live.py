@@ -4,7 +4,9 @@
 `palmpick.hmi.server.serve_loop()` instead. The runner thread takes each frame of the hand source, lets the
 simulator catch up with the wall clock (a real arm runs by itself), and runs the frame through the loop.
 Every LoopControl request from the page takes the same lock, so a mode change or a stop never lands in
-the middle of a frame. The runner also publishes the measured joints ("joints/state") at `state_hz`, so
+the middle of a frame. The picking assist sees the fruit through the connected robot's cameras
+(session.py LiveFruit; on the simulator, its tree and gripper cameras rendered by the page camera's own
+renderer, robot_view.py SimFeed); a real arm has none, and the page and the log say so. The runner also publishes the measured joints ("joints/state") at `state_hz`, so
 the page and the recording see the arm between picks too.
 
 Robots and hands are named as the CLI names them (docs/architecture.md) (`--robot sim | serial:PORT | dynamixel:PORT`, `--hand

@@ -5,7 +5,8 @@ camera's picture as the page shows it, and named in the status bar; a cancel cle
 
 The assist's states are published on the live session's own bus as the assist publishes them (AssistState
 on "assist", control/payloads.py), an intent on a fruit of the simulated scene at its position there: the
-page is what is tested here, not the assist's choice of fruit. Every wait is for a state in the page or the
+page is what is tested here, not the assist's choice of fruit (the session's real assist is given no
+camera; test_browser_assist_live.py has it choose). Every wait is for a state in the page or the
 loop, never a sleep; the timeouts only guard against a hang on a loaded host.
 
 PALMPICK_SCREENSHOTS=docs/img (make screenshots) also saves docs/img/console-assist.png."""
@@ -104,6 +105,9 @@ def test_the_page_sets_the_assist_highlights_the_meant_fruit_and_clears_a_cancel
     cfg = load_config()
     # the camera at 10 frames/s: enough to see the ring come and go, and less for software WebGL to draw
     live = start_live(cfg, "sim", "dragged", ServeOptions(port=0, camera_hz=10.0), None, fruits=2)
+    # the states are the test's here: the live session's own assist is given no camera, so that it never
+    # publishes one of its own between them (tests/test_browser_assist_live.py shows the real one)
+    live.fruit.use(None, None, "the test publishes the assist's states")
     try:
         in_browser(_scenario, live, cfg)
     finally:

@@ -461,6 +461,9 @@ sys.exit(code)
         (
             ["ik", "0.0", "0.3", "0.1", "--json"],
             (
+                # one target is solved with plain floats (arm/selection.py's solve, arm/kinematics.py's
+                # scalar forms): numpy is most of an interpreter's start-up and only the batch paths need it
+                "numpy",
                 "websockets",
                 "asyncio",
                 "mujoco",

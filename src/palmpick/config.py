@@ -24,7 +24,7 @@ from palmpick.hand.config import HandConfig
 from palmpick.mapping_config import MappingConfig
 from palmpick.perception.config import PerceptionConfig
 from palmpick.remote.config import RemoteConfig
-from palmpick.signal.chain import FilterConfig
+from palmpick.signal.filter_config import FilterConfig
 from palmpick.signal.trigger_config import TriggerConfig
 
 DEFAULT_CONFIG = "paper"
@@ -68,7 +68,7 @@ class RobotConfig:
     pick: PickSequence = field(default_factory=PickSequence)  # control/pick_config.py
     safety: SafetyConfig = field(default_factory=SafetyConfig)  # control/safety_config.py
     mapping: MappingConfig = field(default_factory=MappingConfig)  # mapping.py
-    filter: FilterConfig = field(default_factory=FilterConfig)  # signal/chain.py
+    filter: FilterConfig = field(default_factory=FilterConfig)  # signal/filter_config.py
     trigger: TriggerConfig = field(default_factory=TriggerConfig)  # signal/trigger.py
     remote: RemoteConfig = field(default_factory=RemoteConfig)  # remote/config.py
     hand: HandConfig = field(default_factory=HandConfig)  # hand/config.py

@@ -7,11 +7,10 @@ tick) follows from calibration data, GELLO-style: servo_deg = sign * (theta_dh -
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from palmpick.arm.servos import ServoModel, servo_model
 from palmpick.errors import ConfigError
@@ -25,6 +24,9 @@ from palmpick.fields import (
     required,
     table,
 )
+
+if TYPE_CHECKING:
+    import numpy as np
 
 N_JOINTS = 4
 
@@ -196,35 +198,55 @@ class ArmModel:
     def a3(self) -> float:
         return self.dh[3].a
 
+    # The array forms import numpy where they make an array: reading a config and solving one target
+    # (`palmpick ik`) use the plain-float forms and never load it.
     @property
     def limits_deg(self) -> np.ndarray:
         """(4, 2) array of [low, high] D-H limits."""
+        import numpy as np
+
         return np.array([j.limits_deg for j in self.joints])
 
     @property
     def max_speed_deg_s(self) -> np.ndarray:
+        import numpy as np
+
         return np.array([j.max_speed_deg_s for j in self.joints])
 
     @property
+    def zero_pose(self) -> tuple[float, ...]:
+        """Zero mode in D-H degrees: every servo at its zero angle (paper 2.8.2)."""
+        return tuple(j.from_servo_deg(0.0) for j in self.joints)
+
+    @property
     def zero_pose_deg(self) -> np.ndarray:
-        """Zero mode: every servo at its zero angle (paper 2.8.2)."""
-        return np.array([j.from_servo_deg(0.0) for j in self.joints])
+        """zero_pose as an array."""
+        import numpy as np
+
+        return np.array(self.zero_pose)
 
     def to_servo_deg(self, joints_deg: Sequence[float]) -> np.ndarray:
+        import numpy as np
+
         return np.array([j.to_servo_deg(t) for j, t in zip(self.joints, joints_deg, strict=True)])
 
     def from_servo_deg(self, servo_deg: Sequence[float]) -> np.ndarray:
+        import numpy as np
+
         return np.array([j.from_servo_deg(s) for j, s in zip(self.joints, servo_deg, strict=True)])
 
     def to_ticks(self, joints_deg: Sequence[float]) -> list[int]:
         return [j.to_ticks(t) for j, t in zip(self.joints, joints_deg, strict=True)]
 
     def from_ticks(self, ticks: Sequence[int]) -> np.ndarray:
+        import numpy as np
+
         return np.array([j.from_ticks(t) for j, t in zip(self.joints, ticks, strict=True)])
 
     def within_limits(self, joints_deg: Sequence[float], tol_deg: float = 1e-9) -> bool:
-        q = np.asarray(joints_deg, dtype=float)
-        lim = self.limits_deg
-        return bool(
-            np.all(np.isfinite(q)) and np.all(q >= lim[:, 0] - tol_deg) and np.all(q <= lim[:, 1] + tol_deg)
+        """Four finite D-H angles, each inside its joint's limits (plus tol_deg)."""
+        q = [float(v) for v in joints_deg]
+        return len(q) == len(self.joints) and all(
+            math.isfinite(v) and j.limits_deg[0] - tol_deg <= v <= j.limits_deg[1] + tol_deg
+            for v, j in zip(q, self.joints, strict=True)
         )

@@ -20,13 +20,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
-import numpy as np
-
-from palmpick.arm.kinematics import fk, ik_branches, wrap_deg
+from palmpick.arm.kinematics import fk_point, ik_branches, wrap_deg
 from palmpick.arm.model import ArmModel
-from palmpick.fields import vec3
 
 if TYPE_CHECKING:
     from palmpick.arm._ik import Solver
@@ -45,24 +42,26 @@ REASONS = (
 FK_TOLERANCE_M = 1e-6  # the closed form is exact to ~1e-15 m; the snap of eq. (6) costs up to 4.4 mm
 ANGLE_EPS_DEG = 1e-9
 
+Joints = tuple[float, float, float, float]
 
-@dataclass(frozen=True)
-class Candidate:
-    joints_deg: tuple[float, ...]
+
+class Candidate(NamedTuple):
+    joints_deg: Joints
     branch: str
 
 
-@dataclass(frozen=True)
-class Rejected:
-    joints_deg: tuple[float, ...] | None
+class Rejected(NamedTuple):
+    joints_deg: Joints | None
     branch: str
     reason: str
 
 
 @dataclass(frozen=True)
 class IKResult:
+    """solve()'s answer. joints_deg is four plain floats (one target is solved without numpy)."""
+
     target_m: tuple[float, float, float]
-    joints_deg: np.ndarray | None
+    joints_deg: Joints | None
     reason: str | None
     branch: str | None = None
     candidates: list[Candidate] = field(default_factory=list)
@@ -71,7 +70,7 @@ class IKResult:
     def to_json(self) -> dict:
         return {
             "target_m": list(self.target_m),
-            "joints_deg": None if self.joints_deg is None else [float(v) for v in self.joints_deg],
+            "joints_deg": None if self.joints_deg is None else list(self.joints_deg),
             "reason": self.reason,
             "branch": self.branch,
             "candidates": [{"joints_deg": list(c.joints_deg), "branch": c.branch} for c in self.candidates],
@@ -90,14 +89,14 @@ def _in(value: float, lo: float, hi: float) -> bool:
     return lo - ANGLE_EPS_DEG <= value <= hi + ANGLE_EPS_DEG
 
 
-def _check(arm: ArmModel, q: np.ndarray, target: np.ndarray) -> str | None:
+def _check(arm: ArmModel, q: Joints, target: tuple[float, float, float]) -> str | None:
     """Steps 1-3 for one candidate: the first reason it fails, or None."""
-    lim = arm.limits_deg
+    lim = [j.limits_deg for j in arm.joints]
     # (1) mechanical interference
     if abs(q[2]) > arm.theta3_max_deg + ANGLE_EPS_DEG or not _in(q[3], *lim[3]):
         return "interference"
     # (2) correctness by FK
-    if np.linalg.norm(fk(arm, q) - target) > FK_TOLERANCE_M:
+    if math.dist(fk_point(arm, q), target) > FK_TOLERANCE_M:
         return "fk_mismatch"
     # (3) rationality
     if not (_in(q[1], 0.0, 180.0) and _in(q[1], *lim[1])):
@@ -110,24 +109,37 @@ def _check(arm: ArmModel, q: np.ndarray, target: np.ndarray) -> str | None:
 
 
 def joint_distance(a, b) -> float:
-    """Joint-space distance in degrees, the waist difference taken the short way round."""
-    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
-    d[..., 0] = wrap_deg(d[..., 0])
-    return float(np.sqrt(np.sum(d * d)))
+    """Joint-space distance in degrees between two postures, the waist difference taken the short way round."""
+    d = [float(x) - float(y) for x, y in zip(a, b, strict=True)]
+    d[0] = wrap_deg(d[0])
+    return math.sqrt(sum(v * v for v in d))
+
+
+def _numbers(values, n: int) -> tuple[float, ...]:
+    """n floats from any sequence of n numbers (a list, a tuple, a numpy row); else ValueError."""
+    v = tuple(float(x) for x in values)
+    if len(v) != n:
+        raise ValueError(f"expected {n} numbers, got {len(v)}")
+    return v
+
+
+def _waist_centre(arm: ArmModel) -> float:
+    lo, hi = arm.waist_range_deg
+    return (lo + hi) / 2.0
 
 
 def solve(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0) -> IKResult:
     """Detailed path: every branch, every rejection with its reason, then the choice (CLI, Table 2, tests)."""
     try:
-        target = np.asarray(target_m, dtype=float).reshape(3)
-        prev = None if prev_deg is None else np.asarray(prev_deg, dtype=float).reshape(4)
+        tgt = _numbers(target_m, 3)
+        prev = None if prev_deg is None else _numbers(prev_deg, 4)
     except (TypeError, ValueError):
         return IKResult((math.nan, math.nan, math.nan), None, "bad_input")
-    tgt = vec3(target)
-    if not np.all(np.isfinite(target)) or (prev is not None and not np.all(np.isfinite(prev))):
-        return IKResult(tgt, None, "bad_input")
-    fallback = float(prev[0]) if prev is not None else float(np.mean(arm.waist_range_deg))
-    survivors: list[tuple[np.ndarray, str]] = []
+    target = (tgt[0], tgt[1], tgt[2])
+    if not all(map(math.isfinite, target)) or (prev is not None and not all(map(math.isfinite, prev))):
+        return IKResult(target, None, "bad_input")
+    fallback = prev[0] if prev is not None else _waist_centre(arm)
+    survivors: list[tuple[Joints, str]] = []
     rejected: list[Rejected] = []
     candidates: list[Candidate] = []
     for br in ik_branches(arm, target, pitch_deg, fallback):
@@ -135,24 +147,24 @@ def solve(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0) -> IKR
             rejected.append(Rejected(None, br.name, "out_of_reach"))
             continue
         q = br.joints_deg
-        candidates.append(Candidate(tuple(float(v) for v in q), br.name))
+        candidates.append(Candidate(q, br.name))
         why = _check(arm, q, target)
         if why is None:
             survivors.append((q, br.name))
         else:
-            rejected.append(Rejected(tuple(float(v) for v in q), br.name, why))
+            rejected.append(Rejected(q, br.name, why))
     if not survivors:
         # the reason of the candidate that got furthest through the four steps
         order = {r: i for i, r in enumerate(REASONS[1:7])}
         reason = max((r.reason for r in rejected), key=lambda r: order[r]) if rejected else "out_of_reach"
-        return IKResult(tgt, None, reason, None, candidates, rejected)
+        return IKResult(target, None, reason, None, candidates, rejected)
     # (4) smoothness
-    ref = prev if prev is not None else arm.zero_pose_deg
+    ref = prev if prev is not None else arm.zero_pose
     survivors.sort(key=lambda s: joint_distance(s[0], ref))
     best, name = survivors[0]
     for q, n in survivors[1:]:
-        rejected.append(Rejected(tuple(float(v) for v in q), n, "not_nearest"))
-    return IKResult(tgt, best.copy(), None, name, candidates, rejected)
+        rejected.append(Rejected(q, n, "not_nearest"))
+    return IKResult(target, best, None, name, candidates, rejected)
 
 
 def kernel_params(arm: ArmModel, pitch_deg: float = 0.0) -> list[float]:
@@ -166,12 +178,12 @@ def kernel_params(arm: ArmModel, pitch_deg: float = 0.0) -> list[float]:
         arm.t_pi,
         1.0 if arm.snap_theta1 else 0.0,
         *arm.waist_range_deg,
-        *arm.limits_deg.reshape(-1).tolist(),
+        *(v for j in arm.joints for v in j.limits_deg),
         FK_TOLERANCE_M,
         math.radians(pitch_deg),
-        float(np.mean(arm.waist_range_deg)),
+        _waist_centre(arm),
         *(r.theta_offset_deg for r in arm.dh),
-        *arm.zero_pose_deg.tolist(),
+        *arm.zero_pose,
     ]
     return [float(v) for v in p]
 
@@ -210,6 +222,8 @@ def solve_batch(arm: ArmModel, targets_m, prev_deg=None, pitch_deg: float = 0.0)
     Same branches, checks and choice as solve(); reason code i means REASONS[i] (0: solved). prev_deg is
     one state for every target ((4,)) or one per target ((N, 4)); it must be finite (ValueError).
     """
+    import numpy as np
+
     t = np.ascontiguousarray(np.atleast_2d(np.asarray(targets_m, dtype=np.float64)))
     if t.ndim != 2 or t.shape[1] != 3:
         raise ValueError(f"targets must be (N, 3), got {t.shape}")
@@ -239,6 +253,8 @@ def solve_point(arm: ArmModel, x: float, y: float, z: float, prev=None, pitch_de
 
 def solve_fast(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0):
     """One target per frame through the compiled kernel: (joints_deg (4,) or None, reason or None)."""
+    import numpy as np  # the frame path works in arrays: numpy is loaded already (found in sys.modules)
+
     # tolist(): a numpy row is read element by element far slower than a list of floats
     x, y, z = target_m.tolist() if isinstance(target_m, np.ndarray) else target_m
     if isinstance(prev_deg, np.ndarray):

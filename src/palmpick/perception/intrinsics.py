@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from palmpick.errors import ConfigError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 @dataclass(frozen=True)
@@ -54,5 +56,7 @@ class CameraIntrinsics:
 
     def rays(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """N x 3 rays in the camera frame with z = 1 (multiply by a depth along the axis for the point)."""
+        import numpy as np  # here: reading [perception.camera] from a robot config loads no numpy
+
         u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
         return np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones_like(u)], axis=-1)

@@ -12,9 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from palmpick.signal.base import check_sample
-
-# Table 3 averages as full widths in Leap axes (x, y, z): X 2.0, Y 1.9, Z 1.4 mm.
-PAPER_WIDTHS_MM = (2.0, 1.9, 1.4)
+from palmpick.signal.filter_config import PAPER_WIDTHS_MM  # Table 3's averages, with the section's defaults
 
 
 class DeadZone:

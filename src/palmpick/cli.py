@@ -3,8 +3,9 @@
 COMMANDS maps each name to the module that holds it and the line `palmpick --help` shows. A module has
 `add_arguments(parser)` (argparse only: it imports nothing heavy) and `run(args) -> int`; only the module
 of the command being run is imported, so `palmpick ik` never loads websockets, MuJoCo or the interface. A
-module may also define PARSER (extra keyword arguments of its parser, e.g. a description). Adding a command
-is one entry here and its module.
+module may also define PARSER (extra keyword arguments of its parser, e.g. a description), and LOGS = False
+when nothing it runs logs (`ik`: one answer, printed): then the logging module, a noticeable part of a short
+command's start-up, is set up only when -v asks for it. Adding a command is one entry here and its module.
 
 Every user mistake ends here as one line on stderr, never a traceback: exit 2 for a command line that is
 wrong by itself (argparse's errors, palmpick.errors.UsageError: a number out of range, an output path that
@@ -16,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import logging
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -93,8 +93,10 @@ def _command_in(argv: Sequence[str]) -> str | None:
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The parser: every command listed with its help; `command`'s module imported and its arguments added
-    (the others are not imported: parsing a command needs only its own arguments)."""
+    """The parser of `command`: its module imported and its arguments added. The other commands are
+    neither imported nor given a parser (parsing a command needs only its own arguments, and each parser
+    argparse builds costs start-up: gettext searches for its translations three times a parser). Without
+    a command, or with a word that is none, every command is listed, for --help and argparse's error."""
     parser = _Parser(
         prog="palmpick",
         description=DESCRIPTION,
@@ -106,15 +108,23 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module_name, help_text) in COMMANDS.items():
         if name != command:
-            sub.add_parser(name, help=help_text)
+            if command not in COMMANDS:
+                sub.add_parser(name, help=help_text)
             continue
         module = importlib.import_module(module_name)
         p = sub.add_parser(
             name, help=help_text, **{"description": help_text, **getattr(module, "PARSER", {})}
         )
         module.add_arguments(p)
-        p.set_defaults(func=module.run)
+        p.set_defaults(func=module.run, logs=getattr(module, "LOGS", True))
     return parser
+
+
+def _set_up_logging(verbose: int) -> None:
+    import logging
+
+    level = [logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -124,8 +134,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version (0) and argparse's one-line errors (2)
         return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else EXIT_USAGE
-    level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    if args.verbose or getattr(args, "logs", True):
+        _set_up_logging(args.verbose)
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE

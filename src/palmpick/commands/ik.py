@@ -9,6 +9,8 @@ import sys
 from palmpick.commands._common import add_config_option, emit, finite_float, float_in
 from palmpick.errors import UsageError
 
+LOGS = False  # every answer and every error is printed: the CLI sets up logging only for -v
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(

@@ -441,7 +441,7 @@ def test_help_names_the_default_config_and_not_the_code_layout():
     ).stdout
     from palmpick.cli import DEFAULT_CONFIG_FILE
 
-    assert str(DEFAULT_CONFIG_FILE) in text and DEFAULT_CONFIG_FILE.is_file()
+    assert DEFAULT_CONFIG_FILE in text and os.path.isfile(DEFAULT_CONFIG_FILE)
     assert "commands/" not in text and "register()" not in text
     assert all(name in text for name in COMMANDS)
 
@@ -489,6 +489,13 @@ sys.exit(code)
                 "palmpick.perception.perceive",
                 "hashlib",  # the config hash: asked only by the commands that talk to a board
                 "tempfile",  # only a command that writes a file probes its folder
+                # nor what the command does not use from the standard library: ik logs nothing (LOGS =
+                # False), takes no path to check, has no unknown key to suggest a name for, and its parser
+                # is given the terminal's width (argparse would import shutil, bz2 and lzma to find it)
+                "logging",
+                "pathlib",
+                "difflib",
+                "shutil",
             ),
         ),
         (["--help"], ("numpy", "palmpick.config", *(m for m, _ in COMMANDS.values()))),

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import NoReturn
 
 from palmpick import __version__
@@ -60,7 +60,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bringup": ("palmpick.commands.bringup", "set up a new arm's servos on the Dynamixel bus"),
 }
 
-DEFAULT_CONFIG_FILE = Path(__file__).parent / "configs" / "paper.toml"
+DEFAULT_CONFIG_FILE = os.path.join(os.path.dirname(__file__), "configs", "paper.toml")
 DESCRIPTION = """\
 palmpick: a Leap Motion palm steers a Dynamixel fruit-picking arm; a double finger tap picks (after
 Chen et al. 2024). `palmpick COMMAND --help` tells more about each command."""
@@ -76,6 +76,24 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+    def _get_formatter(self) -> argparse.HelpFormatter:
+        # argparse makes a formatter for every argument it adds (to check its metavar), and a formatter
+        # left to find the width itself imports shutil (and bz2, lzma with it) for get_terminal_size: a
+        # noticeable part of a short command's start-up. The same width, as shutil finds it (COLUMNS, else
+        # the terminal on stdout, else 80), less the 2 columns HelpFormatter keeps free.
+        return self.formatter_class(prog=self.prog, width=_terminal_columns() - 2)  # type: ignore[call-arg]
+
+
+def _terminal_columns() -> int:
+    try:
+        return int(os.environ["COLUMNS"])
+    except (KeyError, ValueError):
+        pass
+    try:
+        return os.get_terminal_size(sys.__stdout__.fileno()).columns or 80
+    except (AttributeError, ValueError, OSError):
+        return 80
 
 
 def one_line(text: str, limit: int = 400) -> str:

@@ -7,10 +7,10 @@ composes them, computes the config hash the firmware echoes, and names the field
 from __future__ import annotations
 
 import json
+import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 from typing import Any
 
 from palmpick.arm.model import ArmModel
@@ -137,17 +137,23 @@ class RobotConfig:
         return hashlib.sha256(canon.encode()).hexdigest()
 
 
-def load_config(path: str | Path | None = None) -> RobotConfig:
+def load_config(path: str | os.PathLike[str] | None = None) -> RobotConfig:
     """Load a robot TOML file; None loads the paper's arm shipped with palmpick."""
+    # os.path, not pathlib: reading a config is every command's start-up, and pathlib's import is not free
     if path is None:
-        text = (Path(__file__).parent / "configs" / f"{DEFAULT_CONFIG}.toml").read_text(encoding="utf-8")
+        name = os.path.join(os.path.dirname(__file__), "configs", f"{DEFAULT_CONFIG}.toml")
+        with open(name, encoding="utf-8") as f:
+            text = f.read()
         source = f"palmpick/configs/{DEFAULT_CONFIG}.toml"
     else:
-        p = Path(path)
-        if not p.is_file():
-            raise ConfigError("config", f"no such file: {p}" if not p.exists() else f"{p} is not a file")
+        p = os.fspath(path)
+        if not os.path.isfile(p):
+            raise ConfigError(
+                "config", f"no such file: {p}" if not os.path.exists(p) else f"{p} is not a file"
+            )
         try:
-            text, source = p.read_text(encoding="utf-8"), str(p)
+            with open(p, encoding="utf-8") as f:
+                text, source = f.read(), p
         except UnicodeDecodeError:
             raise ConfigError("config", f"{p}: not a text file (TOML is UTF-8)") from None
         except OSError as exc:

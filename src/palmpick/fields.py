@@ -9,7 +9,6 @@ its own checks: they carry per-reason counters and a fast path for ~40 vectors a
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, TypeGuard, TypeVar, cast
@@ -53,6 +52,8 @@ def reject_unknown(raw: Mapping[str, Any], known: Iterable[str], field: str) -> 
     unknown = sorted(str(k) for k in set(raw) - known)
     if not unknown:
         return
+    import difflib  # here: only a bad config pays for the hints (reading a good one is every start-up)
+
     hints = []
     for key in unknown:
         close = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.6)

@@ -7,10 +7,10 @@ Each model carries its own resolution and angle span: the AX-12A covers 300 deg 
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass
 from functools import cache
-from pathlib import Path
 
 from palmpick.errors import ConfigError
 
@@ -73,7 +73,8 @@ class ServoModel:
 
 @cache
 def servo_models() -> dict[str, ServoModel]:
-    text = (Path(__file__).parent / "servo_models.toml").read_text(encoding="utf-8")
+    with open(os.path.join(os.path.dirname(__file__), "servo_models.toml"), encoding="utf-8") as f:
+        text = f.read()
     raw = tomllib.loads(text)
     return {name: ServoModel(name=name, **fields) for name, fields in raw.items()}
 

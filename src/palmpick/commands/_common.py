@@ -6,6 +6,9 @@ Each type below is an argparse `type=`: a bad value is argparse's one-line error
 output path is checked the same way: its folder must exist and be writable, a directory is not a file, and
 an image's suffix must be one matplotlib writes. Inputs (a recording, a session) are checked by
 `input_file` when the command runs: a missing or unreadable input is exit status 1 (palmpick.errors).
+
+pathlib is imported in the functions that check a path: a command that takes none (`palmpick ik`) starts
+without it.
 """
 
 from __future__ import annotations
@@ -17,10 +20,12 @@ import math
 import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from palmpick.errors import InputError
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 # what matplotlib's Agg backend writes (Figure.savefig), named without importing matplotlib
 IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".eps", ".ps")
@@ -195,6 +200,8 @@ def return_delay_us(text: str) -> int:
 
 
 def _writable_file(text: str, suffixes: tuple[str, ...] | None) -> str:
+    from pathlib import Path
+
     p = Path(text)
     if not text or text.endswith(os.sep):
         raise argparse.ArgumentTypeError(f"{text!r} is a folder name, not a file")
@@ -247,6 +254,8 @@ image_file = output_file(*IMAGE_SUFFIXES)
 
 def output_dir(text: str) -> str:
     """A folder the command writes into: an existing writable folder, or a new one in an existing folder."""
+    from pathlib import Path
+
     p = Path(text)
     if p.exists() and not p.is_dir():
         raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
@@ -268,6 +277,8 @@ output_dir.output = "dir"  # type: ignore[attr-defined]
 def removed_on_error(path: str | os.PathLike | None) -> Iterator[None]:
     """A file the block starts writing (a session recording) is removed again if the block fails: a
     command that stops on bad input leaves nothing behind. A file that was there before is left alone."""
+    from pathlib import Path
+
     existed = path is None or Path(path).exists()
     try:
         yield
@@ -290,6 +301,8 @@ input_path.input = True  # type: ignore[attr-defined]  # for the bad-input tests
 
 def input_file(path: str | os.PathLike, what: str = "file") -> Path:
     """A file the command reads: there, a regular file, readable; else InputError (exit status 1)."""
+    from pathlib import Path
+
     p = Path(path)
     if not p.exists():
         raise InputError(f"no such {what}: {p}")

@@ -86,13 +86,16 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _terminal_columns() -> int:
+    """shutil.get_terminal_size()'s columns: COLUMNS if a positive number, else stdout's terminal, else 80."""
     try:
-        return int(os.environ["COLUMNS"])
-    except (KeyError, ValueError):
-        pass
+        columns = int(os.environ.get("COLUMNS", ""))
+    except ValueError:
+        columns = 0
+    if columns > 0:
+        return columns
     try:
-        return os.get_terminal_size(sys.__stdout__.fileno()).columns or 80
-    except (AttributeError, ValueError, OSError):
+        return (os.get_terminal_size(sys.__stdout__.fileno()).columns if sys.__stdout__ else 0) or 80
+    except (ValueError, OSError):  # not a terminal, or stdout closed
         return 80
 
 

@@ -19,7 +19,6 @@ survives (whose reason must be told in the paper's order) is solved again with t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, NamedTuple
 
 from palmpick.arm.kinematics import fk_point, ik_branches, wrap_deg
@@ -56,16 +55,17 @@ class Rejected(NamedTuple):
     reason: str
 
 
-@dataclass(frozen=True)
-class IKResult:
-    """solve()'s answer. joints_deg is four plain floats (one target is solved without numpy)."""
+class IKResult(NamedTuple):
+    """solve()'s answer: joints_deg is four plain floats (one target is solved without numpy), or None and
+    the reason. Candidate, Rejected and IKResult are NamedTuples, immutable records that cost start-up
+    nothing to define (a frozen dataclass generates and compiles six methods at import)."""
 
     target_m: tuple[float, float, float]
     joints_deg: Joints | None
     reason: str | None
     branch: str | None = None
-    candidates: list[Candidate] = field(default_factory=list)
-    rejected: list[Rejected] = field(default_factory=list)
+    candidates: tuple[Candidate, ...] = ()
+    rejected: tuple[Rejected, ...] = ()
 
     def to_json(self) -> dict:
         return {
@@ -157,14 +157,14 @@ def solve(arm: ArmModel, target_m, prev_deg=None, pitch_deg: float = 0.0) -> IKR
         # the reason of the candidate that got furthest through the four steps
         order = {r: i for i, r in enumerate(REASONS[1:7])}
         reason = max((r.reason for r in rejected), key=lambda r: order[r]) if rejected else "out_of_reach"
-        return IKResult(target, None, reason, None, candidates, rejected)
+        return IKResult(target, None, reason, None, tuple(candidates), tuple(rejected))
     # (4) smoothness
     ref = prev if prev is not None else arm.zero_pose
     survivors.sort(key=lambda s: joint_distance(s[0], ref))
     best, name = survivors[0]
     for q, n in survivors[1:]:
         rejected.append(Rejected(q, n, "not_nearest"))
-    return IKResult(target, best, None, name, candidates, rejected)
+    return IKResult(target, best, None, name, tuple(candidates), tuple(rejected))
 
 
 def kernel_params(arm: ArmModel, pitch_deg: float = 0.0) -> list[float]:

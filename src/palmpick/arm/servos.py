@@ -9,14 +9,16 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from dataclasses import dataclass
 from functools import cache
+from typing import NamedTuple
 
 from palmpick.errors import ConfigError
 
 
-@dataclass(frozen=True)
-class ServoModel:
+class ServoModel(NamedTuple):
+    """One servo model's data (immutable). A NamedTuple, not a frozen dataclass: the class is made at import
+    without generating and compiling six methods, which every command's start-up would pay."""
+
     name: str
     model_number: int
     protocol: float

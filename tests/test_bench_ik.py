@@ -107,8 +107,11 @@ def test_startup_is_timed_as_a_process_beside_its_floors(spied_run):
     interpreter and the interpreter with numpy as its floors."""
     st = spied_run[0]["startup"]
     assert st["command"].endswith("ik 0 0.3 0.1 --json")
+    assert st["imports_numpy"] is False  # one target is solved with plain floats (arm/selection.py)
     for key in ("ik_s", "python_s", "python_numpy_s"):
         assert st[key]["n"] == REPEAT and 0 < st[key]["min"] <= st[key]["median"] <= st[key]["max"]
+        cpu = st[key]["cpu"]  # the child's own CPU time (user + system), beside the wall time
+        assert cpu["n"] == REPEAT and 0 < cpu["min"] <= cpu["median"] <= cpu["max"]
 
 
 def test_every_peer_starts_from_the_ready_pose(spied_run):

@@ -393,24 +393,39 @@ def run_peer(arm: ArmModel, peer: PeerRun, poses: np.ndarray, repeat: int) -> di
 
 def _process_s(argv: list[str], repeat: int) -> dict[str, Any]:
     """Wall time of a whole process, started `repeat` times after one warm-up (which fills the OS's file
-    cache); min / median / max in seconds."""
-    times = []
+    cache); min / median / max in seconds, and the same of its CPU time (user + system, from the OS's
+    account of the finished child): on a loaded machine the wall time grows with the wait for a core, the
+    CPU time much less, so the two together tell a slow start from a busy machine."""
+    import resource
+
+    times, cpu = [], []
     for i in range(repeat + 1):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         done = subprocess.run(argv, capture_output=True, text=True, timeout=60, check=False)
         dt = time.perf_counter() - t0
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         if done.returncode != 0:
             raise RuntimeError(f"{argv} exited {done.returncode}: {done.stderr.strip()[-300:]}")
         if i:
             times.append(dt)
+            cpu.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
     times.sort()
-    return {"min": times[0], "median": statistics.median(times), "max": times[-1], "n": len(times)}
+    cpu.sort()
+    return {
+        "min": times[0],
+        "median": statistics.median(times),
+        "max": times[-1],
+        "n": len(times),
+        "cpu": {"min": cpu[0], "median": statistics.median(cpu), "max": cpu[-1], "n": len(cpu)},
+    }
 
 
 def bench_startup(repeat: int) -> dict[str, Any]:
-    """`palmpick ik X Y Z --json` as a process, the way a script calls it, beside its floors: the bare
-    interpreter and the interpreter importing numpy (which the IK needs). The package's bytecode is compiled
-    first, as pip does when it installs it."""
+    """`palmpick ik X Y Z --json` as a process, the way a script calls it, beside the bare interpreter (its
+    floor) and the interpreter importing numpy (for scale: the command solves its one target with plain
+    floats and does not import numpy). The package's bytecode is compiled first, as pip does when it
+    installs it."""
     import compileall
 
     import palmpick
@@ -418,8 +433,18 @@ def bench_startup(repeat: int) -> dict[str, Any]:
     compileall.compile_dir(os.path.dirname(palmpick.__file__), quiet=1)
     exe = os.path.join(os.path.dirname(sys.executable), "palmpick")
     ik = [exe] if os.access(exe, os.X_OK) else [sys.executable, "-m", "palmpick.cli"]
+    # what the command loads, from the same code path in a fresh interpreter
+    probe = "import sys; from palmpick.cli import main; main(sys.argv[1:]); print('numpy' in sys.modules)"
+    loaded = subprocess.run(
+        [sys.executable, "-c", probe, "ik", "0", "0.3", "0.1", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
     return {
         "command": " ".join([os.path.basename(ik[0]), *ik[1:], "ik", "0", "0.3", "0.1", "--json"]),
+        "imports_numpy": loaded.stdout.split()[-1] == "True",
         "ik_s": _process_s([*ik, "ik", "0", "0.3", "0.1", "--json"], repeat),
         "python_s": _process_s([sys.executable, "-c", "pass"], repeat),
         "python_numpy_s": _process_s([sys.executable, "-c", "import numpy"], repeat),
@@ -575,14 +600,25 @@ def render_markdown(result: dict) -> str:
         )
     st = result.get("startup")
     if st:
+        numpy_row = (
+            "for scale: `python -c 'import numpy'` (the command does not import numpy)"
+            if st.get("imports_numpy") is False
+            else "floor: `python -c 'import numpy'`"
+        )
         rows += [
             "",
             "| process (started anew each time, best / median / max of N) | seconds |",
             "|---|---|",
             f"| `{st['command']}` | {spread(st['ik_s'])} |",
             f"| floor: `python -c pass` | {spread(st['python_s'])} |",
-            f"| floor: `python -c 'import numpy'` | {spread(st['python_numpy_s'])} |",
+            # a run from before the command stopped importing numpy names it a floor, as it then was
+            f"| {numpy_row} | {spread(st['python_numpy_s'])} |",
         ]
+        if "cpu" in st["ik_s"]:
+            rows += [
+                f"| CPU time (user + system) of `{st['command']}` | {spread(st['ik_s']['cpu'])} |",
+                f"| CPU time of `python -c pass` | {spread(st['python_s']['cpu'])} |",
+            ]
     la, lb = m["load_average"], m.get("load_average_end", m["load_average"])
     rows.append("")
     rows.append(
@@ -635,10 +671,18 @@ def render_goals(result: dict) -> str:
     st = result.get("startup")
     if st:
         ik_s = st["ik_s"]["median"]
+        numpy_s = st["python_numpy_s"]["median"] - st["python_s"]["median"]
+        cpu = st["ik_s"].get("cpu")
         lines.append(
             f"- Startup: `{st['command']}` answers in {ik_s:.3f} s (median of {st['ik_s']['n']}; goal under "
             f"{GOAL_STARTUP_S} s): {verdict(ik_s < GOAL_STARTUP_S)}. Of that, the interpreter takes "
-            f"{st['python_s']['median']:.3f} s and importing numpy {st['python_numpy_s']['median'] - st['python_s']['median']:.3f} s more."
+            f"{st['python_s']['median']:.3f} s"
+            + (
+                f"; the command imports no numpy, which would cost {numpy_s:.3f} s more."
+                if st.get("imports_numpy") is False
+                else f" and importing numpy {numpy_s:.3f} s more."
+            )
+            + (f" Its CPU time (user + system): {cpu['median']:.3f} s median." if cpu else "")
         )
     before = result.get("palmpick_numba_before", {})
     if "batch_us" in before:

@@ -3,7 +3,8 @@
 - base.py: SignalError, the sample check, the Stage protocol (update(t_us, xyz) / reset()).
 - deadzone.py: the paper's static dead zone (Table 3). lwlr.py: the paper's LWLR (eqs. 23-26), centred or
   causal. one_euro.py: Casiez et al.'s One Euro filter. outliers.py: spike rejection.
-- chain.py: FilterConfig ([filter] in the robot TOML) and FilterChain, the configured stages in order.
+- filter_config.py: FilterConfig ([filter] in the robot TOML, one dataclass per stage's settings), apart
+  from the stages so that reading a config imports none. chain.py: FilterChain, the configured stages in order.
 - taps.py: taps and double taps from finger dips relative to the palm. trigger.py: TriggerConfig ([trigger])
   and PickTrigger (double tap, pinch or grab; one pick each, then a refractory time).
 - paths.py, metrics.py, series.py, splice.py: labelled palm paths, the filter figures, a recording's palm as

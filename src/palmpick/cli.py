@@ -3,8 +3,9 @@
 COMMANDS maps each name to the module that holds it and the line `palmpick --help` shows. A module has
 `add_arguments(parser)` (argparse only: it imports nothing heavy) and `run(args) -> int`; only the module
 of the command being run is imported, so `palmpick ik` never loads websockets, MuJoCo or the interface. A
-module may also define PARSER (extra keyword arguments of its parser, e.g. a description). Adding a command
-is one entry here and its module.
+module may also define PARSER (extra keyword arguments of its parser, e.g. a description), and LOGS = False
+when nothing it runs logs (`ik`: one answer, printed): then the logging module, a noticeable part of a short
+command's start-up, is set up only when -v asks for it. Adding a command is one entry here and its module.
 
 Every user mistake ends here as one line on stderr, never a traceback: exit 2 for a command line that is
 wrong by itself (argparse's errors, palmpick.errors.UsageError: a number out of range, an output path that
@@ -16,10 +17,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import logging
+import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import NoReturn
 
 from palmpick import __version__
@@ -60,7 +60,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bringup": ("palmpick.commands.bringup", "set up a new arm's servos on the Dynamixel bus"),
 }
 
-DEFAULT_CONFIG_FILE = Path(__file__).parent / "configs" / "paper.toml"
+DEFAULT_CONFIG_FILE = os.path.join(os.path.dirname(__file__), "configs", "paper.toml")
 DESCRIPTION = """\
 palmpick: a Leap Motion palm steers a Dynamixel fruit-picking arm; a double finger tap picks (after
 Chen et al. 2024). `palmpick COMMAND --help` tells more about each command."""
@@ -76,6 +76,27 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+    def _get_formatter(self) -> argparse.HelpFormatter:
+        # argparse makes a formatter for every argument it adds (to check its metavar), and a formatter
+        # left to find the width itself imports shutil (and bz2, lzma with it) for get_terminal_size: a
+        # noticeable part of a short command's start-up. The same width, as shutil finds it (COLUMNS, else
+        # the terminal on stdout, else 80), less the 2 columns HelpFormatter keeps free.
+        return self.formatter_class(prog=self.prog, width=_terminal_columns() - 2)  # type: ignore[call-arg]
+
+
+def _terminal_columns() -> int:
+    """shutil.get_terminal_size()'s columns: COLUMNS if a positive number, else stdout's terminal, else 80."""
+    try:
+        columns = int(os.environ.get("COLUMNS", ""))
+    except ValueError:
+        columns = 0
+    if columns > 0:
+        return columns
+    try:
+        return (os.get_terminal_size(sys.__stdout__.fileno()).columns if sys.__stdout__ else 0) or 80
+    except (ValueError, OSError):  # not a terminal, or stdout closed
+        return 80
 
 
 def one_line(text: str, limit: int = 400) -> str:
@@ -93,8 +114,10 @@ def _command_in(argv: Sequence[str]) -> str | None:
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The parser: every command listed with its help; `command`'s module imported and its arguments added
-    (the others are not imported: parsing a command needs only its own arguments)."""
+    """The parser of `command`: its module imported and its arguments added. The other commands are
+    neither imported nor given a parser (parsing a command needs only its own arguments, and each parser
+    argparse builds costs start-up: gettext searches for its translations three times a parser). Without
+    a command, or with a word that is none, every command is listed, for --help and argparse's error."""
     parser = _Parser(
         prog="palmpick",
         description=DESCRIPTION,
@@ -106,15 +129,23 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module_name, help_text) in COMMANDS.items():
         if name != command:
-            sub.add_parser(name, help=help_text)
+            if command not in COMMANDS:
+                sub.add_parser(name, help=help_text)
             continue
         module = importlib.import_module(module_name)
         p = sub.add_parser(
             name, help=help_text, **{"description": help_text, **getattr(module, "PARSER", {})}
         )
         module.add_arguments(p)
-        p.set_defaults(func=module.run)
+        p.set_defaults(func=module.run, logs=getattr(module, "LOGS", True))
     return parser
+
+
+def _set_up_logging(verbose: int) -> None:
+    import logging
+
+    level = [logging.WARNING, logging.INFO, logging.DEBUG][min(verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -124,8 +155,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version (0) and argparse's one-line errors (2)
         return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else EXIT_USAGE
-    level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    if args.verbose or getattr(args, "logs", True):
+        _set_up_logging(args.verbose)
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE

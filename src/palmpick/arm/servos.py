@@ -7,16 +7,18 @@ Each model carries its own resolution and angle span: the AX-12A covers 300 deg 
 from __future__ import annotations
 
 import math
+import os
 import tomllib
-from dataclasses import dataclass
 from functools import cache
-from pathlib import Path
+from typing import NamedTuple
 
 from palmpick.errors import ConfigError
 
 
-@dataclass(frozen=True)
-class ServoModel:
+class ServoModel(NamedTuple):
+    """One servo model's data (immutable). A NamedTuple, not a frozen dataclass: the class is made at import
+    without generating and compiling six methods, which every command's start-up would pay."""
+
     name: str
     model_number: int
     protocol: float
@@ -73,7 +75,8 @@ class ServoModel:
 
 @cache
 def servo_models() -> dict[str, ServoModel]:
-    text = (Path(__file__).parent / "servo_models.toml").read_text(encoding="utf-8")
+    with open(os.path.join(os.path.dirname(__file__), "servo_models.toml"), encoding="utf-8") as f:
+        text = f.read()
     raw = tomllib.loads(text)
     return {name: ServoModel(name=name, **fields) for name, fields in raw.items()}
 

@@ -1,0 +1,115 @@
+"""auto's approach against a fruit that moves after the confirm: the pick starts only with the fruit between
+the jaws, as the gripper camera sees it, never on where the tree camera last placed it.
+
+In the harvest bench the fruit the arm approached had often been knocked (by the arm on its way, or by a
+neighbour's pick): at the confirm the tracked centre, from the tree camera at 2 Hz, was 25-40 mm behind the
+swinging fruit and at the arrival 30-75 mm off it, and the jaws closed on air (19 empty picks in 60 fruit).
+Here the real loop, the MuJoCo arm and the real perception on both simulated cameras approach a confirmed
+fruit that is knocked when the gripper comes within the servo distance; the truth (the simulator's fruit
+position) only scores where the gripper was when the pick started. Runs in a subprocess: MuJoCo's EGL
+context is chosen before mujoco is imported (as tests/test_assist_mission.py does)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.conftest import REPO, need_extra
+
+SEED = 7  # the tests' seed (tests/test_assist_mission.py); the bench measures on others
+KICK_M_S = 0.35  # the knock: the fruit swings ~45 mm off its place (a jaw's brush in the bench)
+
+
+def run_knocked(kick_m_s: float, seconds: float = 9.0) -> dict:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from palmpick.arm.kinematics import fk
+    from palmpick.assist import CameraFruit, attach
+    from palmpick.config import load_config
+    from palmpick.mission.fruit_cameras import SimCameras
+    from tests.control_frames import FPS, palm_for_target
+    from tests.test_control_loop import Rig, do_double_tap
+
+    cfg = load_config()
+    rig = Rig(cfg, n_fruits=2, seed=SEED)
+    cams = SimCameras(rig.sim)
+    src = CameraFruit(cfg.assist, cfg.perception, cams.camera("operator"), cams.camera("gripper_cam"))
+    assist = attach(rig.loop, src)
+    rig.loop.set_setting("assist", "auto")
+    rig.ready()
+    palm = palm_for_target(rig.sim.fruit_positions()[0] + np.array([0.0, -0.04, 0.0]))
+    for _ in range(int(4.0 * FPS)):  # the tree camera's tracks need three looks at scene_hz
+        rig.hold_at(palm, 1.0 / FPS)
+        if assist.phase == "intent" and assist.fruit_m is not None:
+            if np.linalg.norm(assist.fruit_m - rig.sim.fruit_positions()[0]) <= 0.01:
+                break
+    highlighted = assist.phase == "intent"
+    do_double_tap(rig, palm)
+    confirmed = assist.phase == "confirmed"
+    fruit = rig.sim.model.joint("fruit0_free").dofadr[0]
+    kicked_s = None
+    starts: list[dict] = []
+    n_picks = len(rig.loop.picks)
+    for _ in range(int(seconds * FPS)):
+        grip = fk(cfg.arm, rig.sim.joints_deg())
+        at = rig.sim.fruit_positions()[0]
+        if kicked_s is None and assist.phase == "confirmed" and np.linalg.norm(at - grip) <= cfg.assist.servo_m:
+            # the jaw brushes the fruit: a push across the approach, horizontal
+            ax = assist._axis if assist._axis is not None else np.array([1.0, 0.0, 0.0])
+            side = np.cross(ax, [0.0, 0.0, 1.0])
+            rig.sim.data.qvel[fruit : fruit + 3] = kick_m_s * side / np.linalg.norm(side)
+            kicked_s = rig.t
+        rig.hold_at(palm, 1.0 / FPS)
+        if len(rig.loop.picks) > n_picks:
+            for p in rig.loop.picks[n_picks:]:
+                g = fk(cfg.arm, rig.sim.joints_deg())
+                starts.append(
+                    {"accepted": bool(p.accepted), "gap_mm": 1000 * float(np.linalg.norm(rig.sim.fruit_positions()[0] - g))}
+                )
+            n_picks = len(rig.loop.picks)
+    cams.close()
+    return {
+        "highlighted": bool(highlighted),
+        "confirmed": bool(confirmed),
+        "kicked_s": kicked_s,
+        "starts": starts,
+        "picks": [[bool(p.accepted), p.result, bool(p.fruit_held)] for p in rig.loop.picks],
+        "history": [[t, ph] for t, ph, _, _ in assist.history],
+        "reasons": [s.reason for s in assist.published if s.reason],
+        "servo_frames": src.servo_frames,
+        "violations": rig.loop.stats.limit_violations,
+        "in_basket": [bool(b) for b in rig.sim.in_basket()],
+    }
+
+
+@pytest.fixture(scope="module")
+def knocked():
+    need_extra("mujoco")
+    code = (
+        f"import sys, json; sys.path.insert(0, {str(REPO)!r}); "
+        "from tests.test_assist_closeup import run_knocked; "
+        f"print(json.dumps(run_knocked({KICK_M_S})))"
+    )
+    env = dict(os.environ, MUJOCO_GL="egl")
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300, cwd=REPO
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_a_knocked_fruit_is_picked_only_between_the_jaws(knocked, record_property):
+    print(json.dumps({k: knocked[k] for k in ("kicked_s", "starts", "picks", "reasons", "servo_frames")}))
+    assert knocked["highlighted"] and knocked["confirmed"] and knocked["kicked_s"] is not None
+    record_property("servo_frames", knocked["servo_frames"])
+    assert knocked["servo_frames"] > 0
+    accepted = [s for s in knocked["starts"] if s["accepted"]]
+    # every pick started with the fruit's centre within the jaws' reach of the gripper's centre
+    assert all(s["gap_mm"] <= 12.0 for s in accepted), accepted
+    # and no pick ran to its end with nothing in the jaws
+    assert all(held for ok, result, held in knocked["picks"] if ok and result == "done"), knocked["picks"]
+    assert knocked["violations"] == 0

@@ -25,14 +25,14 @@ SEED = 7  # the tests' seed (tests/test_assist_mission.py); the bench measures o
 KICK_M_S = 0.35  # the knock: the fruit swings ~45 mm off its place (a jaw's brush in the bench)
 
 
-def run_knocked(kick_m_s: float, seconds: float = 9.0) -> dict:
+def run_knocked(kick_m_s: float, seconds: float = 14.0) -> dict:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from palmpick.arm.kinematics import fk
     from palmpick.assist import CameraFruit, attach
     from palmpick.config import load_config
     from palmpick.mission.fruit_cameras import SimCameras
-    from tests.control_frames import FPS, palm_for_target
-    from tests.test_control_loop import Rig, do_double_tap
+    from tests.control_frames import FPS, double_tap_dip, frame, palm_for_target
+    from tests.test_control_loop import T0, Rig
 
     cfg = load_config()
     rig = Rig(cfg, n_fruits=2, seed=SEED)
@@ -48,39 +48,46 @@ def run_knocked(kick_m_s: float, seconds: float = 9.0) -> dict:
             if np.linalg.norm(assist.fruit_m - rig.sim.fruit_positions()[0]) <= 0.01:
                 break
     highlighted = assist.phase == "intent"
-    do_double_tap(rig, palm)
-    confirmed = assist.phase == "confirmed"
     fruit = rig.sim.model.joint("fruit0_free").dofadr[0]
-    kicked_s = None
+    state = {"kicked_s": None, "confirmed": False, "n": len(rig.loop.picks)}
     starts: list[dict] = []
-    n_picks = len(rig.loop.picks)
-    for _ in range(int(seconds * FPS)):
+
+    def watch() -> None:
+        """Each frame, before the loop takes it: the knock, and where the fruit is when a pick starts."""
         grip = fk(cfg.arm, rig.sim.joints_deg())
         at = rig.sim.fruit_positions()[0]
-        if kicked_s is None and assist.phase == "confirmed" and np.linalg.norm(at - grip) <= cfg.assist.servo_m:
-            # the jaw brushes the fruit: a push across the approach, horizontal
-            ax = assist._axis if assist._axis is not None else np.array([1.0, 0.0, 0.0])
-            side = np.cross(ax, [0.0, 0.0, 1.0])
-            rig.sim.data.qvel[fruit : fruit + 3] = kick_m_s * side / np.linalg.norm(side)
-            kicked_s = rig.t
-        rig.hold_at(palm, 1.0 / FPS)
-        if len(rig.loop.picks) > n_picks:
-            for p in rig.loop.picks[n_picks:]:
-                g = fk(cfg.arm, rig.sim.joints_deg())
-                starts.append(
-                    {"accepted": bool(p.accepted), "gap_mm": 1000 * float(np.linalg.norm(rig.sim.fruit_positions()[0] - g))}
-                )
-            n_picks = len(rig.loop.picks)
+        state["confirmed"] |= assist.phase == "confirmed"
+        if state["kicked_s"] is None and assist.phase == "confirmed":
+            if np.linalg.norm(at - grip) <= cfg.assist.servo_m:
+                # the jaw brushes the fruit: a push across the approach, horizontal
+                side = np.cross(assist._axis, [0.0, 0.0, 1.0])
+                rig.sim.data.qvel[fruit : fruit + 3] = kick_m_s * side / np.linalg.norm(side)
+                state["kicked_s"] = rig.t
+        for p in rig.loop.picks[state["n"] :]:
+            starts.append({"accepted": bool(p.accepted), "gap_mm": 1000 * float(np.linalg.norm(at - grip))})
+        state["n"] = len(rig.loop.picks)
+
+    start = rig.k / FPS + 0.5
+
+    def make(t: float):
+        watch()
+        return frame(T0 + int(t * 1e6), palm, double_tap_dip(t, start), fid=rig.k)
+
+    for _ in range(int(seconds * 10)):
+        rig.feed(make, 0.1)
+        if rig.loop.picks and all(p.done_s is not None for p in rig.loop.picks if p.accepted):
+            break  # the pick came back to rest
     cams.close()
     return {
         "highlighted": bool(highlighted),
-        "confirmed": bool(confirmed),
-        "kicked_s": kicked_s,
+        "confirmed": bool(state["confirmed"]),
+        "kicked_s": state["kicked_s"],
         "starts": starts,
         "picks": [[bool(p.accepted), p.result, bool(p.fruit_held)] for p in rig.loop.picks],
         "history": [[t, ph] for t, ph, _, _ in assist.history],
         "reasons": [s.reason for s in assist.published if s.reason],
         "servo_frames": src.servo_frames,
+        "t_end": rig.t,
         "violations": rig.loop.stats.limit_violations,
         "in_basket": [bool(b) for b in rig.sim.in_basket()],
     }

@@ -8,6 +8,7 @@ that the loop's hooks are tested alone); tests/test_assist_mission.py runs the r
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tests.conftest import need_extra
 
@@ -32,7 +33,23 @@ class ListFruit:
         return [SeenFruit(i + 1, p, t_s) for i, p in enumerate(self.positions)]
 
     def close_up(self, t_s, near_m):
-        return None
+        """The gripper camera's view of the listed fruit nearest near_m (within the tracker's 4 cm gate)."""
+        d = [float(np.linalg.norm(p - near_m)) for p in self.positions]
+        k = int(np.argmin(d))
+        return self.positions[k].copy() if d[k] <= 0.04 else None
+
+
+class OffCloseUp(ListFruit):
+    """A gripper camera that sees nothing where the fruit was confirmed (None), or a fruit `off_m` away."""
+
+    def __init__(self, positions, off_m=None) -> None:
+        super().__init__(positions)
+        self.off_m = off_m
+        self.asked = 0
+
+    def close_up(self, t_s, near_m):
+        self.asked += 1
+        return None if self.off_m is None else np.asarray(near_m) + np.asarray(self.off_m)
 
 
 def rig_with(config, mode, level=0.5):
@@ -156,6 +173,27 @@ def test_after_a_cancelled_approach_the_next_confirm_approaches_again(config):
     assert (
         rec[0].accepted and rec[0].fruit_held and 0 < rec[0].targeting_s < rec[0].trigger_s - rec[0].segment_s
     )
+
+
+@pytest.mark.parametrize("off_m", [None, (0.0, 0.06, 0.0)], ids=["unseen", "60mm-off"])
+def test_an_approach_the_gripper_camera_disagrees_with_is_cancelled_and_nothing_cut(config, off_m):
+    """The gripper camera sees no fruit where the tree camera placed it (or one 60 mm away, beyond the
+    servo's gate): no pick starts; after servo_lost_s the approach is cancelled with the reason on
+    "assist", and the operator steers again."""
+    rig = Rig(config)
+    src = OffCloseUp(rig.sim.fruit_positions(), off_m)
+    assist = attach(rig.loop, src)
+    rig.loop.set_setting("assist", "auto")
+    rig.ready()
+    palm = _auto_pick(rig, assist)
+    rig.hold_at(palm, 3.0)
+    why = [s.reason for s in assist.published if s.phase == "cancelled"]
+    print(src.asked, "close-ups asked;", why)
+    assert src.asked > 0 and not rig.loop.picks and rig.sim.cut == set()
+    assert why and "gripper camera" in why[0]
+    # the page got it (the loop's bus), and the hand still on the fruit is offered it again afterwards
+    sent = [p for topic, _, p in rig.events if topic == "assist" and p["phase"] == "cancelled"]
+    assert sent and sent[0]["reason"] == why[0]
 
 
 def test_a_pick_assist_refuses_nothing_it_was_not_asked(config):

@@ -47,6 +47,9 @@ _RANGES: dict[str, tuple[float, float]] = {
     "standoff_m": (0.0, 0.15),
     "servo_m": (0.0, 0.3),
     "servo_gate_m": (0.0, 0.1),
+    "servo_reach_m": (0.0, 0.2),
+    "servo_lost_s": (0.1, 10.0),
+    "still_m": (0.0005, 0.05),
     "arrive_m": (0.001, 0.05),
     "approach_timeout_s": (0.5, 30.0),
     "scene_hz": (0.1, 60.0),
@@ -86,9 +89,18 @@ class AssistConfig:
     # knife): first to this far back on that axis, then in
     standoff_m: float = 0.04
     servo_m: float = 0.08  # within this of the fruit the gripper camera re-estimates it (PBVS)
-    # a close-up is followed only within this of the fruit as confirmed: a hanging fruit knocked by the
-    # gripper swings by less (the bench's servo corrections were under 10 mm); farther it is not that fruit
-    servo_gate_m: float = 0.02
+    # a close-up is the fruit followed when it lies within servo_gate_m of the last estimate (a knocked
+    # fruit moves up to ~0.35 m/s, 35 mm between two close-ups at servo_hz; under the tracker's 40 mm gate)
+    # and within servo_reach_m of the fruit as confirmed (the bench's knocked fruit swung 25-80 mm off
+    # their place; a neighbour hangs 0.11 m away)
+    servo_gate_m: float = 0.04
+    servo_reach_m: float = 0.09
+    # the approach is cancelled (the operator sees why) when the gripper camera has not seen the fruit
+    # for this long inside servo_m
+    servo_lost_s: float = 1.0
+    # the pick starts only when two successive close-ups agree this well: the fruit hangs still between
+    # the jaws (5 mm at servo_hz is 0.05 m/s; a swinging fruit moves 10-35 mm between close-ups)
+    still_m: float = 0.005
     arrive_m: float = 0.006  # the gripper's centre this near the fruit's: the pick starts
     approach_timeout_s: float = 5.0  # no arrival by then: the approach is cancelled, the operator steers
     # -- perception -------------------------------------------------------------------------------------

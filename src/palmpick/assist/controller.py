@@ -72,6 +72,10 @@ class PickAssist:
         self._stage = "standoff"
         self._confirm_s = 0.0
         self._confirmed_m: np.ndarray | None = None
+        # the gripper camera's close-ups in this approach: (time, centre) of the newest and the one before
+        self._last_closeup: tuple[float, np.ndarray] | None = None
+        self._prev_closeup: tuple[float, np.ndarray] | None = None
+        self._closeup_s: float | None = None  # the newest close-up (or the first asked for)
         self.published: list[AssistState] = []  # every state published (tests, the report)
         self.highlighted: list[tuple[float, int, np.ndarray]] = []  # (time, id, centre) of each highlight
         # every phase change: (time, phase, fruit id, centre) (tests, the report)
@@ -200,6 +204,8 @@ class PickAssist:
         self._stage = "standoff" if self.cfg.standoff_m > 0 else "in"
         self._confirm_s = t_s
         self._confirmed_m = self.fruit_m.copy()
+        self._last_closeup = self._prev_closeup = None
+        self._closeup_s = None
         if self._hand_m is not None:
             self._nearest_m = float(np.linalg.norm(self._confirmed_m - self._hand_m))
         self.confidence = max(self.confidence, self.cfg.highlight_confidence)
@@ -217,14 +223,9 @@ class PickAssist:
             return False
         grip = fk(self.arm, joints_deg)
         if float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.servo_m:
-            seen = self.source.close_up(t_s, self.fruit_m)  # the gripper camera, in the last centimetres
-            # a fruit swings or is knocked by less than servo_gate_m; a close-up farther from the fruit as
-            # confirmed is another thing (a neighbour, a fit on a sliver between the jaws): not followed,
-            # so the estimate can never walk off the fruit one close-up at a time
-            assert self._confirmed_m is not None
-            if seen is not None and float(np.linalg.norm(seen - self._confirmed_m)) <= self.cfg.servo_gate_m:
-                self.fruit_m = seen
-                self._emit()
+            self._servo(t_s)
+            if self.phase != "confirmed":
+                return False
         if self._stage == "standoff":
             # on the axis within half the standoff, or already past the standoff point: go in
             d = self.fruit_m - grip
@@ -234,11 +235,59 @@ class PickAssist:
             half = 0.5 * max(self.cfg.standoff_m, 1e-3)
             if near <= half or (along <= self.cfg.standoff_m and lateral <= half):
                 self._stage = "in"
-        elif float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.arrive_m:
+        elif float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.arrive_m and self._between_jaws(t_s):
             return True
         if t_s - self._confirm_s > self.cfg.approach_timeout_s:
             self._cancel(f"approach timed out after {self.cfg.approach_timeout_s:g} s")
         return False
+
+    def _servo(self, t_s: float) -> None:
+        """The gripper camera's close-up in the last centimetres (position-based visual servoing): the
+        target follows the fruit as the close-up places it. A knocked fruit swings on its stalk faster than
+        the tree camera's scene_hz can follow (the bench's tracked centres were 25-75 mm behind such a fruit
+        at the arrival), so the close-up, not the track, says where the fruit is now. A close-up is the same
+        fruit when it lies within servo_gate_m of the last estimate (the most a fruit moves between two
+        close-ups) and within servo_reach_m of the fruit as confirmed (a fruit on its stalk swings no farther;
+        a neighbour hangs 0.11 m away)."""
+        assert self._confirmed_m is not None and self.fruit_m is not None
+        if self._closeup_s is None:
+            self._closeup_s = t_s  # the servo's clock starts at the first close-up asked for
+        seen = self.source.close_up(t_s, self.fruit_m)
+        if t_s - self._closeup_s > self.cfg.servo_lost_s:
+            # no close-up of this fruit for that long (none, or only of something else): the cameras
+            # disagree on where the fruit is, and nothing is cut on the tree camera's word alone
+            self._cancel(f"the gripper camera lost the fruit for {self.cfg.servo_lost_s:g} s in the approach")
+            return
+        if seen is None:
+            return
+        step = float(np.linalg.norm(seen - self.fruit_m))
+        walk = float(np.linalg.norm(seen - self._confirmed_m))
+        if step > self.cfg.servo_gate_m or walk > self.cfg.servo_reach_m:
+            log.info(
+                "assist: close-up %.0f mm from the estimate, %.0f mm from the fruit confirmed: not followed",
+                1000 * step,
+                1000 * walk,
+            )
+            return
+        self._prev_closeup = self._last_closeup
+        self._last_closeup = (t_s, np.asarray(seen, dtype=float).copy())
+        self._closeup_s = t_s
+        self.fruit_m = self._last_closeup[1].copy()
+        self._emit()
+
+    def _between_jaws(self, t_s: float) -> bool:
+        """The pick may start: the gripper camera's newest close-up is fresh and places the fruit where the
+        gripper is (arrive_m, checked by the caller against this estimate), and the fruit is still (the
+        close-up before it within still_m), so the jaws close on the fruit, not on where it swung from.
+        A source without a gripper camera has no close-up: the tracked centre is all there is."""
+        if not getattr(self.source, "sees_close_up", True):
+            return True
+        if self._last_closeup is None or self._prev_closeup is None:
+            return False
+        t_last, last = self._last_closeup
+        t_prev, prev = self._prev_closeup
+        fresh = t_s - t_last <= 1.5 / self.cfg.servo_hz and t_last - t_prev <= 2.5 / self.cfg.servo_hz
+        return fresh and float(np.linalg.norm(last - prev)) <= self.cfg.still_m
 
     def cancel(self, reason: str) -> None:
         if self.phase in ("intent", "confirmed"):

@@ -63,6 +63,7 @@ class CameraFruit:
         self._next_scene = -np.inf
         self._next_servo = -np.inf
         self._seen: dict[int, SeenFruit] = {}
+        self.sees_close_up = gripper is not None  # the approach's close-ups (controller._between_jaws)
         self.frames = 0  # perception runs (for the report)
         self.servo_frames = 0
 

@@ -21,10 +21,23 @@ class ListFruit:
         return None
 
 
-def make(mode="snap"):
+class CloseUpAt(ListFruit):
+    """The gripper camera sees a fruit at `at` (one the tree camera has no track of yet), or none."""
+
+    def __init__(self, at=None) -> None:
+        self.at = at
+
+    def close_up(self, t_s, near_m):
+        if self.at is None or np.linalg.norm(self.at - near_m) > 0.04:
+            return None
+        return self.at.copy()
+
+
+def make(mode="snap", source=None):
     cfg = AssistConfig(mode=mode)
     published = []
-    a = PickAssist(cfg, load_config().arm, ListFruit(), published.append, lambda: (mode, 0.5))
+    src = source or ListFruit()
+    a = PickAssist(cfg, load_config().arm, src, published.append, lambda: (mode, 0.5))
     return a, published
 
 
@@ -71,3 +84,19 @@ def test_a_change_of_mind_moves_the_highlight_to_the_other_fruit():
     assert a.fruit == 1
     reach(a, FRUIT[0] + np.array([0.0, -0.1, 0.0]), FRUIT[1] + np.array([0.0, -0.02, 0.0]), 0.5, t)
     assert a.fruit == 2 and a.phase in ("intent", "cancelled")
+
+
+def test_a_tap_with_the_gripper_on_another_fruit_is_not_an_approach_to_the_ring():
+    """The ring is on fruit 1 (the hand headed for it and stopped 0.12 m short), but the gripper camera sees
+    a fruit right where the hand's target is (a knocked fruit the tree camera has not tracked again): the
+    tap means that fruit, the operator's own pick where the arm is, not an approach to the ring's fruit
+    (which cut the neighbour in the bench). With nothing there the same tap confirms the approach."""
+    f = FRUIT[0]
+    stop = f + np.array([0.0, -0.12, 0.0])
+    for seen, want in ((stop + np.array([0.004, 0.0, 0.0]), "pick"), (None, "approach")):
+        a, published = make("auto", CloseUpAt(seen))
+        t = reach(a, f + np.array([0.0, -0.3, 0.0]), stop, 0.5)
+        t = reach(a, stop, stop, 0.3, t)  # still: the person taps
+        assert a.phase == "intent" and a.fruit == 1
+        assert a.confirm(t) == want, (seen, published[-1])
+        assert a.phase == ("idle" if want == "pick" else "confirmed")

@@ -67,6 +67,7 @@ class PickAssist:
         self._quiet_until = -np.inf  # after a cancel: no new highlight until then
         self._reachable: dict[int, bool] = {}
         self._taken: set[int] = set()  # fruit that went into the jaws
+        self._last_offered: list[tuple[int, np.ndarray]] = []  # the fruit on offer at the last frame
         # the approach (auto, after the confirm)
         self._axis: np.ndarray | None = None
         self._stage = "standoff"
@@ -139,6 +140,7 @@ class PickAssist:
         self._hand_m = hand
         mode, level = self._settings()
         fruit = self._offered(t_s)
+        self._last_offered = fruit
         if self.phase == "confirmed":
             assert self._confirmed_m is not None
             # the operator waits: the hand is judged against the fruit as it was confirmed (the servoed
@@ -196,6 +198,13 @@ class PickAssist:
             return "approaching"  # the arm is on its way: a second tap changes nothing
         if mode != "auto" or self.phase != "intent" or self.fruit_m is None:
             return CONFIRM_PICK  # snap, or nothing highlighted: the operator's own pick, where the arm is
+        other = self._tap_elsewhere(t_s)
+        if other is not None:
+            log.info(
+                "assist: the tap is on %s, the ring on fruit %s: the operator's own pick", other, self.fruit
+            )
+            self._go("idle")
+            return CONFIRM_PICK
         q, why = solve_fast(self.arm, self.fruit_m, None)
         if q is None:
             return f"fruit unreachable ({why})"
@@ -211,6 +220,35 @@ class PickAssist:
         self.confidence = max(self.confidence, self.cfg.highlight_confidence)
         self._go("confirmed")
         return CONFIRM_APPROACH
+
+    def _tap_elsewhere(self, t_s: float) -> str | None:
+        """The fruit the hand's target is on at the tap when that is not the highlighted one, or None.
+
+        A fruit within capture_m of the hand's target, nearer it than the highlighted fruit and not the
+        highlighted fruit itself: a tracked one, or one the gripper camera sees there (a knocked fruit has
+        no track until the tree camera has looked three times). The tap then means the fruit where the
+        operator put the gripper, as without the assist, and the arm does not go off to the ring (in the
+        bench a tap with the gripper on its fruit, the ring still on a neighbour 0.17 m away, cut the
+        neighbour)."""
+        if self._hand_m is None or self.fruit_m is None:
+            return None
+        hand = self._hand_m
+        r_ring = float(np.linalg.norm(self.fruit_m - hand))
+        if r_ring <= self.cfg.capture_m:
+            return None  # the hand is on the highlighted fruit
+        near = [(f"fruit {fid}", at) for fid, at in self._last_offered if fid != self.fruit]
+        seen = self.source.close_up(t_s, hand)
+        if seen is not None:
+            near.append(("the fruit the gripper camera sees there", np.asarray(seen, dtype=float)))
+        for name, at in near:
+            r = float(np.linalg.norm(at - hand))
+            if (
+                r <= self.cfg.capture_m
+                and r < r_ring
+                and np.linalg.norm(at - self.fruit_m) > self.cfg.capture_m
+            ):
+                return name
+        return None
 
     def _approach_target(self) -> np.ndarray:
         assert self.fruit_m is not None and self._axis is not None

@@ -332,6 +332,21 @@ def test_tracker_ids_gating_confirmation_and_misses():
     assert sorted(t.id for t in out) == [id_a, 3]  # ids are never reused
 
 
+def test_a_position_that_may_not_spawn_only_updates_its_track():
+    """spawn=False (the gripper camera's look at a fruit it sees only in part): it moves the track it is
+    gated to, and starts none of its own."""
+    tr = FruitTracker(TrackerConfig(gate_m=0.04, confirm_frames=1, smoothing=1.0))
+    a = np.array([0.3, 0.1, 0.0])
+    assert [t.id for t in tr.update([a])] == [1]
+    moved, stray = a + np.array([0.03, 0.0, 0.0]), a + np.array([0.0, 0.2, 0.0])
+    out = tr.update([moved, stray], spawn=[False, False])
+    assert [t.id for t in out] == [1] and np.allclose(out[0].position_m, moved)
+    assert len(tr.tracks) == 1  # the stray started nothing
+    assert [t.id for t in tr.update([stray], spawn=[True])] == [2]
+    with pytest.raises(ValueError, match="spawn flags"):
+        tr.update([a], spawn=[True, False])
+
+
 @pytest.mark.parametrize(
     "image, message",
     [

@@ -55,6 +55,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "scene_hz": (0.1, 60.0),
     "servo_hz": (0.1, 60.0),
     "seen_within_s": (0.0, 10.0),
+    "gripper_spawn_score": (0.0, 1.0),
 }
 
 
@@ -107,6 +108,9 @@ class AssistConfig:
     scene_hz: float = 2.0  # the tree camera's rate: hanging fruit stay put, ids need 3 looks (tracker)
     servo_hz: float = 10.0  # the gripper camera's rate in the last centimetres
     seen_within_s: float = 1.5  # a fruit unseen this long (occluded, picked) is not offered
+    # the gripper camera starts a track only for a fruit it sees this much of (the share of the outline,
+    # perception's score: 1 in full view, ~0.5 half hidden); else its looks only update tracks
+    gripper_spawn_score: float = 0.8
 
     def __post_init__(self) -> None:
         assist_mode(self.mode)

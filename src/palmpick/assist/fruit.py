@@ -83,10 +83,28 @@ class CameraFruit:
         if t_s >= self._next_scene:
             self._next_scene = t_s + 1.0 / self.cfg.scene_hz
             found = self._locate(self.scene)
+            spawn = [True] * len(found)
+            # the gripper camera's look: near the tree it sees the fruit the arm is heading for at close
+            # range (placed to a millimetre in the bench's close-ups) while the tree camera's track of it
+            # lags a fruit knocked swinging (25-75 mm). Its detections update the track they are gated to;
+            # a new track from it needs the fruit in near-full view (score >= gripper_spawn_score): a sliver
+            # of a fruit mostly hidden is placed less surely (docs/assist.md)
+            close = self._locate(self.gripper)
             if self.scene is None:  # the gripper camera alone tracks the fruit
-                found = self._locate(self.gripper)
+                found, spawn = close, [True] * len(close)
+            else:
+                merged = list(found)
+                for f in close:
+                    d = [float(np.linalg.norm(f.position_m - g.position_m)) for g in found]
+                    k = int(np.argmin(d)) if d else -1
+                    if k >= 0 and d[k] <= self.fp.tracker.config.gate_m:
+                        merged[k] = f  # one fruit seen by both: the close-up's place
+                    else:
+                        merged.append(f)
+                        spawn.append(f.detection.score >= self.cfg.gripper_spawn_score)
+                found = merged
             self.frames += 1
-            for t in self.fp.tracker.update([f.position_m for f in found], found):
+            for t in self.fp.tracker.update([f.position_m for f in found], found, spawn):
                 assert t.id is not None
                 self._seen[t.id] = SeenFruit(t.id, t.position_m.copy(), t_s)
             alive = {t.id for t in self.fp.tracker.confirmed()}

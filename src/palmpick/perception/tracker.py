@@ -42,14 +42,23 @@ class FruitTracker:
     def reset(self) -> None:
         self.tracks.clear()
 
-    def update(self, positions_m: Sequence[Any], items: Sequence[Any] | None = None) -> list[Track]:
-        """One frame's fruit positions (N x 3, frame {0}); `items` rides along on each track as `last`.
-        Returns the confirmed tracks seen in this frame (their positions updated), in id order."""
+    def update(
+        self,
+        positions_m: Sequence[Any],
+        items: Sequence[Any] | None = None,
+        spawn: Sequence[bool] | None = None,
+    ) -> list[Track]:
+        """One frame's fruit positions (N x 3, frame {0}); `items` rides along on each track as `last`;
+        `spawn` (default all True): whether a position no track takes starts a new one (False: it only
+        updates a track it is gated to). Returns the confirmed tracks seen in this frame (their positions
+        updated), in id order."""
         pts = np.asarray(positions_m, dtype=float).reshape(-1, 3)
         if not np.isfinite(pts).all():
             raise ValueError("tracker: positions must be finite")
         if items is not None and len(items) != len(pts):
             raise ValueError(f"tracker: {len(items)} items for {len(pts)} positions")
+        if spawn is not None and len(spawn) != len(pts):
+            raise ValueError(f"tracker: {len(spawn)} spawn flags for {len(pts)} positions")
         cfg = self.config
         matched_track: set[int] = set()
         matched_pt: dict[int, int] = {}
@@ -80,7 +89,7 @@ class FruitTracker:
                 t.misses += 1
         self.tracks = [t for t in self.tracks if t.misses <= cfg.max_misses]
         for pi in range(len(pts)):
-            if pi not in matched_pt:
+            if pi not in matched_pt and (spawn is None or spawn[pi]):
                 t = Track(pts[pi].copy(), last=items[pi] if items is not None else None)
                 if cfg.confirm_frames <= 1:
                     t.id = self._next_id

@@ -8,8 +8,11 @@
 - the double tap (`confirm`): in auto, a highlighted fruit is approached by the arm itself (phase
   "confirmed"): first to `standoff_m` back along the gripper's axis at the fruit, then in along it; within
   `servo_m` the gripper camera re-estimates the fruit (position-based visual servoing) and the target
-  follows; the pick starts on arrival (`arrived`), through the loop's usual refusals. With no fruit
-  highlighted, or in snap, the tap starts the pick where the arm is, as without the assist;
+  follows; the pick starts on arrival (`arrived`) only when the close-ups place the fruit still where
+  the gripper is, through the loop's usual refusals; close-ups that do not find the fruit for
+  `servo_lost_s` cancel the approach with that reason. With no fruit highlighted, with the hand's target
+  on another fruit than the ringed one, or in snap, the tap starts the pick where the arm is, as without
+  the assist;
 - the stop, a lost hand, a mode change, a refused pick (`cancel`) let go at once; the pick's end
   (`pick_done`) returns to idle, and a fruit that went into the jaws is not offered again.
 

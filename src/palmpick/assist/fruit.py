@@ -5,11 +5,13 @@ centimetres of an approach, a fresh estimate of one fruit from the gripper camer
 servoing). `CameraFruit` is the one that runs palmpick.perception on RGB-D frames: a camera that sees the
 tree (the simulator's fixed "operator" camera, or any calibrated RGB-D camera on the platform) tracks the
 fruit with one FruitTracker (the ids the assist names); the camera on the gripper gives the close-ups (and
-tracks only when there is no tree camera). Both are placed in frame {0} by their poses. The gripper
-camera's detections are not tracked beside the tree camera's: close to the tree it sees fruit through and
-past leaves, and a fruit whose depth pixels are partly a leaf's is placed up to ~60 mm off, a "fruit" the
-assist would then approach (docs/assist.md). The caller's camera callables render or grab; this module only perceives, at the
-rates of [assist] scene_hz and servo_hz on the clock it is given (the simulator's, in the mission).
+tracks alone when there is no tree camera). Both are placed in frame {0} by their poses. At each scene
+tick the gripper camera's look updates the track a detection is gated to (it sees the fruit the arm is
+near at close range, to a millimetre, while the tree camera's 2 Hz track lags a fruit knocked swinging),
+and starts a track only for a fruit it sees nearly whole (`gripper_spawn_score`). An `sees_close_up`
+attribute tells the assist whether close-ups exist (docs/assist.md: the pick then waits for them). The
+caller's camera callables render or grab; this module only perceives, at the rates of [assist] scene_hz
+and servo_hz on the clock it is given (the simulator's, in the mission).
 """
 
 from __future__ import annotations

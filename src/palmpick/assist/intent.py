@@ -64,7 +64,7 @@ def moving_away(target_m, velocity_m_s, fruit_m, nearest_m: float, cfg: AssistCo
     if r > cfg.capture_m and speed >= max(cfg.min_speed_m_s, 1e-9):
         theta = math.degrees(math.acos(min(1.0, max(-1.0, float(v @ d) / (speed * r)))))
         if theta > cfg.cancel_angle_deg:
-            return f"heading away: {theta:.0f} deg off the fruit"
+            return f"heading away: {theta:.0f} deg off the fruit, {1000 * (r - nearest_m):.0f} mm past its nearest"
     return None
 
 

@@ -46,6 +46,7 @@ SETTLE_S = 0.5  # the tree settles before the operator starts
 TAP_TRIES = 3
 CANCELLED = "cancelled"  # _confirm: the assist's approach was cancelled (the operator aims again)
 PICK_TIMEOUT_S = 30.0
+CANCELS_MAX = 3  # cancelled approaches a person aims again after, on one fruit, beside the pick attempts
 
 
 @dataclass
@@ -59,6 +60,7 @@ class FruitResult:
     tries: int = 0  # double taps made
     attempts: int = 0  # picks started on this fruit (a person tries again when one misses)
     corrections: int = 0  # the operator's submovements after its first reach
+    cancels: int = 0  # auto: approaches cancelled (the operator then aimed again)
     aim_error_mm: float | None = (
         None  # the truth at the (last) double tap: the gripper's miss, for the report
     )
@@ -79,6 +81,7 @@ class FruitResult:
             "in_basket": self.in_basket,
             "attempts": self.attempts,
             "corrections": self.corrections,
+            "cancels": self.cancels,
             "aim_error_mm": None if self.aim_error_mm is None else round(self.aim_error_mm, 1),
             "wrong_fruit": self.wrong_fruit,
             "note": self.note,
@@ -284,7 +287,9 @@ class Mission:
         ready, or back from the previous pick) of the first try to the stalk cut (the simulator's)."""
         io = self._operator_io()
         first_rec = len(self.loop.picks)
-        for _ in range(self.operator.attempts):
+        tries = 0
+        while tries < self.operator.attempts:
+            tries += 1
             res.attempts += 1
             hanging = int(sum(self.sim.on_stalk()))
             aim = self.operator.aim(io, i, hanging)
@@ -297,7 +302,13 @@ class Mission:
             )
             accepted = self._confirm(res)
             if accepted == CANCELLED:
-                continue  # the assist's approach was cancelled: the operator aims again
+                # the assist's approach was cancelled before any pick: the operator aims again; no pick
+                # was tried, so it takes none of the operator's attempts (up to CANCELS_MAX of them)
+                res.attempts -= 1
+                res.cancels += 1
+                if res.cancels <= CANCELS_MAX:
+                    tries -= 1
+                continue
             if accepted is None:
                 return
             cut_before = set(self.sim.cut)

@@ -7,6 +7,8 @@ that the loop's hooks are tested alone); tests/test_assist_mission.py runs the r
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,7 @@ from tests.conftest import need_extra
 
 need_extra("mujoco")
 
+from palmpick.arm.kinematics import fk  # noqa: E402
 from palmpick.assist import PickAssist, SeenFruit, attach  # noqa: E402
 from palmpick.assist.intent import blend  # noqa: E402
 from palmpick.control.payloads import AssistState  # noqa: E402
@@ -80,7 +83,8 @@ def test_off_never_asks_the_assist(config):
 
 
 def test_snap_blends_the_target_toward_the_highlighted_fruit_by_level_times_confidence(config):
-    rig, _, assist = rig_with(config, "snap", level=0.8)
+    no_hold = replace(config, assist=replace(config.assist, snap_hold_m=0.0))  # the blend alone
+    rig, _, assist = rig_with(no_hold, "snap", level=0.8)
     rig.hold_at(near(rig), 2.0)
     s = rig.loop.latest["assist"]
     assert s.phase == "intent" and s.fruit == 1 and s.confidence > 0.9
@@ -89,6 +93,25 @@ def test_snap_blends_the_target_toward_the_highlighted_fruit_by_level_times_conf
     want = blend(hand, np.asarray(s.fruit_m), 0.8 * assist.confidence)
     assert np.allclose(commanded, want, atol=1e-9)
     assert np.linalg.norm(commanded - s.fruit_m) < 0.3 * np.linalg.norm(hand - s.fruit_m)
+
+
+def test_snap_holds_the_gripper_on_the_fruit_inside_the_capture(config):
+    """The hand's target within snap_hold_m of the highlighted fruit: the commanded target is the fruit, and
+    the arm goes there (the person sees the gripper on it and taps); at level 0 there is no pull at all."""
+    for level in (0.5, 0.0):
+        rig, _, assist = rig_with(config, "snap", level=level)
+        rig.hold_at(near(rig), 3.0)  # 30 mm from the fruit
+        s = rig.loop.latest["assist"]
+        hand = hand_target(rig)
+        commanded = np.asarray(rig.loop.latest["target"].target_m)
+        assert s.phase == "intent" and np.linalg.norm(hand - s.fruit_m) <= config.assist.snap_hold_m
+        if level > 0:
+            assert np.allclose(commanded, s.fruit_m, atol=1e-9)
+            grip = fk(config.arm, rig.sim.joints_deg())
+            print(f"gripper {1000 * np.linalg.norm(grip - s.fruit_m):.1f} mm from the fruit held")
+            assert np.linalg.norm(grip - s.fruit_m) < 0.01
+        else:
+            assert np.allclose(commanded, hand, atol=1e-9)
 
 
 def test_moving_away_cancels_at_the_frame_it_happens(config):

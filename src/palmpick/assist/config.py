@@ -44,6 +44,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "cancel_m": (0.005, 0.5),
     "cancel_angle_deg": (90.0, 180.0),
     "cancel_hold_s": (0.0, 5.0),
+    "snap_hold_m": (0.0, 0.2),
     "standoff_m": (0.0, 0.15),
     "servo_m": (0.0, 0.3),
     "servo_gate_m": (0.0, 0.1),
@@ -85,6 +86,10 @@ class AssistConfig:
     cancel_m: float = 0.04
     cancel_angle_deg: float = 120.0
     cancel_hold_s: float = 0.3  # after a cancel no new highlight for a reaction time (the operator sees it)
+    # -- snap: the capture --------------------------------------------------------------------------------
+    # the hand's target this near the highlighted fruit holds the gripper on the fruit (at any level above
+    # 0): the capture radius, under half the fruit spacing, so the fruit held is the one the hand is on
+    snap_hold_m: float = 0.045
     # -- auto: the approach -------------------------------------------------------------------------------
     # the arm comes in along the gripper's own axis at the fruit (the jaws straddle it, the stalk above the
     # knife): first to this far back on that axis, then in

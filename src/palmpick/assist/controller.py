@@ -179,6 +179,11 @@ class PickAssist:
         elif fid is not None and conf >= self.cfg.highlight_confidence and t_s >= self._quiet_until:
             self._highlight(fid, pos[fid], conf, hand, t_s)
         if mode == "snap" and self.phase == "intent" and self.fruit_m is not None:
+            if level > 0 and float(np.linalg.norm(self.fruit_m - hand)) <= self.cfg.snap_hold_m:
+                # the capture: the hand's target this near the highlighted fruit holds the gripper on it,
+                # so the person who sees it there taps instead of making the last corrections (each a
+                # look, a reaction and a submovement, ~1 s: docs/assist.md "snap")
+                return self.fruit_m.copy()
             return blend(hand, self.fruit_m, level * self.confidence)
         return hand
 

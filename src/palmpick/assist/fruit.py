@@ -39,6 +39,10 @@ class SeenFruit:
 
 
 class FruitSource(Protocol):
+    """An optional attribute `sees_close_up` (default True) says whether `close_up` can see anything: the
+    auto approach starts a pick only on the close-ups' word when it can (controller.PickAssist.arrived);
+    a source with no gripper camera sets it False and the pick starts on the tracked centre."""
+
     def fruit(self, t_s: float) -> list[SeenFruit]: ...
 
     def close_up(self, t_s: float, near_m: np.ndarray) -> np.ndarray | None: ...

@@ -100,3 +100,18 @@ def test_a_tap_with_the_gripper_on_another_fruit_is_not_an_approach_to_the_ring(
         assert a.phase == "intent" and a.fruit == 1
         assert a.confirm(t) == want, (seen, published[-1])
         assert a.phase == ("idle" if want == "pick" else "confirmed")
+
+
+def test_a_tap_just_after_a_cancel_is_refused_not_a_pick_where_the_arm_is():
+    """auto: the person began the tap for the approach it saw; the hand's move cancelled the highlight
+    meanwhile. A tap within tap_after_cancel_s is refused with the cancel's reason (the page shows it);
+    later, with nothing highlighted, a tap is the operator's own pick as without the assist."""
+    a, published = make("auto")
+    f = FRUIT[0]
+    t = reach(a, f + np.array([0.0, -0.2, 0.0]), f + np.array([0.0, -0.03, 0.0]), 0.4)
+    assert a.phase == "intent"
+    t = reach(a, f + np.array([0.0, -0.03, 0.0]), f + np.array([0.0, -0.15, 0.0]), 0.3, t)
+    assert a.phase == "cancelled"
+    got = a.confirm(t + 0.3)
+    assert got.startswith("just cancelled") and a.reason in got
+    assert a.confirm(t + a.cfg.tap_after_cancel_s + 0.1) == "pick"

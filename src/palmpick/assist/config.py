@@ -44,6 +44,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "cancel_m": (0.005, 0.5),
     "cancel_angle_deg": (90.0, 180.0),
     "cancel_hold_s": (0.0, 5.0),
+    "tap_after_cancel_s": (0.0, 5.0),
     "snap_hold_m": (0.0, 0.2),
     "standoff_m": (0.0, 0.15),
     "servo_m": (0.0, 0.3),
@@ -86,6 +87,9 @@ class AssistConfig:
     cancel_m: float = 0.04
     cancel_angle_deg: float = 120.0
     cancel_hold_s: float = 0.3  # after a cancel no new highlight for a reaction time (the operator sees it)
+    # auto: a tap within this of a cancel is refused, not a pick where the arm is: it was begun for the
+    # approach the person saw (a reaction time, 0.2-0.3 s, and a double tap, 0.3-0.4 s, Table 4)
+    tap_after_cancel_s: float = 1.0
     # -- snap: the capture --------------------------------------------------------------------------------
     # the hand's target this near the highlighted fruit holds the gripper on the fruit (at any level above
     # 0): the capture radius, under half the fruit spacing, so the fruit held is the one the hand is on

@@ -68,6 +68,7 @@ class PickAssist:
         self._hand_m: np.ndarray | None = None
         self._t = 0.0
         self._quiet_until = -np.inf  # after a cancel: no new highlight until then
+        self._cancel_s = -np.inf  # the last cancel
         self._reachable: dict[int, bool] = {}
         self._taken: set[int] = set()  # fruit that went into the jaws
         self._last_offered: list[tuple[int, np.ndarray]] = []  # the fruit on offer at the last frame
@@ -197,6 +198,7 @@ class PickAssist:
         log.info("assist cancelled (fruit %s): %s", self.fruit, why)
         self._axis = None
         self._quiet_until = self._t + self.cfg.cancel_hold_s
+        self._cancel_s = self._t
         self.intent.reset()
         self._go("cancelled", why)
 
@@ -204,6 +206,14 @@ class PickAssist:
         mode, _ = self._settings()
         if self.phase == "confirmed":
             return "approaching"  # the arm is on its way: a second tap changes nothing
+        if (
+            mode == "auto"
+            and self.phase == "cancelled"
+            and t_s - self._cancel_s <= self.cfg.tap_after_cancel_s
+        ):
+            # a tap this soon after a cancel was begun for the approach the person saw: not a pick where
+            # the arm is (in the bench such a tap cut air 0.2 m from any fruit); the page shows the cancel
+            return f"just cancelled: {self.reason}"
         if mode != "auto" or self.phase != "intent" or self.fruit_m is None:
             return CONFIRM_PICK  # snap, or nothing highlighted: the operator's own pick, where the arm is
         other = self._tap_elsewhere(t_s)

@@ -81,7 +81,9 @@ def test_moving_away_by_distance_or_heading_and_not_for_sway():
         np.array([0.1 - CFG.cancel_m - 0.005, 0, 0]), np.zeros(3), fruit, 0.1, CFG
     )
     back = np.array([-0.2, 0.0, 0.0])  # 180 deg off the fruit, fast
-    assert "heading away" in moving_away(np.array([0.1, 0, 0]), back, fruit, 0.1, CFG)
+    assert "heading away" in moving_away(np.array([0.1, 0, 0]), back, fruit, 0.08, CFG)  # 20 mm past
+    # the same heading a few millimetres past its nearest (a tap's palm motion) is not leaving yet
+    assert moving_away(np.array([0.1, 0, 0]), back, fruit, 0.095, CFG) is None
     sway = np.array([-0.01, 0.0, 0.0])  # Table 3's sway, well under min_speed
     assert moving_away(np.array([0.1, 0, 0]), sway, fruit, 0.1, CFG) is None
 

@@ -43,6 +43,7 @@ _RANGES: dict[str, tuple[float, float]] = {
     "highlight_confidence": (0.0, 1.0),
     "cancel_m": (0.005, 0.5),
     "cancel_angle_deg": (90.0, 180.0),
+    "cancel_heading_m": (0.0, 0.1),
     "cancel_hold_s": (0.0, 5.0),
     "tap_after_cancel_s": (0.0, 5.0),
     "snap_hold_m": (0.0, 0.2),
@@ -86,6 +87,7 @@ class AssistConfig:
     # the operator means something else. 4 cm is over the operator's endpoint scatter at a reach's end
     cancel_m: float = 0.04
     cancel_angle_deg: float = 120.0
+    cancel_heading_m: float = 0.01  # heading away counts this far past the nearest (over a tap's palm motion)
     cancel_hold_s: float = 0.3  # after a cancel no new highlight for a reaction time (the operator sees it)
     # auto: a tap within this of a cancel is refused, not a pick where the arm is: it was begun for the
     # approach the person saw (a reaction time, 0.2-0.3 s, and a double tap, 0.3-0.4 s, Table 4)

@@ -61,7 +61,10 @@ def moving_away(target_m, velocity_m_s, fruit_m, nearest_m: float, cfg: AssistCo
         return f"moved away: {1000 * (r - nearest_m):.0f} mm farther than its nearest"
     v = np.asarray(velocity_m_s, dtype=float)
     speed = float(np.linalg.norm(v))
-    if r > cfg.capture_m and speed >= max(cfg.min_speed_m_s, 1e-9):
+    # heading away counts once the hand is also cancel_heading_m past its nearest: a double tap's or the
+    # sway's few millimetres of palm motion, fast for a moment, are not leaving (the bench: a cancel
+    # "161 deg off, 3 mm past its nearest" mid-tap)
+    if r > cfg.capture_m and r > nearest_m + cfg.cancel_heading_m and speed >= max(cfg.min_speed_m_s, 1e-9):
         theta = math.degrees(math.acos(min(1.0, max(-1.0, float(v @ d) / (speed * r)))))
         if theta > cfg.cancel_angle_deg:
             return f"heading away: {theta:.0f} deg off the fruit, {1000 * (r - nearest_m):.0f} mm past its nearest"

@@ -372,6 +372,9 @@ class Mission:
                 return accepted
             if recs:
                 res.note = f"refused: {recs[-1].refusal}"
+                if (recs[-1].refusal or "").startswith("assist:"):
+                    # the page shows why (the assist just cancelled): a person aims again, not taps again
+                    return CANCELLED
             n_before = len(self.loop.picks)
             self._pump(self.op.dwell(0.5))
         res.note = res.note or "no double tap recognised"

@@ -101,6 +101,12 @@ def test_each_pick_after_a_confirm_is_of_the_fruit_confirmed(auto_run):
             continue  # not the assist's pick
         approach_picks += 1
         cut = next(i for t, i in cuts if t >= t_pick)
-        assert _index_of(auto_run, before[-1][2], auto_run["radius_m"][cut]) == cut
+        # which fruit was confirmed: the one whose place is nearest, within half the spacing of the
+        # scene's fruit (a knocked fruit is confirmed off its rest place, by up to its swing)
+        rest = np.array(auto_run["rest_m"])
+        gaps = np.linalg.norm(rest[:, None] - rest[None], axis=2) + np.eye(len(rest))
+        off = np.linalg.norm(rest[cut] - np.asarray(before[-1][2]))
+        print(f"confirmed {1000 * off:.1f} mm from the cut fruit's rest place")
+        assert _index_of(auto_run, before[-1][2], 0.5 * gaps.min()) == cut
     print(f"{approach_picks} of {len(auto_run['picks'])} picks were the assist's approaches")
     assert approach_picks >= N_FRUIT - 1  # the operator waited for the highlight (once may miss it)

@@ -7,12 +7,16 @@ that the loop's hooks are tested alone); tests/test_assist_mission.py runs the r
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pytest
 
 from tests.conftest import need_extra
 
 need_extra("mujoco")
 
+from palmpick.arm.kinematics import fk  # noqa: E402
 from palmpick.assist import PickAssist, SeenFruit, attach  # noqa: E402
 from palmpick.assist.intent import blend  # noqa: E402
 from palmpick.control.payloads import AssistState  # noqa: E402
@@ -32,7 +36,23 @@ class ListFruit:
         return [SeenFruit(i + 1, p, t_s) for i, p in enumerate(self.positions)]
 
     def close_up(self, t_s, near_m):
-        return None
+        """The gripper camera's view of the listed fruit nearest near_m (within the tracker's 4 cm gate)."""
+        d = [float(np.linalg.norm(p - near_m)) for p in self.positions]
+        k = int(np.argmin(d))
+        return self.positions[k].copy() if d[k] <= 0.04 else None
+
+
+class OffCloseUp(ListFruit):
+    """A gripper camera that sees nothing where the fruit was confirmed (None), or a fruit `off_m` away."""
+
+    def __init__(self, positions, off_m=None) -> None:
+        super().__init__(positions)
+        self.off_m = off_m
+        self.asked = 0
+
+    def close_up(self, t_s, near_m):
+        self.asked += 1
+        return None if self.off_m is None else np.asarray(near_m) + np.asarray(self.off_m)
 
 
 def rig_with(config, mode, level=0.5):
@@ -65,7 +85,8 @@ def test_off_never_asks_the_assist(config):
 
 
 def test_snap_blends_the_target_toward_the_highlighted_fruit_by_level_times_confidence(config):
-    rig, _, assist = rig_with(config, "snap", level=0.8)
+    no_hold = replace(config, assist=replace(config.assist, snap_hold_m=0.0))  # the blend alone
+    rig, _, assist = rig_with(no_hold, "snap", level=0.8)
     rig.hold_at(near(rig), 2.0)
     s = rig.loop.latest["assist"]
     assert s.phase == "intent" and s.fruit == 1 and s.confidence > 0.9
@@ -74,6 +95,25 @@ def test_snap_blends_the_target_toward_the_highlighted_fruit_by_level_times_conf
     want = blend(hand, np.asarray(s.fruit_m), 0.8 * assist.confidence)
     assert np.allclose(commanded, want, atol=1e-9)
     assert np.linalg.norm(commanded - s.fruit_m) < 0.3 * np.linalg.norm(hand - s.fruit_m)
+
+
+def test_snap_holds_the_gripper_on_the_fruit_inside_the_capture(config):
+    """The hand's target within snap_hold_m of the highlighted fruit: the commanded target is the fruit, and
+    the arm goes there (the person sees the gripper on it and taps); at level 0 there is no pull at all."""
+    for level in (0.5, 0.0):
+        rig, _, assist = rig_with(config, "snap", level=level)
+        rig.hold_at(near(rig), 3.0)  # 30 mm from the fruit
+        s = rig.loop.latest["assist"]
+        hand = hand_target(rig)
+        commanded = np.asarray(rig.loop.latest["target"].target_m)
+        assert s.phase == "intent" and np.linalg.norm(hand - s.fruit_m) <= config.assist.snap_hold_m
+        if level > 0:
+            assert np.allclose(commanded, s.fruit_m, atol=1e-9)
+            grip = fk(config.arm, rig.sim.joints_deg())
+            print(f"gripper {1000 * np.linalg.norm(grip - s.fruit_m):.1f} mm from the fruit held")
+            assert np.linalg.norm(grip - s.fruit_m) < 0.01
+        else:
+            assert np.allclose(commanded, hand, atol=1e-9)
 
 
 def test_moving_away_cancels_at_the_frame_it_happens(config):
@@ -158,6 +198,27 @@ def test_after_a_cancelled_approach_the_next_confirm_approaches_again(config):
     assert (
         rec[0].accepted and rec[0].fruit_held and 0 < rec[0].targeting_s < rec[0].trigger_s - rec[0].segment_s
     )
+
+
+@pytest.mark.parametrize("off_m", [None, (0.0, 0.06, 0.0)], ids=["unseen", "60mm-off"])
+def test_an_approach_the_gripper_camera_disagrees_with_is_cancelled_and_nothing_cut(config, off_m):
+    """The gripper camera sees no fruit where the tree camera placed it (or one 60 mm away, beyond the
+    servo's gate): no pick starts; after servo_lost_s the approach is cancelled with the reason on
+    "assist", and the operator steers again."""
+    rig = Rig(config)
+    src = OffCloseUp(rig.sim.fruit_positions(), off_m)
+    assist = attach(rig.loop, src)
+    rig.loop.set_setting("assist", "auto")
+    rig.ready()
+    palm = _auto_pick(rig, assist)
+    rig.hold_at(palm, 3.0)
+    why = [s.reason for s in assist.published if s.phase == "cancelled"]
+    print(src.asked, "close-ups asked;", why)
+    assert src.asked > 0 and not rig.loop.picks and rig.sim.cut == set()
+    assert why and "gripper camera" in why[0]
+    # the page got it (the loop's bus), and the hand still on the fruit is offered it again afterwards
+    sent = [p for topic, _, p in rig.events if topic == "assist" and p["phase"] == "cancelled"]
+    assert sent and sent[0]["reason"] == why[0]
 
 
 def test_a_pick_assist_refuses_nothing_it_was_not_asked(config):

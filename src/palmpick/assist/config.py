@@ -43,15 +43,22 @@ _RANGES: dict[str, tuple[float, float]] = {
     "highlight_confidence": (0.0, 1.0),
     "cancel_m": (0.005, 0.5),
     "cancel_angle_deg": (90.0, 180.0),
+    "cancel_heading_m": (0.0, 0.1),
     "cancel_hold_s": (0.0, 5.0),
+    "tap_after_cancel_s": (0.0, 5.0),
+    "snap_hold_m": (0.0, 0.2),
     "standoff_m": (0.0, 0.15),
     "servo_m": (0.0, 0.3),
     "servo_gate_m": (0.0, 0.1),
+    "servo_reach_m": (0.0, 0.2),
+    "servo_lost_s": (0.1, 10.0),
+    "still_m": (0.0005, 0.05),
     "arrive_m": (0.001, 0.05),
     "approach_timeout_s": (0.5, 30.0),
     "scene_hz": (0.1, 60.0),
     "servo_hz": (0.1, 60.0),
     "seen_within_s": (0.0, 10.0),
+    "gripper_spawn_score": (0.0, 1.0),
 }
 
 
@@ -80,21 +87,41 @@ class AssistConfig:
     # the operator means something else. 4 cm is over the operator's endpoint scatter at a reach's end
     cancel_m: float = 0.04
     cancel_angle_deg: float = 120.0
+    cancel_heading_m: float = 0.01  # heading away counts this far past the nearest (over a tap's palm motion)
     cancel_hold_s: float = 0.3  # after a cancel no new highlight for a reaction time (the operator sees it)
+    # auto: a tap within this of a cancel is refused, not a pick where the arm is: it was begun for the
+    # approach the person saw (a reaction time, 0.2-0.3 s, and a double tap, 0.3-0.4 s, Table 4)
+    tap_after_cancel_s: float = 1.0
+    # -- snap: the capture --------------------------------------------------------------------------------
+    # the hand's target this near the highlighted fruit holds the gripper on the fruit (at any level above
+    # 0): the capture radius, under half the fruit spacing, so the fruit held is the one the hand is on
+    snap_hold_m: float = 0.045
     # -- auto: the approach -------------------------------------------------------------------------------
     # the arm comes in along the gripper's own axis at the fruit (the jaws straddle it, the stalk above the
     # knife): first to this far back on that axis, then in
     standoff_m: float = 0.04
     servo_m: float = 0.08  # within this of the fruit the gripper camera re-estimates it (PBVS)
-    # a close-up is followed only within this of the fruit as confirmed: a hanging fruit knocked by the
-    # gripper swings by less (the bench's servo corrections were under 10 mm); farther it is not that fruit
-    servo_gate_m: float = 0.02
+    # a close-up is the fruit followed when it lies within servo_gate_m of the last estimate (a knocked
+    # fruit moves up to ~0.35 m/s, 35 mm between two close-ups at servo_hz; under the tracker's 40 mm gate)
+    # and within servo_reach_m of the fruit as confirmed (the bench's knocked fruit swung 25-80 mm off
+    # their place; a neighbour hangs 0.11 m away)
+    servo_gate_m: float = 0.04
+    servo_reach_m: float = 0.09
+    # the approach is cancelled (the operator sees why) when the gripper camera has not seen the fruit
+    # for this long inside servo_m
+    servo_lost_s: float = 1.0
+    # the pick starts only when two successive close-ups agree this well: the fruit hangs still between
+    # the jaws (5 mm at servo_hz is 0.05 m/s; a swinging fruit moves 10-35 mm between close-ups)
+    still_m: float = 0.005
     arrive_m: float = 0.006  # the gripper's centre this near the fruit's: the pick starts
     approach_timeout_s: float = 5.0  # no arrival by then: the approach is cancelled, the operator steers
     # -- perception -------------------------------------------------------------------------------------
     scene_hz: float = 2.0  # the tree camera's rate: hanging fruit stay put, ids need 3 looks (tracker)
     servo_hz: float = 10.0  # the gripper camera's rate in the last centimetres
     seen_within_s: float = 1.5  # a fruit unseen this long (occluded, picked) is not offered
+    # the gripper camera starts a track only for a fruit it sees this much of (the share of the outline,
+    # perception's score: 1 in full view, ~0.5 half hidden); else its looks only update tracks
+    gripper_spawn_score: float = 0.8
 
     def __post_init__(self) -> None:
         assist_mode(self.mode)

@@ -8,8 +8,11 @@
 - the double tap (`confirm`): in auto, a highlighted fruit is approached by the arm itself (phase
   "confirmed"): first to `standoff_m` back along the gripper's axis at the fruit, then in along it; within
   `servo_m` the gripper camera re-estimates the fruit (position-based visual servoing) and the target
-  follows; the pick starts on arrival (`arrived`), through the loop's usual refusals. With no fruit
-  highlighted, or in snap, the tap starts the pick where the arm is, as without the assist;
+  follows; the pick starts on arrival (`arrived`) only when the close-ups place the fruit still where
+  the gripper is, through the loop's usual refusals; close-ups that do not find the fruit for
+  `servo_lost_s` cancel the approach with that reason. With no fruit highlighted, with the hand's target
+  on another fruit than the ringed one, or in snap, the tap starts the pick where the arm is, as without
+  the assist;
 - the stop, a lost hand, a mode change, a refused pick (`cancel`) let go at once; the pick's end
   (`pick_done`) returns to idle, and a fruit that went into the jaws is not offered again.
 
@@ -65,13 +68,19 @@ class PickAssist:
         self._hand_m: np.ndarray | None = None
         self._t = 0.0
         self._quiet_until = -np.inf  # after a cancel: no new highlight until then
+        self._cancel_s = -np.inf  # the last cancel
         self._reachable: dict[int, bool] = {}
         self._taken: set[int] = set()  # fruit that went into the jaws
+        self._last_offered: list[tuple[int, np.ndarray]] = []  # the fruit on offer at the last frame
         # the approach (auto, after the confirm)
         self._axis: np.ndarray | None = None
         self._stage = "standoff"
         self._confirm_s = 0.0
         self._confirmed_m: np.ndarray | None = None
+        # the gripper camera's close-ups in this approach: (time, centre) of the newest and the one before
+        self._last_closeup: tuple[float, np.ndarray] | None = None
+        self._prev_closeup: tuple[float, np.ndarray] | None = None
+        self._closeup_s: float | None = None  # the newest close-up (or the first asked for)
         self.published: list[AssistState] = []  # every state published (tests, the report)
         self.highlighted: list[tuple[float, int, np.ndarray]] = []  # (time, id, centre) of each highlight
         # every phase change: (time, phase, fruit id, centre) (tests, the report)
@@ -135,6 +144,7 @@ class PickAssist:
         self._hand_m = hand
         mode, level = self._settings()
         fruit = self._offered(t_s)
+        self._last_offered = fruit
         if self.phase == "confirmed":
             assert self._confirmed_m is not None
             # the operator waits: the hand is judged against the fruit as it was confirmed (the servoed
@@ -170,6 +180,11 @@ class PickAssist:
         elif fid is not None and conf >= self.cfg.highlight_confidence and t_s >= self._quiet_until:
             self._highlight(fid, pos[fid], conf, hand, t_s)
         if mode == "snap" and self.phase == "intent" and self.fruit_m is not None:
+            if level > 0 and float(np.linalg.norm(self.fruit_m - hand)) <= self.cfg.snap_hold_m:
+                # the capture: the hand's target this near the highlighted fruit holds the gripper on it,
+                # so the person who sees it there taps instead of making the last corrections (each a
+                # look, a reaction and a submovement, ~1 s: docs/assist.md "snap")
+                return self.fruit_m.copy()
             return blend(hand, self.fruit_m, level * self.confidence)
         return hand
 
@@ -183,6 +198,7 @@ class PickAssist:
         log.info("assist cancelled (fruit %s): %s", self.fruit, why)
         self._axis = None
         self._quiet_until = self._t + self.cfg.cancel_hold_s
+        self._cancel_s = self._t
         self.intent.reset()
         self._go("cancelled", why)
 
@@ -190,8 +206,23 @@ class PickAssist:
         mode, _ = self._settings()
         if self.phase == "confirmed":
             return "approaching"  # the arm is on its way: a second tap changes nothing
+        if (
+            mode == "auto"
+            and self.phase == "cancelled"
+            and t_s - self._cancel_s <= self.cfg.tap_after_cancel_s
+        ):
+            # a tap this soon after a cancel was begun for the approach the person saw: not a pick where
+            # the arm is (in the bench such a tap cut air 0.2 m from any fruit); the page shows the cancel
+            return f"just cancelled: {self.reason}"
         if mode != "auto" or self.phase != "intent" or self.fruit_m is None:
             return CONFIRM_PICK  # snap, or nothing highlighted: the operator's own pick, where the arm is
+        other = self._tap_elsewhere(t_s)
+        if other is not None:
+            log.info(
+                "assist: the tap is on %s, the ring on fruit %s: the operator's own pick", other, self.fruit
+            )
+            self._go("idle")
+            return CONFIRM_PICK
         q, why = solve_fast(self.arm, self.fruit_m, None)
         if q is None:
             return f"fruit unreachable ({why})"
@@ -200,11 +231,42 @@ class PickAssist:
         self._stage = "standoff" if self.cfg.standoff_m > 0 else "in"
         self._confirm_s = t_s
         self._confirmed_m = self.fruit_m.copy()
+        self._last_closeup = self._prev_closeup = None
+        self._closeup_s = None
         if self._hand_m is not None:
             self._nearest_m = float(np.linalg.norm(self._confirmed_m - self._hand_m))
         self.confidence = max(self.confidence, self.cfg.highlight_confidence)
         self._go("confirmed")
         return CONFIRM_APPROACH
+
+    def _tap_elsewhere(self, t_s: float) -> str | None:
+        """The fruit the hand's target is on at the tap when that is not the highlighted one, or None.
+
+        A fruit within capture_m of the hand's target, nearer it than the highlighted fruit and not the
+        highlighted fruit itself: a tracked one, or one the gripper camera sees there (a knocked fruit has
+        no track until the tree camera has looked three times). The tap then means the fruit where the
+        operator put the gripper, as without the assist, and the arm does not go off to the ring (in the
+        bench a tap with the gripper on its fruit, the ring still on a neighbour 0.17 m away, cut the
+        neighbour)."""
+        if self._hand_m is None or self.fruit_m is None:
+            return None
+        hand = self._hand_m
+        r_ring = float(np.linalg.norm(self.fruit_m - hand))
+        if r_ring <= self.cfg.capture_m:
+            return None  # the hand is on the highlighted fruit
+        near = [(f"fruit {fid}", at) for fid, at in self._last_offered if fid != self.fruit]
+        seen = self.source.close_up(t_s, hand)
+        if seen is not None:
+            near.append(("the fruit the gripper camera sees there", np.asarray(seen, dtype=float)))
+        for name, at in near:
+            r = float(np.linalg.norm(at - hand))
+            if (
+                r <= self.cfg.capture_m
+                and r < r_ring
+                and np.linalg.norm(at - self.fruit_m) > self.cfg.capture_m
+            ):
+                return name
+        return None
 
     def _approach_target(self) -> np.ndarray:
         assert self.fruit_m is not None and self._axis is not None
@@ -217,14 +279,9 @@ class PickAssist:
             return False
         grip = fk(self.arm, joints_deg)
         if float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.servo_m:
-            seen = self.source.close_up(t_s, self.fruit_m)  # the gripper camera, in the last centimetres
-            # a fruit swings or is knocked by less than servo_gate_m; a close-up farther from the fruit as
-            # confirmed is another thing (a neighbour, a fit on a sliver between the jaws): not followed,
-            # so the estimate can never walk off the fruit one close-up at a time
-            assert self._confirmed_m is not None
-            if seen is not None and float(np.linalg.norm(seen - self._confirmed_m)) <= self.cfg.servo_gate_m:
-                self.fruit_m = seen
-                self._emit()
+            self._servo(t_s)
+            if self.phase != "confirmed":
+                return False
         if self._stage == "standoff":
             # on the axis within half the standoff, or already past the standoff point: go in
             d = self.fruit_m - grip
@@ -234,11 +291,59 @@ class PickAssist:
             half = 0.5 * max(self.cfg.standoff_m, 1e-3)
             if near <= half or (along <= self.cfg.standoff_m and lateral <= half):
                 self._stage = "in"
-        elif float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.arrive_m:
+        elif float(np.linalg.norm(grip - self.fruit_m)) <= self.cfg.arrive_m and self._between_jaws(t_s):
             return True
         if t_s - self._confirm_s > self.cfg.approach_timeout_s:
             self._cancel(f"approach timed out after {self.cfg.approach_timeout_s:g} s")
         return False
+
+    def _servo(self, t_s: float) -> None:
+        """The gripper camera's close-up in the last centimetres (position-based visual servoing): the
+        target follows the fruit as the close-up places it. A knocked fruit swings on its stalk faster than
+        the tree camera's scene_hz can follow (the bench's tracked centres were 25-75 mm behind such a fruit
+        at the arrival), so the close-up, not the track, says where the fruit is now. A close-up is the same
+        fruit when it lies within servo_gate_m of the last estimate (the most a fruit moves between two
+        close-ups) and within servo_reach_m of the fruit as confirmed (a fruit on its stalk swings no farther;
+        a neighbour hangs 0.11 m away)."""
+        assert self._confirmed_m is not None and self.fruit_m is not None
+        if self._closeup_s is None:
+            self._closeup_s = t_s  # the servo's clock starts at the first close-up asked for
+        seen = self.source.close_up(t_s, self.fruit_m)
+        if t_s - self._closeup_s > self.cfg.servo_lost_s:
+            # no close-up of this fruit for that long (none, or only of something else): the cameras
+            # disagree on where the fruit is, and nothing is cut on the tree camera's word alone
+            self._cancel(f"the gripper camera lost the fruit for {self.cfg.servo_lost_s:g} s in the approach")
+            return
+        if seen is None:
+            return
+        step = float(np.linalg.norm(seen - self.fruit_m))
+        walk = float(np.linalg.norm(seen - self._confirmed_m))
+        if step > self.cfg.servo_gate_m or walk > self.cfg.servo_reach_m:
+            log.info(
+                "assist: close-up %.0f mm from the estimate, %.0f mm from the fruit confirmed: not followed",
+                1000 * step,
+                1000 * walk,
+            )
+            return
+        self._prev_closeup = self._last_closeup
+        self._last_closeup = (t_s, np.asarray(seen, dtype=float).copy())
+        self._closeup_s = t_s
+        self.fruit_m = self._last_closeup[1].copy()
+        self._emit()
+
+    def _between_jaws(self, t_s: float) -> bool:
+        """The pick may start: the gripper camera's newest close-up is fresh and places the fruit where the
+        gripper is (arrive_m, checked by the caller against this estimate), and the fruit is still (the
+        close-up before it within still_m), so the jaws close on the fruit, not on where it swung from.
+        A source without a gripper camera has no close-up: the tracked centre is all there is."""
+        if not getattr(self.source, "sees_close_up", True):
+            return True
+        if self._last_closeup is None or self._prev_closeup is None:
+            return False
+        t_last, last = self._last_closeup
+        t_prev, prev = self._prev_closeup
+        fresh = t_s - t_last <= 1.5 / self.cfg.servo_hz and t_last - t_prev <= 2.5 / self.cfg.servo_hz
+        return fresh and float(np.linalg.norm(last - prev)) <= self.cfg.still_m
 
     def cancel(self, reason: str) -> None:
         if self.phase in ("intent", "confirmed"):

@@ -5,11 +5,13 @@ centimetres of an approach, a fresh estimate of one fruit from the gripper camer
 servoing). `CameraFruit` is the one that runs palmpick.perception on RGB-D frames: a camera that sees the
 tree (the simulator's fixed "operator" camera, or any calibrated RGB-D camera on the platform) tracks the
 fruit with one FruitTracker (the ids the assist names); the camera on the gripper gives the close-ups (and
-tracks only when there is no tree camera). Both are placed in frame {0} by their poses. The gripper
-camera's detections are not tracked beside the tree camera's: close to the tree it sees fruit through and
-past leaves, and a fruit whose depth pixels are partly a leaf's is placed up to ~60 mm off, a "fruit" the
-assist would then approach (docs/assist.md). The caller's camera callables render or grab; this module only perceives, at the
-rates of [assist] scene_hz and servo_hz on the clock it is given (the simulator's, in the mission).
+tracks alone when there is no tree camera). Both are placed in frame {0} by their poses. At each scene
+tick the gripper camera's look updates the track a detection is gated to (it sees the fruit the arm is
+near at close range, to a millimetre, while the tree camera's 2 Hz track lags a fruit knocked swinging),
+and starts a track only for a fruit it sees nearly whole (`gripper_spawn_score`). An `sees_close_up`
+attribute tells the assist whether close-ups exist (docs/assist.md: the pick then waits for them). The
+caller's camera callables render or grab; this module only perceives, at the rates of [assist] scene_hz
+and servo_hz on the clock it is given (the simulator's, in the mission).
 """
 
 from __future__ import annotations
@@ -37,6 +39,10 @@ class SeenFruit:
 
 
 class FruitSource(Protocol):
+    """An optional attribute `sees_close_up` (default True) says whether `close_up` can see anything: the
+    auto approach starts a pick only on the close-ups' word when it can (controller.PickAssist.arrived);
+    a source with no gripper camera sets it False and the pick starts on the tracked centre."""
+
     def fruit(self, t_s: float) -> list[SeenFruit]: ...
 
     def close_up(self, t_s: float, near_m: np.ndarray) -> np.ndarray | None: ...
@@ -63,6 +69,7 @@ class CameraFruit:
         self._next_scene = -np.inf
         self._next_servo = -np.inf
         self._seen: dict[int, SeenFruit] = {}
+        self.sees_close_up = gripper is not None  # the approach's close-ups (controller._between_jaws)
         self.frames = 0  # perception runs (for the report)
         self.servo_frames = 0
 
@@ -82,10 +89,28 @@ class CameraFruit:
         if t_s >= self._next_scene:
             self._next_scene = t_s + 1.0 / self.cfg.scene_hz
             found = self._locate(self.scene)
+            spawn = [True] * len(found)
+            # the gripper camera's look: near the tree it sees the fruit the arm is heading for at close
+            # range (placed to a millimetre in the bench's close-ups) while the tree camera's track of it
+            # lags a fruit knocked swinging (25-75 mm). Its detections update the track they are gated to;
+            # a new track from it needs the fruit in near-full view (score >= gripper_spawn_score): a sliver
+            # of a fruit mostly hidden is placed less surely (docs/assist.md)
+            close = self._locate(self.gripper)
             if self.scene is None:  # the gripper camera alone tracks the fruit
-                found = self._locate(self.gripper)
+                found, spawn = close, [True] * len(close)
+            else:
+                merged = list(found)
+                for f in close:
+                    d = [float(np.linalg.norm(f.position_m - g.position_m)) for g in found]
+                    k = int(np.argmin(d)) if d else -1
+                    if k >= 0 and d[k] <= self.fp.tracker.config.gate_m:
+                        merged[k] = f  # one fruit seen by both: the close-up's place
+                    else:
+                        merged.append(f)
+                        spawn.append(f.detection.score >= self.cfg.gripper_spawn_score)
+                found = merged
             self.frames += 1
-            for t in self.fp.tracker.update([f.position_m for f in found], found):
+            for t in self.fp.tracker.update([f.position_m for f in found], found, spawn):
                 assert t.id is not None
                 self._seen[t.id] = SeenFruit(t.id, t.position_m.copy(), t_s)
             alive = {t.id for t in self.fp.tracker.confirmed()}

@@ -1,7 +1,7 @@
 """The REAL picking assist on `palmpick serve --robot sim`'s live session, on the operator's page in
 Debian's chromium at 1280x720: the operator sets assist = snap in the page's settings, moves the (dragged)
 hand toward a fruit of the simulated tree, and the assist - its perception on the simulator's rendered
-tree camera (session.py LiveFruit, assist/fruit.py CameraFruit), never the scene's truth - takes that fruit
+tree camera (live_fruit.py LiveFruit, assist/fruit.py CameraFruit), never the scene's truth - takes that fruit
 as meant: the page names its track id in the status line, puts the 3D halo on it and rings it in the robot
 camera's picture. The hand then moves away, and the assist's own cancel, with its reason, clears all three.
 

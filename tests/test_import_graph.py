@@ -173,11 +173,13 @@ MAY_IMPORT: dict[str, set[str]] = {
     "record": FOUNDATION | {"config", "control", "hand"},
     # (the picking assist wired in when the caller gives it the fruit: palmpick.assist.attach)
     "session": FOUNDATION | {"assist", "config", "control", "link", "record", "robots", "signal", "track"},
+    "live_fruit": FOUNDATION | {"assist", "config", "control"},  # the assist's fruit in a live session
     # the synthetic harvesting mission: a scene, an operator, and the session they run in
     "mission": FOUNDATION
     | {"arm", "assist", "config", "control", "hand", "mapping", "perception", "robots", "session"},
     "hmi": FOUNDATION
-    | {"arm", "camera", "config", "control", "hand", "link", "perception", "record", "robots", "session"}
+    | {"arm", "camera", "config", "control", "hand", "link", "live_fruit", "perception", "record", "robots"}
+    | {"session"}
     | {"signal"},  # perception: the camera's pinhole model, to circle the meant fruit in its picture
     "remote": FOUNDATION | {"config", "control", "hand", "hmi", "robots", "session", "signal", "track"},
     "benchmarks": FOUNDATION
@@ -200,7 +202,7 @@ MAY_IMPORT: dict[str, set[str]] = {
     },
     "commands": FOUNDATION
     | {"arm", "camera", "config", "control", "hand", "hmi", "link", "mapping", "pipeline", "record", "remote"}
-    | {"robots", "session", "signal", "track", "benchmarks", "mission"},
+    | {"robots", "session", "signal", "track", "benchmarks", "live_fruit", "mission"},
     "cli": FOUNDATION | {"commands"},
 }
 

@@ -1,4 +1,4 @@
-"""The picking assist in `palmpick serve`'s live session (session.py LiveFruit, hmi/live.py) without a page:
+"""The picking assist in `palmpick serve`'s live session (live_fruit.py LiveFruit, hmi/live.py) without a page:
 with the assist off its perception never runs, whatever the hand does; set to snap it tracks the simulated
 tree's fruit through the simulator's rendered tree camera (the tracks lie on the scene's fruit, which only
 checks them) and stops again once set back to off; a robot with no RGB-D camera (the lower computer on
@@ -120,8 +120,8 @@ def test_a_robot_without_a_camera_says_why_the_assist_has_no_fruit(emulator, qui
 def test_the_demo_page_turns_the_real_assist_on_for_a_mission_started_off() -> None:
     from palmpick.assist import PickAssist
     from palmpick.commands import demo
+    from palmpick.live_fruit import LiveFruit
     from palmpick.mission.harvest import Mission
-    from palmpick.session import LiveFruit
 
     cfg = load_config()
     lock = threading.RLock()

@@ -290,7 +290,7 @@ def _open_interface(args: argparse.Namespace, cfg, mission, lock):
     if mission.loop.assist is None:
         # started with the assist off: the page's Settings -> Assist still turns it on, the fruit seen by
         # perception on the simulator's cameras in the interface's renderer, only while a mode is set
-        from palmpick.session import live_assist
+        from palmpick.live_fruit import live_assist
 
         live_assist(mission.loop).use(*assist_cameras(feed))
     extras = Extras(robot=robot, hand_name="synthetic", keepout=keepout_of(cfg))

@@ -5,7 +5,7 @@
 simulator catch up with the wall clock (a real arm runs by itself), and runs the frame through the loop.
 Every LoopControl request from the page takes the same lock, so a mode change or a stop never lands in
 the middle of a frame. The picking assist sees the fruit through the connected robot's cameras
-(session.py LiveFruit; on the simulator, its tree and gripper cameras rendered by the page camera's own
+(live_fruit.py LiveFruit; on the simulator, its tree and gripper cameras rendered by the page camera's own
 renderer, robot_view.py SimFeed); a real arm has none, and the page and the log say so. The runner also publishes the measured joints ("joints/state") at `state_hz`, so
 the page and the recording see the arm between picks too.
 
@@ -39,11 +39,12 @@ from palmpick.hmi.locked_control import LockedControl
 from palmpick.hmi.robot_view import RobotView, SharedCamera, SimFeed, assist_cameras, keepout_of, view_of
 from palmpick.hmi.server import Extras, OperatorInterface, ServeOptions
 from palmpick.link.codec import LinkError
+from palmpick.live_fruit import LiveFruit
 from palmpick.record.leap_json import RecordedSource
 from palmpick.record.mcap_writer import SessionRecorder
 from palmpick.robots.base import Robot
 from palmpick.robots.spec import ROBOTS, OpenedRobot, RobotSpec, open_robot, parse_robot_spec
-from palmpick.session import LiveFruit, Stamp, build_session, clock_for, simulated, watch_serial
+from palmpick.session import Stamp, build_session, clock_for, simulated, watch_serial
 
 if TYPE_CHECKING:
     from palmpick.control.loop import ControlLoop

@@ -43,7 +43,7 @@ class RobotView:
     # (width, height) -> the camera's intrinsics and pose now (hmi/camera_overlay.py circles the meant
     # fruit with them); None: not known (a USB camera without a calibration of its mounting)
     camera_geometry: Callable[[int, int], Any] | None = None
-    # why the picking assist has no fruit on this robot ("": it has, session.py LiveFruit on
+    # why the picking assist has no fruit on this robot ("": it has, live_fruit.py LiveFruit on
     # assist_cameras()); the Assist panel and the status bar say it while a mode other than off is set
     no_fruit_source: str = ""
 

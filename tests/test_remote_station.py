@@ -309,6 +309,20 @@ def test_emergency_stop_is_acknowledged_from_an_operator_without_the_lease(rig):
     assert np.max(np.abs(np.array(robot.joints_deg()) - q)) < 1.0  # the servos hold where they stopped
 
 
+def test_a_request_on_a_closed_session_is_a_remote_error_not_a_crashed_thread(rig):
+    """The lease's renewal thread asks on the operator's session; once that session is gone (a closed link,
+    the test's crash below) each request must fail as a RemoteError the thread handles, not kill it."""
+    from palmpick.remote.operator_station import RemoteError
+
+    _st, _robot, operator = rig
+    a = operator("op-a")
+    a.acquire()
+    a.session.close()
+    with pytest.raises(RemoteError, match="session"):
+        a.request("lease", {"op": "renew"}, timeout_s=0.5)
+    a.has_lease = False
+
+
 def test_a_crashed_operator_loses_the_lease_and_the_robot_holds(rig):
     st, robot, operator = rig
     a = operator("op-a")

@@ -183,11 +183,22 @@ class OperatorStation:
     # -- requests ----------------------------------------------------------------------------------------
     def request(self, what: str, body: dict[str, Any], timeout_s: float = 1.0) -> dict[str, Any]:
         payload = self.sender.encode(what, body)
-        replies = list(
-            self.session.get(
-                keys.operator_key(self.robot_id, self.operator_id, what), payload=payload, timeout=timeout_s
+        if self.session is None:
+            raise RemoteError(f"robot {self.robot_id}: {what!r} not asked: this operator's session is closed")
+        try:
+            replies = list(
+                self.session.get(
+                    keys.operator_key(self.robot_id, self.operator_id, what),
+                    payload=payload,
+                    timeout=timeout_s,
+                )
             )
-        )
+        except (
+            self._zenoh.ZError
+        ) as exc:  # a closed or failing session: the caller's error, not a thread's crash
+            raise RemoteError(
+                f"robot {self.robot_id}: {what!r} not asked: the session failed ({exc})"
+            ) from exc
         for r in replies:
             if r.ok is not None:
                 try:

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from tests.conftest import REPO, need_extra
+from tests._egl import json_in_egl_process
+from tests.conftest import need_extra
 
 SEED = 7  # the tests' seed (tests/test_assist_mission.py); the bench measures on others
 KICK_M_S = 0.35  # the knock: the fruit swings ~45 mm off its place (a jaw's brush in the bench)
@@ -96,17 +95,7 @@ def run_knocked(kick_m_s: float, seconds: float = 14.0) -> dict:
 @pytest.fixture(scope="module")
 def knocked():
     need_extra("mujoco")
-    code = (
-        f"import sys, json; sys.path.insert(0, {str(REPO)!r}); "
-        "from tests.test_assist_closeup import run_knocked; "
-        f"print(json.dumps(run_knocked({KICK_M_S})))"
-    )
-    env = dict(os.environ, MUJOCO_GL="egl")
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300, cwd=REPO
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return json_in_egl_process("test_assist_closeup", f"run_knocked({KICK_M_S})")
 
 
 def test_a_knocked_fruit_is_picked_only_between_the_jaws(knocked, record_property):

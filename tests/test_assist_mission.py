@@ -7,15 +7,11 @@ mujoco is first imported (as tests/test_perception_sim.py does)."""
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
-from tests.conftest import REPO, need_extra
+from tests._egl import json_in_egl_process
+from tests.conftest import need_extra
 
 SEED, N_FRUIT = 7, 3  # the tests' seed; the bench measures on others
 
@@ -47,17 +43,7 @@ def run_mission(mode: str, fruits: int, seed: int) -> dict:
 @pytest.fixture(scope="module")
 def auto_run():
     need_extra("mujoco")
-    code = (
-        f"import sys, json; sys.path.insert(0, {str(REPO)!r}); "
-        "from tests.test_assist_mission import run_mission; "
-        f"print(json.dumps(run_mission('auto', {N_FRUIT}, {SEED})))"
-    )
-    env = dict(os.environ, MUJOCO_GL="egl")
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300, cwd=REPO
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return json_in_egl_process("test_assist_mission", f"run_mission('auto', {N_FRUIT}, {SEED})")
 
 
 def _index_of(run, at, tol_m):
